@@ -1,0 +1,89 @@
+"""Inverse-dynamics control of a flexible arm (seed Eqs. 5.5–5.12), generalised.
+
+Partition (5.42) without contact into joint rows (1) and modal rows (2), with the bias
+h = F(q, q̇) + G(q):
+
+    M11 θ̈ + M12 v̈ + h1 = τ                                             (5.5)
+    M21 θ̈ + M22 v̈ + h2 + D v̇ + K v = 0                                  (5.6)
+
+Eliminating v̈ gives ``S θ̈ + h1 − M12 M22⁻¹ (h2 + D v̇ + K v) = τ`` with the Schur
+complement S = M11 − M12 M22⁻¹ M21 (5.8), and the law
+
+    τ = S u0 + h1 − M12 M22⁻¹ (h2 + D v̇ + K v)                            (5.9)
+    u0 = θ̈_d − K_d (θ̇ − θ̇_d) − K_p (θ − θ_d)                            (5.10)
+
+makes θ̈ = u0 exactly, i.e. ë + K_d ė + K_p e = 0 (5.12). For the book's constant M
+(F = G = 0) this is (5.9) itself.
+
+Erratum (5.9): the printed law reads "− −M12 M22⁻¹ K v", a doubled minus that would
+flip the sign of the stiffness compensation; (5.8) fixes it as a single minus. Here
+M(q) and h(q, q̇) are those of the model, so the law holds for configuration-dependent
+inertia (deluca, single) as well as for (5.86).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from flexlink_sim.model import ArmModel
+from numpy.typing import NDArray
+
+__all__ = ["InverseDynamicsGains", "inverse_dynamics_torque"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class InverseDynamicsGains:
+    """Diagonal gains of (5.10).
+
+    Attributes:
+        kp: K_p per joint [1/s²], shape ``(n,)``, > 0.
+        kd: K_d per joint [1/s], shape ``(n,)``, > 0.
+    """
+
+    kp: FloatArray
+    kd: FloatArray
+
+    def __post_init__(self) -> None:
+        kp = np.asarray(self.kp, dtype=float)
+        kd = np.asarray(self.kd, dtype=float)
+        if kp.ndim != 1 or kp.shape != kd.shape:
+            raise ValueError(f"kp and kd must be 1-D of equal length, got {kp.shape} and {kd.shape}")
+        if not (np.all(np.isfinite(kp)) and np.all(np.isfinite(kd))):
+            raise ValueError("gains must be finite")
+        if np.any(kp <= 0.0) or np.any(kd <= 0.0):
+            raise ValueError("gains must be > 0 (the error dynamics (5.12) must be stable)")
+        object.__setattr__(self, "kp", kp)
+        object.__setattr__(self, "kd", kd)
+
+
+def inverse_dynamics_torque(
+    model: ArmModel,
+    q: FloatArray,
+    qd: FloatArray,
+    theta_d: FloatArray,
+    theta_d_dot: FloatArray,
+    theta_d_ddot: FloatArray,
+    gains: InverseDynamicsGains,
+) -> FloatArray:
+    """Joint torques τ of (5.9)–(5.10) [N·m], shape ``(n,)``.
+
+    Args:
+        model: the arm model the controller believes in.
+        q, qd: generalised coordinates and rates [θ, v], shape ``(N,)``.
+        theta_d, theta_d_dot, theta_d_ddot: reference θ_d [rad], θ̇_d, θ̈_d, shape ``(n,)``.
+        gains: K_p, K_d.
+    """
+    n = model.n_links
+    if gains.kp.shape != (n,):
+        raise ValueError(f"gains are for {gains.kp.shape[0]} joints, the model has {n}")
+    M, h = model.mass_matrix_and_bias(q, qd)
+    j, m = slice(0, n), slice(n, model.n_coordinates)
+    elastic = h[m] + model.damping[m, m] @ qd[m] + model.stiffness[m, m] @ q[m]
+    # M22⁻¹ [M21, elastic] in one solve
+    sol = np.linalg.solve(M[m, m], np.column_stack([M[m, j], elastic]))
+    schur = M[j, j] - M[j, m] @ sol[:, :n]
+    u0 = theta_d_ddot - gains.kd * (qd[j] - theta_d_dot) - gains.kp * (q[j] - theta_d)
+    return np.asarray(schur @ u0 + h[j] - M[j, m] @ sol[:, n])

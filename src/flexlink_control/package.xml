@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>flexlink_control</name>
+  <version>0.1.0</version>
+  <description>Control laws for flexible-link arms (inverse dynamics, energy, sliding mode, force) and their nodes.</description>
+  <maintainer email="flexlink-dev@example.com">flexlink developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>flexlink_sim</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,386 @@
+"""Dynamics of the planar n-link flexible arm (seed Eqs. 5.3, 5.4, 5.42, 5.60).
+
+    M(q) q̈ + F(q, q̇) + G(q) + D q̇ + K q = B τ − J(q)ᵀ F_c              (5.42)
+
+with ``q = [θ, v]`` (N = n + Σ m_i), ``B = [I_n; 0]``, D and K acting on v only, and
+``F_c`` the contact force the tip exerts on the environment (5.47), so the robot feels
+``−F_c``. Two models:
+
+* :class:`AssumedModesModel` (``deluca``, ``single``): M(q) is the Hessian in q̇ of the
+  kinetic energy of the deformed links, hubs and payload (5.17). The distributed mass is
+  integrated by Gauss–Legendre quadrature with enough nodes to be exact to rounding for
+  the mode shapes used (the integrands are smooth; see ``quadrature_points``), so the
+  arm is a set of point masses ``m_p`` at points ``p`` plus rotary inertias about the
+  frame angles α = A q. Then, exactly,
+
+      M = Σ m_p J_pᵀ J_p + Σ J_r a_r a_rᵀ,     F = Σ m_p J_pᵀ (J̇_p q̇),
+      G = −Σ m_p J_pᵀ g,
+
+  which is Lagrange's equation for that kinetic energy (the Coriolis/centrifugal vector
+  equals C(q, q̇) q̇ with C from the Christoffel symbols of M; tests check both).
+  K_i = EI ∫ φ_i''ᵀ φ_i'' dx and D_i = diag(2 ζ ω_k ρL) (modal damping, mode shapes
+  normalised to generalised mass ρL).
+* :class:`ConstantInertiaModel` (``book``): the seed's constant M, D, K (5.86), F = G = 0.
+
+Errata handled here (see docs/errata.md): (5.42) prints the damping block as zero and
+with a 4×2 shape; the damping D of (5.4) is kept. (5.4)'s claim F = 0 holds only for
+the constant-inertia model; the assumed-modes model has full Coriolis/centrifugal terms.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .contact import ContactSurface
+from .kinematics import Kinematics, PointSet
+from .modes import ModeShapes, clamped_mass_modes, gauss_legendre
+from .params import RobotParams
+
+__all__ = [
+    "ArmModel",
+    "NonPhysicalModelWarning",
+    "AssumedModesModel",
+    "ConstantInertiaModel",
+    "StateIndex",
+    "build_model",
+    "dynamics",
+    "link_mode_shapes",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+class NonPhysicalModelWarning(UserWarning):
+    """A model was loaded as given although it cannot describe a physical arm."""
+
+
+@dataclass(frozen=True)
+class StateIndex:
+    """Named slices of the state ``x = [θ, v, θ̇, v̇]`` (length 2N), as in (5.61)."""
+
+    n_links: int
+    n_coordinates: int
+
+    @property
+    def q(self) -> slice:
+        return slice(0, self.n_coordinates)
+
+    @property
+    def qd(self) -> slice:
+        return slice(self.n_coordinates, 2 * self.n_coordinates)
+
+    @property
+    def theta(self) -> slice:
+        return slice(0, self.n_links)
+
+    @property
+    def v(self) -> slice:
+        return slice(self.n_links, self.n_coordinates)
+
+    @property
+    def theta_dot(self) -> slice:
+        return slice(self.n_coordinates, self.n_coordinates + self.n_links)
+
+    @property
+    def v_dot(self) -> slice:
+        return slice(self.n_coordinates + self.n_links, 2 * self.n_coordinates)
+
+    @property
+    def size(self) -> int:
+        return 2 * self.n_coordinates
+
+
+def link_mode_shapes(params: RobotParams) -> tuple[ModeShapes, ...]:
+    """Mode shapes of every link. For ``clamped_mass`` the tip load of link i is all
+    that lies beyond it with the distal joints locked: the next hubs, the next links and
+    the payload (mass, and rotary inertia about link i's tip)."""
+    shapes = []
+    n = params.n_links
+    for i, link in enumerate(params.links):
+        mu = iota = 0.0
+        if params.mode_shapes == "clamped_mass":
+            if link.density is None:
+                raise ValueError(f"link {i + 1}: clamped_mass mode shapes need a density")
+            mass, inertia, reach = 0.0, 0.0, 0.0  # about link i's tip, distal joints locked
+            for j in range(i + 1, n):
+                other = params.links[j]
+                assert other.density is not None
+                m_link = other.density * other.length
+                # hub j at distance `reach`, link j from reach to reach + L_j (straight arm)
+                inertia += params.hub_inertia[j] + params.hub_mass[j] * reach**2
+                mass += params.hub_mass[j]
+                inertia += other.density * ((reach + other.length) ** 3 - reach**3) / 3.0
+                mass += m_link
+                reach += other.length
+            inertia += params.payload_inertia + params.payload_mass * reach**2
+            mass += params.payload_mass
+            m_link_i = link.density * link.length
+            mu = mass / m_link_i
+            iota = inertia / (m_link_i * link.length**2)
+        shapes.append(clamped_mass_modes(link.length, link.n_modes, mu, iota))
+    return tuple(shapes)
+
+
+def quadrature_points(shapes: tuple[ModeShapes, ...]) -> int:
+    """Gauss–Legendre nodes per link: exact to rounding for the integrands of M, F, K.
+
+    The integrands are products of two mode shapes (or their derivatives) and x²; a
+    product of modes with eigenvalues up to λ oscillates like cos(2λξ), and an n-point
+    rule has error ~ (λ)^{2n} / (2n)!, below 1e-16 for n ≥ 2λ + 12.
+    """
+    lam = max(float(s.lambdas[-1]) for s in shapes)
+    return int(np.ceil(2.0 * lam)) + 12
+
+
+class ArmModel:
+    """Common part of the arm models: layout, kinematics, D, K, B and the dynamics.
+
+    Subclasses provide :meth:`mass_matrix`, :meth:`coriolis` and :meth:`gravity`.
+    """
+
+    def __init__(self, params: RobotParams, shapes: tuple[ModeShapes, ...]):
+        self.params = params
+        self.shapes = shapes
+        self.kinematics = Kinematics([link.length for link in params.links], shapes)
+        self.n_links = params.n_links
+        self.n_coordinates = params.n_coordinates
+        self.index = StateIndex(self.n_links, self.n_coordinates)
+        N, n = self.n_coordinates, self.n_links
+        self.input_matrix = np.zeros((N, n))
+        self.input_matrix[:n, :n] = np.eye(n)
+        self.damping = np.zeros((N, N))
+        self.stiffness = np.zeros((N, N))
+        self.warnings: list[str] = []
+
+    def link_frequencies_hz(self) -> list[list[float]]:
+        """Per link, the natural frequencies of that link's assumed-mode eigenproblem [Hz]."""
+        raise NotImplementedError
+
+    def _warn(self, message: str) -> None:
+        self.warnings.append(message)
+        warnings.warn(message, NonPhysicalModelWarning, stacklevel=3)
+
+    # -- to be provided -------------------------------------------------------------
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """M(q), shape ``(N, N)``."""
+        raise NotImplementedError
+
+    def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """Coriolis and centrifugal vector F(q, q̇), shape ``(N,)`` [N·m or N]."""
+        raise NotImplementedError
+
+    def gravity(self, q: FloatArray) -> FloatArray:
+        """Gravity vector G(q) (left-hand side of 5.60), shape ``(N,)``."""
+        raise NotImplementedError
+
+    def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """M(q) and the bias h = F(q, q̇) + G(q), shapes ``(N, N)`` and ``(N,)``."""
+        return self.mass_matrix(q), self.coriolis(q, qd) + self.gravity(q)
+
+    def kinetic_energy(self, q: FloatArray, qd: FloatArray) -> float:
+        return 0.5 * float(qd @ self.mass_matrix(q) @ qd)
+
+    def potential_energy(self, q: FloatArray) -> float:
+        """Strain energy ½ qᵀ K q (5.18) plus gravitational energy [J]."""
+        return 0.5 * float(q @ self.stiffness @ q)
+
+    # -- shared ---------------------------------------------------------------------
+    def energy(self, x: FloatArray) -> float:
+        """Total mechanical energy E_kin + E_p of the state x [J]."""
+        q, qd = x[self.index.q], x[self.index.qd]
+        return self.kinetic_energy(q, qd) + self.potential_energy(q)
+
+    def generalized_forces(
+        self, q: FloatArray, tau: FloatArray, tip_force: FloatArray | None = None
+    ) -> FloatArray:
+        """B τ − Jᵀ F_c: joint torques and the reaction of a tip contact force (5.42)."""
+        Q = self.input_matrix @ tau
+        if tip_force is not None:
+            Q = Q - self.kinematics.tip_jacobian(q).T @ tip_force
+        return Q
+
+    def accelerations(
+        self,
+        q: FloatArray,
+        qd: FloatArray,
+        tau: FloatArray,
+        tip_force: FloatArray | None = None,
+    ) -> FloatArray:
+        """q̈ from (5.42), shape ``(N,)``."""
+        M, h = self.mass_matrix_and_bias(q, qd)
+        rhs = self.generalized_forces(q, tau, tip_force) - h - self.damping @ qd - self.stiffness @ q
+        return np.linalg.solve(M, rhs)
+
+    def tip_force(self, q: FloatArray, qd: FloatArray, contact: ContactSurface | None) -> FloatArray | None:
+        """Contact force (5.47) of the tip on a surface, or ``None`` without one."""
+        if contact is None:
+            return None
+        J = self.kinematics.tip_jacobian(q)
+        p = self.kinematics.tip_position(q)
+        return contact.force(p, J @ qd)
+
+
+class ConstantInertiaModel(ArmModel):
+    """The seed's model as published (5.4 with 5.86): constant M, D, K; F = G = 0."""
+
+    def __init__(self, params: RobotParams):
+        if params.constant is None:
+            raise ValueError("constant_inertia model needs the constant matrices")
+        super().__init__(params, link_mode_shapes(params))
+        n = self.n_links
+        self._M = np.array(params.constant.inertia, dtype=float)
+        self._M.setflags(write=False)
+        self.damping[n:, n:] = params.constant.damping
+        self.stiffness[n:, n:] = params.constant.stiffness
+        eig = np.linalg.eigvalsh(self._M)
+        if eig[0] <= 0.0:
+            negative = ", ".join(f"{e:.4g}" for e in eig[eig <= 0.0])
+            self._warn(
+                f"{params.name}: inertia matrix M is not positive definite (eigenvalues {negative} "
+                "<= 0); it is not the inertia of a physical arm. Loaded as published."
+            )
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        return self._M
+
+    def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        return np.zeros(self.n_coordinates)
+
+    def gravity(self, q: FloatArray) -> FloatArray:
+        return np.zeros(self.n_coordinates)
+
+    def link_frequencies_hz(self) -> list[list[float]]:
+        """Per link, the frequencies of its modes with the joints locked: eig(K_ii, M22_ii)."""
+        out = []
+        M22 = self._M[self.n_links :, self.n_links :]
+        K22 = self.stiffness[self.n_links :, self.n_links :]
+        for vs in self.kinematics.v_slices:
+            s = slice(vs.start - self.n_links, vs.stop - self.n_links)
+            w2 = np.linalg.eigvals(np.linalg.solve(M22[s, s], K22[s, s]))
+            out.append(sorted(float(np.sqrt(abs(w.real))) / (2 * np.pi) for w in w2))
+        return out
+
+
+class AssumedModesModel(ArmModel):
+    """Configuration-dependent M(q), F(q, q̇), G(q) from the kinetic energy (5.17)."""
+
+    def __init__(self, params: RobotParams):
+        super().__init__(params, link_mode_shapes(params))
+        kin = self.kinematics
+        n = self.n_links
+        n_quad = quadrature_points(self.shapes)
+        nodes, weights = [], []
+        for i, link in enumerate(params.links):
+            x, w = gauss_legendre(n_quad, link.length)
+            assert link.density is not None
+            lumped = params.hub_mass[i + 1] if i + 1 < n else params.payload_mass
+            nodes.append(x)
+            weights.append(np.concatenate([link.density * w, [lumped]]))  # tip point last
+        self._points: PointSet = kin.point_set(nodes)
+        self._weights = tuple(weights)
+        self._sqrt_weights = tuple(np.sqrt(w)[:, None, None] for w in weights)
+        rot = np.zeros((self.n_coordinates, self.n_coordinates))
+        A = kin.angle_map
+        for i in range(n):
+            rot += params.hub_inertia[i] * np.outer(A[i], A[i])
+        rot += params.payload_inertia * np.outer(A[n], A[n])
+        self._rotary_inertia = rot
+        self._omega = []
+        for i, (link, shape) in enumerate(zip(params.links, self.shapes, strict=True)):
+            assert link.density is not None and link.flexural_rigidity is not None
+            x, w = gauss_legendre(n_quad, link.length)
+            d2 = shape.evaluate(x, 2)
+            vs = kin.v_slices[i]
+            self.stiffness[vs, vs] = link.flexural_rigidity * (d2.T * w) @ d2
+            omega = shape.frequencies_rad_s(link.density, link.flexural_rigidity)
+            self._omega.append(omega)
+            self.damping[vs, vs] = np.diag(2.0 * link.damping_ratio * omega * link.density * link.length)
+
+    def link_frequencies_hz(self) -> list[list[float]]:
+        """Per link, the natural frequencies of its clamped(-mass) eigenproblem [Hz]."""
+        return [[float(w) / (2 * np.pi) for w in omega] for omega in self._omega]
+
+    def _evaluate(self, q: FloatArray, qd: FloatArray | None):  # type: ignore[no-untyped-def]
+        return self.kinematics.evaluate(self._points, q, qd)
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        _, jacobians, _ = self._evaluate(q, None)
+        M = self._rotary_inertia.copy()
+        for J, sw in zip(jacobians, self._sqrt_weights, strict=True):
+            Jw = (J * sw).reshape(-1, self.n_coordinates)
+            M += Jw.T @ Jw
+        return M
+
+    def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        _, jacobians, accels = self._evaluate(q, qd)
+        assert accels is not None
+        F = np.zeros(self.n_coordinates)
+        for J, a0, w in zip(jacobians, accels, self._weights, strict=True):
+            F += np.einsum("p,pkj,pk->j", w, J, a0)
+        return F
+
+    def gravity(self, q: FloatArray) -> FloatArray:
+        g = self.params.gravity
+        if g == 0.0:
+            return np.zeros(self.n_coordinates)
+        _, jacobians, _ = self._evaluate(q, None)
+        return g * sum(w @ J[:, 1, :] for J, w in zip(jacobians, self._weights, strict=True))
+
+    def potential_energy(self, q: FloatArray) -> float:
+        V = super().potential_energy(q)
+        if self.params.gravity != 0.0:
+            positions, _, _ = self._evaluate(q, None)
+            V += self.params.gravity * sum(float(w @ p[:, 1]) for p, w in zip(positions, self._weights, strict=True))
+        return V
+
+    def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """M(q) and h = F(q, q̇) + G(q) from one kinematic evaluation."""
+        _, jacobians, accels = self._evaluate(q, qd)
+        assert accels is not None
+        N = self.n_coordinates
+        M = self._rotary_inertia.copy()
+        h = np.zeros(N)
+        g = self.params.gravity
+        for J, a0, w, sw in zip(jacobians, accels, self._weights, self._sqrt_weights, strict=True):
+            Jw = (J * sw).reshape(-1, N)
+            M += Jw.T @ Jw
+            acc = a0.copy()
+            acc[:, 1] += g
+            h += np.einsum("p,pkj,pk->j", w, J, acc)
+        return M, h
+
+
+def build_model(params: RobotParams) -> ArmModel:
+    """The model a preset asks for."""
+    if params.model == "constant_inertia":
+        return ConstantInertiaModel(params)
+    return AssumedModesModel(params)
+
+
+def dynamics(
+    t: float,
+    x: FloatArray,
+    u: FloatArray,
+    model: ArmModel,
+    contact: ContactSurface | None = None,
+) -> FloatArray:
+    """State derivative ẋ = [q̇, q̈] of ``x = [q, q̇]`` under joint torques ``u`` [N·m].
+
+    Usable as ``solve_ivp(dynamics, span, x0, args=(u, model))`` and by
+    :func:`flexlink_sim.integrators.rk4_step` alike.
+
+    Args:
+        t: time [s] (the model is time-invariant; kept for the solver interface).
+        x: state, shape ``(2N,)``.
+        u: joint torques, shape ``(n,)``.
+        model: the arm.
+        contact: optional compliant surface (5.47).
+    """
+    idx = model.index
+    q, qd = x[idx.q], x[idx.qd]
+    force = model.tip_force(q, qd, contact)
+    return np.concatenate([qd, model.accelerations(q, qd, np.asarray(u, dtype=float), force)])

@@ -1,0 +1,19 @@
+# One flexible link on a hub (n = 1): the common rotary flexible-link teaching rig,
+# a 20.8 x 0.81 mm steel strip, 0.419 m long, no payload.
+/**:
+  ros__parameters:
+    robot:
+      name: single
+      description: "Rotary flexible link: 0.419 m steel strip on a hub"
+      model: assumed_modes
+      mode_shapes: clamped_free
+      link_length: [0.419]                # m
+      link_density: [0.155]               # kg/m
+      link_flexural_rigidity: [0.186]     # N m^2
+      modes_per_link: [2]
+      modal_damping_ratio: [0.01]
+      hub_inertia: [0.00208]              # kg m^2
+      hub_mass: [0.0]
+      payload_mass: 0.0
+      payload_inertia: 0.0
+      gravity: 0.0
