@@ -3,7 +3,7 @@
 <package format="3">
   <name>flexlink_control</name>
   <version>0.1.0</version>
-  <description>Control laws for flexible-link arms (inverse dynamics, energy, sliding mode, force) and their nodes.</description>
+  <description>Control laws for flexible-link arms (inverse dynamics, energy, sliding mode, force).</description>
   <maintainer email="flexlink-dev@example.com">flexlink developers</maintainer>
   <license>Apache-2.0</license>
 

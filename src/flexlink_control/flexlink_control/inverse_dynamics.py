@@ -26,8 +26,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from flexlink_sim.model import ArmModel
 from numpy.typing import NDArray
+
+from flexlink_sim.model import ArmModel
 
 __all__ = ["InverseDynamicsGains", "inverse_dynamics_torque"]
 

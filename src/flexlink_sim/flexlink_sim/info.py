@@ -32,9 +32,7 @@ def summary(model: ArmModel, preset: str) -> dict[str, Any]:
         "link_lengths_m": [link.length for link in p.links],
         "mode_shapes": p.mode_shapes,
         "mode_eigenvalues_beta_L": [[float(x) for x in s.lambdas] for s in model.shapes],
-        "tip_load_ratios": [
-            {"mass": s.tip_mass_ratio, "inertia": s.tip_inertia_ratio} for s in model.shapes
-        ],
+        "tip_load_ratios": [{"mass": s.tip_mass_ratio, "inertia": s.tip_inertia_ratio} for s in model.shapes],
         "modal_frequencies_hz": model.link_frequencies_hz(),
         "mass_matrix_eigenvalues": [float(e) for e in eig],
         "positive_definite": bool(eig[0] > 0.0),
@@ -48,7 +46,9 @@ def _print_text(info: dict[str, Any]) -> None:
     print(f"model             {info['model']}, {info['n_links']} links, modes {info['modes_per_link']}")
     print(f"link lengths [m]  {info['link_lengths_m']}")
     print(f"mode shapes       {info['mode_shapes']}")
-    for i, (lam, f) in enumerate(zip(info["mode_eigenvalues_beta_L"], info["modal_frequencies_hz"], strict=True)):
+    for i, (lam, f) in enumerate(
+        zip(info["mode_eigenvalues_beta_L"], info["modal_frequencies_hz"], strict=True)
+    ):
         lam_s = ", ".join(f"{x:.5f}" for x in lam)
         f_s = ", ".join(f"{x:.4g}" for x in f)
         print(f"link {i + 1}            βL = [{lam_s}], f = [{f_s}] Hz")

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["rk4_step", "integrate_rk4"]
+__all__ = ["integrate_rk4", "rk4_step"]
 
 FloatArray = NDArray[np.float64]
 Derivative = Callable[..., FloatArray]
@@ -41,4 +41,5 @@ def integrate_rk4(
     for k in range(n_steps):
         x = rk4_step(f, t0 + k * dt, x, dt, *args)
         xs[k + 1] = x
-    return t0 + dt * np.arange(n_steps + 1), xs
+    times = np.asarray(t0 + dt * np.arange(n_steps + 1), dtype=float)
+    return times, xs

@@ -18,6 +18,7 @@ are recovered by linearising ours, and the distal links keep their length.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -63,7 +64,7 @@ class Kinematics:
         self.modes_per_link = tuple(s.n_modes for s in self.shapes)
         self.n_coordinates = self.n_links + sum(self.modes_per_link)
         starts = self.n_links + np.concatenate([[0], np.cumsum(self.modes_per_link)])
-        self.v_slices = tuple(slice(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:], strict=True))
+        self.v_slices = tuple(slice(int(a), int(b)) for a, b in itertools.pairwise(starts))
         self.tip_phi = tuple(s.at(L) for s, L in zip(self.shapes, self.lengths, strict=True))
         self.tip_slope = tuple(s.at(L, 1) for s, L in zip(self.shapes, self.lengths, strict=True))
         n, N = self.n_links, self.n_coordinates
@@ -141,12 +142,14 @@ class Kinematics:
     def tip_position(self, q: FloatArray) -> FloatArray:
         """End-effector position p = k(θ, v) (5.37, 5.43) in the base frame, shape ``(2,)`` [m]."""
         positions, _, _ = self.evaluate(self.tips, q)
-        return positions[-1][-1]
+        tip: FloatArray = positions[-1][-1]
+        return tip
 
     def tip_jacobian(self, q: FloatArray) -> FloatArray:
         """J = [J_θ  J_v] = ∂k/∂q (5.41, 5.45–5.46), shape ``(2, N)``."""
         _, jacobians, _ = self.evaluate(self.tips, q)
-        return jacobians[-1][-1]
+        jac: FloatArray = jacobians[-1][-1]
+        return jac
 
     def tip_velocity(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """ṗ = J_θ θ̇ + J_v v̇ (5.41), shape ``(2,)`` [m/s]."""
@@ -156,9 +159,7 @@ class Kinematics:
         """Points along the deformed arm, base first, shape ``(1 + n·samples, 2)`` [m]."""
         if samples_per_link < 1:
             raise ValueError("samples_per_link must be >= 1")
-        pts = self.point_set(
-            [np.linspace(0.0, L, samples_per_link + 1)[1:-1] for L in self.lengths]
-        )
+        pts = self.point_set([np.linspace(0.0, L, samples_per_link + 1)[1:-1] for L in self.lengths])
         positions, _, _ = self.evaluate(pts, q)
         return np.vstack([np.zeros((1, 2)), *positions])
 

@@ -42,9 +42,9 @@ from .params import RobotParams
 
 __all__ = [
     "ArmModel",
-    "NonPhysicalModelWarning",
     "AssumedModesModel",
     "ConstantInertiaModel",
+    "NonPhysicalModelWarning",
     "StateIndex",
     "build_model",
     "dynamics",
@@ -213,7 +213,7 @@ class ArmModel:
         """q̈ from (5.42), shape ``(N,)``."""
         M, h = self.mass_matrix_and_bias(q, qd)
         rhs = self.generalized_forces(q, tau, tip_force) - h - self.damping @ qd - self.stiffness @ q
-        return np.linalg.solve(M, rhs)
+        return np.asarray(np.linalg.solve(M, rhs), dtype=float)
 
     def tip_force(self, q: FloatArray, qd: FloatArray, contact: ContactSurface | None) -> FloatArray | None:
         """Contact force (5.47) of the tip on a surface, or ``None`` without one."""
@@ -291,7 +291,8 @@ class AssumedModesModel(ArmModel):
         self._rotary_inertia = rot
         self._omega = []
         for i, (link, shape) in enumerate(zip(params.links, self.shapes, strict=True)):
-            assert link.density is not None and link.flexural_rigidity is not None
+            assert link.density is not None
+            assert link.flexural_rigidity is not None
             x, w = gauss_legendre(n_quad, link.length)
             d2 = shape.evaluate(x, 2)
             vs = kin.v_slices[i]
@@ -328,13 +329,18 @@ class AssumedModesModel(ArmModel):
         if g == 0.0:
             return np.zeros(self.n_coordinates)
         _, jacobians, _ = self._evaluate(q, None)
-        return g * sum(w @ J[:, 1, :] for J, w in zip(jacobians, self._weights, strict=True))
+        G = np.zeros(self.n_coordinates)
+        for J, w in zip(jacobians, self._weights, strict=True):
+            G += g * (w @ J[:, 1, :])
+        return G
 
     def potential_energy(self, q: FloatArray) -> float:
         V = super().potential_energy(q)
         if self.params.gravity != 0.0:
             positions, _, _ = self._evaluate(q, None)
-            V += self.params.gravity * sum(float(w @ p[:, 1]) for p, w in zip(positions, self._weights, strict=True))
+            V += self.params.gravity * sum(
+                float(w @ p[:, 1]) for p, w in zip(positions, self._weights, strict=True)
+            )
         return V
 
     def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:

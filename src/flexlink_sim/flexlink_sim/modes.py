@@ -124,9 +124,7 @@ class ModeShapes:
     coefficients: FloatArray
     tip_mass_ratio: float = 0.0
     tip_inertia_ratio: float = 0.0
-    _cache: dict[tuple[float, int], FloatArray] = field(
-        default_factory=dict, repr=False, compare=False
-    )
+    _cache: dict[tuple[float, int], FloatArray] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n_modes(self) -> int:
@@ -155,7 +153,9 @@ class ModeShapes:
 
     def frequencies_rad_s(self, density: float, flexural_rigidity: float) -> FloatArray:
         """Natural frequencies ω_k = λ_k² / L² · sqrt(EI/ρ) [rad/s]."""
-        return self.lambdas**2 / self.length**2 * np.sqrt(flexural_rigidity / density)
+        return np.asarray(
+            self.lambdas**2 / self.length**2 * np.sqrt(flexural_rigidity / density), dtype=float
+        )
 
     def boundary_residuals(self) -> FloatArray:
         """Residuals of the four boundary conditions, per mode, shape ``(n_modes, 4)``.
@@ -177,7 +177,6 @@ class ModeShapes:
             lhs, rhs = tip[3][k], -self.tip_mass_ratio * lam**4 * tip[0][k] / L**3
             res[k, 3] = (lhs - rhs) / (abs(lhs) + abs(rhs) + b**3)
         return res
-
 
 
 def clamped_mass_modes(

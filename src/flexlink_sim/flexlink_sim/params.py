@@ -248,8 +248,14 @@ class _Reader:
             raise self.error(key, f"must be one of {', '.join(choices)}, got {value!r}")
         return value
 
-    def number(self, key: str, default: float | None = None, minimum: float = -math.inf,
-               strict: bool = False, below: float = math.inf) -> float:
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        minimum: float = -math.inf,
+        strict: bool = False,
+        below: float = math.inf,
+    ) -> float:
         if key not in self.values:
             if default is None:
                 raise self.error(key, "missing")
@@ -268,9 +274,15 @@ class _Reader:
             raise self.error(key, f"must be < {below:g}, got {x:g}")
         return x
 
-    def numbers(self, key: str, length: int | None, minimum: float = -math.inf,
-                strict: bool = False, below: float = math.inf,
-                default: list[float] | None = None) -> list[float]:
+    def numbers(
+        self,
+        key: str,
+        length: int | None,
+        minimum: float = -math.inf,
+        strict: bool = False,
+        below: float = math.inf,
+        default: list[float] | None = None,
+    ) -> list[float]:
         if key not in self.values:
             if default is None:
                 raise self.error(key, "missing")
@@ -319,8 +331,13 @@ def params_from_mapping(values: Mapping[str, Any], source: str | None = None) ->
         rigidity = [None] * n
     zeta = r.numbers("modal_damping_ratio", n, minimum=0.0, below=1.0, default=[0.0] * n)
     links = tuple(
-        LinkParams(length=lengths[i], n_modes=modes[i], density=density[i],
-                   flexural_rigidity=rigidity[i], damping_ratio=zeta[i])
+        LinkParams(
+            length=lengths[i],
+            n_modes=modes[i],
+            density=density[i],
+            flexural_rigidity=rigidity[i],
+            damping_ratio=zeta[i],
+        )
         for i in range(n)
     )
     hub_inertia = r.numbers("hub_inertia", n, minimum=0.0, default=[0.0] * n)

@@ -1,0 +1,147 @@
+"""Preset loading and validation: every error names the key at fault."""
+
+import textwrap
+
+import numpy as np
+import pytest
+
+from flexlink_sim.params import PRESETS, PresetError, load_preset, preset_path
+
+DELUCA = """
+/**:
+  ros__parameters:
+    robot:
+      model: assumed_modes
+      mode_shapes: clamped_mass
+      link_length: [0.5, 0.5]
+      link_density: [0.2, 0.2]
+      link_flexural_rigidity: [1.0, 1.0]
+      modes_per_link: [2, 2]
+      hub_inertia: [0.1, 0.1]
+      hub_mass: [0.0, 1.0]
+      payload_mass: 0.1
+      payload_inertia: 0.0005
+"""
+
+
+def write(tmp_path, text, name="robot.yaml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_shipped_presets_load(name):
+    params = load_preset(name)
+    assert params.name == name
+    assert preset_path(name).is_file()
+
+
+def test_presets_match_design():
+    book = load_preset("book")
+    assert book.model == "constant_inertia"
+    assert [link.length for link in book.links] == [0.45, 0.45]
+    assert book.constant is not None
+    M = book.constant.inertia
+    np.testing.assert_array_equal(M[:2, :2], [[1, 2], [2, 1]])
+    np.testing.assert_array_equal(M[:2, 2:], [[1, 1, 0.2, 0.3], [0.5, 0.1, 2, 0.7]])
+    np.testing.assert_array_equal(M[2:, :2], M[:2, 2:].T)
+    np.testing.assert_array_equal(M[2:, 2:], np.eye(4))
+    np.testing.assert_array_equal(np.diag(book.constant.damping), [0.04, 0.08, 0.03, 0.06])
+    np.testing.assert_array_equal(np.diag(book.constant.stiffness), [0.02, 0.04, 0.03, 0.06])
+
+    deluca = load_preset("deluca")
+    assert [(lk.length, lk.density, lk.flexural_rigidity) for lk in deluca.links] == [(0.5, 0.2, 1.0)] * 2
+    assert deluca.hub_inertia == (0.1, 0.1)
+    assert deluca.hub_mass[1] == 1.0
+    assert (deluca.payload_mass, deluca.payload_inertia, deluca.gravity) == (0.1, 0.0005, 0.0)
+    assert deluca.mode_shapes == "clamped_mass"
+
+    single = load_preset("single")
+    assert single.n_links == 1
+    link = single.links[0]
+    assert (link.length, link.density, link.flexural_rigidity) == (0.419, 0.155, 0.186)
+    assert single.hub_inertia == (0.00208,)
+    assert single.payload_mass == 0.0
+
+
+def test_dotted_keys_are_accepted(tmp_path):
+    text = DELUCA.replace("    robot:\n", "").replace("      ", "    robot.")
+    params = load_preset(write(tmp_path, text))
+    assert params.links[1].length == 0.5
+    assert params.name == "robot"  # from the file name when not given
+
+
+def test_unknown_preset_name_lists_the_shipped_ones():
+    with pytest.raises(PresetError, match="book, deluca, single"):
+        load_preset("no_such_preset")
+
+
+@pytest.mark.parametrize(
+    ("edit", "key", "message"),
+    [
+        (("link_length: [0.5, 0.5]", "link_length: [0.5, -0.5]"), "robot.link_length[1]", "> 0"),
+        (("link_density: [0.2, 0.2]", "link_density: [0.2]"), "robot.link_density", "2 entries"),
+        (
+            ("link_flexural_rigidity: [1.0, 1.0]", "link_flexural_rigidity: [1.0, .nan]"),
+            "robot.link_flexural_rigidity[1]",
+            "finite",
+        ),
+        (("modes_per_link: [2, 2]", "modes_per_link: [2, 0]"), "robot.modes_per_link[1]", "integer >= 1"),
+        (("modes_per_link: [2, 2]", "modes_per_link: [2, 1.5]"), "robot.modes_per_link[1]", "integer"),
+        (("hub_mass: [0.0, 1.0]", "hub_mass: [0.0, -1.0]"), "robot.hub_mass[1]", ">= 0"),
+        (("payload_mass: 0.1", "payload_mass: heavy"), "robot.payload_mass", "number"),
+        (("payload_mass: 0.1", "payload_mas: 0.1"), "robot.payload_mas", "unknown key"),
+        (("model: assumed_modes", "model: rigid"), "robot.model", "one of"),
+        (("      link_density: [0.2, 0.2]\n", ""), "robot.link_density", "missing"),
+        (("payload_inertia: 0.0005", "payload_inertia: .inf"), "robot.payload_inertia", "finite"),
+        (("hub_inertia: [0.1, 0.1]", "hub_inertia: 0.1"), "robot.hub_inertia", "list"),
+    ],
+)
+def test_invalid_values_name_the_key(tmp_path, edit, key, message):
+    old, new = edit
+    assert old in DELUCA
+    path = write(tmp_path, DELUCA.replace(old, new))
+    with pytest.raises(PresetError, match=message) as info:
+        load_preset(path)
+    assert info.value.key == key
+    assert key in str(info.value)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("a: [unclosed", "not valid YAML"),
+        ("- just a list", "mapping"),
+        ("/**:\n  other: 1\n", "ros__parameters"),
+        ("/**:\n  ros__parameters:\n    simulator_rate: 5\n", "no 'robot' parameters"),
+    ],
+)
+def test_malformed_files_are_rejected(tmp_path, text, message):
+    with pytest.raises(PresetError, match=message):
+        load_preset(write(tmp_path, text))
+
+
+def test_missing_file_is_a_preset_error(tmp_path):
+    with pytest.raises(PresetError, match="no such preset or file"):
+        load_preset(tmp_path / "absent.yaml")
+
+
+def test_constant_inertia_requires_symmetric_matrix(tmp_path):
+    text = (
+        preset_path("book")
+        .read_text()
+        .replace("0.2, 2.0, 0.0, 0.0, 1.0, 0.0", "0.2, 2.5, 0.0, 0.0, 1.0, 0.0")
+    )
+    with pytest.raises(PresetError, match="symmetric") as info:
+        load_preset(write(tmp_path, text))
+    assert info.value.key == "robot.inertia_matrix"
+
+
+def test_constant_inertia_matrix_must_have_n_squared_entries(tmp_path):
+    text = (
+        preset_path("book").read_text().replace("0.3, 0.7, 0.0, 0.0, 0.0, 1.0]", "0.3, 0.7, 0.0, 0.0, 0.0]")
+    )
+    with pytest.raises(PresetError, match="36 entries"):
+        load_preset(write(tmp_path, text))

@@ -1,0 +1,100 @@
+"""The four packages build as ament_python packages with colcon, as in a ROS 2 workspace,
+and the installed executable runs from ``install/<pkg>/lib/<pkg>/`` (what ``ros2 run``
+executes)."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGES = ["flexlink_control", "flexlink_estimation", "flexlink_msgs_py", "flexlink_sim"]
+COLCON = Path(sys.executable).parent / "colcon"
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory):
+    if not COLCON.exists():
+        pytest.fail(f"colcon not found at {COLCON}; run scripts/setup_env.sh")
+    ws = tmp_path_factory.mktemp("ws")
+    out = subprocess.run(
+        [
+            str(COLCON),
+            "--log-base",
+            "log",
+            "build",
+            "--base-paths",
+            str(ROOT / "src"),
+            "--build-base",
+            "build",
+            "--install-base",
+            "install",
+        ],
+        cwd=ws,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "4 packages finished" in out.stdout, out.stdout
+    return ws
+
+
+def in_workspace(ws, command):
+    """Run ``command`` in bash with the workspace's install/setup.bash sourced."""
+    return subprocess.run(
+        ["bash", "-c", f"source install/setup.bash && {command}"],
+        cwd=ws,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+
+
+def test_every_package_is_installed_with_its_ament_markers(workspace):
+    install = workspace / "install"
+    for pkg in PACKAGES:
+        assert (install / pkg / "share" / pkg / "package.xml").is_file()
+        assert (install / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg).is_file()
+        assert (install / pkg / "lib" / "python3.11" / "site-packages" / pkg / "__init__.py").is_file()
+    presets = sorted(
+        p.name for p in (install / "flexlink_sim" / "share" / "flexlink_sim" / "presets").iterdir()
+    )
+    assert presets == ["book.yaml", "deluca.yaml", "single.yaml"]
+
+
+def test_installed_executable_runs(workspace):
+    exe = workspace / "install" / "flexlink_sim" / "lib" / "flexlink_sim" / "robot_info"
+    assert exe.is_file()
+    helped = in_workspace(workspace, f"{exe} --help")
+    assert helped.returncode == 0, helped.stderr
+    assert "--preset" in helped.stdout
+    ran = in_workspace(workspace, f"{exe} --preset book --json")
+    assert ran.returncode == 0, ran.stderr
+    assert json.loads(ran.stdout)["positive_definite"] is False
+
+
+def test_installed_copy_is_the_one_imported(workspace):
+    out = in_workspace(workspace, f"{sys.executable} -c 'import flexlink_sim; print(flexlink_sim.__file__)'")
+    assert out.returncode == 0, out.stderr
+    assert str(workspace / "install") in out.stdout
+
+
+def test_build_leaves_the_source_tree_clean(workspace):
+    leftovers = list((ROOT / "src").rglob("*.egg-info"))
+    assert leftovers == [], leftovers
+    if shutil.which("git"):
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--", "src"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert "build/" not in status.stdout
+        assert "install/" not in status.stdout
