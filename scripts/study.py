@@ -1,0 +1,259 @@
+#!/usr/bin/env python3
+"""The seed's inverse-dynamics experiments (§5.2.5.1, §5.3.4.1) on the pure model core.
+
+Runs each experiment with full-state feedback, the control sampled at 1 kHz and held
+(zero-order hold) over each RK4 step, the 0.3 cos t joint disturbance where the seed
+uses it, and writes ``report/study/metrics.{json,md}`` and one figure per run. The book
+runs use the seed's step set-point; on deluca a step makes the links bend beyond the
+small-deflection model within 0.5 s, so the deluca runs also track a 10 s quintic (five
+periods of its 0.48 Hz mode) to the same set-point. A physical run whose link-tip slope
+exceeds MAX_TIP_SLOPE is stopped and reported as diverged.
+
+Findings this reproduces (README, "What the study shows"): inverse dynamics makes each
+joint behave like the Schur complement S = M11 − M12 M22⁻¹ M21, and deluca's S22 is
+2.3e-4 kg·m² against 0.134 kg·m² rigid, so (i) a joint torque disturbance is amplified
+~4300× (the 0.3 cos t run leaves the model within 0.03 s), and (ii) with the torque held
+over 1 ms the law cancels the structural damping: residual vibration no longer decays.
+
+This is the model-level study. The ROS node suite (simulator, estimator, controllers,
+recorder) reproduces it through DDS once those nodes exist.
+
+    .venv/bin/python scripts/study.py [--out report/study] [--duration 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flexlink_control.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
+from flexlink_sim.integrators import rk4_step
+from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, dynamics
+from flexlink_sim.params import load_preset
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    preset: str
+    kp: tuple[float, float]
+    kd: tuple[float, float]
+    disturbance: float  # amplitude a of d_i(t) = a cos t on every joint [N·m]
+    seed_ref: str
+    ramp: float = 0.0  # > 0: reach θ_d along a quintic in this time [s]; 0: step, as the seed
+
+
+EXPERIMENTS = [
+    Experiment("book_5_2_5_1", "book", (0.2, 0.2), (0.1, 0.1), 0.0, "§5.2.5.1, Fig. 5.3"),
+    Experiment("book_5_2_5_1_disturbed", "book", (0.2, 0.2), (0.1, 0.1), 0.3, "§5.2.5.1, Fig. 5.4"),
+    Experiment("book_5_3_4_1_disturbed", "book", (10.5, 15.5), (10.9, 15.0), 0.3, "§5.3.4.1, Fig. 5.7"),
+    Experiment("deluca_step", "deluca", (10.5, 15.5), (10.9, 15.0), 0.0, "§5.3.4.1 gains, step"),
+    Experiment(
+        "deluca_ramp", "deluca", (10.5, 15.5), (10.9, 15.0), 0.0, "§5.3.4.1 gains, 10 s quintic", 10.0
+    ),
+    Experiment(
+        "deluca_ramp_disturbed",
+        "deluca",
+        (10.5, 15.5),
+        (10.9, 15.0),
+        0.3,
+        "§5.3.4.1 gains, 10 s quintic",
+        10.0,
+    ),
+]
+# The assumed-modes model is a small-deflection model: a run whose link-tip slope exceeds
+# this [rad] has left its range of validity and is stopped and reported as diverged.
+MAX_TIP_SLOPE = 0.5
+THETA_D = np.array([1.0, 1.4])
+DT = 1e-3
+
+
+def tip_slopes(model: ArmModel, q: np.ndarray) -> np.ndarray:
+    kin = model.kinematics
+    return np.array([kin.tip_slope[i] @ q[kin.v_slices[i]] for i in range(model.n_links)])
+
+
+def reference(exp: Experiment, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """θ_d, θ̇_d, θ̈_d: a step to THETA_D, or a rest-to-rest quintic over ``exp.ramp``."""
+    if exp.ramp <= 0.0 or t >= exp.ramp:
+        return THETA_D, np.zeros(2), np.zeros(2)
+    s = t / exp.ramp
+    pos = 10 * s**3 - 15 * s**4 + 6 * s**5
+    vel = (30 * s**2 - 60 * s**3 + 30 * s**4) / exp.ramp
+    acc = (60 * s - 180 * s**2 + 120 * s**3) / exp.ramp**2
+    return THETA_D * pos, THETA_D * vel, THETA_D * acc
+
+
+def run(exp: Experiment, model: ArmModel, duration: float) -> dict[str, np.ndarray]:
+    gains = InverseDynamicsGains(np.array(exp.kp), np.array(exp.kd))
+    n_steps = round(duration / DT)
+    x = np.zeros(model.index.size)
+    physical = model.params.model == "assumed_modes"
+    t = DT * np.arange(n_steps + 1)
+    xs = np.empty((n_steps + 1, x.size))
+    taus = np.empty((n_steps + 1, 2))
+    xs[0] = x
+    for k in range(n_steps + 1):
+        q, qd = x[model.index.q], x[model.index.qd]
+        tau = inverse_dynamics_torque(model, q, qd, *reference(exp, t[k]), gains)
+        taus[k] = tau
+        if k == n_steps:
+            break
+        if not np.all(np.isfinite(x)) or (physical and np.abs(tip_slopes(model, q)).max() > MAX_TIP_SLOPE):
+            return {"t": t[: k + 1], "x": xs[: k + 1], "tau": taus[: k + 1], "diverged": np.array(True)}
+        applied = tau + exp.disturbance * np.cos(t[k])
+        x = rk4_step(dynamics, t[k], x, DT, applied, model)
+        xs[k + 1] = x
+    return {"t": t, "x": xs, "tau": taus, "diverged": np.array(False)}
+
+
+def metrics(exp: Experiment, model: ArmModel, result: dict[str, np.ndarray]) -> dict[str, object]:
+    t, xs, tau = result["t"], result["x"], result["tau"]
+    if bool(result["diverged"]):
+        return {
+            "experiment": exp.name,
+            "seed": exp.seed_ref,
+            "preset": exp.preset,
+            "disturbance_Nm": exp.disturbance,
+            "diverged_at_s": float(t[-1]),
+            "max_abs_tip_slope_rad": float(np.abs(tip_slopes(model, xs[-1, model.index.q])).max()),
+            "peak_torque_Nm": [float(np.abs(tau[:, j]).max()) for j in range(2)],
+        }
+    theta, v = xs[:, model.index.theta], xs[:, model.index.v]
+    err = theta - THETA_D
+    last = t >= t[-1] - 5.0
+    band = 0.02 * np.abs(THETA_D)
+    settled = []
+    for j in range(2):
+        outside = np.nonzero(np.abs(err[:, j]) > band[j])[0]
+        settled.append(
+            float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else float("nan")
+        )
+    return {
+        "experiment": exp.name,
+        "seed": exp.seed_ref,
+        "preset": exp.preset,
+        "disturbance_Nm": exp.disturbance,
+        "settling_time_2pct_s": settled,
+        "final_joint_error_rad": [float(e) for e in err[-1]],
+        "rms_joint_error_last5s_rad": [float(np.sqrt(np.mean(err[last, j] ** 2))) for j in range(2)],
+        "rms_vibration_last5s": float(np.sqrt(np.mean(np.sum(v[last] ** 2, axis=1)))),
+        "max_abs_tip_slope_rad": float(max(np.abs(tip_slopes(model, q)).max() for q in xs[:, model.index.q])),
+        "peak_torque_Nm": [float(np.abs(tau[:, j]).max()) for j in range(2)],
+        "diverged_at_s": None,
+    }
+
+
+def plot(exp: Experiment, model: ArmModel, result: dict[str, np.ndarray], out: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t, xs = result["t"], result["x"]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
+    for j in range(2):
+        axes[0, 0].plot(t, xs[:, j], label=f"θ{j + 1}")
+        axes[0, 0].axhline(THETA_D[j], ls="--", lw=0.8, color=f"C{j}")
+        axes[1, 0].plot(t, xs[:, model.n_coordinates + j], label=f"θ̇{j + 1}")
+        axes[1, 1].plot(t, result["tau"][:, j], label=f"T{j + 1}")
+    for k in range(model.n_coordinates - model.n_links):
+        link, mode = divmod(k, 2)
+        axes[0, 1].plot(t, xs[:, model.n_links + k], label=f"v{link + 1}{mode + 1}")
+    titles = [
+        "joint angles [rad]",
+        "vibration modes v [m]",
+        "joint velocities [rad/s]",
+        "joint torques [N·m]",
+    ]
+    for ax, title in zip(axes.flat, titles, strict=True):
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    for ax in axes[1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(f"{exp.name}: inverse dynamics ({exp.seed_ref})")
+    fig.tight_layout()
+    path = out / f"{exp.name}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def markdown(rows: list[dict[str, object]]) -> str:
+    head = (
+        "| experiment | seed | disturbance [N·m] | settling 2 % [s] | final error [rad] "
+        "| RMS error, last 5 s [rad] | RMS vibration, last 5 s [m] | peak torque [N·m] |\n"
+        "|---|---|---|---|---|---|---|---|\n"
+    )
+
+    def fmt(values: object) -> str:
+        assert isinstance(values, list)
+        return ", ".join(f"{v:.3g}" for v in values)
+
+    lines = []
+    for r in rows:
+        if r["diverged_at_s"] is not None:
+            lost = f"left the model (tip slope > {MAX_TIP_SLOPE} rad) at t = {r['diverged_at_s']:.2f} s"
+            lines.append(
+                f"| {r['experiment']} | {r['seed']} | {r['disturbance_Nm']} | {lost} | | | "
+                f"| {fmt(r['peak_torque_Nm'])} |"
+            )
+            continue
+        lines.append(
+            f"| {r['experiment']} | {r['seed']} | {r['disturbance_Nm']} | {fmt(r['settling_time_2pct_s'])} "
+            f"| {fmt(r['final_joint_error_rad'])} | {fmt(r['rms_joint_error_last5s_rad'])} "
+            f"| {r['rms_vibration_last5s']:.3g} | {fmt(r['peak_torque_Nm'])} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--out", type=Path, default=Path("report/study"), help="output directory")
+    parser.add_argument("--duration", type=float, default=30.0, help="simulated seconds per run (> 5)")
+    args = parser.parse_args(argv)
+    if not (np.isfinite(args.duration) and args.duration > 5.0):
+        parser.error("--duration must be a number > 5 (the metrics use the last 5 s)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    start = time.perf_counter()
+    for i, exp in enumerate(EXPERIMENTS, 1):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NonPhysicalModelWarning)  # the book's M, documented
+            model = build_model(load_preset(exp.preset))
+        t0 = time.perf_counter()
+        print(f"[{i}/{len(EXPERIMENTS)}] {exp.name}, {exp.preset}, {args.duration:g} s simulated", flush=True)
+        result = run(exp, model, args.duration)
+        wall = time.perf_counter() - t0
+        row = metrics(exp, model, result)
+        row["figure"] = str(plot(exp, model, result, args.out))
+        row["wall_time_s"] = round(wall, 2)
+        rows.append(row)
+        outcome = (
+            f"diverged at t = {row['diverged_at_s']:.2f} s"
+            if row["diverged_at_s"] is not None
+            else f"final error {np.round(row['final_joint_error_rad'], 5).tolist()} rad"
+        )
+        print(f"      {float(result['t'][-1]) / wall:.1f}× real time, {outcome}", flush=True)
+    (args.out / "metrics.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (args.out / "metrics.md").write_text(markdown(rows))
+    print(markdown(rows))
+    print(
+        f"wrote {args.out}/metrics.md, metrics.json and {len(rows)} figures "
+        f"in {time.perf_counter() - start:.1f} s"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
