@@ -117,6 +117,16 @@ def test_strain_is_the_mode_curvature(deluca):
     assert np.all(C[:, :2] == 0.0)
 
 
+def test_default_gauges_are_at_each_link_base(any_model):
+    kin = any_model.kinematics
+    C = kin.strain_matrix()
+    assert C.shape == (any_model.n_links, any_model.n_coordinates)
+    for i in range(any_model.n_links):
+        np.testing.assert_array_equal(C[i, kin.v_slices[i]], kin.shapes[i].at(0.0, 2))
+        # the base curvature of a clamped mode is never zero (it carries the bending moment)
+        assert np.all(np.abs(kin.shapes[i].at(0.0, 2)) > 0.0)
+
+
 @pytest.mark.parametrize("gauge", [(2, 0.0), (0, -0.1), (0, 0.6)])
 def test_gauges_off_the_arm_are_rejected(deluca, gauge):
     with pytest.raises(ValueError, match="gauge 0"):

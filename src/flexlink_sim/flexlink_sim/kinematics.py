@@ -163,14 +163,21 @@ class Kinematics:
         positions, _, _ = self.evaluate(pts, q)
         return np.vstack([np.zeros((1, 2)), *positions])
 
-    def strain_matrix(self, gauges: Sequence[tuple[int, float]]) -> FloatArray:
+    def default_gauges(self) -> list[tuple[int, float]]:
+        """One gauge at the base of each link, (i, 0.0): the strain the energy law (5.23) uses."""
+        return [(i, 0.0) for i in range(self.n_links)]
+
+    def strain_matrix(self, gauges: Sequence[tuple[int, float]] | None = None) -> FloatArray:
         """Linear map from q to the curvature w''_i(x) at each gauge, shape ``(G, N)`` [1/m per m].
 
         Args:
-            gauges: (link index from 0, abscissa x [m]) for each gauge.
+            gauges: (link index from 0, abscissa x [m]) for each gauge; default: each
+                link's base (:meth:`default_gauges`).
 
         Curvature is ``C q`` and its rate ``C q̇`` (the energy law 5.23 uses w''_i(0)).
         """
+        if gauges is None:
+            gauges = self.default_gauges()
         C = np.zeros((len(gauges), self.n_coordinates))
         for g, (link, x) in enumerate(gauges):
             if not 0 <= link < self.n_links:
