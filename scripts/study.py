@@ -91,7 +91,18 @@ def reference(exp: Experiment, t: float) -> tuple[np.ndarray, np.ndarray, np.nda
     return THETA_D * pos, THETA_D * vel, THETA_D * acc
 
 
-def run(exp: Experiment, model: ArmModel, duration: float) -> dict[str, np.ndarray]:
+@dataclass(frozen=True)
+class RunResult:
+    """One run: times (K,) [s], states (K, 2N), torques (K, n) [N·m]; ``diverged`` if it
+    was stopped for leaving the model's range (then it ends there)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    tau: np.ndarray
+    diverged: bool
+
+
+def run(exp: Experiment, model: ArmModel, duration: float) -> RunResult:
     gains = InverseDynamicsGains(np.array(exp.kp), np.array(exp.kd))
     n_steps = round(duration / DT)
     x = np.zeros(model.index.size)
@@ -107,16 +118,16 @@ def run(exp: Experiment, model: ArmModel, duration: float) -> dict[str, np.ndarr
         if k == n_steps:
             break
         if not np.all(np.isfinite(x)) or (physical and np.abs(tip_slopes(model, q)).max() > MAX_TIP_SLOPE):
-            return {"t": t[: k + 1], "x": xs[: k + 1], "tau": taus[: k + 1], "diverged": np.array(True)}
+            return RunResult(t[: k + 1], xs[: k + 1], taus[: k + 1], diverged=True)
         applied = tau + exp.disturbance * np.cos(t[k])
         x = rk4_step(dynamics, t[k], x, DT, applied, model)
         xs[k + 1] = x
-    return {"t": t, "x": xs, "tau": taus, "diverged": np.array(False)}
+    return RunResult(t, xs, taus, diverged=False)
 
 
-def metrics(exp: Experiment, model: ArmModel, result: dict[str, np.ndarray]) -> dict[str, object]:
-    t, xs, tau = result["t"], result["x"], result["tau"]
-    if bool(result["diverged"]):
+def metrics(exp: Experiment, model: ArmModel, result: RunResult) -> dict[str, object]:
+    t, xs, tau = result.t, result.x, result.tau
+    if result.diverged:
         return {
             "experiment": exp.name,
             "seed": exp.seed_ref,
@@ -151,19 +162,19 @@ def metrics(exp: Experiment, model: ArmModel, result: dict[str, np.ndarray]) -> 
     }
 
 
-def plot(exp: Experiment, model: ArmModel, result: dict[str, np.ndarray], out: Path) -> Path:
+def plot(exp: Experiment, model: ArmModel, result: RunResult, out: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t, xs = result["t"], result["x"]
+    t, xs = result.t, result.x
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
     for j in range(2):
         axes[0, 0].plot(t, xs[:, j], label=f"θ{j + 1}")
         axes[0, 0].axhline(THETA_D[j], ls="--", lw=0.8, color=f"C{j}")
         axes[1, 0].plot(t, xs[:, model.n_coordinates + j], label=f"θ̇{j + 1}")
-        axes[1, 1].plot(t, result["tau"][:, j], label=f"T{j + 1}")
+        axes[1, 1].plot(t, result.tau[:, j], label=f"T{j + 1}")
     for k in range(model.n_coordinates - model.n_links):
         link, mode = divmod(k, 2)
         axes[0, 1].plot(t, xs[:, model.n_links + k], label=f"v{link + 1}{mode + 1}")
@@ -244,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
             if row["diverged_at_s"] is not None
             else f"final error {np.round(row['final_joint_error_rad'], 5).tolist()} rad"
         )
-        print(f"      {float(result['t'][-1]) / wall:.1f}× real time, {outcome}", flush=True)
+        print(f"      {float(result.t[-1]) / wall:.1f}× real time, {outcome}", flush=True)
     (args.out / "metrics.json").write_text(json.dumps(rows, indent=2) + "\n")
     (args.out / "metrics.md").write_text(markdown(rows))
     print(markdown(rows))

@@ -8,14 +8,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_study_writes_metrics_and_figures(tmp_path):
-    out = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "study.py"), "--out", str(tmp_path), "--duration", "6"],
+def run_study(out, duration):
+    return subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "study.py"), "--out", str(out), "--duration", duration],
         capture_output=True,
         text=True,
         timeout=300,
         check=False,
     )
+
+
+def test_study_writes_metrics_and_figures(tmp_path):
+    out = run_study(tmp_path, "6")
     assert out.returncode == 0, out.stderr
     rows = json.loads((tmp_path / "metrics.json").read_text())
     names = [r["experiment"] for r in rows]
@@ -30,12 +34,6 @@ def test_study_writes_metrics_and_figures(tmp_path):
 
 
 def test_study_rejects_a_too_short_duration(tmp_path):
-    out = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "study.py"), "--out", str(tmp_path), "--duration", "2"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    out = run_study(tmp_path, "2")
     assert out.returncode == 2
     assert "--duration" in out.stderr

@@ -27,9 +27,11 @@ from numpy.typing import NDArray
 
 from .modes import ModeShapes
 
-__all__ = ["Kinematics", "PointSet"]
+__all__ = ["Evaluation", "Kinematics", "PointSet"]
 
 FloatArray = NDArray[np.float64]
+# per link: positions (P_i, 2), Jacobians (P_i, 2, N), velocity-product accelerations (P_i, 2)
+Evaluation = tuple[list[FloatArray], list[FloatArray], list[FloatArray] | None]
 
 _S = np.array([[0.0, -1.0], [1.0, 0.0]])
 
@@ -76,7 +78,7 @@ class Kinematics:
                 A[i, self.v_slices[j]] = self.tip_slope[j]
         A[n, self.v_slices[n - 1]] = self.tip_slope[n - 1]
         self.angle_map = A
-        self.tips = self.point_set([np.array([L]) for L in self.lengths])
+        self.tips = self.point_set([np.empty(0) for _ in self.lengths])
 
     def point_set(self, x_per_link: Sequence[FloatArray]) -> PointSet:
         """A :class:`PointSet` with the given abscissae plus each link's tip appended."""
@@ -93,9 +95,7 @@ class Kinematics:
         """α_i of every link frame and the tip orientation, shape ``(n + 1,)`` [rad]."""
         return self.angle_map @ q
 
-    def evaluate(
-        self, points: PointSet, q: FloatArray, qd: FloatArray | None = None
-    ) -> tuple[list[FloatArray], list[FloatArray], list[FloatArray] | None]:
+    def evaluate(self, points: PointSet, q: FloatArray, qd: FloatArray | None = None) -> Evaluation:
         """Positions, Jacobians and (if ``qd`` is given) velocity-product accelerations.
 
         For every point: ``p`` (P_i, 2) [m], ``J = ∂p/∂q`` (P_i, 2, N), and

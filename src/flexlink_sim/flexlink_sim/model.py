@@ -273,9 +273,9 @@ class AssumedModesModel(ArmModel):
         kin = self.kinematics
         n = self.n_links
         n_quad = quadrature_points(self.shapes)
+        rules = [gauss_legendre(n_quad, link.length) for link in params.links]
         nodes, weights = [], []
-        for i, link in enumerate(params.links):
-            x, w = gauss_legendre(n_quad, link.length)
+        for i, (link, (x, w)) in enumerate(zip(params.links, rules, strict=True)):
             assert link.density is not None
             lumped = params.hub_mass[i + 1] if i + 1 < n else params.payload_mass
             nodes.append(x)
@@ -290,10 +290,9 @@ class AssumedModesModel(ArmModel):
         rot += params.payload_inertia * np.outer(A[n], A[n])
         self._rotary_inertia = rot
         self._omega = []
-        for i, (link, shape) in enumerate(zip(params.links, self.shapes, strict=True)):
+        for i, (link, shape, (x, w)) in enumerate(zip(params.links, self.shapes, rules, strict=True)):
             assert link.density is not None
             assert link.flexural_rigidity is not None
-            x, w = gauss_legendre(n_quad, link.length)
             d2 = shape.evaluate(x, 2)
             vs = kin.v_slices[i]
             self.stiffness[vs, vs] = link.flexural_rigidity * (d2.T * w) @ d2
@@ -305,59 +304,46 @@ class AssumedModesModel(ArmModel):
         """Per link, the natural frequencies of its clamped(-mass) eigenproblem [Hz]."""
         return [[float(w) / (2 * np.pi) for w in omega] for omega in self._omega]
 
-    def _evaluate(self, q: FloatArray, qd: FloatArray | None):  # type: ignore[no-untyped-def]
-        return self.kinematics.evaluate(self._points, q, qd)
+    def _assemble(
+        self, q: FloatArray, qd: FloatArray | None, mass: bool, bias: bool, gravity: bool
+    ) -> tuple[FloatArray, FloatArray]:
+        """Σ over the quadrature points and lumped masses of m_p J_pᵀ J_p (if ``mass``) and
+        of m_p J_pᵀ (a0_p [if bias] + [0, g] [if gravity]), i.e. M and h = F + G."""
+        _, jacobians, accels = self.kinematics.evaluate(self._points, q, qd if bias else None)
+        N = self.n_coordinates
+        M = self._rotary_inertia.copy() if mass else np.zeros((0, 0))
+        h = np.zeros(N)
+        g = self.params.gravity if gravity else 0.0
+        for i, (J, w) in enumerate(zip(jacobians, self._weights, strict=True)):
+            if mass:
+                Jw = (J * self._sqrt_weights[i]).reshape(-1, N)
+                M += Jw.T @ Jw
+            if accels is not None or g != 0.0:
+                acc = accels[i].copy() if accels is not None else np.zeros((w.shape[0], 2))
+                acc[:, 1] += g
+                h += np.einsum("p,pkj,pk->j", w, J, acc)
+        return M, h
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
-        _, jacobians, _ = self._evaluate(q, None)
-        M = self._rotary_inertia.copy()
-        for J, sw in zip(jacobians, self._sqrt_weights, strict=True):
-            Jw = (J * sw).reshape(-1, self.n_coordinates)
-            M += Jw.T @ Jw
-        return M
+        return self._assemble(q, None, mass=True, bias=False, gravity=False)[0]
 
     def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
-        _, jacobians, accels = self._evaluate(q, qd)
-        assert accels is not None
-        F = np.zeros(self.n_coordinates)
-        for J, a0, w in zip(jacobians, accels, self._weights, strict=True):
-            F += np.einsum("p,pkj,pk->j", w, J, a0)
-        return F
+        return self._assemble(q, qd, mass=False, bias=True, gravity=False)[1]
 
     def gravity(self, q: FloatArray) -> FloatArray:
-        g = self.params.gravity
-        if g == 0.0:
-            return np.zeros(self.n_coordinates)
-        _, jacobians, _ = self._evaluate(q, None)
-        G = np.zeros(self.n_coordinates)
-        for J, w in zip(jacobians, self._weights, strict=True):
-            G += g * (w @ J[:, 1, :])
-        return G
+        return self._assemble(q, None, mass=False, bias=False, gravity=True)[1]
+
+    def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """M(q) and h = F(q, q̇) + G(q) from one kinematic evaluation."""
+        return self._assemble(q, qd, mass=True, bias=True, gravity=True)
 
     def potential_energy(self, q: FloatArray) -> float:
         V = super().potential_energy(q)
         if self.params.gravity != 0.0:
-            positions, _, _ = self._evaluate(q, None)
-            V += self.params.gravity * sum(
-                float(w @ p[:, 1]) for p, w in zip(positions, self._weights, strict=True)
-            )
+            positions, _, _ = self.kinematics.evaluate(self._points, q)
+            for p, w in zip(positions, self._weights, strict=True):
+                V += self.params.gravity * float(w @ p[:, 1])
         return V
-
-    def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """M(q) and h = F(q, q̇) + G(q) from one kinematic evaluation."""
-        _, jacobians, accels = self._evaluate(q, qd)
-        assert accels is not None
-        N = self.n_coordinates
-        M = self._rotary_inertia.copy()
-        h = np.zeros(N)
-        g = self.params.gravity
-        for J, a0, w, sw in zip(jacobians, accels, self._weights, self._sqrt_weights, strict=True):
-            Jw = (J * sw).reshape(-1, N)
-            M += Jw.T @ Jw
-            acc = a0.copy()
-            acc[:, 1] += g
-            h += np.einsum("p,pkj,pk->j", w, J, acc)
-        return M, h
 
 
 def build_model(params: RobotParams) -> ArmModel:

@@ -107,7 +107,7 @@ def gauss_legendre(n: int, length: float) -> tuple[FloatArray, FloatArray]:
     return 0.5 * length * (nodes + 1.0), 0.5 * length * weights
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ModeShapes:
     """Assumed-mode shapes φ_k(x) of one link, ``k = 0 … n_modes-1``.
 
