@@ -22,6 +22,9 @@ setup(
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={
-        "console_scripts": ["robot_info = flexlink_sim.info:main"],
+        "console_scripts": [
+            "robot_info = flexlink_sim.info:main",
+            "simulator = flexlink_sim.simulator_node:main",
+        ],
     },
 )

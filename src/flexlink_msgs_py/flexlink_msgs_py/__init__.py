@@ -1,6 +1,11 @@
-"""flexlink_msgs_py: the interface of the flexlink suite (names, QoS, conversions).
+"""flexlink_msgs_py: the interface of the flexlink suite.
 
-Topic names, QoS profiles and message conversions arrive with the ROS-loop issue.
+Topic names (:mod:`.topics`), joint/mode/gauge names (:mod:`.names`), QoS profiles
+(:mod:`.qos`) and numpy ⇄ message conversions (:mod:`.convert`), defined here and
+nowhere else.
 """
 
-__all__: list[str] = []
+from . import convert, names, qos, topics
+from .convert import ConversionError
+
+__all__ = ["ConversionError", "convert", "names", "qos", "topics"]

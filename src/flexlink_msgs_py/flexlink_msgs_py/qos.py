@@ -1,0 +1,49 @@
+"""QoS profiles of the flexlink suite, defined once.
+
+State-like data (joint_states, strain, estimates) is best effort, keep last, in real
+time: a late sample is worthless and must not delay the next. Commands, and all traffic
+in lockstep, are reliable: in lockstep a lost sample would stall the loop.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+__all__ = ["COMMAND_QOS", "LOCKSTEP_QOS", "SENSOR_QOS", "STATUS_QOS", "state_qos"]
+
+#: real-time state data
+SENSOR_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=5,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: effort commands and references (both modes)
+COMMAND_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: every topic in lockstep: reliable, deep enough that a burst is never dropped
+LOCKSTEP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: /diagnostics, markers, /clock: reliable, shallow
+STATUS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def state_qos(lockstep: bool) -> QoSProfile:
+    """QoS of state-like topics in a timing mode."""
+    return LOCKSTEP_QOS if lockstep else SENSOR_QOS

@@ -1,0 +1,136 @@
+"""Recorder node: every flexlink topic (DESIGN.md §3) into a rosbag2, written with rosbags.
+
+Subscriptions are raw (serialized CDR bytes), written as received, with the node's
+clock as the log time (sim time when ``use_sim_time`` is set). A topic enters the bag
+when its first message arrives, so the bag holds the topics that exist. MCAP storage by
+default, sqlite3 on request. SIGINT and SIGTERM close the bag cleanly; after a SIGKILL an
+MCAP bag's chunks written so far remain readable by the MCAP tools (see README).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from pathlib import Path
+from types import FrameType
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from . import qos, topics
+from .ros_parameters import ParameterError, as_str, declare
+
+__all__ = ["RecorderNode", "main"]
+
+_STATE_TOPICS = {
+    topics.JOINT_STATES,
+    topics.STRAIN,
+    topics.TRUE_STATE,
+    topics.END_EFFECTOR,
+    topics.CONTACT_WRENCH,
+    topics.VIBRATION_MODES,
+    topics.STATE_ESTIMATE,
+    topics.STATE_COVARIANCE,
+}
+
+
+class RecorderNode(Node):
+    def __init__(self, name: str = "recorder", **kwargs: object):
+        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        bag = as_str("bag", declare(self, "bag", "", "output directory of the rosbag2 (must not exist)"))
+        if not bag:
+            raise ParameterError("parameter 'bag' is required")
+        storage = as_str("storage", declare(self, "storage", "mcap", "mcap | sqlite3"), ("mcap", "sqlite3"))
+        mode = as_str(
+            "mode",
+            declare(self, "mode", "realtime", "realtime | lockstep (selects QoS)"),
+            ("realtime", "lockstep"),
+        )
+        wanted = declare(self, "topics", list(topics.TOPIC_TYPES), "topics to record")
+        unknown = [t for t in wanted if t not in topics.TOPIC_TYPES]
+        if unknown:
+            raise ParameterError(f"parameter 'topics': unknown topics {unknown}")
+        self.path = Path(bag)
+        if self.path.exists():
+            raise ParameterError(f"parameter 'bag': {self.path} exists already")
+        self.typestore = get_typestore(Stores.ROS2_KILTED)
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self.writer = Writer(self.path, version=9, storage_plugin=plugin)
+        self.writer.open()
+        self.connections: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        lockstep = mode == "lockstep"
+        for topic in wanted:
+            profile = qos.STATUS_QOS
+            if topic in _STATE_TOPICS:
+                profile = qos.state_qos(lockstep)
+            elif topic in (topics.EFFORT_COMMANDS, topics.JOINT_REFERENCE, topics.FORCE_REFERENCE):
+                profile = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
+            elif topic == topics.CLOCK:
+                profile = qos.LOCKSTEP_QOS
+            msg_type = topics.message_class(topics.TOPIC_TYPES[topic])
+            self.create_subscription(msg_type, topic, self._make_callback(topic), profile, raw=True)
+        self.closed = False
+
+    def _make_callback(self, topic: str):  # type: ignore[no-untyped-def]
+        resolved = self.resolve_topic_name(topic)
+        type_name = topics.TOPIC_TYPES[topic]
+
+        def on_message(data: bytes) -> None:
+            if self.closed:
+                return
+            conn = self.connections.get(topic)
+            if conn is None:
+                conn = self.writer.add_connection(resolved, type_name, typestore=self.typestore)
+                self.connections[topic] = conn
+                self.counts[topic] = 0
+            self.writer.write(conn, self.get_clock().now().nanoseconds, data)  # type: ignore[arg-type]
+            self.counts[topic] += 1
+
+        return on_message
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+            total = sum(self.counts.values())
+            self.get_logger().info(f"closed {self.path}: {total} messages on {len(self.counts)} topics")
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"signal": 0}
+
+    def request_stop(signum: int, _frame: FrameType | None) -> None:
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    try:
+        node = RecorderNode()
+    except ParameterError as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok() and not stop["signal"]:
+            executor.spin_once(timeout_sec=0.05)
+    except ExternalShutdownException:
+        pass
+    finally:
+        node.close()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,64 @@
+"""Topic names and types of the flexlink suite (DESIGN.md §3), relative so a namespace works."""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = [
+    "ARM_MARKER",
+    "CLOCK",
+    "CONTACT_WRENCH",
+    "DIAGNOSTICS",
+    "EFFORT_COMMANDS",
+    "END_EFFECTOR",
+    "FORCE_REFERENCE",
+    "JOINT_REFERENCE",
+    "JOINT_STATES",
+    "STATE_COVARIANCE",
+    "STATE_ESTIMATE",
+    "STRAIN",
+    "TOPIC_TYPES",
+    "TRUE_STATE",
+    "VIBRATION_MODES",
+    "message_class",
+]
+
+JOINT_STATES = "joint_states"
+STRAIN = "strain"
+TRUE_STATE = "sim/true_state"
+END_EFFECTOR = "end_effector"
+CONTACT_WRENCH = "contact_wrench"
+ARM_MARKER = "arm_marker"
+CLOCK = "/clock"
+VIBRATION_MODES = "vibration_modes"
+STATE_ESTIMATE = "state_estimate"
+STATE_COVARIANCE = "state_covariance"
+EFFORT_COMMANDS = "effort_controller/commands"
+JOINT_REFERENCE = "joint_reference"
+FORCE_REFERENCE = "force_reference"
+DIAGNOSTICS = "/diagnostics"
+
+#: every topic of the interface and its ROS 2 type name
+TOPIC_TYPES: dict[str, str] = {
+    JOINT_STATES: "sensor_msgs/msg/JointState",
+    STRAIN: "sensor_msgs/msg/JointState",
+    TRUE_STATE: "sensor_msgs/msg/JointState",
+    END_EFFECTOR: "geometry_msgs/msg/PointStamped",
+    CONTACT_WRENCH: "geometry_msgs/msg/WrenchStamped",
+    ARM_MARKER: "visualization_msgs/msg/Marker",
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    VIBRATION_MODES: "sensor_msgs/msg/JointState",
+    STATE_ESTIMATE: "sensor_msgs/msg/JointState",
+    STATE_COVARIANCE: "std_msgs/msg/Float64MultiArray",
+    EFFORT_COMMANDS: "std_msgs/msg/Float64MultiArray",
+    JOINT_REFERENCE: "trajectory_msgs/msg/JointTrajectory",
+    FORCE_REFERENCE: "geometry_msgs/msg/WrenchStamped",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+
+def message_class(type_name: str) -> type:
+    """The Python class of a ROS 2 type name such as ``sensor_msgs/msg/JointState``."""
+    package, kind, name = type_name.split("/")
+    cls: type = getattr(importlib.import_module(f"{package}.{kind}"), name)
+    return cls

@@ -1,0 +1,213 @@
+"""The simulator core: one arm, stepped one control period at a time (pure numpy).
+
+Per period of length ``dt`` the applied torque is the held command, saturated at
+``max_effort``, plus the disturbance ``d_i(t) = c_i + a_i cos(ω_i t + φ_i) + n_i``. The
+cosine part is evaluated continuously inside the integrator. ``n_i`` is seeded Gaussian
+noise, held over the period. Measurements add seeded Gaussian noise per channel. A state
+that is not finite, or that leaves the configured bounds, stops the integration
+(``diverged``) until :meth:`Simulator.reset`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .contact import ContactSurface
+from .integrators import rk4_step
+from .model import ArmModel, dynamics
+
+__all__ = ["Disturbance", "Measurement", "MeasurementNoise", "SimConfig", "Simulator"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _vector(
+    name: str, value: Sequence[float] | FloatArray, n: int, minimum: float | None = None
+) -> FloatArray:
+    v = np.asarray(value, dtype=float)
+    if v.shape != (n,):
+        raise ValueError(f"{name} must have {n} entries, got {v.size}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be finite")
+    if minimum is not None and np.any(v < minimum):
+        raise ValueError(f"{name} must be >= {minimum:g}")
+    return v
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Joint torque disturbance d(t) = constant + amplitude·cos(frequency·t + phase) + noise [N·m]."""
+
+    constant: FloatArray
+    amplitude: FloatArray
+    frequency: FloatArray  # [rad/s]
+    phase: FloatArray  # [rad]
+    noise_std: FloatArray
+
+    @classmethod
+    def none(cls, n: int) -> Disturbance:
+        z = np.zeros(n)
+        return cls(z, z, z, z, z)
+
+    def validate(self, n: int) -> None:
+        for name in ("constant", "amplitude", "frequency", "phase"):
+            _vector(f"disturbance {name}", getattr(self, name), n)
+        _vector("disturbance noise_std", self.noise_std, n, minimum=0.0)
+
+    def deterministic(self, t: float) -> FloatArray:
+        return np.asarray(self.constant + self.amplitude * np.cos(self.frequency * t + self.phase))
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """Standard deviations of the measurement noise per channel."""
+
+    position: FloatArray  # (n,) [rad]
+    velocity: FloatArray  # (n,) [rad/s]
+    strain: FloatArray  # (G,) [1/m]
+    strain_rate: FloatArray  # (G,) [1/(m s)]
+
+    @classmethod
+    def none(cls, n: int, n_gauges: int) -> MeasurementNoise:
+        return cls(np.zeros(n), np.zeros(n), np.zeros(n_gauges), np.zeros(n_gauges))
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything a simulator run needs besides the model.
+
+    Attributes:
+        dt: control period [s]; substeps: RK4 steps per period.
+        x0: initial state [q, q̇], shape ``(2N,)``.
+        max_effort: actuator saturation per joint [N·m], shape ``(n,)``, > 0.
+        gauges: (link index from 0, x [m]) of each strain gauge.
+        max_abs_coordinate / max_abs_rate: divergence bounds on |q_k| and |q̇_k|.
+        seed: seeds the disturbance and measurement noise.
+    """
+
+    dt: float
+    x0: FloatArray
+    max_effort: FloatArray
+    gauges: tuple[tuple[int, float], ...]
+    disturbance: Disturbance
+    noise: MeasurementNoise
+    contact: ContactSurface | None = None
+    substeps: int = 1
+    max_abs_coordinate: float = 1e3
+    max_abs_rate: float = 1e4
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the arm's sensors give at one instant (with noise)."""
+
+    position: FloatArray
+    velocity: FloatArray
+    strain: FloatArray
+    strain_rate: FloatArray
+
+
+class Simulator:
+    """Steps an :class:`ArmModel` one control period at a time."""
+
+    def __init__(self, model: ArmModel, config: SimConfig):
+        n, N = model.n_links, model.n_coordinates
+        if not (np.isfinite(config.dt) and config.dt > 0.0):
+            raise ValueError(f"dt must be > 0, got {config.dt}")
+        if config.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {config.substeps}")
+        _vector("initial state", config.x0, 2 * N)
+        _vector("max_effort", config.max_effort, n, minimum=0.0)
+        if np.any(config.max_effort <= 0.0):
+            raise ValueError("max_effort must be > 0")
+        config.disturbance.validate(n)
+        G = len(config.gauges)
+        _vector("noise position", config.noise.position, n, minimum=0.0)
+        _vector("noise velocity", config.noise.velocity, n, minimum=0.0)
+        _vector("noise strain", config.noise.strain, G, minimum=0.0)
+        _vector("noise strain_rate", config.noise.strain_rate, G, minimum=0.0)
+        self.model = model
+        self.config = config
+        self.strain_matrix = model.kinematics.strain_matrix(list(config.gauges))
+        self._sensor_rng = np.random.default_rng([config.seed, 1])
+        self._disturbance_rng = np.random.default_rng([config.seed, 2])
+        self.step_index = 0
+        self.x = np.array(config.x0, dtype=float)
+        self.applied_effort = np.zeros(n)
+        self.diverged: str | None = None
+
+    @property
+    def time(self) -> float:
+        """Simulated time of the current state [s] (k·dt)."""
+        return self.step_index * self.config.dt
+
+    def reset(self) -> None:
+        """Back to x0 (time runs on, so no clock goes backwards); clears divergence."""
+        self.x = np.array(self.config.x0, dtype=float)
+        self.applied_effort = np.zeros(self.model.n_links)
+        self.diverged = None
+
+    def saturate(self, tau: FloatArray) -> FloatArray:
+        limit = self.config.max_effort
+        return np.asarray(np.clip(tau, -limit, limit))
+
+    def _derivative(self, t: float, x: FloatArray, tau: FloatArray, noise: FloatArray) -> FloatArray:
+        applied = tau + self.config.disturbance.deterministic(t) + noise
+        return dynamics(t, x, applied, self.model, self.config.contact)
+
+    def step(self, tau_command: FloatArray) -> bool:
+        """Advance one period with the (saturated) command held. False if diverged."""
+        if self.diverged is not None:
+            self.step_index += 1
+            return False
+        tau = self.saturate(np.asarray(tau_command, dtype=float))
+        self.applied_effort = tau
+        noise = self.config.disturbance.noise_std * self._disturbance_rng.standard_normal(self.model.n_links)
+        h = self.config.dt / self.config.substeps
+        t0 = self.time
+        x = self.x
+        for s in range(self.config.substeps):
+            x = rk4_step(self._derivative, t0 + s * h, x, h, tau, noise)
+        self.step_index += 1
+        reason = self._divergence(x)
+        if reason is not None:
+            self.diverged = reason
+            return False
+        self.x = x
+        return True
+
+    def _divergence(self, x: FloatArray) -> str | None:
+        idx = self.model.index
+        if not np.all(np.isfinite(x)):
+            return "state is not finite"
+        q, qd = np.abs(x[idx.q]), np.abs(x[idx.qd])
+        if q[idx.v].size and q[idx.v].max() > self.config.max_abs_coordinate:
+            bound = self.config.max_abs_coordinate
+            return f"modal coordinate {q[idx.v].max():.3g} beyond max_abs_coordinate {bound:g}"
+        if qd.max() > self.config.max_abs_rate:
+            return f"rate {qd.max():.3g} beyond max_abs_rate {self.config.max_abs_rate:g}"
+        return None
+
+    def measure(self) -> Measurement:
+        """Joint angles and rates and gauge strain of the current state, with noise."""
+        idx, rng, noise = self.model.index, self._sensor_rng, self.config.noise
+        q, qd = self.x[idx.q], self.x[idx.qd]
+        C = self.strain_matrix
+        return Measurement(
+            position=q[idx.theta] + noise.position * rng.standard_normal(noise.position.size),
+            velocity=qd[idx.theta] + noise.velocity * rng.standard_normal(noise.velocity.size),
+            strain=C @ q + noise.strain * rng.standard_normal(noise.strain.size),
+            strain_rate=C @ qd + noise.strain_rate * rng.standard_normal(noise.strain_rate.size),
+        )
+
+    def tip(self) -> tuple[FloatArray, FloatArray]:
+        """Tip position [m] and the contact force of the tip on the surface [N] (zero without one)."""
+        idx = self.model.index
+        q, qd = self.x[idx.q], self.x[idx.qd]
+        force = self.model.tip_force(q, qd, self.config.contact)
+        return self.model.kinematics.tip_position(q), (force if force is not None else np.zeros(2))
