@@ -1,68 +1,9 @@
-"""In-process ROS 2 fixtures: every test gets its own context and DDS domain.
+"""Fixtures of the integration tests (see ros_harness.py)."""
 
-Nodes are real rclpy nodes spun by an EventsExecutor (always with a timeout, see
-../shared/ROS2_NOTES.md); waits are on conditions with a deadline, never fixed sleeps.
-"""
-
-from __future__ import annotations
-
-import itertools
-import os
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.experimental import EventsExecutor
-from rclpy.parameter import Parameter
-
-_domains = itertools.count()
-DISCOVERY_TIMEOUT = 10.0
-
-
-def fresh_domain_id() -> int:
-    """A domain per test, offset by the PID so parallel runs on one machine do not meet."""
-    return 1 + (os.getpid() * 7 + next(_domains)) % 200
-
-
-class RosHarness:
-    def __init__(self) -> None:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=fresh_domain_id())
-        self.executor = EventsExecutor(context=self.context)
-        self.nodes: list[rclpy.node.Node] = []
-
-    def add(
-        self,
-        factory: Callable[..., rclpy.node.Node],
-        params: dict[str, object] | None = None,
-        **kwargs: object,
-    ) -> rclpy.node.Node:
-        overrides = [Parameter(k, value=v) for k, v in (params or {}).items()]
-        node = factory(context=self.context, parameter_overrides=overrides, **kwargs)
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin_until(self, condition: Callable[[], bool], timeout: float, what: str = "condition") -> None:
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        for node in self.nodes:
-            node.destroy_node()
-        rclpy.shutdown(context=self.context)
+from ros_harness import RosHarness
 
 
 @pytest.fixture

@@ -27,10 +27,13 @@ COMMAND_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
-#: every topic in lockstep: reliable, deep enough that a burst is never dropped
+#: every topic in lockstep: reliable and KEEP_ALL. A reader may match a writer later than
+#: the writer matched it (discovery is not symmetric); samples sent in between are
+#: repaired from the writer's history, so the history must keep every unacknowledged
+#: sample: with KEEP_LAST(100) a multi-process run lost its first ~140 steps.
 LOCKSTEP_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
+    history=HistoryPolicy.KEEP_ALL,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

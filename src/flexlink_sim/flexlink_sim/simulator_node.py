@@ -298,6 +298,7 @@ class SimulatorNode(Node):
         }
         self.last_rejection = ""
         self.done = False
+        self.finishing: float | None = None  # wall time the last step was published
         self.started = False
         self.awaiting_command = False
         self._last_tick: float | None = None
@@ -329,6 +330,9 @@ class SimulatorNode(Node):
                 self.counters["unexpected_commands"] += 1
                 return
             self.awaiting_command = False
+            if self.finishing is not None:
+                self._finish()  # the answer to the last step: recorded, not applied
+                return
             self.advance(self.command)  # a rejected answer holds the last valid command
 
     # -- lockstep -----------------------------------------------------------------
@@ -377,11 +381,23 @@ class SimulatorNode(Node):
             self.get_logger().error(f"integration stopped: {self.sim.diverged}")
             self.publish_diagnostics(convert.ERROR, f"integration stopped: {self.sim.diverged}")
         if self.duration and self.sim.time >= self.duration - 0.5 * self.config.dt:
+            self.finishing = time.monotonic()
             self.publish_step()
-            self.done = True
-            self.get_logger().info(f"done: {self.sim.time:g} s simulated")
+            if not self.lockstep:
+                self._finish()
             return
         self.publish_step()
+
+    def _finish(self) -> None:
+        self.done = True
+        wall = time.monotonic() - self._wall_start
+        c = self.counters
+        self.get_logger().info(
+            f"done: {self.sim.time:g} s simulated in {wall:.2f} s wall "
+            f"({self.sim.time / wall:.2f}× real time); steps {c['steps']}, "
+            f"missed periods {c['missed_periods']}, watchdog trips {c['watchdog_trips']}, "
+            f"rejected commands {c['rejected_commands']}"
+        )
 
     def publish_step(self) -> None:
         sim_ns = round(self.sim.time * _NS)
@@ -402,7 +418,7 @@ class SimulatorNode(Node):
         if self.sim.step_index % self.marker_decimation == 0:
             points = self.model.kinematics.link_points(q, 16)
             self.pub[topics.ARM_MARKER].publish(convert.arm_marker(stamp, self.frame_id, points))
-        if self.lockstep and not self.done:
+        if self.lockstep:
             self.awaiting_command = True
         # joint_states last: in lockstep it is what a controller answers
         self.pub[topics.JOINT_STATES].publish(
@@ -437,6 +453,9 @@ class SimulatorNode(Node):
         )
 
     def on_status_timer(self) -> None:
+        if self.finishing is not None and not self.done and time.monotonic() - self.finishing > 2.0:
+            self.get_logger().warning("no answer to the last step within 2 s")
+            self._finish()
         if self.sim.diverged is not None:
             self.publish_diagnostics(convert.ERROR, f"integration stopped: {self.sim.diverged}")
         elif self.watchdog_tripped:

@@ -1,0 +1,89 @@
+"""The recorder node writes a rosbag2 that rosbags reads back, in either storage."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from ros_harness import DISCOVERY_TIMEOUT
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
+from flexlink_msgs_py import topics
+from flexlink_msgs_py.recorder_node import RecorderNode
+from flexlink_msgs_py.ros_parameters import ParameterError
+from flexlink_sim.simulator_node import SimulatorNode
+
+SIM_TOPICS = [
+    topics.JOINT_STATES,
+    topics.STRAIN,
+    topics.TRUE_STATE,
+    topics.END_EFFECTOR,
+    topics.CONTACT_WRENCH,
+    topics.ARM_MARKER,
+]
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_recorded_bag_reads_back(ros, tmp_path, storage):
+    bag = tmp_path / "bag"
+    rec = ros.add(
+        RecorderNode, {"bag": str(bag), "storage": storage, "mode": "lockstep", "use_sim_time": True}
+    )
+    ros.add(
+        InverseDynamicsNode,
+        {
+            "preset": "book",
+            "mode": "lockstep",
+            "state_source": "truth",
+            "setpoint": [1.0, 1.4],
+            "kp": [0.2, 0.2],
+            "kd": [0.1, 0.1],
+        },
+    )
+    sim = ros.add(
+        SimulatorNode,
+        {
+            "preset": "book",
+            "mode": "lockstep",
+            "duration": 0.2,
+            "lockstep_subscribers": [f"{t}=1" for t in SIM_TOPICS] + ["/clock=2"],
+        },
+    )
+    ros.spin_until(lambda: sim.done, 30.0, "the run")
+    ros.spin_until(
+        lambda: rec.counts.get(topics.JOINT_STATES, 0) == 201, DISCOVERY_TIMEOUT, "the last message"
+    )
+    ros.spin_until(
+        lambda: rec.counts.get(topics.EFFORT_COMMANDS, 0) >= 200, DISCOVERY_TIMEOUT, "the commands"
+    )
+    rec.close()
+    typestore = get_typestore(Stores.ROS2_KILTED)
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        for t in (
+            "/joint_states",
+            "/strain",
+            "/sim/true_state",
+            "/end_effector",
+            "/contact_wrench",
+            "/clock",
+        ):
+            assert counts[t] == 201, (t, counts)
+        assert counts["/effort_controller/commands"] >= 200
+        conn = next(c for c in reader.connections if c.topic == "/sim/true_state")
+        assert conn.msgtype == "sensor_msgs/msg/JointState"
+        last = None
+        for _, _, data in reader.messages(connections=[conn]):
+            last = typestore.deserialize_cdr(data, conn.msgtype)
+        assert last is not None
+        np.testing.assert_allclose(last.position, sim.sim.x[:6], rtol=0, atol=0)
+    suffix = ".mcap" if storage == "mcap" else ".db3"
+    assert any(p.suffix == suffix for p in bag.iterdir())
+
+
+def test_recorder_refuses_an_existing_directory(ros, tmp_path):
+    with pytest.raises(ParameterError, match="exists"):
+        ros.add(RecorderNode, {"bag": str(tmp_path)})
+    with pytest.raises(ParameterError, match="unknown topics"):
+        ros.add(RecorderNode, {"bag": str(tmp_path / "new"), "topics": ["not_a_topic"]})

@@ -1,0 +1,305 @@
+"""The simulator and inverse-dynamics nodes, spun in-process over real DDS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_harness import DISCOVERY_TIMEOUT, RosHarness
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker
+
+from flexlink_control.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
+from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
+from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py.ros_parameters import ParameterError
+from flexlink_sim.integrators import rk4_step
+from flexlink_sim.model import build_model, dynamics
+from flexlink_sim.params import PresetError, load_preset
+from flexlink_sim.simulator_node import SimulatorNode
+
+BOOK_ID = {
+    "preset": "book",
+    "mode": "lockstep",
+    "state_source": "truth",
+    "setpoint": [1.0, 1.4],
+    "kp": [0.2, 0.2],
+    "kd": [0.1, 0.1],
+}
+
+
+class Probe(Node):
+    """Subscribes every simulator topic and keeps what arrives."""
+
+    def __init__(self, lockstep: bool, **kwargs):
+        super().__init__("probe", **kwargs)
+        state = qos.state_qos(lockstep)
+        self.got: dict[str, list] = {t: [] for t in topics.TOPIC_TYPES}
+        for topic, kind, profile in [
+            (topics.JOINT_STATES, JointState, state),
+            (topics.STRAIN, JointState, state),
+            (topics.TRUE_STATE, JointState, state),
+            (topics.END_EFFECTOR, PointStamped, state),
+            (topics.CONTACT_WRENCH, WrenchStamped, state),
+            (topics.ARM_MARKER, Marker, qos.STATUS_QOS),
+            (topics.CLOCK, Clock, qos.LOCKSTEP_QOS),
+            (topics.DIAGNOSTICS, DiagnosticArray, qos.STATUS_QOS),
+            (topics.EFFORT_COMMANDS, Float64MultiArray, qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS),
+        ]:
+            self.create_subscription(kind, topic, lambda m, t=topic: self.got[t].append(m), profile)
+        self.commands = self.create_publisher(
+            Float64MultiArray, topics.EFFORT_COMMANDS, qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
+        )
+
+    def statuses(self, name: str = "/simulator") -> list:
+        return [s for a in self.got[topics.DIAGNOSTICS] for s in a.status if s.name == name]
+
+    def last_effort(self) -> list[float] | None:
+        """Effort of the newest joint_states, or None before the first one."""
+        received = self.got[topics.JOINT_STATES]
+        return list(received[-1].effort) if received else None
+
+
+def all_sim_topics(count: int = 1) -> list[str]:
+    return [
+        f"{t}={count}"
+        for t in (
+            topics.JOINT_STATES,
+            topics.STRAIN,
+            topics.TRUE_STATE,
+            topics.END_EFFECTOR,
+            topics.CONTACT_WRENCH,
+            topics.ARM_MARKER,
+            topics.CLOCK,
+        )
+    ]
+
+
+def run_lockstep(
+    ros, duration: float, sim_params: dict, ctrl_params: dict | None
+) -> tuple[Probe, SimulatorNode]:
+    probe = ros.add(Probe, lockstep=True)
+    if ctrl_params is not None:
+        ros.add(InverseDynamicsNode, ctrl_params)
+    sim = ros.add(
+        SimulatorNode,
+        {"mode": "lockstep", "duration": duration, "lockstep_subscribers": all_sim_topics(), **sim_params},
+    )
+    ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
+    steps = round(duration * 1000)
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_STATES]) > steps, DISCOVERY_TIMEOUT, "the last step")
+    return probe, sim
+
+
+def test_topics_types_and_names_follow_the_design(ros):
+    probe, _ = run_lockstep(ros, 0.05, {"preset": "book"}, BOOK_ID)
+    graph = dict(probe.get_topic_names_and_types())
+    for topic in (
+        topics.JOINT_STATES,
+        topics.STRAIN,
+        topics.TRUE_STATE,
+        topics.END_EFFECTOR,
+        topics.CONTACT_WRENCH,
+        topics.ARM_MARKER,
+        topics.CLOCK,
+        topics.DIAGNOSTICS,
+        topics.EFFORT_COMMANDS,
+    ):
+        assert graph[probe.resolve_topic_name(topic)] == [topics.TOPIC_TYPES[topic]]
+    js = probe.got[topics.JOINT_STATES][-1]
+    assert list(js.name) == ["joint1", "joint2"]
+    assert len(js.effort) == 2
+    assert list(probe.got[topics.STRAIN][-1].name) == ["link1_gauge1", "link2_gauge1"]
+    assert list(probe.got[topics.TRUE_STATE][-1].name) == names.coordinate_names([2, 2])
+    assert probe.got[topics.END_EFFECTOR][-1].header.frame_id == "base_link"
+    assert probe.got[topics.ARM_MARKER][-1].type == Marker.LINE_STRIP
+    clocks = [convert.time_to_ns(c.clock) for c in probe.got[topics.CLOCK]]
+    assert clocks == [k * 1_000_000 for k in range(51)]
+    stamps = [convert.time_to_ns(m.header.stamp) for m in probe.got[topics.JOINT_STATES]]
+    assert stamps == clocks  # lockstep: stamp = /clock = k·dt
+    assert len(probe.got[topics.EFFORT_COMMANDS]) >= 50  # one per step
+
+
+def test_lockstep_runs_give_identical_data(ros):
+    def one_run():
+        harness = RosHarness()
+        try:
+            probe, _ = run_lockstep(
+                harness,
+                0.3,
+                {
+                    "preset": "deluca",
+                    "noise_position_std": [1e-3, 1e-3],
+                    "disturbance_noise_std": [0.01, 0.01],
+                    "seed": 7,
+                },
+                {
+                    **BOOK_ID,
+                    "preset": "deluca",
+                    "setpoint": [0.2, 0.3],
+                    "kp": [10.5, 15.5],
+                    "kd": [10.9, 15.0],
+                },
+            )
+            return (
+                [
+                    list(m.position) + list(m.velocity) + list(m.effort)
+                    for m in probe.got[topics.JOINT_STATES]
+                ],
+                [list(m.position) for m in probe.got[topics.TRUE_STATE]],
+                [list(m.data) for m in probe.got[topics.EFFORT_COMMANDS]][:300],
+            )
+        finally:
+            harness.close()
+
+    first, second = one_run(), one_run()
+    assert len(first[0]) == 301
+    assert first == second
+
+
+def test_5_2_5_1_through_ros_equals_the_pure_loop_and_the_closed_form(ros):
+    """The §5.2.5.1 run over DDS equals the pure-core loop with the same 1 kHz hold to
+    rounding (the transport adds nothing), and both follow ë + K_d ė + K_p e = 0."""
+    probe, _ = run_lockstep(ros, 3.0, {"preset": "book"}, BOOK_ID)
+    theta_ros = np.array([m.position[:2] for m in probe.got[topics.TRUE_STATE]])
+    model = build_model(load_preset("book"))
+    gains = InverseDynamicsGains(np.array([0.2, 0.2]), np.array([0.1, 0.1]))
+    theta_d, z = np.array([1.0, 1.4]), np.zeros(2)
+    x = np.zeros(12)
+    pure = [x[:2].copy()]
+    for k in range(3000):
+        tau = inverse_dynamics_torque(model, x[:6], x[6:], theta_d, z, z, gains)
+        x = rk4_step(dynamics, k * 1e-3, x, 1e-3, tau, model)
+        pure.append(x[:2].copy())
+    np.testing.assert_allclose(theta_ros, np.array(pure), rtol=0, atol=1e-12)
+    t = 1e-3 * np.arange(3001)
+    disc = np.emath.sqrt(0.1**2 - 4 * 0.2)
+    r1, r2 = (-0.1 + disc) / 2, (-0.1 - disc) / 2
+    for j in range(2):
+        e0 = -theta_d[j]
+        c1 = (0.0 - r2 * e0) / (r1 - r2)
+        e = np.real(c1 * np.exp(r1 * t) + (e0 - c1) * np.exp(r2 * t))
+        np.testing.assert_allclose(theta_ros[:, j] - theta_d[j], e, atol=1e-3)
+
+
+def test_watchdog_trips_without_commands_and_recovers(ros):
+    probe = ros.add(Probe, lockstep=False)
+    sim = ros.add(
+        SimulatorNode, {"preset": "book", "mode": "realtime", "rate_hz": 200.0, "command_timeout": 0.05}
+    )
+    ros.spin_until(lambda: sim.counters["watchdog_trips"] == 1, DISCOVERY_TIMEOUT, "the watchdog")
+    ros.spin_until(
+        lambda: any("watchdog" in s.message for s in probe.statuses()), DISCOVERY_TIMEOUT, "a WARN"
+    )
+    assert any(s.level == convert.WARN for s in probe.statuses())
+    ros.spin_until(lambda: probe.last_effort() == [0.0, 0.0], DISCOVERY_TIMEOUT, "zero torque")
+    timer = probe.create_timer(
+        0.01, lambda: probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
+    )
+    ros.spin_until(lambda: not sim.watchdog_tripped, DISCOVERY_TIMEOUT, "recovery")
+    ros.spin_until(lambda: probe.last_effort() == [0.1, 0.2], 2.0, "the command applied")
+    assert any(s.level == convert.OK and "back" in s.message for s in probe.statuses())
+    timer.cancel()
+    ros.spin_until(lambda: sim.counters["watchdog_trips"] == 2, 2.0, "a second trip")
+    ros.spin_until(lambda: probe.last_effort() == [0.0, 0.0], 2.0, "zero torque")
+
+
+def test_bad_commands_are_rejected_counted_and_never_applied(ros):
+    probe = ros.add(Probe, lockstep=False)
+    sim = ros.add(
+        SimulatorNode, {"preset": "book", "mode": "realtime", "rate_hz": 200.0, "command_timeout": 5.0}
+    )
+    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
+    ros.spin_until(lambda: list(sim.command) == [0.1, 0.2], DISCOVERY_TIMEOUT, "the good command")
+    for data in ([np.nan, 0.0], [1.0], [], [0.0, np.inf], [1.0, 2.0, 3.0]):
+        probe.commands.publish(Float64MultiArray(data=data))
+    ros.spin_until(lambda: sim.counters["rejected_commands"] == 5, DISCOVERY_TIMEOUT, "five rejections")
+    ros.spin_for(0.1)
+    assert list(sim.command) == [0.1, 0.2]
+    assert probe.last_effort() == [0.1, 0.2]
+    ros.spin_until(
+        lambda: any(s.message.startswith("rejected command") for s in probe.statuses()), 2.0, "a WARN"
+    )
+
+
+def test_saturation_limits_the_applied_torque(ros):
+    probe = ros.add(Probe, lockstep=False)
+    sim = ros.add(
+        SimulatorNode,
+        {
+            "preset": "book",
+            "mode": "realtime",
+            "rate_hz": 200.0,
+            "command_timeout": 5.0,
+            "max_effort": [0.5, 0.5],
+        },
+    )
+    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    probe.commands.publish(convert.effort_command(np.array([3.0, -0.2])))
+    ros.spin_until(lambda: probe.last_effort() == [0.5, -0.2], DISCOVERY_TIMEOUT, "the saturated command")
+
+
+def test_divergence_stops_integration_and_reset_restores_x0(ros):
+    probe = ros.add(Probe, lockstep=False)
+    sim = ros.add(
+        SimulatorNode,
+        {
+            "preset": "deluca",
+            "mode": "realtime",
+            "rate_hz": 200.0,
+            "command_timeout": 5.0,
+            "max_abs_rate": 2.0,
+        },
+    )
+    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    probe.commands.publish(convert.effort_command(np.array([50.0, 50.0])))
+    ros.spin_until(lambda: sim.sim.diverged is not None, DISCOVERY_TIMEOUT, "divergence")
+    ros.spin_until(
+        lambda: any(s.level == convert.ERROR for s in probe.statuses()), DISCOVERY_TIMEOUT, "an ERROR"
+    )
+    frozen = sim.sim.x.copy()
+    ros.spin_for(0.05)
+    np.testing.assert_array_equal(sim.sim.x, frozen)
+    assert np.all(np.isfinite(frozen))
+    client = probe.create_client(Trigger, "/simulator/reset")
+    assert client.wait_for_service(timeout_sec=DISCOVERY_TIMEOUT)
+    probe.commands.publish(convert.effort_command(np.zeros(2)))
+    future = client.call_async(Trigger.Request())
+    ros.spin_until(future.done, DISCOVERY_TIMEOUT, "the reset")
+    assert future.result().success
+    assert sim.sim.diverged is None
+    np.testing.assert_array_equal(sim.sim.x[:6], np.zeros(6))
+
+
+def test_controller_refuses_invalid_gains_and_keeps_the_old_ones(ros):
+    ctrl = ros.add(InverseDynamicsNode, {"preset": "book", "kp": [1.0, 2.0], "kd": [1.0, 1.0]})
+    for bad in ([-1.0, 2.0], [1.0], [float("nan"), 1.0], [0.0, 1.0]):
+        result = ctrl.set_parameters([Parameter("kp", value=bad)])[0]
+        assert not result.successful
+        assert result.reason
+    np.testing.assert_array_equal(ctrl.gains.kp, [1.0, 2.0])
+    assert ctrl.set_parameters([Parameter("kp", value=[3.0, 4.0])])[0].successful
+    np.testing.assert_array_equal(ctrl.gains.kp, [3.0, 4.0])
+
+
+@pytest.mark.parametrize(
+    ("params", "error", "message"),
+    [
+        ({"preset": "nope"}, PresetError, "book, deluca, single"),
+        ({"preset": "book", "initial_positions": [0.0]}, ParameterError, "initial_positions"),
+        ({"preset": "book", "mode": "fast"}, ParameterError, "realtime, lockstep"),
+        ({"preset": "book", "max_effort": [1.0, -1.0]}, ParameterError, "max_effort"),
+        ({"preset": "book", "lockstep_subscribers": ["nowhere=1"]}, ParameterError, "lockstep_subscribers"),
+        ({"preset": "book", "gauge_links": [5]}, ParameterError, "gauge_links"),
+    ],
+)
+def test_bad_simulator_parameters_are_clear_errors(ros, params, error, message):
+    with pytest.raises(error, match=message):
+        ros.add(SimulatorNode, params)

@@ -1,0 +1,149 @@
+"""scripts/launch.py: the suite as separate processes and in one process."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from ros_harness import fresh_domain_id
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+ROOT = Path(__file__).resolve().parents[2]
+LAUNCH = ROOT / "scripts" / "launch.py"
+SEED = ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml"
+REQUIRED = ["/joint_states", "/strain", "/sim/true_state", "/effort_controller/commands", "/clock"]
+TYPESTORE = get_typestore(Stores.ROS2_KILTED)
+
+
+def launch(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, str(LAUNCH), *args, "--domain-id", str(fresh_domain_id())],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def bag_data(path: Path) -> dict[str, list[str]]:
+    """Per topic, the messages' content in canonical form (deserialised), /diagnostics left out:
+    it reports wall-clock figures. Raw bytes may differ in CDR end padding between the
+    intra-process and inter-process paths, so content is compared, not bytes."""
+    out: dict[str, list[str]] = {}
+    with Reader(path) as reader:
+        for conn in reader.connections:
+            if conn.topic == "/diagnostics":
+                continue
+            out[conn.topic] = [
+                repr(TYPESTORE.deserialize_cdr(d, conn.msgtype))
+                for _, _, d in reader.messages(connections=[conn])
+            ]
+    return out
+
+
+@pytest.fixture(scope="module")
+def multi_process_bag(tmp_path_factory) -> Path:
+    bag = tmp_path_factory.mktemp("launch") / "bag"
+    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(bag))
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "done in" in out.stdout
+    return bag
+
+
+def test_multi_process_run_writes_an_mcap_bag_with_the_required_topics(multi_process_bag):
+    assert (multi_process_bag / "metadata.yaml").is_file()
+    assert any(p.suffix == ".mcap" for p in multi_process_bag.iterdir())
+    data = bag_data(multi_process_bag)
+    for topic in REQUIRED:
+        assert topic in data, sorted(data)
+    assert len(data["/joint_states"]) == 1001
+    assert len(data["/clock"]) == 1001
+    assert len(data["/effort_controller/commands"]) == 1001  # the last step is answered too
+
+
+def test_repeated_and_in_process_runs_give_the_same_data(multi_process_bag, tmp_path):
+    again, inproc = tmp_path / "again", tmp_path / "inproc"
+    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(again))
+    assert out.returncode == 0, out.stderr
+    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(inproc), "--in-process")
+    assert out.returncode == 0, out.stderr
+    reference = bag_data(multi_process_bag)
+    assert bag_data(again) == reference
+    assert bag_data(inproc) == reference
+
+
+def test_bad_experiment_files_are_clear_errors(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(SEED.read_text().replace("setpoint:", "set_point:"))
+    out = launch(str(bad), "--lockstep")
+    assert out.returncode == 2
+    assert "experiment.set_point: unknown key" in out.stderr
+    assert "Traceback" not in out.stderr
+    missing = launch(str(tmp_path / "absent.yaml"))
+    assert missing.returncode == 2
+    assert "no such file" in missing.stderr
+    estimate = launch(str(SEED), "--state-source", "estimate")
+    assert estimate.returncode == 2
+    assert "estimator" in estimate.stderr
+
+
+def _children_of_launch(marker: str) -> list[int]:
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                cmdline = (proc / "cmdline").read_bytes().decode(errors="replace")
+            except OSError:
+                continue
+            if marker in cmdline:
+                pids.append(int(proc.name))
+    return pids
+
+
+def test_a_node_failing_at_start_stops_the_suite_with_a_nonzero_exit(tmp_path):
+    bad = tmp_path / "bad_preset.yaml"
+    bad.write_text(SEED.read_text().replace("preset: book", "preset: no_such_preset"))
+    out = launch(str(bad), "--lockstep", "--duration", "1")
+    assert out.returncode == 1
+    assert "exited with 2" in out.stderr
+    assert "no_such_preset" in out.stderr
+    assert _children_of_launch("flexlink_launch_") == []
+
+
+def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(LAUNCH),
+            str(SEED),
+            "--duration",
+            "600",
+            "--bag",
+            str(bag),
+            "--domain-id",
+            str(fresh_domain_id()),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while not (bag / "metadata.yaml").exists() and not any(bag.glob("*.mcap")):
+        assert time.monotonic() < deadline, "the recorder never started"
+        assert proc.poll() is None, proc.stdout.read() if proc.stdout else ""
+        time.sleep(0.1)
+    time.sleep(2.0)  # let it run (real time) for a while
+    proc.send_signal(signal.SIGINT)
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, output
+    assert _children_of_launch("flexlink_launch_") == []
+    data = bag_data(bag)
+    assert len(data["/joint_states"]) > 100
+    os.sync()
