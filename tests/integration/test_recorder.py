@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
-from ros_harness import DISCOVERY_TIMEOUT
+from ros_harness import DISCOVERY_TIMEOUT, fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
@@ -87,3 +93,30 @@ def test_recorder_refuses_an_existing_directory(ros, tmp_path):
         ros.add(RecorderNode, {"bag": str(tmp_path)})
     with pytest.raises(ParameterError, match="unknown topics"):
         ros.add(RecorderNode, {"bag": str(tmp_path / "new"), "topics": ["not_a_topic"]})
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_recorder_process_closes_the_bag_on_signal(tmp_path, sig):
+    bag = tmp_path / "bag"
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(fresh_domain_id()),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    }
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "flexlink_msgs_py.recorder_node", "--ros-args", "-p", f"bag:={bag}"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
+    deadline = time.monotonic() + 30
+    while not bag.exists():
+        assert time.monotonic() < deadline, "the recorder did not start in 30 s"
+        assert proc.poll() is None, "the recorder exited early"
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    assert (bag / "metadata.yaml").is_file()  # written by a clean close only
+    with Reader(bag) as reader:
+        assert reader.message_count == 0

@@ -193,6 +193,11 @@ def test_watchdog_trips_without_commands_and_recovers(ros):
     sim = ros.add(
         SimulatorNode, {"preset": "book", "mode": "realtime", "rate_hz": 200.0, "command_timeout": 0.05}
     )
+    ros.spin_until(lambda: sim.counters["steps"] >= 20, DISCOVERY_TIMEOUT, "steps without a controller")
+    assert sim.counters["watchdog_trips"] == 0  # never had a command: waiting, not a trip
+    assert not np.any(sim.sim.applied_effort)
+    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    probe.commands.publish(convert.effort_command(np.array([0.3, 0.4])))  # one command, then silence
     ros.spin_until(lambda: sim.counters["watchdog_trips"] == 1, DISCOVERY_TIMEOUT, "the watchdog")
     ros.spin_until(
         lambda: any("watchdog" in s.message for s in probe.statuses()), DISCOVERY_TIMEOUT, "a WARN"
@@ -208,6 +213,7 @@ def test_watchdog_trips_without_commands_and_recovers(ros):
     timer.cancel()
     ros.spin_until(lambda: sim.counters["watchdog_trips"] == 2, 2.0, "a second trip")
     ros.spin_until(lambda: probe.last_effort() == [0.0, 0.0], 2.0, "zero torque")
+    assert sim.counters["rejected_commands"] == 0
 
 
 def test_bad_commands_are_rejected_counted_and_never_applied(ros):
@@ -303,3 +309,23 @@ def test_controller_refuses_invalid_gains_and_keeps_the_old_ones(ros):
 def test_bad_simulator_parameters_are_clear_errors(ros, params, error, message):
     with pytest.raises(error, match=message):
         ros.add(SimulatorNode, params)
+
+
+def test_joint_reference_overrides_the_setpoint_and_bad_ones_are_refused(ros):
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    ctrl = ros.add(InverseDynamicsNode, {"preset": "book", "setpoint": [1.0, 1.4]})
+    pub = ctrl.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
+    msg = JointTrajectory(joint_names=["joint2", "joint1"])
+    msg.points = [JointTrajectoryPoint(positions=[0.3, 0.2], velocities=[0.02, 0.01], accelerations=[])]
+    ros.spin_until(lambda: pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    pub.publish(msg)
+    ros.spin_until(lambda: ctrl.reference is not None, DISCOVERY_TIMEOUT, "the reference")
+    np.testing.assert_array_equal(ctrl.reference[0], [0.2, 0.3])
+    np.testing.assert_array_equal(ctrl.reference[1], [0.01, 0.02])
+    np.testing.assert_array_equal(ctrl.reference[2], [0.0, 0.0])
+    bad = JointTrajectory(joint_names=["joint1", "joint2"])
+    bad.points = [JointTrajectoryPoint(positions=[float("nan"), 0.0])]
+    pub.publish(bad)
+    ros.spin_until(lambda: ctrl.counters["rejected_references"] == 1, DISCOVERY_TIMEOUT, "the rejection")
+    np.testing.assert_array_equal(ctrl.reference[0], [0.2, 0.3])  # the good one is kept

@@ -98,3 +98,22 @@ def test_build_leaves_the_source_tree_clean(workspace):
         )
         assert "build/" not in status.stdout
         assert "install/" not in status.stdout
+
+
+@pytest.mark.parametrize(
+    ("pkg", "exe", "message"),
+    [
+        ("flexlink_sim", "simulator", "book, deluca, single"),
+        ("flexlink_control", "inverse_dynamics", "book, deluca, single"),
+        ("flexlink_msgs_py", "recorder", "'bag' is required"),
+    ],
+)
+def test_installed_node_executables_start_and_validate_parameters(workspace, pkg, exe, message):
+    """What ``ros2 run <pkg> <exe> --ros-args ...`` executes: a bad parameter is a clear
+    error and exit code 2, which proves the executable imports and parses its parameters."""
+    path = workspace / "install" / pkg / "lib" / pkg / exe
+    assert path.is_file()
+    arg = "-p preset:=no_such_preset" if exe != "recorder" else ""
+    out = in_workspace(workspace, f"ROS_DOMAIN_ID=199 {path} --ros-args {arg}")
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert message in out.stderr

@@ -358,7 +358,10 @@ class SimulatorNode(Node):
             self.started = True
             self.publish_step()
             return
-        fresh = self.last_command_wall is not None and now - self.last_command_wall <= self.command_timeout
+        if self.last_command_wall is None:  # no controller yet: zero torque, not a watchdog trip
+            self.advance(np.zeros(self.model.n_links))
+            return
+        fresh = now - self.last_command_wall <= self.command_timeout
         if not fresh and not self.watchdog_tripped:
             self.watchdog_tripped = True
             self.counters["watchdog_trips"] += 1
