@@ -29,6 +29,8 @@ from typing import Any
 
 import yaml
 
+from flexlink_msgs_py import topics
+
 EXIT_USAGE, EXIT_NODE_FAILED = 2, 1
 
 CONTROLLERS = {
@@ -40,16 +42,6 @@ CONTROLLERS = {
     ),
 }
 STATE_TOPICS = {"truth": "sim/true_state", "estimate": "state_estimate"}
-SIMULATOR_TOPICS = [
-    "joint_states",
-    "strain",
-    "sim/true_state",
-    "end_effector",
-    "contact_wrench",
-    "arm_marker",
-    "/clock",
-    "/diagnostics",
-]
 
 
 class ExperimentError(ValueError):
@@ -150,9 +142,11 @@ def node_parameters(
     ctrl = {k: v for k, v in exp.controller.items() if k != "name"}
     ctrl.setdefault("preset", exp.preset)
     ctrl.update(mode=mode, state_source=exp.state_source, setpoint=exp.setpoint, use_sim_time=lockstep)
-    subscribers = dict.fromkeys(SIMULATOR_TOPICS, 0)
+    if lockstep:  # the simulator, and the recorder when there is one
+        ctrl["lockstep_command_subscribers"] = 1 + (bag is not None)
+    subscribers = dict.fromkeys(topics.SIMULATOR_TOPICS, 0)
     if bag is not None:
-        for t in SIMULATOR_TOPICS:
+        for t in topics.SIMULATOR_TOPICS:
             subscribers[t] += 1
         if lockstep:
             subscribers["/clock"] += 1  # the recorder's sim-time clock subscription

@@ -44,6 +44,7 @@ def test_recorded_bag_reads_back(ros, tmp_path, storage):
             "state_source": "truth",
             "setpoint": [1.0, 1.4],
             "kp": [0.2, 0.2],
+            "lockstep_command_subscribers": 2,
             "kd": [0.1, 0.1],
         },
     )

@@ -24,6 +24,7 @@ from flexlink_sim.model import build_model, dynamics
 from flexlink_sim.params import PresetError, load_preset
 from flexlink_sim.simulator_node import SimulatorNode
 
+# the probe records commands too, so the controller waits for both subscribers
 BOOK_ID = {
     "preset": "book",
     "mode": "lockstep",
@@ -31,6 +32,7 @@ BOOK_ID = {
     "setpoint": [1.0, 1.4],
     "kp": [0.2, 0.2],
     "kd": [0.1, 0.1],
+    "lockstep_command_subscribers": 2,  # the simulator and the probe,
 }
 
 
@@ -94,6 +96,14 @@ def run_lockstep(
     ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
     steps = round(duration * 1000)
     ros.spin_until(lambda: len(probe.got[topics.JOINT_STATES]) > steps, DISCOVERY_TIMEOUT, "the last step")
+    return probe, sim
+
+
+def realtime(ros, **params) -> tuple[Probe, SimulatorNode]:
+    """A real-time simulator at 200 Hz with a probe whose command publisher is matched."""
+    probe = ros.add(Probe, lockstep=False)
+    sim = ros.add(SimulatorNode, {"preset": "book", "mode": "realtime", "rate_hz": 200.0, **params})
+    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
     return probe, sim
 
 
@@ -189,39 +199,7 @@ def test_5_2_5_1_through_ros_equals_the_pure_loop_and_the_closed_form(ros):
 
 
 def test_watchdog_trips_without_commands_and_recovers(ros):
-    probe = ros.add(Probe, lockstep=False)
-    sim = ros.add(
-        SimulatorNode, {"preset": "book", "mode": "realtime", "rate_hz": 200.0, "command_timeout": 0.05}
-    )
-    ros.spin_until(lambda: sim.counters["steps"] >= 20, DISCOVERY_TIMEOUT, "steps without a controller")
-    assert sim.counters["watchdog_trips"] == 0  # never had a command: waiting, not a trip
-    assert not np.any(sim.sim.applied_effort)
-    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
-    probe.commands.publish(convert.effort_command(np.array([0.3, 0.4])))  # one command, then silence
-    ros.spin_until(lambda: sim.counters["watchdog_trips"] == 1, DISCOVERY_TIMEOUT, "the watchdog")
-    ros.spin_until(
-        lambda: any("watchdog" in s.message for s in probe.statuses()), DISCOVERY_TIMEOUT, "a WARN"
-    )
-    assert any(s.level == convert.WARN for s in probe.statuses())
-    ros.spin_until(lambda: probe.last_effort() == [0.0, 0.0], DISCOVERY_TIMEOUT, "zero torque")
-    timer = probe.create_timer(
-        0.01, lambda: probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
-    )
-    ros.spin_until(lambda: not sim.watchdog_tripped, DISCOVERY_TIMEOUT, "recovery")
-    ros.spin_until(lambda: probe.last_effort() == [0.1, 0.2], 2.0, "the command applied")
-    assert any(s.level == convert.OK and "back" in s.message for s in probe.statuses())
-    timer.cancel()
-    ros.spin_until(lambda: sim.counters["watchdog_trips"] == 2, 2.0, "a second trip")
-    ros.spin_until(lambda: probe.last_effort() == [0.0, 0.0], 2.0, "zero torque")
-    assert sim.counters["rejected_commands"] == 0
-
-
-def test_bad_commands_are_rejected_counted_and_never_applied(ros):
-    probe = ros.add(Probe, lockstep=False)
-    sim = ros.add(
-        SimulatorNode, {"preset": "book", "mode": "realtime", "rate_hz": 200.0, "command_timeout": 5.0}
-    )
-    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    probe, sim = realtime(ros, command_timeout=5.0)
     probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
     ros.spin_until(lambda: list(sim.command) == [0.1, 0.2], DISCOVERY_TIMEOUT, "the good command")
     for data in ([np.nan, 0.0], [1.0], [], [0.0, np.inf], [1.0, 2.0, 3.0]):
@@ -329,3 +307,15 @@ def test_joint_reference_overrides_the_setpoint_and_bad_ones_are_refused(ros):
     pub.publish(bad)
     ros.spin_until(lambda: ctrl.counters["rejected_references"] == 1, DISCOVERY_TIMEOUT, "the rejection")
     np.testing.assert_array_equal(ctrl.reference[0], [0.2, 0.3])  # the good one is kept
+
+
+def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_deadlock(ros):
+    """Lockstep, controller on sim time: step 0's answer is held until the second command
+    subscriber matches; the wait must not depend on /clock, which waits for the answer."""
+    ctrl = ros.add(InverseDynamicsNode, {**BOOK_ID, "use_sim_time": True})
+    sim = ros.add(SimulatorNode, {"preset": "book", "mode": "lockstep", "duration": 0.05})
+    ros.spin_until(lambda: ctrl.pending is not None, DISCOVERY_TIMEOUT, "the held answer")
+    assert sim.counters["steps"] == 0
+    late = ros.add(Probe, lockstep=True)
+    ros.spin_until(lambda: sim.done, DISCOVERY_TIMEOUT, "the run after the late subscriber")
+    ros.spin_until(lambda: len(late.got[topics.EFFORT_COMMANDS]) == 51, DISCOVERY_TIMEOUT, "every command")

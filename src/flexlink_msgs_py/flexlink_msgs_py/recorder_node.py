@@ -3,27 +3,22 @@
 Subscriptions are raw (serialized CDR bytes), written as received, with the node's
 clock as the log time (sim time when ``use_sim_time`` is set). A topic enters the bag
 when its first message arrives, so the bag holds the topics that exist. MCAP storage by
-default, sqlite3 on request. SIGINT and SIGTERM close the bag cleanly; after a SIGKILL an
-MCAP bag's chunks written so far remain readable by the MCAP tools (see README).
+default, sqlite3 on request. SIGINT and SIGTERM close the bag cleanly (see ``runner``);
+after a SIGKILL the messages of an MCAP bag up to the kill remain readable with the
+``mcap`` package (see README).
 """
 
 from __future__ import annotations
 
-import signal
-import sys
 from pathlib import Path
-from types import FrameType
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from . import qos, topics
 from .ros_parameters import ParameterError, as_str, declare
+from .runner import run_node
 
 __all__ = ["RecorderNode", "main"]
 
@@ -103,34 +98,8 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"signal": 0}
-
-    def request_stop(signum: int, _frame: FrameType | None) -> None:
-        stop["signal"] = signum
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
-    try:
-        node = RecorderNode()
-    except ParameterError as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok() and not stop["signal"]:
-            executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
-    finally:
-        node.close()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(RecorderNode, "recorder", (ParameterError,), args=args, before_destroy=RecorderNode.close)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

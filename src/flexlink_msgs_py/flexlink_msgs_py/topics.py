@@ -14,6 +14,7 @@ __all__ = [
     "FORCE_REFERENCE",
     "JOINT_REFERENCE",
     "JOINT_STATES",
+    "SIMULATOR_TOPICS",
     "STATE_COVARIANCE",
     "STATE_ESTIMATE",
     "STRAIN",
@@ -37,6 +38,18 @@ EFFORT_COMMANDS = "effort_controller/commands"
 JOINT_REFERENCE = "joint_reference"
 FORCE_REFERENCE = "force_reference"
 DIAGNOSTICS = "/diagnostics"
+
+#: what the simulator publishes
+SIMULATOR_TOPICS = (
+    JOINT_STATES,
+    STRAIN,
+    TRUE_STATE,
+    END_EFFECTOR,
+    CONTACT_WRENCH,
+    ARM_MARKER,
+    CLOCK,
+    DIAGNOSTICS,
+)
 
 #: every topic of the interface and its ROS 2 type name
 TOPIC_TYPES: dict[str, str] = {

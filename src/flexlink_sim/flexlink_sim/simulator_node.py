@@ -20,18 +20,14 @@ integration with an ERROR diagnostic; the node stays up and ``~/reset`` restores
 from __future__ import annotations
 
 import dataclasses
-import sys
 import time
 import warnings
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -50,6 +46,7 @@ from flexlink_msgs_py.ros_parameters import (
     as_str,
     declare,
 )
+from flexlink_msgs_py.runner import run_node
 
 from .contact import ContactSurface
 from .model import NonPhysicalModelWarning, build_model
@@ -504,16 +501,7 @@ def _subscriber_counts(entries: object) -> dict[str, int]:
     """Parse ``["joint_states=2", "/clock=1"]``; only topics this node publishes."""
     if not isinstance(entries, list):
         raise ParameterError(f"parameter 'lockstep_subscribers' must be a list of strings, got {entries!r}")
-    published = {
-        topics.JOINT_STATES,
-        topics.STRAIN,
-        topics.TRUE_STATE,
-        topics.END_EFFECTOR,
-        topics.CONTACT_WRENCH,
-        topics.ARM_MARKER,
-        topics.CLOCK,
-        topics.DIAGNOSTICS,
-    }
+    published = set(topics.SIMULATOR_TOPICS)
     counts: dict[str, int] = {}
     for entry in entries:
         if entry == "":
@@ -529,27 +517,15 @@ def _subscriber_counts(entries: object) -> dict[str, int]:
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = SimulatorNode()
-    except (ParameterError, PresetError, ModeShapeError) as exc:
-        print(f"simulator: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.flush()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(
+        SimulatorNode,
+        "simulator",
+        (ParameterError, PresetError, ModeShapeError),
+        args=args,
+        until=lambda node: node.done,
+        before_destroy=lambda node: node.flush(),
+    )
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())
