@@ -1,7 +1,5 @@
-"""flexlink_estimation: discretisation and Kalman filters (pure) and the estimator node.
+"""flexlink_estimation: discretisation and Kalman filters (pure) and the estimator node."""
 
-The filters arrive with the estimator issue; the package exists so the workspace layout
-of DESIGN.md is complete and installable.
-"""
+from .filter import ArmKalmanFilter, FilterConfig, FilterError, continuous_model
 
-__all__: list[str] = []
+__all__ = ["ArmKalmanFilter", "FilterConfig", "FilterError", "continuous_model"]

@@ -1,0 +1,278 @@
+"""Kalman filter of the flexible arm's full state from joint and strain sensors (§5.3.3).
+
+Continuous model (5.81) from the flexlink_sim model, never re-derived here:
+
+    ẋ = A(q) x + B(q) u_a,   A = [[0, I], [−M⁻¹K, −M⁻¹D]],   B = [[0], [M⁻¹]],
+    u_a = B_in τ − h(q, q̇)                      (generalised forces; h = F + G)
+
+For the book's constant M (F = G = 0) this is (5.82) with its erratum corrected
+(B = [0; N11; N21] acting on τ, docs/errata.md). For a configuration-dependent M(q)
+(deluca, single) A and B are re-evaluated at the current estimate every step, with
+the bias h(x̂) as a known input: the seed's u_a = T − F₁ − G₁, generalised ("frozen
+inertia" linearisation; the sensitivity of M⁻¹ to q is neglected over one step).
+
+Discretisation with ``scipy.signal.cont2discrete``: ``zoh``, or ``tustin`` (the seed's).
+For Tustin scipy also returns C_d, D_d, which describe the bilinear-transformed state
+(y = C_d x̃ + D_d u). We estimate the physical state, so the measurement matrix stays C
+and (A_d, B_d) are used as the trapezoidal rule.
+
+Optional disturbance states: d ∈ Rⁿ, a random walk torque added to τ (the seed's runs
+push the arm with an unmodelled 0.3 cos t), estimated with the state.
+
+The recursion is filterpy's ``KalmanFilter`` (predict with the input, update with the
+measurement; Joseph-form covariance update), kept for inspection as ``self.kf``
+(``x_prior``, ``P_prior``, ``x_post``, ``P_post``, ``y``, ``S``). Every update computes
+the innovation, its normalised square (NIS) and the covariance trace; the covariance is
+re-symmetrised and checked positive definite.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from numpy.typing import NDArray
+from scipy.signal import cont2discrete
+
+from flexlink_sim.model import ArmModel
+
+__all__ = [
+    "DISCRETISATIONS",
+    "MEASUREMENT_SETS",
+    "ArmKalmanFilter",
+    "FilterConfig",
+    "FilterError",
+    "continuous_model",
+]
+
+FloatArray = NDArray[np.float64]
+DISCRETISATIONS = ("tustin", "zoh")
+MEASUREMENT_SETS = ("joints", "joints+strain")
+
+
+class FilterError(ValueError):
+    """A filter is mis-configured (dimensions, covariances) or its covariance broke down."""
+
+
+def continuous_model(model: ArmModel, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """A (2N×2N) and B (2N×N, acting on generalised forces u_a) of (5.81) at q."""
+    N = model.n_coordinates
+    Minv = np.linalg.inv(model.mass_matrix(q))
+    A = np.zeros((2 * N, 2 * N))
+    A[:N, N:] = np.eye(N)
+    A[N:, :N] = -Minv @ model.stiffness
+    A[N:, N:] = -Minv @ model.damping
+    B = np.zeros((2 * N, N))
+    B[N:, :] = Minv
+    return A, B
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Filter settings.
+
+    Attributes:
+        dt: sample period [s].
+        discretisation: ``tustin`` or ``zoh``.
+        measurements: ``joints`` (θ, θ̇: 5.83) or ``joints+strain`` (plus w″ and its rate
+            at ``gauges``).
+        gauges: (link index, x [m]) of each strain gauge (``joints+strain`` only).
+        q_theta, q_v: process-noise spectral densities on the joint and modal
+            accelerations (white acceleration model; Q = ∫ e^{Aτ} G Qc Gᵀ e^{Aᵀτ} dτ ≈ G Qc Gᵀ dt).
+        r_position, r_velocity, r_strain, r_strain_rate: measurement-noise std per channel.
+        disturbance_states: estimate a random-walk joint torque d.
+        q_disturbance: spectral density of d's random walk [(N·m)²/s].
+        p0_theta, p0_v, p0_rate, p0_disturbance: initial standard deviations.
+        gate: Mahalanobis gate on the NIS (chi-square value); 0 disables it.
+    """
+
+    dt: float
+    discretisation: str = "tustin"
+    measurements: str = "joints"
+    gauges: tuple[tuple[int, float], ...] = ()
+    q_theta: float = 1e-4
+    q_v: float = 1e-4
+    r_position: float = 1e-3
+    r_velocity: float = 1e-3
+    r_strain: float = 1e-3
+    r_strain_rate: float = 1e-2
+    disturbance_states: bool = False
+    q_disturbance: float = 1.0
+    p0_theta: float = 1e-2
+    p0_v: float = 1e-2
+    p0_rate: float = 1e-2
+    p0_disturbance: float = 1.0
+    gate: float = 0.0
+
+    def validate(self) -> None:
+        if not (np.isfinite(self.dt) and self.dt > 0.0):
+            raise FilterError(f"dt must be > 0, got {self.dt}")
+        if self.discretisation not in DISCRETISATIONS:
+            raise FilterError(f"discretisation must be one of {DISCRETISATIONS}, got {self.discretisation!r}")
+        if self.measurements not in MEASUREMENT_SETS:
+            raise FilterError(f"measurements must be one of {MEASUREMENT_SETS}, got {self.measurements!r}")
+        if self.measurements == "joints+strain" and not self.gauges:
+            raise FilterError("measurements 'joints+strain' needs gauges")
+        for name in ("q_theta", "q_v", "q_disturbance", "gate"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise FilterError(f"{name} must be finite and >= 0, got {value}")
+        for name in (
+            "r_position",
+            "r_velocity",
+            "r_strain",
+            "r_strain_rate",
+            "p0_theta",
+            "p0_v",
+            "p0_rate",
+            "p0_disturbance",
+        ):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise FilterError(f"{name} must be finite and > 0, got {value}")
+
+
+class ArmKalmanFilter:
+    """Kalman filter of x = [q, q̇] (and d) of an :class:`ArmModel`.
+
+    Use :meth:`predict` with the applied joint torques of the step, then :meth:`update`
+    with the measurement vector z = [θ, θ̇] (+ [w″, ẇ″] at the gauges).
+    """
+
+    def __init__(self, model: ArmModel, config: FilterConfig):
+        config.validate()
+        self.model = model
+        self.config = config
+        n, N = model.n_links, model.n_coordinates
+        self.n_state = 2 * N
+        self.n_dist = n if config.disturbance_states else 0
+        dim_x = self.n_state + self.n_dist
+        C = np.zeros((2 * n, 2 * N))
+        C[:n, :n] = np.eye(n)
+        C[n:, N : N + n] = np.eye(n)
+        r = [config.r_position] * n + [config.r_velocity] * n
+        if config.measurements == "joints+strain":
+            S = model.kinematics.strain_matrix(list(config.gauges))
+            G = S.shape[0]
+            Cs = np.zeros((2 * G, 2 * N))
+            Cs[:G, :N] = S
+            Cs[G:, N:] = S
+            C = np.vstack([C, Cs])
+            r += [config.r_strain] * G + [config.r_strain_rate] * G
+        self.H = np.hstack([C, np.zeros((C.shape[0], self.n_dist))])
+        self.kf = KalmanFilter(dim_x=dim_x, dim_z=self.H.shape[0], dim_u=N)
+        self.kf.H = self.H
+        self.kf.R = np.diag(np.square(r))
+        self.constant_inertia = model.params.model == "constant_inertia"
+        self._discrete_cache: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        self.nis = float("nan")
+        self.rejected = 0
+        self.reset()
+
+    @property
+    def dim_z(self) -> int:
+        return int(self.H.shape[0])
+
+    def reset(self, x0: FloatArray | None = None) -> None:
+        """Back to x0 (default zero) with the initial covariance."""
+        c, n, N = self.config, self.model.n_links, self.model.n_coordinates
+        x = np.zeros(self.n_state + self.n_dist)
+        if x0 is not None:
+            x[: self.n_state] = x0
+        self.kf.x = x
+        p = [c.p0_theta] * n + [c.p0_v] * (N - n) + [c.p0_rate] * N + [c.p0_disturbance] * self.n_dist
+        self.kf.P = np.diag(np.square(p))
+        self.nis = float("nan")
+
+    @property
+    def x(self) -> FloatArray:
+        """Posterior state estimate [q, q̇], shape ``(2N,)``."""
+        return np.asarray(self.kf.x[: self.n_state])
+
+    @property
+    def disturbance(self) -> FloatArray:
+        """Estimated joint torque disturbance [N·m] (empty without disturbance states)."""
+        return np.asarray(self.kf.x[self.n_state :])
+
+    @property
+    def P(self) -> FloatArray:
+        return np.asarray(self.kf.P)
+
+    def discrete_model(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """F (dim_x²), B (dim_x × N) and Q of one step, linearised at q (cached when constant)."""
+        if self.constant_inertia and self._discrete_cache is not None:
+            return self._discrete_cache
+        c, n, N = self.config, self.model.n_links, self.model.n_coordinates
+        A, B = continuous_model(self.model, q)
+        dim = self.n_state + self.n_dist
+        Aa = np.zeros((dim, dim))
+        Aa[: self.n_state, : self.n_state] = A
+        Ba = np.zeros((dim, N))
+        Ba[: self.n_state] = B
+        if self.n_dist:
+            Aa[: self.n_state, self.n_state :] = B @ self.model.input_matrix  # d enters as a joint torque
+        method = "bilinear" if c.discretisation == "tustin" else "zoh"
+        Ad, Bd, *_ = cont2discrete((Aa, Ba, np.eye(dim), np.zeros((dim, N))), c.dt, method=method)
+        # white acceleration noise on q̈ (mapped through M⁻¹ is not assumed: Qc is on q̈ itself)
+        Qc = np.zeros(dim)
+        Qc[N : N + n] = c.q_theta
+        Qc[N + n : 2 * N] = c.q_v
+        Qc[self.n_state :] = c.q_disturbance
+        Q = np.diag(Qc) * c.dt
+        result = (np.asarray(Ad), np.asarray(Bd), Q)
+        if self.constant_inertia:
+            self._discrete_cache = result
+        return result
+
+    def predict(self, tau: FloatArray) -> None:
+        """Time update (5.85) with the joint torques applied over the step [N·m]."""
+        idx = self.model.index
+        x = self.x
+        q, qd = x[idx.q], x[idx.qd]
+        F, B, Q = self.discrete_model(q)
+        _, h = self.model.mass_matrix_and_bias(q, qd)
+        u = self.model.input_matrix @ np.asarray(tau, dtype=float) - h
+        self.kf.predict(u=u, B=B, F=F, Q=Q)
+
+    def update(self, z: FloatArray) -> bool:
+        """Measurement update (5.84). Returns False when the Mahalanobis gate rejects z."""
+        z = np.asarray(z, dtype=float)
+        if z.shape != (self.dim_z,):
+            raise FilterError(f"measurement must have {self.dim_z} entries, got {z.size}")
+        if not np.all(np.isfinite(z)):
+            raise FilterError("measurement is not finite")
+        y = z - self.H @ self.kf.x
+        S = self.H @ self.kf.P @ self.H.T + self.kf.R
+        nis = float(y @ np.linalg.solve(S, y))
+        self.nis = nis
+        if self.config.gate > 0.0 and nis > self.config.gate:
+            self.rejected += 1
+            return False
+        self.kf.update(z)
+        P = 0.5 * (self.kf.P + self.kf.P.T)
+        try:
+            np.linalg.cholesky(P)
+        except np.linalg.LinAlgError as exc:
+            raise FilterError("covariance lost positive definiteness") from exc
+        self.kf.P = P
+        return True
+
+    def measurement(
+        self,
+        theta: FloatArray,
+        theta_dot: FloatArray,
+        strain: FloatArray | None = None,
+        strain_rate: FloatArray | None = None,
+    ) -> FloatArray:
+        """Assemble z in the filter's order."""
+        parts = [theta, theta_dot]
+        if self.config.measurements == "joints+strain":
+            if strain is None or strain_rate is None:
+                raise FilterError("this filter needs strain and its rate")
+            parts += [strain, strain_rate]
+        return np.concatenate([np.asarray(p, dtype=float) for p in parts])
+
+    @property
+    def covariance_trace(self) -> float:
+        return float(np.trace(self.kf.P))
