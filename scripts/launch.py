@@ -42,6 +42,8 @@ CONTROLLERS = {
     ),
 }
 STATE_TOPICS = {"truth": "sim/true_state", "estimate": "state_estimate"}
+# start order: consumers first (the simulator waits for them in lockstep)
+NODE_ORDER = ("recorder", *[c[2] for c in CONTROLLERS.values()], "estimator", "simulator")
 
 
 class ExperimentError(ValueError):
@@ -58,6 +60,7 @@ class Experiment:
     setpoint: list[float]
     controller: dict[str, Any]
     simulator: dict[str, Any] = field(default_factory=dict)
+    estimator: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     source: str = ""
 
@@ -72,6 +75,7 @@ _TOP_KEYS = {
     "setpoint",
     "controller",
     "simulator",
+    "estimator",
 }
 
 
@@ -120,6 +124,7 @@ def load_experiment(path: Path) -> Experiment:
     if source not in STATE_TOPICS:
         raise ExperimentError(f"{where}: experiment.state_source: must be truth or estimate, got {source!r}")
     simulator = dict(need("simulator", Mapping, {})) if "simulator" in e else {}
+    estimator = dict(need("estimator", Mapping, {})) if "estimator" in e else {}
     return Experiment(
         name=str(need("name", str)),
         preset=str(need("preset", str)),
@@ -129,6 +134,7 @@ def load_experiment(path: Path) -> Experiment:
         setpoint=[float(v) for v in setpoint],
         controller=controller,
         simulator=simulator,
+        estimator=estimator,
         description=str(e.get("description", "")),
         source=where,
     )
@@ -150,7 +156,21 @@ def node_parameters(
             subscribers[t] += 1
         if lockstep:
             subscribers["/clock"] += 1  # the recorder's sim-time clock subscription
-    subscribers[STATE_TOPICS[exp.state_source]] = subscribers.get(STATE_TOPICS[exp.state_source], 0) + 1
+    estimate = exp.state_source == "estimate"
+    est: dict[str, Any] = {}
+    if estimate:
+        est = dict(exp.estimator)
+        est.setdefault("preset", exp.preset)
+        est.update(mode=mode, rate_hz=exp.rate_hz, use_sim_time=lockstep)
+        if lockstep:  # the controller, and the recorder when there is one
+            est["lockstep_output_subscribers"] = 1 + (bag is not None)
+        subscribers["joint_states"] += 1
+        if est.get("measurements") == "joints+strain":
+            subscribers["strain"] += 1
+        if lockstep:
+            subscribers["/clock"] += 1  # the estimator's sim-time clock subscription
+    else:
+        subscribers["sim/true_state"] += 1  # the controller on the truth
     if lockstep:
         subscribers["/clock"] += 1  # the controller's sim-time clock subscription
     sim = dict(exp.simulator)
@@ -162,6 +182,8 @@ def node_parameters(
         lockstep_subscribers=[f"{t}={c}" for t, c in subscribers.items() if c > 0],
     )
     params = {"simulator": sim, CONTROLLERS[exp.controller["name"]][2]: ctrl}
+    if estimate:
+        params["estimator"] = est
     if bag is not None:
         params["recorder"] = {"bag": str(bag), "storage": storage, "mode": mode, "use_sim_time": lockstep}
     return params
@@ -173,10 +195,14 @@ def _die_with_parent() -> None:  # runs in the child before exec
 
 
 def run_processes(exp: Experiment, params: dict[str, dict[str, Any]], env: dict[str, str]) -> int:
-    modules = {"simulator": "flexlink_sim.simulator_node", "recorder": "flexlink_msgs_py.recorder_node"}
+    modules = {
+        "simulator": "flexlink_sim.simulator_node",
+        "recorder": "flexlink_msgs_py.recorder_node",
+        "estimator": "flexlink_estimation.estimator_node",
+    }
     for module, _cls, node in CONTROLLERS.values():
         modules[node] = module
-    order = [n for n in ("recorder", *[c[2] for c in CONTROLLERS.values()], "simulator") if n in params]
+    order = [n for n in NODE_ORDER if n in params]
     children: dict[str, subprocess.Popen[bytes]] = {}
     stop = {"signal": 0}
     signal.signal(signal.SIGTERM, lambda signum, _f: stop.update(signal=signum))
@@ -262,13 +288,14 @@ def run_in_process(exp: Experiment, params: dict[str, dict[str, Any]]) -> int:
     classes = {
         "simulator": ("flexlink_sim.simulator_node", "SimulatorNode"),
         "recorder": ("flexlink_msgs_py.recorder_node", "RecorderNode"),
+        "estimator": ("flexlink_estimation.estimator_node", "EstimatorNode"),
     }
     for module, cls, node in CONTROLLERS.values():
         classes[node] = (module, cls)
     executor = EventsExecutor()
     nodes: dict[str, Any] = {}
     try:
-        for name in ("recorder", *[c[2] for c in CONTROLLERS.values()], "simulator"):
+        for name in NODE_ORDER:
             if name not in params:
                 continue
             module, cls = classes[name]
@@ -327,13 +354,6 @@ def main(argv: list[str] | None = None) -> int:
         from dataclasses import replace
 
         exp = replace(exp, **changes)
-    if exp.state_source == "estimate":
-        print(
-            "launch: state_source 'estimate' needs the Kalman estimator node, which this version does not "
-            "have yet; use --state-source truth",
-            file=sys.stderr,
-        )
-        return EXIT_USAGE
     if args.bag is not None and args.bag.exists():
         print(f"launch: --bag {args.bag} exists already; give a new directory", file=sys.stderr)
         return EXIT_USAGE

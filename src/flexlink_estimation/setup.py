@@ -19,6 +19,8 @@ setup(
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "estimator = flexlink_estimation.estimator_node:main",
+        ],
     },
 )

@@ -314,7 +314,7 @@ def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_dead
     subscriber matches; the wait must not depend on /clock, which waits for the answer."""
     ctrl = ros.add(InverseDynamicsNode, {**BOOK_ID, "use_sim_time": True})
     sim = ros.add(SimulatorNode, {"preset": "book", "mode": "lockstep", "duration": 0.05})
-    ros.spin_until(lambda: ctrl.pending is not None, DISCOVERY_TIMEOUT, "the held answer")
+    ros.spin_until(lambda: ctrl.gate.pending is not None, DISCOVERY_TIMEOUT, "the held answer")
     assert sim.counters["steps"] == 0
     late = ros.add(Probe, lockstep=True)
     ros.spin_until(lambda: sim.done, DISCOVERY_TIMEOUT, "the run after the late subscriber")

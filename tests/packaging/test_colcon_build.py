@@ -106,6 +106,7 @@ def test_build_leaves_the_source_tree_clean(workspace):
         ("flexlink_sim", "simulator", "book, deluca, single"),
         ("flexlink_control", "inverse_dynamics", "book, deluca, single"),
         ("flexlink_msgs_py", "recorder", "'bag' is required"),
+        ("flexlink_estimation", "estimator", "book, deluca, single"),
     ],
 )
 def test_installed_node_executables_start_and_validate_parameters(workspace, pkg, exe, message):

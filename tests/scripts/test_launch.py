@@ -88,9 +88,6 @@ def test_bad_experiment_files_are_clear_errors(tmp_path):
     missing = launch(str(tmp_path / "absent.yaml"))
     assert missing.returncode == 2
     assert "no such file" in missing.stderr
-    estimate = launch(str(SEED), "--state-source", "estimate")
-    assert estimate.returncode == 2
-    assert "estimator" in estimate.stderr
 
 
 def _children_of_launch(marker: str) -> list[int]:
@@ -147,3 +144,18 @@ def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
     data = bag_data(bag)
     assert len(data["/joint_states"]) > 100
     os.sync()
+
+
+def test_kalman_experiment_runs_the_estimator_in_both_forms_with_the_same_data(tmp_path):
+    """§5.3.4.1 on Kalman estimates: four nodes in lockstep; processes and one process agree."""
+    kf = ROOT / "experiments" / "seed_5_3_4_1_inverse_dynamics_kf.yaml"
+    procs, inproc = tmp_path / "procs", tmp_path / "inproc"
+    out = launch(str(kf), "--lockstep", "--duration", "0.5", "--bag", str(procs))
+    assert out.returncode == 0, out.stdout + out.stderr
+    out = launch(str(kf), "--lockstep", "--duration", "0.5", "--bag", str(inproc), "--in-process")
+    assert out.returncode == 0, out.stdout + out.stderr
+    data = bag_data(procs)
+    for topic in ("/state_estimate", "/vibration_modes", "/state_covariance"):
+        assert len(data[topic]) == 501, topic
+    assert len(data["/effort_controller/commands"]) == 501
+    assert bag_data(inproc) == data

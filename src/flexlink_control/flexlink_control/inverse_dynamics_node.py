@@ -17,12 +17,12 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import ParameterError, as_float_list, as_int, as_str, declare
 from flexlink_msgs_py.runner import run_node
 from flexlink_sim.model import NonPhysicalModelWarning, build_model
@@ -117,48 +117,35 @@ class InverseDynamicsNode(Node):
         self.joint_names = names.joint_names(n)
         self.coordinate_names = names.coordinate_names(self.model.params.modes_per_link)
         lockstep = mode == "lockstep"
-        self.required_subscribers = (
-            as_int(
+        required = as_int(
+            "lockstep_command_subscribers",
+            declare(
+                self,
                 "lockstep_command_subscribers",
-                declare(
-                    self,
-                    "lockstep_command_subscribers",
-                    1,
-                    "lockstep: matched subscribers the command topic needs before the first answer",
-                    int_range=(0, 100),
-                ),
-                0,
-                100,
-            )
-            if lockstep
-            else 0
+                1,
+                "lockstep: matched subscribers the command topic needs before the first answer",
+                int_range=(0, 100),
+            ),
+            0,
+            100,
         )
-        self.pending: JointState | None = None
         self.create_subscription(JointState, STATE_TOPICS[source], self.on_state, qos.state_qos(lockstep))
         self.create_subscription(JointTrajectory, topics.JOINT_REFERENCE, self.on_reference, qos.COMMAND_QOS)
         self.command_pub = self.create_publisher(
             Float64MultiArray, topics.EFFORT_COMMANDS, qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
         )
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
+        self.gate = MatchGate(self, self.command_pub, required if lockstep else 0)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.last_stamp: int | None = None
-        self._wait_timer: Timer | None = None
         self.counters = {"commands": 0, "rejected_states": 0, "rejected_references": 0, "saturated": 0}
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self.on_status_timer, clock=self._steady)
+        self.create_timer(1.0, self.on_status_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def on_state(self, msg: JointState) -> None:
-        if (
-            self.required_subscribers
-            and self.command_pub.get_subscription_count() < self.required_subscribers
-        ):
-            # lockstep: hold the answer until every command subscriber (simulator, recorder)
-            # is matched, or it would miss it; the simulator waits for the answer meanwhile
-            self.pending = msg
-            if self._wait_timer is None:
-                # steady clock: on sim time this timer would wait for /clock, which waits for us
-                self._wait_timer = self.create_timer(0.01, self.on_wait_for_subscribers, clock=self._steady)
-            return
+        # lockstep: the answer waits until every command subscriber (simulator, recorder) is matched
+        self.gate.call(self.answer, msg)
+
+    def answer(self, msg: JointState) -> None:
         try:
             sample = convert.read_joint_state(msg, self.coordinate_names)
         except convert.ConversionError as exc:
@@ -176,16 +163,6 @@ class InverseDynamicsNode(Node):
             self.counters["saturated"] += 1
         self.command_pub.publish(convert.effort_command(clipped))
         self.counters["commands"] += 1
-
-    def on_wait_for_subscribers(self) -> None:
-        if self.command_pub.get_subscription_count() < self.required_subscribers:
-            return
-        self.required_subscribers = 0  # matched once: from now on answer at once
-        assert self._wait_timer is not None
-        self._wait_timer.cancel()
-        pending, self.pending = self.pending, None
-        if pending is not None:
-            self.on_state(pending)
 
     def on_reference(self, msg: JointTrajectory) -> None:
         try:

@@ -1,0 +1,140 @@
+"""The estimator node: names, stamps, one estimate per step, bad measurements rejected."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from ros_harness import DISCOVERY_TIMEOUT
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
+from flexlink_estimation.estimator_node import EstimatorNode
+from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py.ros_parameters import ParameterError
+from flexlink_sim.simulator_node import SimulatorNode
+
+
+class Listener(Node):
+    def __init__(self, lockstep: bool, **kwargs):
+        super().__init__("listener", **kwargs)
+        state = qos.state_qos(lockstep)
+        self.got: dict[str, list] = {
+            topics.STATE_ESTIMATE: [],
+            topics.VIBRATION_MODES: [],
+            topics.STATE_COVARIANCE: [],
+            topics.JOINT_STATES: [],
+        }
+        for topic, kind in [
+            (topics.STATE_ESTIMATE, JointState),
+            (topics.VIBRATION_MODES, JointState),
+            (topics.STATE_COVARIANCE, Float64MultiArray),
+            (topics.JOINT_STATES, JointState),
+        ]:
+            self.create_subscription(kind, topic, lambda m, t=topic: self.got[t].append(m), state)
+        self.measurements = self.create_publisher(JointState, topics.JOINT_STATES, state)
+
+
+@pytest.mark.parametrize("measurements", ["joints", "joints+strain"])
+def test_estimates_have_the_right_names_and_the_measurement_stamps(ros, measurements):
+    listener = ros.add(Listener, lockstep=True)
+    ros.add(
+        InverseDynamicsNode,
+        {
+            "preset": "book",
+            "mode": "lockstep",
+            "state_source": "estimate",
+            "setpoint": [1.0, 1.4],
+            "kp": [10.5, 15.5],
+            "kd": [10.9, 15.0],
+        },
+    )
+    est = ros.add(
+        EstimatorNode,
+        {
+            "preset": "book",
+            "mode": "lockstep",
+            "measurements": measurements,
+            "disturbance_states": True,
+            "lockstep_output_subscribers": 2,
+        },
+    )
+    subs = ["joint_states=2"] + (["strain=1"] if measurements == "joints+strain" else [])
+    sim = ros.add(
+        SimulatorNode,
+        {
+            "preset": "book",
+            "mode": "lockstep",
+            "duration": 0.2,
+            "noise_position_std": [1e-3, 1e-3],
+            "lockstep_subscribers": subs,
+        },
+    )
+    ros.spin_until(lambda: sim.done, 30.0, "the run")
+    ros.spin_until(
+        lambda: len(listener.got[topics.STATE_ESTIMATE]) == 201, DISCOVERY_TIMEOUT, "every estimate"
+    )
+    estimates = listener.got[topics.STATE_ESTIMATE]
+    assert list(estimates[-1].name) == names.coordinate_names([2, 2])
+    assert list(listener.got[topics.VIBRATION_MODES][-1].name) == names.mode_names([2, 2])
+    measured = [convert.time_to_ns(m.header.stamp) for m in listener.got[topics.JOINT_STATES]]
+    assert [convert.time_to_ns(m.header.stamp) for m in estimates] == measured[:201]
+    P, labels = convert.read_covariance(listener.got[topics.STATE_COVARIANCE][-1])
+    assert P.shape == (14, 14)  # 12 states + 2 disturbance torques
+    assert labels[-1] == "joint2_disturbance"
+    np.testing.assert_allclose(P, P.T)
+    assert np.all(np.linalg.eigvalsh(P) > 0)
+    assert est.counters["estimates"] == 201
+    for m in estimates:
+        assert np.all(np.isfinite(m.position))
+    # the estimate follows the truth
+    np.testing.assert_allclose(est.filter.x[:2], sim.sim.x[:2], atol=5e-3)
+
+
+def joint_state(stamp_ns, position, velocity=(0.0, 0.0), effort=(0.0, 0.0), names_=("joint1", "joint2")):
+    return convert.joint_state(
+        stamp_ns, list(names_), np.array(position), np.array(velocity), np.array(effort)
+    )
+
+
+def test_bad_measurements_are_rejected_and_time_jumps_reset(ros):
+    listener = ros.add(Listener, lockstep=False)
+    est = ros.add(EstimatorNode, {"preset": "book", "mode": "realtime"})
+    ros.spin_until(lambda: listener.measurements.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: est.estimate_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    pub = listener.measurements
+    good = [joint_state(k * 1_000_000, [0.01 * k, 0.0]) for k in range(3)]
+    bad = [
+        joint_state(3_000_000, [np.nan, 0.0]),
+        joint_state(3_000_000, [0.0, 0.0], names_=("joint1", "jointX")),
+        convert.joint_state(3_000_000, ["joint1", "joint2"], np.zeros(2), np.zeros(2)),
+    ]  # no effort
+    for k, msg in enumerate(good):
+        pub.publish(msg)
+        ros.spin_until(lambda k=k: est.last_stamp == k * 1_000_000, DISCOVERY_TIMEOUT, "a step")
+    for msg in bad:
+        pub.publish(msg)
+    ros.spin_until(lambda: est.counters["rejected_measurements"] == 3, DISCOVERY_TIMEOUT, "three rejections")
+    assert est.counters["estimates"] == 3
+    pub.publish(good[-1])  # the same stamp again
+    ros.spin_until(lambda: est.counters["duplicates"] == 1, DISCOVERY_TIMEOUT, "the duplicate")
+    pub.publish(joint_state(1_000_000, [0.0, 0.0]))  # backwards
+    ros.spin_until(lambda: est.counters["time_jumps"] == 1, DISCOVERY_TIMEOUT, "the time jump")
+    assert est.counters["resets"] == 2
+    ros.spin_until(lambda: len(listener.got[topics.STATE_ESTIMATE]) == 4, DISCOVERY_TIMEOUT, "the estimates")
+    for m in listener.got[topics.STATE_ESTIMATE]:
+        assert np.all(np.isfinite(m.position))
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"discretisation": "euler"}, "tustin, zoh"),
+        ({"r_position": 0.0}, "r_position"),
+        ({"measurements": "joints+strain", "gauge_positions": [0.0]}, "gauge_positions"),
+    ],
+)
+def test_bad_estimator_parameters_are_clear_errors(ros, params, message):
+    with pytest.raises(ParameterError, match=message):
+        ros.add(EstimatorNode, {"preset": "book", **params})
