@@ -142,3 +142,10 @@ def test_measurement_errors_are_caught_and_the_gate_rejects_outliers():
     assert not kf.update(np.array([5.0, 0.0, 0.0, 0.0]))  # 5 rad jump: NIS far beyond the gate
     assert kf.rejected == 1
     np.testing.assert_array_equal(kf.x, before)
+
+
+def test_relinearising_beats_a_frozen_linearisation_on_a_large_deluca_motion():
+    """The documented choice (docs/estimation.md): re-evaluating A(q̂), B(q̂) each step."""
+    relinearised, _ = run_closed_loop("deluca", {"relinearise": True}, theta_d=(0.8, 1.2), seconds=6.0)
+    frozen, _ = run_closed_loop("deluca", {"relinearise": False}, theta_d=(0.8, 1.2), seconds=6.0)
+    assert relinearised < 0.1 * frozen

@@ -85,6 +85,8 @@ class FilterConfig:
         q_disturbance: spectral density of d's random walk [(N·m)²/s].
         p0_theta, p0_v, p0_rate, p0_disturbance: initial standard deviations.
         gate: Mahalanobis gate on the NIS (chi-square value); 0 disables it.
+        relinearise: re-evaluate A(q̂), B(q̂) every step (configuration-dependent M);
+            False freezes them at q = 0 (cheaper, and worse: see docs/estimation.md).
     """
 
     dt: float
@@ -104,6 +106,7 @@ class FilterConfig:
     p0_rate: float = 1e-2
     p0_disturbance: float = 1.0
     gate: float = 0.0
+    relinearise: bool = True
 
     def validate(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
@@ -164,7 +167,7 @@ class ArmKalmanFilter:
         self.kf = KalmanFilter(dim_x=dim_x, dim_z=self.H.shape[0], dim_u=N)
         self.kf.H = self.H
         self.kf.R = np.diag(np.square(r))
-        self.constant_inertia = model.params.model == "constant_inertia"
+        self.frozen = model.params.model == "constant_inertia" or not config.relinearise
         self._discrete_cache: tuple[FloatArray, FloatArray, FloatArray] | None = None
         self.nis = float("nan")
         self.rejected = 0
@@ -201,8 +204,10 @@ class ArmKalmanFilter:
 
     def discrete_model(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """F (dim_x²), B (dim_x × N) and Q of one step, linearised at q (cached when constant)."""
-        if self.constant_inertia and self._discrete_cache is not None:
-            return self._discrete_cache
+        if self.frozen:
+            if self._discrete_cache is not None:
+                return self._discrete_cache
+            q = np.zeros(self.model.n_coordinates)
         c, n, N = self.config, self.model.n_links, self.model.n_coordinates
         A, B = continuous_model(self.model, q)
         dim = self.n_state + self.n_dist
@@ -221,7 +226,7 @@ class ArmKalmanFilter:
         Qc[self.n_state :] = c.q_disturbance
         Q = np.diag(Qc) * c.dt
         result = (np.asarray(Ad), np.asarray(Bd), Q)
-        if self.constant_inertia:
+        if self.frozen:
             self._discrete_cache = result
         return result
 
