@@ -138,3 +138,22 @@ def test_bad_measurements_are_rejected_and_time_jumps_reset(ros):
 def test_bad_estimator_parameters_are_clear_errors(ros, params, message):
     with pytest.raises(ParameterError, match=message):
         ros.add(EstimatorNode, {"preset": "book", **params})
+
+
+def test_reset_service_restarts_the_filter_from_the_next_measurement(ros):
+    from std_srvs.srv import Trigger
+
+    listener = ros.add(Listener, lockstep=False)
+    est = ros.add(EstimatorNode, {"preset": "book", "mode": "realtime"})
+    ros.spin_until(lambda: listener.measurements.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    listener.measurements.publish(joint_state(0, [0.1, 0.2]))
+    ros.spin_until(lambda: est.counters["estimates"] == 1, DISCOVERY_TIMEOUT, "the first estimate")
+    client = listener.create_client(Trigger, "/estimator/reset")
+    assert client.wait_for_service(timeout_sec=DISCOVERY_TIMEOUT)
+    future = client.call_async(Trigger.Request())
+    ros.spin_until(future.done, DISCOVERY_TIMEOUT, "the reset")
+    assert future.result().success
+    listener.measurements.publish(joint_state(1_000_000, [0.5, 0.6]))
+    ros.spin_until(lambda: est.counters["estimates"] == 2, DISCOVERY_TIMEOUT, "the next estimate")
+    assert est.counters["resets"] == 2
+    np.testing.assert_allclose(est.filter.x[:2], [0.5, 0.6], atol=1e-6)  # restarted from the measurement
