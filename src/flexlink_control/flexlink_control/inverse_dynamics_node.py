@@ -9,8 +9,6 @@ values are refused with a reason and the old ones kept.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
@@ -23,11 +21,18 @@ from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import convert, names, qos, topics
 from flexlink_msgs_py.lockstep import MatchGate
-from flexlink_msgs_py.ros_parameters import ParameterError, as_float_list, as_int, as_str, declare
+from flexlink_msgs_py.ros_parameters import (
+    ParameterError,
+    as_float_list,
+    as_int,
+    as_str,
+    declare,
+    declare_mode,
+)
 from flexlink_msgs_py.runner import run_node
-from flexlink_sim.model import NonPhysicalModelWarning, build_model
 from flexlink_sim.modes import ModeShapeError
-from flexlink_sim.params import PresetError, load_preset
+from flexlink_sim.node_model import declare_model
+from flexlink_sim.params import PresetError
 
 from .inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
 
@@ -39,16 +44,9 @@ STATE_TOPICS = {"estimate": topics.STATE_ESTIMATE, "truth": topics.TRUE_STATE}
 class InverseDynamicsNode(Node):
     def __init__(self, name: str = "inverse_dynamics_controller", **kwargs: object):
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        preset = as_str("preset", declare(self, "preset", "deluca", "the model the controller believes in"))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", NonPhysicalModelWarning)  # the simulator reports it
-            self.model = build_model(load_preset(preset))
+        self.model = declare_model(self, "the model the controller believes in")
         n = self.model.n_links
-        mode = as_str(
-            "mode",
-            declare(self, "mode", "realtime", "timing mode: realtime | lockstep"),
-            ("realtime", "lockstep"),
-        )
+        mode = declare_mode(self)
         source = as_str(
             "state_source", declare(self, "state_source", "truth", "estimate | truth"), tuple(STATE_TOPICS)
         )

@@ -15,8 +15,6 @@ repeated stamp is ignored; a stamp going backwards resets the filter (so does
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
@@ -35,11 +33,12 @@ from flexlink_msgs_py.ros_parameters import (
     as_int_list,
     as_str,
     declare,
+    declare_mode,
 )
 from flexlink_msgs_py.runner import run_node
-from flexlink_sim.model import NonPhysicalModelWarning, build_model
 from flexlink_sim.modes import ModeShapeError
-from flexlink_sim.params import PresetError, load_preset
+from flexlink_sim.node_model import declare_model
+from flexlink_sim.params import PresetError
 
 from .filter import DISCRETISATIONS, MEASUREMENT_SETS, ArmKalmanFilter, FilterConfig, FilterError
 
@@ -51,16 +50,9 @@ _MAX_BRIDGED_PERIODS = 100
 class EstimatorNode(Node):
     def __init__(self, name: str = "estimator", **kwargs: object):
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        preset = as_str("preset", declare(self, "preset", "deluca", "the model the filter believes in"))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", NonPhysicalModelWarning)  # the simulator reports it
-            self.model = build_model(load_preset(preset))
+        self.model = declare_model(self, "the model the filter believes in")
         n = self.model.n_links
-        mode = as_str(
-            "mode",
-            declare(self, "mode", "realtime", "timing mode: realtime | lockstep"),
-            ("realtime", "lockstep"),
-        )
+        mode = declare_mode(self)
         rate = as_float(
             "rate_hz",
             declare(

@@ -17,7 +17,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from . import qos, topics
-from .ros_parameters import ParameterError, as_str, declare
+from .ros_parameters import ParameterError, as_str, declare, declare_mode
 from .runner import run_node
 
 __all__ = ["RecorderNode", "main"]
@@ -41,11 +41,7 @@ class RecorderNode(Node):
         if not bag:
             raise ParameterError("parameter 'bag' is required")
         storage = as_str("storage", declare(self, "storage", "mcap", "mcap | sqlite3"), ("mcap", "sqlite3"))
-        mode = as_str(
-            "mode",
-            declare(self, "mode", "realtime", "realtime | lockstep (selects QoS)"),
-            ("realtime", "lockstep"),
-        )
+        mode = declare_mode(self, "realtime | lockstep (selects QoS)")
         wanted = declare(self, "topics", list(topics.TOPIC_TYPES), "topics to record")
         unknown = [t for t in wanted if t not in topics.TOPIC_TYPES]
         if unknown:

@@ -15,7 +15,17 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
-__all__ = ["ParameterError", "as_float", "as_float_list", "as_int", "as_int_list", "as_str", "declare"]
+__all__ = [
+    "MODES",
+    "ParameterError",
+    "as_float",
+    "as_float_list",
+    "as_int",
+    "as_int_list",
+    "as_str",
+    "declare",
+    "declare_mode",
+]
 
 
 class ParameterError(ValueError):
@@ -88,3 +98,11 @@ def as_str(name: str, value: Any, choices: Sequence[str] | None = None) -> str:
     if choices is not None and value not in choices:
         raise ParameterError(f"parameter '{name}' must be one of {', '.join(choices)}, got {value!r}")
     return value
+
+
+MODES = ("realtime", "lockstep")
+
+
+def declare_mode(node: Node, description: str = "timing mode: realtime | lockstep") -> str:
+    """The ``mode`` parameter every flexlink node has (it selects timing and QoS)."""
+    return as_str("mode", declare(node, "mode", "realtime", description), MODES)

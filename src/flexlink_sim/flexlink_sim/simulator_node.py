@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import warnings
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -45,13 +44,14 @@ from flexlink_msgs_py.ros_parameters import (
     as_int_list,
     as_str,
     declare,
+    declare_mode,
 )
 from flexlink_msgs_py.runner import run_node
 
 from .contact import ContactSurface
-from .model import NonPhysicalModelWarning, build_model
 from .modes import ModeShapeError
-from .params import PresetError, load_preset
+from .node_model import declare_model
+from .params import PresetError
 from .simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
 __all__ = ["SimulatorNode", "main"]
@@ -64,20 +64,9 @@ class SimulatorNode(Node):
 
     def __init__(self, name: str = "simulator", **kwargs: object):
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        preset = as_str(
-            "preset", declare(self, "preset", "deluca", "robot preset name or parameter file path")
-        )
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", NonPhysicalModelWarning)
-            self.model = build_model(load_preset(preset))
-        for w in caught:
-            self.get_logger().warning(str(w.message))
+        self.model = declare_model(self, "robot preset name or parameter file path", report_warnings=True)
         n, N = self.model.n_links, self.model.n_coordinates
-        self.mode = as_str(
-            "mode",
-            declare(self, "mode", "realtime", "timing mode: realtime | lockstep"),
-            ("realtime", "lockstep"),
-        )
+        self.mode = declare_mode(self)
         self.lockstep = self.mode == "lockstep"
         rate = as_float(
             "rate_hz",
