@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -114,6 +114,8 @@ def test_a_node_failing_at_start_stops_the_suite_with_a_nonzero_exit(tmp_path):
 
 
 def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
+    """Real time: once the recorder reports recording /joint_states, Ctrl-C must leave a
+    closed, readable bag and no child process."""
     bag = tmp_path / "bag"
     proc = subprocess.Popen(
         [
@@ -131,19 +133,22 @@ def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
         stderr=subprocess.STDOUT,
         text=True,
     )
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
+    reader.start()
     deadline = time.monotonic() + 60
-    while not (bag / "metadata.yaml").exists() and not any(bag.glob("*.mcap")):
-        assert time.monotonic() < deadline, "the recorder never started"
-        assert proc.poll() is None, proc.stdout.read() if proc.stdout else ""
-        time.sleep(0.1)
-    time.sleep(2.0)  # let it run (real time) for a while
+    while not any("recording /joint_states" in line for line in lines):
+        assert time.monotonic() < deadline, "".join(lines)
+        assert proc.poll() is None, "".join(lines)
+        time.sleep(0.05)
+    time.sleep(0.5)  # record for a while (real time, 1 kHz)
     proc.send_signal(signal.SIGINT)
-    output, _ = proc.communicate(timeout=60)
-    assert proc.returncode == 130, output
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    assert proc.returncode == 130, "".join(lines)
     assert _children_of_launch("flexlink_launch_") == []
     data = bag_data(bag)
     assert len(data["/joint_states"]) > 100
-    os.sync()
 
 
 def test_kalman_experiment_runs_the_estimator_in_both_forms_with_the_same_data(tmp_path):

@@ -80,6 +80,7 @@ class RecorderNode(Node):
                 conn = self.writer.add_connection(resolved, type_name, typestore=self.typestore)
                 self.connections[topic] = conn
                 self.counts[topic] = 0
+                self.get_logger().info(f"recording {resolved} ({type_name})")
             self.writer.write(conn, self.get_clock().now().nanoseconds, data)  # type: ignore[arg-type]
             self.counts[topic] += 1
 
