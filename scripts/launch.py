@@ -164,6 +164,7 @@ def node_parameters(
         est.update(mode=mode, rate_hz=exp.rate_hz, use_sim_time=lockstep)
         if lockstep:  # the controller, and the recorder when there is one
             est["lockstep_output_subscribers"] = 1 + (bag is not None)
+            est["lockstep_aux_subscribers"] = int(bag is not None)
         subscribers["joint_states"] += 1
         if est.get("measurements") == "joints+strain":
             subscribers["strain"] += 1

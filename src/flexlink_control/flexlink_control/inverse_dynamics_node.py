@@ -133,7 +133,7 @@ class InverseDynamicsNode(Node):
             Float64MultiArray, topics.EFFORT_COMMANDS, qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
         )
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
-        self.gate = MatchGate(self, self.command_pub, required if lockstep else 0)
+        self.gate = MatchGate(self, [(self.command_pub, required if lockstep else 0)])
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.last_stamp: int | None = None
         self.counters = {"commands": 0, "rejected_states": 0, "rejected_references": 0, "saturated": 0}

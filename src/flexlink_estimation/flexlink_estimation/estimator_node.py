@@ -123,17 +123,37 @@ class EstimatorNode(Node):
         except FilterError as exc:
             raise ParameterError(str(exc)) from exc
         lockstep = mode == "lockstep"
-        required = as_int(
-            "lockstep_output_subscribers",
-            declare(
-                self,
+        required = (
+            as_int(
                 "lockstep_output_subscribers",
-                1,
-                "lockstep: matched subscribers state_estimate needs before the first estimate",
-                int_range=(0, 100),
-            ),
-            0,
-            100,
+                declare(
+                    self,
+                    "lockstep_output_subscribers",
+                    1,
+                    "lockstep: matched subscribers state_estimate needs before the first estimate",
+                    int_range=(0, 100),
+                ),
+                0,
+                100,
+            )
+            if lockstep
+            else 0
+        )
+        required_aux = (
+            as_int(
+                "lockstep_aux_subscribers",
+                declare(
+                    self,
+                    "lockstep_aux_subscribers",
+                    0,
+                    "lockstep: matched subscribers vibration_modes and state_covariance need (a recorder)",
+                    int_range=(0, 100),
+                ),
+                0,
+                100,
+            )
+            if lockstep
+            else 0
         )
         self.joint_names = names.joint_names(n)
         self.coordinates = names.coordinate_names(self.model.params.modes_per_link)
@@ -153,7 +173,10 @@ class EstimatorNode(Node):
         self.cov_pub = self.create_publisher(Float64MultiArray, topics.STATE_COVARIANCE, state)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
         self.create_service(Trigger, "~/reset", self.on_reset)
-        self.gate = MatchGate(self, self.estimate_pub, required if lockstep else 0)
+        self.gate = MatchGate(
+            self,
+            [(self.estimate_pub, required), (self.modes_pub, required_aux), (self.cov_pub, required_aux)],
+        )
         self.last_stamp: int | None = None
         self.joint_buffer: dict[int, convert.JointSample] = {}
         self.strain_buffer: dict[int, convert.JointSample] = {}

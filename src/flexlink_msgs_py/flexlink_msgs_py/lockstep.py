@@ -20,23 +20,26 @@ __all__ = ["MatchGate"]
 
 
 class MatchGate:
-    """Runs calls once ``publisher`` has ``required`` matched subscriptions (0: at once)."""
+    """Runs calls once every publisher has its required matched subscriptions.
 
-    def __init__(self, node: Node, publisher: Publisher[Any], required: int):
+    Args:
+        needs: (publisher, count) pairs; a count of 0 needs nothing.
+    """
+
+    def __init__(self, node: Node, needs: list[tuple[Publisher[Any], int]]):
         self._node = node
-        self._publisher = publisher
-        self.required = required
+        self._needs = [(pub, n) for pub, n in needs if n > 0]
         self.pending: tuple[Callable[..., None], tuple[Any, ...]] | None = None
         self._timer = None
         self._clock = Clock(clock_type=ClockType.STEADY_TIME)
 
     @property
     def open(self) -> bool:
-        return self.required == 0 or self._publisher.get_subscription_count() >= self.required
+        return all(pub.get_subscription_count() >= n for pub, n in self._needs)
 
     def call(self, fn: Callable[..., None], *args: Any) -> None:
-        if self.open:
-            self.required = 0  # matched once: from now on at once
+        if not self._needs or self.open:
+            self._needs = []  # matched once: from now on at once
             fn(*args)
             return
         self.pending = (fn, args)
@@ -46,7 +49,7 @@ class MatchGate:
     def _poll(self) -> None:
         if not self.open:
             return
-        self.required = 0
+        self._needs = []
         assert self._timer is not None
         self._timer.cancel()
         pending, self.pending = self.pending, None
