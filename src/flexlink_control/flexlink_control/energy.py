@@ -1,0 +1,74 @@
+"""Energy-based (model-free) control of a flexible arm (seed §5.2.3, Eq. 5.23).
+
+    T_i = −K_pi (θ_i − θ_di) − K_di θ̇_i − K_i w″_i(x, t) I_i(t),
+    I_i(t) = ∫₀ᵗ θ̇_i(s) w″_i(x, s) ds
+
+with w″_i the measured strain (curvature) of link i at a gauge (the seed uses the base,
+x = 0). Decentralised: joint i uses only θ_i, θ̇_i and link i's strain.
+
+Errata, both fixed by the stability proof (5.24–5.28), which needs
+V̇ = −Σ K_di θ̇_i² (tests check V̇ ≤ 0 along a simulated run):
+* the damping term is printed −K_di θ_i(t); it must act on θ̇_i;
+* the strain term is printed "− −K_i w″ ∫ …", a doubled minus (as in 5.9); with a
+  plus sign V̇ would gain +2 Σ K_i w″_i I_i θ̇_i, of either sign.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["EnergyController", "EnergyGains"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class EnergyGains:
+    """K_p [N·m/rad], K_d [N·m·s/rad], K_i [N·m·s·m²] per joint, shape ``(n,)``, all > 0."""
+
+    kp: FloatArray
+    kd: FloatArray
+    ki: FloatArray
+
+    def __post_init__(self) -> None:
+        arrays = [np.asarray(getattr(self, k), dtype=float) for k in ("kp", "kd", "ki")]
+        if arrays[0].ndim != 1 or any(a.shape != arrays[0].shape for a in arrays):
+            raise ValueError("kp, kd and ki must be 1-D of equal length")
+        for name, a in zip(("kp", "kd", "ki"), arrays, strict=True):
+            if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
+                raise ValueError(f"gains {name} must be finite and > 0")
+            object.__setattr__(self, name, a)
+
+
+class EnergyController:
+    """(5.23) with its integral state I (trapezoidal in the sample times).
+
+    Call :meth:`torque` once per sample; :meth:`reset` clears the integral (done when the
+    controller is (re)activated, so it starts from the current state).
+    """
+
+    def __init__(self, gains: EnergyGains):
+        self.gains = gains
+        self.integral = np.zeros_like(gains.kp)
+        self._last: tuple[float, FloatArray] | None = None  # (t, θ̇ w″) of the last sample
+
+    def reset(self) -> None:
+        self.integral = np.zeros_like(self.gains.kp)
+        self._last = None
+
+    def torque(
+        self, t: float, theta: FloatArray, theta_dot: FloatArray, strain: FloatArray, theta_d: FloatArray
+    ) -> FloatArray:
+        """Joint torques [N·m] at time t [s] from θ, θ̇, the base strain w″ [1/m], θ_d, each ``(n,)``."""
+        product = np.asarray(theta_dot, dtype=float) * np.asarray(strain, dtype=float)
+        if self._last is not None:
+            t0, p0 = self._last
+            if t < t0:
+                raise ValueError(f"time went backwards ({t} < {t0}); reset the controller")
+            self.integral = self.integral + 0.5 * (t - t0) * (p0 + product)
+        self._last = (t, product)
+        g = self.gains
+        return np.asarray(-g.kp * (theta - theta_d) - g.kd * theta_dot - g.ki * strain * self.integral)

@@ -1,0 +1,107 @@
+"""Sliding-mode control of a flexible arm's joints (seed §5.3.2, Eqs. 5.64–5.78).
+
+With N = M⁻¹ and h = F + G, (5.42) gives the joint accelerations
+
+    θ̈ = f(x) + g(x) u,   g = N11,   f = N[joints, :] (−h − D q̇ − K q),
+
+(5.63–5.66 in general form: the seed sets F₂ = G₂ = 0 "without loss of generality",
+which the configuration-dependent model does not allow). With e = θ − θ_d, the
+sliding surfaces s = ė + Λ e (5.69) and the law (5.71)
+
+    u = g⁻¹ (θ̈_d − f̂ − Λ (θ̇ − θ̇_d) − k ∘ switch(s)),   k = ΔF + η  (5.78)
+
+give ṡ = f − f̂ − k ∘ switch(s), so s_i ṡ_i ≤ −η_i |s_i| (5.70) whenever |f_i − f̂_i| ≤ ΔF_i
+and switch = sign. ``boundary: sat`` or ``tanh`` replaces sign(s) by sat(s/φ) or tanh(s/φ)
+against chattering (the condition then holds outside |s| < φ). Note g = N11 is the
+inverse of the Schur complement M11 − M12 M22⁻¹ M21, as in inverse dynamics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexlink_sim.model import ArmModel
+
+__all__ = ["BOUNDARIES", "SlidingModeGains", "SlidingModeOutput", "sliding_mode_torque"]
+
+FloatArray = NDArray[np.float64]
+BOUNDARIES = ("sign", "sat", "tanh")
+
+
+@dataclass(frozen=True)
+class SlidingModeGains:
+    """Λ [1/s], η [rad/s²], ΔF [rad/s²] per joint, ``(n,)``; boundary layer and its width φ [rad/s]."""
+
+    lam: FloatArray
+    eta: FloatArray
+    delta_f: FloatArray
+    boundary: str = "sign"
+    phi: float = 0.05
+
+    def __post_init__(self) -> None:
+        arrays = [np.asarray(getattr(self, k), dtype=float) for k in ("lam", "eta", "delta_f")]
+        if arrays[0].ndim != 1 or any(a.shape != arrays[0].shape for a in arrays):
+            raise ValueError("lam, eta and delta_f must be 1-D of equal length")
+        for name, a, strict in zip(("lam", "eta", "delta_f"), arrays, (True, True, False), strict=True):
+            if not np.all(np.isfinite(a)) or np.any(a <= 0.0 if strict else a < 0.0):
+                raise ValueError(f"gains {name} must be finite and {'> 0' if strict else '>= 0'}")
+            object.__setattr__(self, name, a)
+        if self.boundary not in BOUNDARIES:
+            raise ValueError(f"boundary must be one of {BOUNDARIES}, got {self.boundary!r}")
+        if not (np.isfinite(self.phi) and self.phi > 0.0):
+            raise ValueError(f"phi must be > 0, got {self.phi}")
+
+    @property
+    def k(self) -> FloatArray:
+        """Switching gains k = ΔF + η (5.78)."""
+        return np.asarray(self.delta_f + self.eta)
+
+    def switch(self, s: FloatArray) -> FloatArray:
+        if self.boundary == "sign":
+            return np.sign(s)
+        if self.boundary == "sat":
+            return np.clip(s / self.phi, -1.0, 1.0)
+        return np.tanh(s / self.phi)
+
+
+@dataclass(frozen=True)
+class SlidingModeOutput:
+    """Torque τ [N·m], surfaces s [rad/s], model terms f̂ [rad/s²] and g [1/(kg·m²)]."""
+
+    tau: FloatArray
+    s: FloatArray
+    f_hat: FloatArray
+    g: FloatArray
+
+
+def joint_dynamics(model: ArmModel, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """f (n,) and g = N11 (n×n) of θ̈ = f + g τ at (q, q̇)."""
+    n = model.n_links
+    M, h = model.mass_matrix_and_bias(q, qd)
+    N_joint = np.linalg.solve(M, np.eye(model.n_coordinates))[:n]
+    f = N_joint @ (-h - model.damping @ qd - model.stiffness @ q)
+    return np.asarray(f), np.asarray(N_joint[:, :n])
+
+
+def sliding_mode_torque(
+    model: ArmModel,
+    q: FloatArray,
+    qd: FloatArray,
+    theta_d: FloatArray,
+    theta_d_dot: FloatArray,
+    theta_d_ddot: FloatArray,
+    gains: SlidingModeGains,
+) -> SlidingModeOutput:
+    """(5.71) at the state (q, q̇) (estimated or true), shapes as in inverse dynamics."""
+    n = model.n_links
+    if gains.lam.shape != (n,):
+        raise ValueError(f"gains are for {gains.lam.shape[0]} joints, the model has {n}")
+    f_hat, g = joint_dynamics(model, q, qd)
+    e, e_dot = q[:n] - theta_d, qd[:n] - theta_d_dot
+    s = e_dot + gains.lam * e
+    v = theta_d_ddot - f_hat - gains.lam * e_dot - gains.k * gains.switch(s)
+    tau = np.linalg.solve(g, v)
+    return SlidingModeOutput(tau=np.asarray(tau), s=np.asarray(s), f_hat=f_hat, g=g)
