@@ -214,35 +214,13 @@ def test_watchdog_trips_without_commands_and_recovers(ros):
 
 
 def test_saturation_limits_the_applied_torque(ros):
-    probe = ros.add(Probe, lockstep=False)
-    sim = ros.add(
-        SimulatorNode,
-        {
-            "preset": "book",
-            "mode": "realtime",
-            "rate_hz": 200.0,
-            "command_timeout": 5.0,
-            "max_effort": [0.5, 0.5],
-        },
-    )
-    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    probe, _ = realtime(ros, command_timeout=5.0, max_effort=[0.5, 0.5])
     probe.commands.publish(convert.effort_command(np.array([3.0, -0.2])))
     ros.spin_until(lambda: probe.last_effort() == [0.5, -0.2], DISCOVERY_TIMEOUT, "the saturated command")
 
 
 def test_divergence_stops_integration_and_reset_restores_x0(ros):
-    probe = ros.add(Probe, lockstep=False)
-    sim = ros.add(
-        SimulatorNode,
-        {
-            "preset": "deluca",
-            "mode": "realtime",
-            "rate_hz": 200.0,
-            "command_timeout": 5.0,
-            "max_abs_rate": 2.0,
-        },
-    )
-    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    probe, sim = realtime(ros, preset="deluca", command_timeout=5.0, max_abs_rate=2.0)
     probe.commands.publish(convert.effort_command(np.array([50.0, 50.0])))
     ros.spin_until(lambda: sim.sim.diverged is not None, DISCOVERY_TIMEOUT, "divergence")
     ros.spin_until(

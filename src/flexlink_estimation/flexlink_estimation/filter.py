@@ -55,10 +55,13 @@ class FilterError(ValueError):
     """A filter is mis-configured (dimensions, covariances) or its covariance broke down."""
 
 
-def continuous_model(model: ArmModel, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """A (2N×2N) and B (2N×N, acting on generalised forces u_a) of (5.81) at q."""
+def continuous_model(
+    model: ArmModel, q: FloatArray, M: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """A (2N×2N) and B (2N×N, acting on generalised forces u_a) of (5.81) at q
+    (``M``: M(q) when the caller has it already)."""
     N = model.n_coordinates
-    Minv = np.linalg.inv(model.mass_matrix(q))
+    Minv = np.linalg.inv(model.mass_matrix(q) if M is None else M)
     A = np.zeros((2 * N, 2 * N))
     A[:N, N:] = np.eye(N)
     A[N:, :N] = -Minv @ model.stiffness
@@ -202,14 +205,16 @@ class ArmKalmanFilter:
     def P(self) -> FloatArray:
         return np.asarray(self.kf.P)
 
-    def discrete_model(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def discrete_model(
+        self, q: FloatArray, M: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """F (dim_x²), B (dim_x × N) and Q of one step, linearised at q (cached when constant)."""
         if self.frozen:
             if self._discrete_cache is not None:
                 return self._discrete_cache
-            q = np.zeros(self.model.n_coordinates)
+            q, M = np.zeros(self.model.n_coordinates), None
         c, n, N = self.config, self.model.n_links, self.model.n_coordinates
-        A, B = continuous_model(self.model, q)
+        A, B = continuous_model(self.model, q, M)
         dim = self.n_state + self.n_dist
         Aa = np.zeros((dim, dim))
         Aa[: self.n_state, : self.n_state] = A
@@ -235,8 +240,8 @@ class ArmKalmanFilter:
         idx = self.model.index
         x = self.x
         q, qd = x[idx.q], x[idx.qd]
-        F, B, Q = self.discrete_model(q)
-        _, h = self.model.mass_matrix_and_bias(q, qd)
+        M, h = self.model.mass_matrix_and_bias(q, qd)
+        F, B, Q = self.discrete_model(q, M)
         u = self.model.input_matrix @ np.asarray(tau, dtype=float) - h
         self.kf.predict(u=u, B=B, F=F, Q=Q)
 

@@ -139,17 +139,18 @@ class Kinematics:
             r, Jr = p[-1], J[-1]
         return positions, jacobians, (accels if qd is not None else None)
 
+    def tip(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tip position p = k(θ, v) [m] ``(2,)`` and J = ∂k/∂q ``(2, N)`` from one evaluation."""
+        positions, jacobians, _ = self.evaluate(self.tips, q)
+        return positions[-1][-1], jacobians[-1][-1]
+
     def tip_position(self, q: FloatArray) -> FloatArray:
         """End-effector position p = k(θ, v) (5.37, 5.43) in the base frame, shape ``(2,)`` [m]."""
-        positions, _, _ = self.evaluate(self.tips, q)
-        tip: FloatArray = positions[-1][-1]
-        return tip
+        return self.tip(q)[0]
 
     def tip_jacobian(self, q: FloatArray) -> FloatArray:
         """J = [J_θ  J_v] = ∂k/∂q (5.41, 5.45–5.46), shape ``(2, N)``."""
-        _, jacobians, _ = self.evaluate(self.tips, q)
-        jac: FloatArray = jacobians[-1][-1]
-        return jac
+        return self.tip(q)[1]
 
     def tip_velocity(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """ṗ = J_θ θ̇ + J_v v̇ (5.41), shape ``(2,)`` [m/s]."""

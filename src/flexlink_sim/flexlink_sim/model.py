@@ -195,12 +195,18 @@ class ArmModel:
         return self.kinetic_energy(q, qd) + self.potential_energy(q)
 
     def generalized_forces(
-        self, q: FloatArray, tau: FloatArray, tip_force: FloatArray | None = None
+        self,
+        q: FloatArray,
+        tau: FloatArray,
+        tip_force: FloatArray | None = None,
+        tip_jacobian: FloatArray | None = None,
     ) -> FloatArray:
-        """B τ − Jᵀ F_c: joint torques and the reaction of a tip contact force (5.42)."""
+        """B τ − Jᵀ F_c: joint torques and the reaction of a tip contact force (5.42).
+        ``tip_jacobian`` is J(q) when the caller has it already."""
         Q = self.input_matrix @ tau
         if tip_force is not None:
-            Q = Q - self.kinematics.tip_jacobian(q).T @ tip_force
+            J = self.kinematics.tip_jacobian(q) if tip_jacobian is None else tip_jacobian
+            Q = Q - J.T @ tip_force
         return Q
 
     def accelerations(
@@ -209,19 +215,25 @@ class ArmModel:
         qd: FloatArray,
         tau: FloatArray,
         tip_force: FloatArray | None = None,
+        tip_jacobian: FloatArray | None = None,
     ) -> FloatArray:
         """q̈ from (5.42), shape ``(N,)``."""
         M, h = self.mass_matrix_and_bias(q, qd)
-        rhs = self.generalized_forces(q, tau, tip_force) - h - self.damping @ qd - self.stiffness @ q
+        Q = self.generalized_forces(q, tau, tip_force, tip_jacobian)
+        rhs = Q - h - self.damping @ qd - self.stiffness @ q
         return np.asarray(np.linalg.solve(M, rhs), dtype=float)
 
     def tip_force(self, q: FloatArray, qd: FloatArray, contact: ContactSurface | None) -> FloatArray | None:
         """Contact force (5.47) of the tip on a surface, or ``None`` without one."""
-        if contact is None:
-            return None
-        J = self.kinematics.tip_jacobian(q)
-        p = self.kinematics.tip_position(q)
-        return contact.force(p, J @ qd)
+        return self.tip_contact(q, qd, contact)[2]
+
+    def tip_contact(
+        self, q: FloatArray, qd: FloatArray, contact: ContactSurface | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """Tip position, tip Jacobian and contact force (``None`` without a surface), from
+        one kinematic evaluation."""
+        p, J = self.kinematics.tip(q)
+        return p, J, (contact.force(p, J @ qd) if contact is not None else None)
 
 
 class ConstantInertiaModel(ArmModel):
@@ -374,5 +386,8 @@ def dynamics(
     """
     idx = model.index
     q, qd = x[idx.q], x[idx.qd]
-    force = model.tip_force(q, qd, contact)
-    return np.concatenate([qd, model.accelerations(q, qd, np.asarray(u, dtype=float), force)])
+    tau = np.asarray(u, dtype=float)
+    if contact is None:
+        return np.concatenate([qd, model.accelerations(q, qd, tau)])
+    _, J, force = model.tip_contact(q, qd, contact)
+    return np.concatenate([qd, model.accelerations(q, qd, tau, force, J)])

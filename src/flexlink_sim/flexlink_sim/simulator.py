@@ -209,5 +209,5 @@ class Simulator:
         """Tip position [m] and the contact force of the tip on the surface [N] (zero without one)."""
         idx = self.model.index
         q, qd = self.x[idx.q], self.x[idx.qd]
-        force = self.model.tip_force(q, qd, self.config.contact)
-        return self.model.kinematics.tip_position(q), (force if force is not None else np.zeros(2))
+        p, _, force = self.model.tip_contact(q, qd, self.config.contact)
+        return p, (force if force is not None else np.zeros(2))
