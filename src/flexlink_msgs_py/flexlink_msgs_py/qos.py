@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ["COMMAND_QOS", "LOCKSTEP_QOS", "SENSOR_QOS", "STATUS_QOS", "state_qos"]
+__all__ = ["COMMAND_QOS", "LOCKSTEP_QOS", "SENSOR_QOS", "STATUS_QOS", "marker_qos", "state_qos"]
 
 #: real-time state data
 SENSOR_QOS = QoSProfile(
@@ -45,6 +45,12 @@ STATUS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+
+def marker_qos(lockstep: bool) -> QoSProfile:
+    """QoS of arm_marker: reliable (what RViz subscribes with); in lockstep it is recorded
+    data like the rest, so KEEP_ALL (a shallow history dropped markers under load)."""
+    return LOCKSTEP_QOS if lockstep else STATUS_QOS
 
 
 def state_qos(lockstep: bool) -> QoSProfile:

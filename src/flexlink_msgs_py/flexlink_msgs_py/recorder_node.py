@@ -62,6 +62,8 @@ class RecorderNode(Node):
                 profile = qos.state_qos(lockstep)
             elif topic in (topics.EFFORT_COMMANDS, topics.JOINT_REFERENCE, topics.FORCE_REFERENCE):
                 profile = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
+            elif topic == topics.ARM_MARKER:
+                profile = qos.marker_qos(lockstep)
             elif topic == topics.CLOCK:
                 profile = qos.LOCKSTEP_QOS
             msg_type = topics.message_class(topics.TOPIC_TYPES[topic])

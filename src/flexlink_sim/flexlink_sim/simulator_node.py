@@ -262,7 +262,9 @@ class SimulatorNode(Node):
             topics.TRUE_STATE: self.create_publisher(JointState, topics.TRUE_STATE, state),
             topics.END_EFFECTOR: self.create_publisher(PointStamped, topics.END_EFFECTOR, state),
             topics.CONTACT_WRENCH: self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, state),
-            topics.ARM_MARKER: self.create_publisher(Marker, topics.ARM_MARKER, qos.STATUS_QOS),
+            topics.ARM_MARKER: self.create_publisher(
+                Marker, topics.ARM_MARKER, qos.marker_qos(self.lockstep)
+            ),
             topics.CLOCK: self.create_publisher(Clock, topics.CLOCK, qos.LOCKSTEP_QOS),
             topics.DIAGNOSTICS: self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS),
         }
