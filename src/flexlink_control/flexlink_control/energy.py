@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .interface import ControlOutput, Reference, Sample
+
 __all__ = ["EnergyController", "EnergyGains"]
 
 FloatArray = NDArray[np.float64]
@@ -50,6 +52,8 @@ class EnergyController:
     controller is (re)activated, so it starts from the current state).
     """
 
+    inputs = frozenset({"joints", "strain"})
+
     def __init__(self, gains: EnergyGains):
         self.gains = gains
         self.integral = np.zeros_like(gains.kp)
@@ -72,3 +76,10 @@ class EnergyController:
         self._last = (t, product)
         g = self.gains
         return np.asarray(-g.kp * (theta - theta_d) - g.kd * theta_dot - g.ki * strain * self.integral)
+
+    def compute(self, sample: Sample, reference: Reference) -> ControlOutput:
+        """The common interface: uses θ, θ̇, the strain and θ_d only (a set-point law)."""
+        if sample.strain is None:
+            raise ValueError("the energy-based law needs the measured strain")
+        tau = self.torque(sample.t, sample.theta, sample.theta_dot, sample.strain, reference.theta)
+        return ControlOutput(tau, {"strain_integral": self.integral.copy()})

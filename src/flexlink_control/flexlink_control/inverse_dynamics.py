@@ -30,7 +30,9 @@ from numpy.typing import NDArray
 
 from flexlink_sim.model import ArmModel
 
-__all__ = ["InverseDynamicsGains", "inverse_dynamics_torque"]
+from .interface import ControlOutput, Reference, Sample
+
+__all__ = ["InverseDynamicsController", "InverseDynamicsGains", "inverse_dynamics_torque"]
 
 FloatArray = NDArray[np.float64]
 
@@ -88,3 +90,25 @@ def inverse_dynamics_torque(
     schur = M[j, j] - M[j, m] @ sol[:, :n]
     u0 = theta_d_ddot - gains.kd * (qd[j] - theta_d_dot) - gains.kp * (q[j] - theta_d)
     return np.asarray(schur @ u0 + h[j] - M[j, m] @ sol[:, n])
+
+
+class InverseDynamicsController:
+    """(5.9)–(5.10) behind the common :class:`~flexlink_control.interface.Controller` interface."""
+
+    inputs = frozenset({"state"})
+
+    def __init__(self, model: ArmModel, gains: InverseDynamicsGains):
+        self.model = model
+        self.gains = gains
+
+    def reset(self) -> None:
+        """Stateless: nothing to clear."""
+
+    def compute(self, sample: Sample, reference: Reference) -> ControlOutput:
+        if sample.q is None or sample.qd is None:
+            raise ValueError("inverse dynamics needs the full state q, q̇")
+        r = reference
+        tau = inverse_dynamics_torque(
+            self.model, sample.q, sample.qd, r.theta, r.theta_dot, r.theta_ddot, self.gains
+        )
+        return ControlOutput(tau)

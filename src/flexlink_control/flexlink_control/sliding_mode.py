@@ -25,7 +25,15 @@ from numpy.typing import NDArray
 
 from flexlink_sim.model import ArmModel
 
-__all__ = ["BOUNDARIES", "SlidingModeGains", "SlidingModeOutput", "sliding_mode_torque"]
+from .interface import ControlOutput, Reference, Sample
+
+__all__ = [
+    "BOUNDARIES",
+    "SlidingModeController",
+    "SlidingModeGains",
+    "SlidingModeOutput",
+    "sliding_mode_torque",
+]
 
 FloatArray = NDArray[np.float64]
 BOUNDARIES = ("sign", "sat", "tanh")
@@ -105,3 +113,25 @@ def sliding_mode_torque(
     v = theta_d_ddot - f_hat - gains.lam * e_dot - gains.k * gains.switch(s)
     tau = np.linalg.solve(g, v)
     return SlidingModeOutput(tau=np.asarray(tau), s=np.asarray(s), f_hat=f_hat, g=g)
+
+
+class SlidingModeController:
+    """(5.71) behind the common interface; its terms are the surfaces s and the model's f̂."""
+
+    inputs = frozenset({"state"})
+
+    def __init__(self, model: ArmModel, gains: SlidingModeGains):
+        self.model = model
+        self.gains = gains
+
+    def reset(self) -> None:
+        """Stateless: nothing to clear."""
+
+    def compute(self, sample: Sample, reference: Reference) -> ControlOutput:
+        if sample.q is None or sample.qd is None:
+            raise ValueError("sliding-mode control needs the full state q, q̇")
+        r = reference
+        out = sliding_mode_torque(
+            self.model, sample.q, sample.qd, r.theta, r.theta_dot, r.theta_ddot, self.gains
+        )
+        return ControlOutput(out.tau, {"s": out.s, "f_hat": out.f_hat})

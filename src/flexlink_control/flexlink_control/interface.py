@@ -1,0 +1,99 @@
+"""The interface every flexlink control law implements (pure: no ROS).
+
+A controller node turns messages into a :class:`Sample` and a :class:`Reference`, asks
+the law for a :class:`ControlOutput`, saturates it and publishes it. Laws say which
+inputs they need (:attr:`Controller.inputs`):
+
+* ``"state"``: the full generalised state q, q̇ (``state_estimate`` or ``sim/true_state``);
+* ``"joints"``: measured θ, θ̇ only (``joint_states``);
+* ``"strain"``: measured strain w″ at one gauge per link (``strain``).
+
+:meth:`Controller.reset` is called on every activation, so a law starts from the
+current state with its internal states (integrals, inverse-kinematics iterates) cleared.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["INPUTS", "ControlOutput", "Controller", "Reference", "Sample"]
+
+FloatArray = NDArray[np.float64]
+INPUTS = ("state", "joints", "strain")
+
+
+def _vector(name: str, value: object, n: int | None = None) -> FloatArray:
+    a = np.asarray(value, dtype=float)
+    if a.ndim != 1 or (n is not None and a.shape != (n,)):
+        raise ValueError(f"{name} must have shape ({n},), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    return a
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Desired joint motion θ_d [rad], θ̇_d [rad/s], θ̈_d [rad/s²], each ``(n,)``."""
+
+    theta: FloatArray
+    theta_dot: FloatArray
+    theta_ddot: FloatArray
+
+    def __post_init__(self) -> None:
+        theta = _vector("theta_d", self.theta)
+        object.__setattr__(self, "theta", theta)
+        object.__setattr__(self, "theta_dot", _vector("theta_d_dot", self.theta_dot, theta.size))
+        object.__setattr__(self, "theta_ddot", _vector("theta_d_ddot", self.theta_ddot, theta.size))
+
+    @classmethod
+    def setpoint(cls, theta: FloatArray) -> Reference:
+        """A constant set-point: zero rate and acceleration."""
+        theta = np.asarray(theta, dtype=float)
+        return cls(theta, np.zeros_like(theta), np.zeros_like(theta))
+
+
+@dataclass(frozen=True)
+class Sample:
+    """What a controller knows at time ``t`` [s].
+
+    Attributes:
+        theta, theta_dot: joint angles [rad] and rates [rad/s], ``(n,)``.
+        q, qd: the full generalised state [θ, v] and its rate, ``(N,)``, when the law
+            needs ``"state"``; θ and θ̇ are then q[:n], q̇[:n].
+        strain: curvature w″ [1/m] at one gauge per link, ``(n,)``, when it needs ``"strain"``.
+    """
+
+    t: float
+    theta: FloatArray
+    theta_dot: FloatArray
+    q: FloatArray | None = None
+    qd: FloatArray | None = None
+    strain: FloatArray | None = None
+
+    @classmethod
+    def from_state(cls, t: float, q: FloatArray, qd: FloatArray, n: int) -> Sample:
+        return cls(t, np.asarray(q[:n]), np.asarray(qd[:n]), q=np.asarray(q), qd=np.asarray(qd))
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Joint torques τ [N·m] ``(n,)`` and the law's internal terms by name (for diagnostics)."""
+
+    tau: FloatArray
+    terms: Mapping[str, FloatArray] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A control law: ``compute`` once per sample, ``reset`` on activation."""
+
+    inputs: frozenset[str]
+
+    def reset(self) -> None: ...
+
+    def compute(self, sample: Sample, reference: Reference) -> ControlOutput: ...
