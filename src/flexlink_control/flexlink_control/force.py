@@ -181,7 +181,7 @@ class ForceController:
         for _ in range(g.ik_iterations):
             p, J = kin.tip(np.concatenate([theta_d, v_d]))
             theta_d = theta_d + self.dt * g.ik_gain * (J[:, :n].T @ (p_d - p))  # (5.58)
-            v_d = -np.linalg.solve(self._stiffness, J[:, n:].T @ eta) * f_n  # (5.59), corrected
+            v_d = np.asarray(-np.linalg.solve(self._stiffness, J[:, n:].T @ eta) * f_n)  # (5.59), corrected
         self.theta_d, self.v_d = theta_d, v_d
         J_theta = kin.tip_jacobian(np.concatenate([theta_d, v_d]))[:, :n]
         tau = g.k1 * (theta_d - sample.theta) - g.k2 * sample.theta_dot + J_theta.T @ eta * f_n  # (5.57)
