@@ -246,9 +246,9 @@ def test_controller_refuses_invalid_gains_and_keeps_the_old_ones(ros):
         result = ctrl.set_parameters([Parameter("kp", value=bad)])[0]
         assert not result.successful
         assert result.reason
-    np.testing.assert_array_equal(ctrl.gains.kp, [1.0, 2.0])
+    np.testing.assert_array_equal(ctrl.law.gains.kp, [1.0, 2.0])
     assert ctrl.set_parameters([Parameter("kp", value=[3.0, 4.0])])[0].successful
-    np.testing.assert_array_equal(ctrl.gains.kp, [3.0, 4.0])
+    np.testing.assert_array_equal(ctrl.law.gains.kp, [3.0, 4.0])
 
 
 @pytest.mark.parametrize(
@@ -277,14 +277,14 @@ def test_joint_reference_overrides_the_setpoint_and_bad_ones_are_refused(ros):
     ros.spin_until(lambda: pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
     pub.publish(msg)
     ros.spin_until(lambda: ctrl.reference is not None, DISCOVERY_TIMEOUT, "the reference")
-    np.testing.assert_array_equal(ctrl.reference[0], [0.2, 0.3])
-    np.testing.assert_array_equal(ctrl.reference[1], [0.01, 0.02])
-    np.testing.assert_array_equal(ctrl.reference[2], [0.0, 0.0])
+    np.testing.assert_array_equal(ctrl.reference.theta, [0.2, 0.3])
+    np.testing.assert_array_equal(ctrl.reference.theta_dot, [0.01, 0.02])
+    np.testing.assert_array_equal(ctrl.reference.theta_ddot, [0.0, 0.0])
     bad = JointTrajectory(joint_names=["joint1", "joint2"])
     bad.points = [JointTrajectoryPoint(positions=[float("nan"), 0.0])]
     pub.publish(bad)
     ros.spin_until(lambda: ctrl.counters["rejected_references"] == 1, DISCOVERY_TIMEOUT, "the rejection")
-    np.testing.assert_array_equal(ctrl.reference[0], [0.2, 0.3])  # the good one is kept
+    np.testing.assert_array_equal(ctrl.reference.theta, [0.2, 0.3])  # the good one is kept
 
 
 def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_deadlock(ros):

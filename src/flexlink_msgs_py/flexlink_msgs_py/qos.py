@@ -9,7 +9,15 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ["COMMAND_QOS", "LOCKSTEP_QOS", "SENSOR_QOS", "STATUS_QOS", "marker_qos", "state_qos"]
+__all__ = [
+    "COMMAND_QOS",
+    "HANDOFF_QOS",
+    "LOCKSTEP_QOS",
+    "SENSOR_QOS",
+    "STATUS_QOS",
+    "marker_qos",
+    "state_qos",
+]
 
 #: real-time state data
 SENSOR_QOS = QoSProfile(
@@ -44,6 +52,15 @@ STATUS_QOS = QoSProfile(
     depth=10,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
+)
+
+#: controller_handoff: reliable and latched (transient local, the last sample of each
+#: controller), so a controller activated later still learns where the last one stopped
+HANDOFF_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
 

@@ -66,6 +66,8 @@ class RecorderNode(Node):
                 profile = qos.marker_qos(lockstep)
             elif topic == topics.CLOCK:
                 profile = qos.LOCKSTEP_QOS
+            elif topic == topics.CONTROLLER_HANDOFF:
+                profile = qos.HANDOFF_QOS
             msg_type = topics.message_class(topics.TOPIC_TYPES[topic])
             self.create_subscription(msg_type, topic, self._make_callback(topic), profile, raw=True)
         self.closed = False

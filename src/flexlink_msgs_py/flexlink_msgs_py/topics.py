@@ -8,6 +8,7 @@ __all__ = [
     "ARM_MARKER",
     "CLOCK",
     "CONTACT_WRENCH",
+    "CONTROLLER_HANDOFF",
     "DIAGNOSTICS",
     "EFFORT_COMMANDS",
     "END_EFFECTOR",
@@ -38,6 +39,9 @@ EFFORT_COMMANDS = "effort_controller/commands"
 JOINT_REFERENCE = "joint_reference"
 FORCE_REFERENCE = "force_reference"
 DIAGNOSTICS = "/diagnostics"
+#: std_msgs/Header from a controller that was deactivated: frame_id = its node name,
+#: stamp = the last state stamp it answered (the next controller answers the ones after)
+CONTROLLER_HANDOFF = "controller_handoff"
 
 #: what the simulator publishes
 SIMULATOR_TOPICS = (
@@ -67,6 +71,7 @@ TOPIC_TYPES: dict[str, str] = {
     JOINT_REFERENCE: "trajectory_msgs/msg/JointTrajectory",
     FORCE_REFERENCE: "geometry_msgs/msg/WrenchStamped",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    CONTROLLER_HANDOFF: "std_msgs/msg/Header",
 }
 
 
