@@ -21,6 +21,9 @@ setup(
     entry_points={
         "console_scripts": [
             "inverse_dynamics = flexlink_control.inverse_dynamics_node:main",
+            "sliding_mode = flexlink_control.sliding_mode_node:main",
+            "energy = flexlink_control.energy_node:main",
+            "force = flexlink_control.force_node:main",
         ],
     },
 )

@@ -4,13 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, WrenchStamped
-from rclpy.node import Node
+from probe import Probe, all_sim_topics
 from rclpy.parameter import Parameter
 from ros_harness import DISCOVERY_TIMEOUT, RosHarness
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
@@ -34,53 +30,6 @@ BOOK_ID = {
     "kd": [0.1, 0.1],
     "lockstep_command_subscribers": 2,  # the simulator and the probe,
 }
-
-
-class Probe(Node):
-    """Subscribes every simulator topic and keeps what arrives."""
-
-    def __init__(self, lockstep: bool, **kwargs):
-        super().__init__("probe", **kwargs)
-        state = qos.state_qos(lockstep)
-        self.got: dict[str, list] = {t: [] for t in topics.TOPIC_TYPES}
-        for topic, kind, profile in [
-            (topics.JOINT_STATES, JointState, state),
-            (topics.STRAIN, JointState, state),
-            (topics.TRUE_STATE, JointState, state),
-            (topics.END_EFFECTOR, PointStamped, state),
-            (topics.CONTACT_WRENCH, WrenchStamped, state),
-            (topics.ARM_MARKER, Marker, qos.STATUS_QOS),
-            (topics.CLOCK, Clock, qos.LOCKSTEP_QOS),
-            (topics.DIAGNOSTICS, DiagnosticArray, qos.STATUS_QOS),
-            (topics.EFFORT_COMMANDS, Float64MultiArray, qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS),
-        ]:
-            self.create_subscription(kind, topic, lambda m, t=topic: self.got[t].append(m), profile)
-        self.commands = self.create_publisher(
-            Float64MultiArray, topics.EFFORT_COMMANDS, qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
-        )
-
-    def statuses(self, name: str = "/simulator") -> list:
-        return [s for a in self.got[topics.DIAGNOSTICS] for s in a.status if s.name == name]
-
-    def last_effort(self) -> list[float] | None:
-        """Effort of the newest joint_states, or None before the first one."""
-        received = self.got[topics.JOINT_STATES]
-        return list(received[-1].effort) if received else None
-
-
-def all_sim_topics(count: int = 1) -> list[str]:
-    return [
-        f"{t}={count}"
-        for t in (
-            topics.JOINT_STATES,
-            topics.STRAIN,
-            topics.TRUE_STATE,
-            topics.END_EFFECTOR,
-            topics.CONTACT_WRENCH,
-            topics.ARM_MARKER,
-            topics.CLOCK,
-        )
-    ]
 
 
 def run_lockstep(

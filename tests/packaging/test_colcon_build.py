@@ -105,6 +105,9 @@ def test_build_leaves_the_source_tree_clean(workspace):
     [
         ("flexlink_sim", "simulator", "book, deluca, single"),
         ("flexlink_control", "inverse_dynamics", "book, deluca, single"),
+        ("flexlink_control", "sliding_mode", "book, deluca, single"),
+        ("flexlink_control", "energy", "book, deluca, single"),
+        ("flexlink_control", "force", "book, deluca, single"),
         ("flexlink_msgs_py", "recorder", "'bag' is required"),
         ("flexlink_estimation", "estimator", "book, deluca, single"),
     ],

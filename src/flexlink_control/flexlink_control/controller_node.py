@@ -149,8 +149,18 @@ class ControllerNode(LifecycleNode):
         self._entities: list[Any] = []
         self.joint_names = names.joint_names(n)
         self.coordinate_names = names.coordinate_names(self.model.params.modes_per_link)
+        self.first_answer: int | None = None  # the first stamp answered since activation
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._kick: Any = None
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
-        self.create_timer(1.0, self.on_status_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(1.0, self.on_status_timer, clock=self._steady)
+
+    @property
+    def lifecycle_state(self) -> tuple[int, str]:
+        """(id, label) of the current primary state, e.g. ``(3, "active")``
+        (lifecycle_msgs/State ids); rclpy has no public getter."""
+        state_id, label = self._state_machine.current_state
+        return int(state_id), str(label)
 
     # -- for subclasses ---------------------------------------------------------------
     def make_gains(self, values: Mapping[str, Any]) -> Any:
@@ -215,10 +225,22 @@ class ControllerNode(LifecycleNode):
         result = super().on_activate(state)
         self.active = True
         self.counters["activations"] += 1
+        self.first_answer = None
+        # The pending step is answered from the executor, after any handoff message
+        # already delivered (the previous controller's, sent before this request). A
+        # one-shot timer: the EventsExecutor runs events in order and has no guard conditions.
+        self._kick = self.create_timer(0.0, self.on_activation_kick, clock=self._steady)
+        return result
+
+    def on_activation_kick(self) -> None:
+        if self._kick is not None:
+            self.destroy_timer(self._kick)
+            self._kick = None
+        if not self.active:
+            return
         self.get_logger().info(f"active after stamp {self.floor()}")
         if self.latest is not None and self._unanswered(self.latest[0]):
             self.gate.call(self.answer, *self.latest)
-        return result
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False
@@ -318,7 +340,7 @@ class ControllerNode(LifecycleNode):
         if msg.frame_id == self.get_fully_qualified_name():
             return
         stamp = convert.time_to_ns(msg.stamp)
-        if self.active and self.last_answered is not None and stamp >= self.last_answered:
+        if self.active and self.first_answer is not None and stamp >= self.first_answer:
             # the handoff arrived after we had started: the same stamp got two answers
             self.counters["double_answers"] += 1
             self.publish_diagnostics(convert.WARN, f"handoff from {msg.frame_id} at {stamp} arrived late")
@@ -349,6 +371,8 @@ class ControllerNode(LifecycleNode):
             self.counters["saturated"] += 1
         self.command_pub.publish(convert.effort_command(clipped))
         self.last_answered = stamp
+        if self.first_answer is None:
+            self.first_answer = stamp
         self.counters["commands"] += 1
 
     # -- parameters and status --------------------------------------------------------
@@ -372,7 +396,7 @@ class ControllerNode(LifecycleNode):
 
     def publish_diagnostics(self, level: bytes, message: str) -> None:
         values: dict[str, object] = dict(self.counters)
-        values["active"] = self.active
+        values["state"] = self.lifecycle_state[1]
         status = convert.diagnostic_status(self.get_fully_qualified_name(), level, message, values)
         self.diag_pub.publish(convert.diagnostic_array(self.get_clock().now().nanoseconds, [status]))
 

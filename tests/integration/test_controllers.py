@@ -1,0 +1,243 @@
+"""The four controller nodes as managed nodes, in lockstep with the simulator, in-process.
+
+Each node is checked against its pure law fed the same measurements in the same order:
+the node adds nothing but transport, joining, saturation and lifecycle.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from lifecycle_msgs.msg import State
+from probe import Probe, all_sim_topics
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_harness import DISCOVERY_TIMEOUT
+
+from flexlink_control.interface import Reference, Sample
+from flexlink_control.registry import CONTROLLERS
+from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_sim.simulator_node import SimulatorNode
+
+WALL = {
+    "contact_point": [0.8, 0.0],
+    "contact_normal": [1.0, 0.0],
+    "contact_stiffness": 1000.0,
+}
+# per controller: preset, simulator parameters, controller parameters
+CASES = {
+    "inverse_dynamics": ("deluca", {}, {"setpoint": [0.2, 0.3]}),
+    "sliding_mode": ("book", {}, {"setpoint": [1.0, 1.4], "boundary": "tanh", "lam": [2.0, 2.0]}),
+    "energy": ("book", {}, {"setpoint": [1.0, 1.4]}),
+    "force": (
+        "deluca",
+        {"contact_enabled": True, "contact_damping": 2.0, "initial_positions": [0.8, -1.6], **WALL},
+        {"force_setpoint": 0.5, **WALL},
+    ),
+}
+
+
+def node_class(name: str):
+    info = CONTROLLERS[name]
+    return getattr(importlib.import_module(info.module), info.cls)
+
+
+def add_controller(ros, name: str, preset: str, params: dict, **extra):
+    base = {"preset": preset, "mode": "lockstep", "state_source": "truth", "lockstep_command_subscribers": 2}
+    return ros.add(node_class(name), {**base, **params, **extra})
+
+
+def add_simulator(ros, preset: str, params: dict, duration: float) -> SimulatorNode:
+    return ros.add(
+        SimulatorNode,
+        {
+            "preset": preset,
+            "mode": "lockstep",
+            "duration": duration,
+            "lockstep_subscribers": all_sim_topics(),
+            **params,
+        },
+    )
+
+
+def samples(probe: Probe, node, inputs: frozenset[str]) -> list[Sample]:
+    """What the controller saw, rebuilt from the probe's copy of the simulator's topics."""
+    n = node.model.n_links
+    out = []
+    if "state" in inputs:
+        for msg in probe.got[topics.TRUE_STATE]:
+            s = convert.read_joint_state(msg, node.coordinate_names)
+            out.append(Sample.from_state(s.stamp_ns * 1e-9, s.position, s.velocity, n))
+        return out
+    strain = {
+        convert.time_to_ns(m.header.stamp): convert.read_joint_state(m, node.strain_gauges()).position
+        for m in probe.got[topics.STRAIN]
+    }
+    for msg in probe.got[topics.JOINT_STATES]:
+        s = convert.read_joint_state(msg, node.joint_names)
+        out.append(Sample(s.stamp_ns * 1e-9, s.position, s.velocity, strain=strain[s.stamp_ns]))
+    return out
+
+
+def law_commands(node, sample_list: list[Sample]) -> np.ndarray:
+    """A fresh law with the node's gains, fed the samples in order, saturated as the node does."""
+    law = node.make_law(node.make_gains(node.gain_values()))
+    reference = Reference.setpoint(node.setpoint)
+    tau = [np.clip(law.compute(s, reference).tau, -node.max_effort, node.max_effort) for s in sample_list]
+    return np.array(tau)
+
+
+def commands(probe: Probe) -> np.ndarray:
+    return np.array([list(m.data) for m in probe.got[topics.EFFORT_COMMANDS]])
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_each_controller_answers_every_step_once_with_its_law(ros, name):
+    preset, sim_params, ctrl_params = CASES[name]
+    probe = ros.add(Probe, lockstep=True)
+    ctrl = add_controller(ros, name, preset, ctrl_params)
+    sim = add_simulator(ros, preset, sim_params, 0.3)
+    ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
+    ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) > 300, DISCOVERY_TIMEOUT, "the last answer")
+    assert ctrl.lifecycle_state[0] == State.PRIMARY_STATE_ACTIVE
+    seen = samples(probe, ctrl, CONTROLLERS[name].inputs)
+    got = commands(probe)
+    assert len(seen) == len(got) == 301  # one answer per step, none twice
+    assert sim.counters["unexpected_commands"] == 0
+    np.testing.assert_allclose(got, law_commands(ctrl, seen), rtol=1e-12, atol=1e-15)
+    assert np.abs(got).max() > 0.0
+
+
+def test_an_inactive_controller_commands_nothing_and_activation_answers_the_pending_step(ros):
+    preset, sim_params, ctrl_params = CASES["inverse_dynamics"]
+    probe = ros.add(Probe, lockstep=True)
+    ctrl = add_controller(ros, "inverse_dynamics", preset, ctrl_params, initial_state="inactive")
+    sim = add_simulator(ros, preset, sim_params, 0.05)
+    ros.spin_until(lambda: ctrl.latest is not None, DISCOVERY_TIMEOUT, "the first state at the controller")
+    # nothing can answer it: the simulator holds step 0
+    ros.spin_for(0.3)
+    assert sim.counters["steps"] == 0
+    assert probe.got[topics.EFFORT_COMMANDS] == []
+    assert ctrl.lifecycle_state[0] == State.PRIMARY_STATE_INACTIVE
+    ctrl.trigger_activate()
+    ros.spin_until(lambda: sim.done, 30.0, "the simulator to finish")
+    ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) > 50, DISCOVERY_TIMEOUT, "the last answer")
+    assert len(probe.got[topics.EFFORT_COMMANDS]) == 51
+    assert sim.counters["unexpected_commands"] == 0
+
+
+SWITCHES = [
+    ("inverse_dynamics", "sliding_mode", "book"),
+    ("sliding_mode", "energy", "book"),
+]
+
+
+@pytest.mark.parametrize(("first", "second", "preset"), SWITCHES)
+def test_switch_mid_run_in_lockstep_loses_no_step_and_starts_the_new_law_fresh(ros, first, second, preset):
+    """The first controller answers steps 0..K−1, the second K..end: every step exactly
+    once, each command equal to its own law's (the second one reset at K), so the
+    torque jump at K is exactly the difference of the two laws at that state."""
+    params = {"setpoint": [1.0, 1.4]}
+    probe = ros.add(Probe, lockstep=True)
+    old = add_controller(ros, first, preset, params)
+    new = add_controller(ros, second, preset, params, initial_state="inactive")
+    sim = add_simulator(ros, preset, {}, 0.6)
+    ros.spin_until(lambda: sim.counters["steps"] >= 300, 60.0, "300 steps")
+    old.trigger_deactivate()
+    new.trigger_activate()
+    switch = old.last_answered
+    ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
+    ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) > 600, DISCOVERY_TIMEOUT, "the last answer")
+    assert sim.counters["unexpected_commands"] == 0
+    assert new.counters["double_answers"] == 0
+    got = commands(probe)
+    assert len(got) == 601
+    k = round(switch * 1e-6)  # stamps are k ms
+    assert 300 <= k + 1 <= 320
+    assert old.counters["commands"] == k + 1
+    assert new.counters["commands"] == 600 - k
+    before = samples(probe, old, CONTROLLERS[first].inputs)[: k + 1]
+    after = samples(probe, new, CONTROLLERS[second].inputs)[k + 1 :]
+    np.testing.assert_allclose(got[: k + 1], law_commands(old, before), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(got[k + 1 :], law_commands(new, after), rtol=1e-12, atol=1e-15)
+    # the handoff is on the latched topic, so a controller started later knows it too
+    assert new.handoff_stamp == switch
+
+
+@pytest.mark.parametrize(
+    ("name", "param", "bad"),
+    [
+        ("inverse_dynamics", "kp", [-1.0, 1.0]),
+        ("sliding_mode", "lam", [0.0, 1.0]),
+        ("sliding_mode", "boundary", "square"),
+        ("sliding_mode", "phi", float("nan")),
+        ("energy", "ki", [0.1]),
+        ("force", "k2", [0.5, -0.05]),
+        ("force", "ik_iterations", 0),
+        ("force", "force_setpoint", -1.0),
+        ("force", "max_effort", [1.0, 0.0]),
+    ],
+)
+def test_invalid_runtime_parameters_are_refused_and_the_old_ones_kept(ros, name, param, bad):
+    preset, _, ctrl_params = CASES[name]
+    ctrl = add_controller(ros, name, preset, ctrl_params)
+    before = ctrl.get_parameter(param).value
+    gains_before = ctrl.law.gains
+    result = ctrl.set_parameters([Parameter(param, value=bad)])[0]
+    assert not result.successful
+    assert param in result.reason
+    assert ctrl.get_parameter(param).value == before
+    assert ctrl.law.gains is gains_before
+
+
+def test_gains_set_at_run_time_reach_the_law_without_a_reset(ros):
+    ctrl = add_controller(ros, "energy", "book", {"setpoint": [1.0, 1.4]})
+    ctrl.law.integral = np.array([0.5, 0.25])
+    assert ctrl.set_parameters([Parameter("kd", value=[1.0, 2.0])])[0].successful
+    np.testing.assert_array_equal(ctrl.law.gains.kd, [1.0, 2.0])
+    np.testing.assert_array_equal(ctrl.law.integral, [0.5, 0.25])
+
+
+def test_force_reference_sets_the_normal_force_and_bad_ones_are_refused(ros):
+    preset, _, ctrl_params = CASES["force"]
+    ctrl = add_controller(ros, "force", preset, {**ctrl_params, "mode": "realtime"})
+    pub = ros.add(lambda **kw: Node("user", **kw))
+    publisher = pub.create_publisher(WrenchStamped, topics.FORCE_REFERENCE, qos.COMMAND_QOS)
+    ros.spin_until(lambda: publisher.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+
+    def send(fx, fy=0.0, fz=0.0):
+        msg = WrenchStamped()
+        msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = fx, fy, fz
+        publisher.publish(msg)
+
+    send(0.8, 0.1)  # the tangential part is not controlled: the normal component is F_d
+    ros.spin_until(lambda: ctrl.law.force == 0.8, DISCOVERY_TIMEOUT, "the new force")
+    send(-0.2)
+    send(0.3, 0.0, 1.0)
+    ros.spin_until(lambda: ctrl.counters["rejected_references"] == 2, DISCOVERY_TIMEOUT, "two rejections")
+    assert ctrl.law.force == 0.8
+
+
+def test_unconfigured_controller_subscribes_nothing_until_configured(ros):
+    ctrl = add_controller(ros, "sliding_mode", "book", {"setpoint": [1.0, 1.4]}, initial_state="unconfigured")
+    assert ctrl.law is None
+    assert ctrl.lifecycle_state[0] == State.PRIMARY_STATE_UNCONFIGURED
+    assert ctrl.count_publishers(topics.EFFORT_COMMANDS) == 0
+    ctrl.trigger_configure()
+    assert ctrl.law is not None
+    ros.spin_until(
+        lambda: ctrl.count_publishers(topics.EFFORT_COMMANDS) == 1, DISCOVERY_TIMEOUT, "the publisher"
+    )
+    ctrl.trigger_cleanup()
+    assert ctrl.law is None
+
+
+def test_gauge_names_are_validated(ros):
+    from flexlink_msgs_py.ros_parameters import ParameterError
+
+    with pytest.raises(ParameterError, match="strain_gauges"):
+        add_controller(ros, "energy", "book", {"strain_gauges": ["link1_gauge1"]})
+    assert names.gauge_names([0, 1]) == ["link1_gauge1", "link2_gauge1"]
