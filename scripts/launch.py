@@ -1,7 +1,11 @@
 #!/usr/bin/env python3
-"""Start a flexlink suite from an experiment file: simulator, controller, recorder.
+"""Start a flexlink suite from an experiment file: simulator, estimator, controllers, recorder.
 
     scripts/launch.py experiments/seed_5_2_5_1_inverse_dynamics.yaml --lockstep --duration 10 --bag DIR
+
+The experiment's ``controller`` is loaded active; those under ``standby`` (and
+``--standby NAME ...``) are loaded configured but inactive, following the state, so
+``scripts/switch_controller.py --to NAME`` can swap them in while the suite runs.
 
 By default every node is its own process, over DDS (discovery limited to this host
 unless ``--network``); ``--in-process`` runs them in one process on one executor. The
@@ -29,21 +33,15 @@ from typing import Any
 
 import yaml
 
+from flexlink_control.registry import CONTROLLERS
 from flexlink_msgs_py import topics
 
 EXIT_USAGE, EXIT_NODE_FAILED = 2, 1
 
-CONTROLLERS = {
-    # name: (module, class, node name, state topic subscribed from the simulator or estimator)
-    "inverse_dynamics": (
-        "flexlink_control.inverse_dynamics_node",
-        "InverseDynamicsNode",
-        "inverse_dynamics_controller",
-    ),
-}
 STATE_TOPICS = {"truth": "sim/true_state", "estimate": "state_estimate"}
 # start order: consumers first (the simulator waits for them in lockstep)
-NODE_ORDER = ("recorder", *[c[2] for c in CONTROLLERS.values()], "estimator", "simulator")
+NODE_ORDER = ("recorder", *[c.node for c in CONTROLLERS.values()], "estimator", "simulator")
+CONTACT_KEYS = {"point": "contact_point", "normal": "contact_normal", "stiffness": "contact_stiffness"}
 
 
 class ExperimentError(ValueError):
@@ -59,6 +57,8 @@ class Experiment:
     state_source: str
     setpoint: list[float]
     controller: dict[str, Any]
+    standby: list[dict[str, Any]] = field(default_factory=list)
+    contact: dict[str, Any] = field(default_factory=dict)
     simulator: dict[str, Any] = field(default_factory=dict)
     estimator: dict[str, Any] = field(default_factory=dict)
     description: str = ""
@@ -74,9 +74,12 @@ _TOP_KEYS = {
     "state_source",
     "setpoint",
     "controller",
+    "standby",
+    "contact",
     "simulator",
     "estimator",
 }
+_CONTACT_FIELDS = {"point", "normal", "stiffness", "damping"}
 
 
 def load_experiment(path: Path) -> Experiment:
@@ -114,12 +117,23 @@ def load_experiment(path: Path) -> Experiment:
     setpoint = need("setpoint", list)
     if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in setpoint):
         raise ExperimentError(f"{where}: experiment.setpoint: expected a list of numbers, got {setpoint!r}")
-    controller = dict(need("controller", Mapping))
-    if controller.get("name") not in CONTROLLERS:
+    controller = _controller(where, "experiment.controller", need("controller", Mapping))
+    standby_list = need("standby", list, [])
+    standby = [_controller(where, f"experiment.standby[{i}]", c) for i, c in enumerate(standby_list)]
+    loaded = [controller["name"], *[c["name"] for c in standby]]
+    if len(set(loaded)) != len(loaded):
         raise ExperimentError(
-            f"{where}: experiment.controller.name: {controller.get('name')!r} is not one of "
-            f"{', '.join(CONTROLLERS)}"
+            f"{where}: experiment.standby: each controller can be loaded once, got {loaded}"
         )
+    contact = dict(need("contact", Mapping, {})) if "contact" in e else {}
+    unknown = sorted(set(contact) - _CONTACT_FIELDS)
+    if unknown:
+        raise ExperimentError(
+            f"{where}: experiment.contact.{unknown[0]}: unknown key "
+            f"(known: {', '.join(sorted(_CONTACT_FIELDS))})"
+        )
+    if "force" in loaded and not contact:
+        raise ExperimentError(f"{where}: experiment.contact: the force controller needs a contact surface")
     source = need("state_source", str, "truth")
     if source not in STATE_TOPICS:
         raise ExperimentError(f"{where}: experiment.state_source: must be truth or estimate, got {source!r}")
@@ -133,6 +147,8 @@ def load_experiment(path: Path) -> Experiment:
         state_source=source,
         setpoint=[float(v) for v in setpoint],
         controller=controller,
+        standby=standby,
+        contact=contact,
         simulator=simulator,
         estimator=estimator,
         description=str(e.get("description", "")),
@@ -140,41 +156,78 @@ def load_experiment(path: Path) -> Experiment:
     )
 
 
+def _controller(where: str, key: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ExperimentError(f"{where}: {key}: expected a mapping with a 'name', got {value!r}")
+    if value.get("name") not in CONTROLLERS:
+        raise ExperimentError(
+            f"{where}: {key}.name: {value.get('name')!r} is not one of {', '.join(CONTROLLERS)}"
+        )
+    source = value.get("state_source")
+    if source is not None and source not in STATE_TOPICS:
+        raise ExperimentError(f"{where}: {key}.state_source: must be truth or estimate, got {source!r}")
+    return dict(value)
+
+
 def node_parameters(
     exp: Experiment, lockstep: bool, bag: Path | None, storage: str
 ) -> dict[str, dict[str, Any]]:
-    """ROS parameters of each node of the suite."""
+    """ROS parameters of each node of the suite, keyed by node name.
+
+    In lockstep, every publisher is told how many subscribers it must see matched
+    before it starts (``lockstep_subscribers``, ``lockstep_*_subscribers``): a sample sent
+    before a subscriber matched would be lost to it."""
     mode = "lockstep" if lockstep else "realtime"
-    ctrl = {k: v for k, v in exp.controller.items() if k != "name"}
-    ctrl.setdefault("preset", exp.preset)
-    ctrl.update(mode=mode, state_source=exp.state_source, setpoint=exp.setpoint, use_sim_time=lockstep)
-    if lockstep:  # the simulator, and the recorder when there is one
-        ctrl["lockstep_command_subscribers"] = 1 + (bag is not None)
+    recorder = int(bag is not None)
     subscribers = dict.fromkeys(topics.SIMULATOR_TOPICS, 0)
-    if bag is not None:
+    if recorder:
         for t in topics.SIMULATOR_TOPICS:
             subscribers[t] += 1
         if lockstep:
             subscribers["/clock"] += 1  # the recorder's sim-time clock subscription
-    estimate = exp.state_source == "estimate"
-    est: dict[str, Any] = {}
-    if estimate:
+    params: dict[str, dict[str, Any]] = {}
+    on_estimate = 0
+    contact = {CONTACT_KEYS[k]: v for k, v in exp.contact.items() if k in CONTACT_KEYS}
+    for i, spec in enumerate([exp.controller, *exp.standby]):
+        info = CONTROLLERS[spec["name"]]
+        ctrl = {k: v for k, v in spec.items() if k != "name"}
+        ctrl.setdefault("preset", exp.preset)
+        ctrl.setdefault("state_source", exp.state_source)
+        ctrl.setdefault("setpoint", exp.setpoint)
+        if spec["name"] == "force":
+            for k, v in contact.items():
+                ctrl.setdefault(k, v)
+            ctrl.setdefault("rate_hz", exp.rate_hz)
+        ctrl.update(mode=mode, use_sim_time=lockstep, initial_state="active" if i == 0 else "inactive")
+        if lockstep:  # the simulator, and the recorder when there is one
+            ctrl["lockstep_command_subscribers"] = 1 + recorder
+            subscribers["/clock"] += 1  # its sim-time clock subscription
+        if "state" in info.inputs:
+            if ctrl["state_source"] == "estimate":
+                on_estimate += 1
+            else:
+                subscribers["sim/true_state"] += 1
+        for kind, topic in (("joints", "joint_states"), ("strain", "strain")):
+            if kind in info.inputs:
+                subscribers[topic] += 1
+        params[info.node] = ctrl
+    if on_estimate:
         est = dict(exp.estimator)
         est.setdefault("preset", exp.preset)
         est.update(mode=mode, rate_hz=exp.rate_hz, use_sim_time=lockstep)
-        if lockstep:  # the controller, and the recorder when there is one
-            est["lockstep_output_subscribers"] = 1 + (bag is not None)
-            est["lockstep_aux_subscribers"] = int(bag is not None)
+        if lockstep:  # the controllers on the estimate, and the recorder
+            est["lockstep_output_subscribers"] = on_estimate + recorder
+            est["lockstep_aux_subscribers"] = recorder
+            subscribers["/clock"] += 1  # the estimator's sim-time clock subscription
         subscribers["joint_states"] += 1
         if est.get("measurements") == "joints+strain":
             subscribers["strain"] += 1
-        if lockstep:
-            subscribers["/clock"] += 1  # the estimator's sim-time clock subscription
-    else:
-        subscribers["sim/true_state"] += 1  # the controller on the truth
-    if lockstep:
-        subscribers["/clock"] += 1  # the controller's sim-time clock subscription
+        params["estimator"] = est
     sim = dict(exp.simulator)
+    if exp.contact:
+        sim.update(contact, contact_enabled=True)
+        if "damping" in exp.contact:
+            sim["contact_damping"] = exp.contact["damping"]
     sim.update(
         preset=exp.preset,
         mode=mode,
@@ -182,9 +235,7 @@ def node_parameters(
         duration=exp.duration,
         lockstep_subscribers=[f"{t}={c}" for t, c in subscribers.items() if c > 0],
     )
-    params = {"simulator": sim, CONTROLLERS[exp.controller["name"]][2]: ctrl}
-    if estimate:
-        params["estimator"] = est
+    params["simulator"] = sim
     if bag is not None:
         params["recorder"] = {"bag": str(bag), "storage": storage, "mode": mode, "use_sim_time": lockstep}
     return params
@@ -201,8 +252,8 @@ def run_processes(exp: Experiment, params: dict[str, dict[str, Any]], env: dict[
         "recorder": "flexlink_msgs_py.recorder_node",
         "estimator": "flexlink_estimation.estimator_node",
     }
-    for module, _cls, node in CONTROLLERS.values():
-        modules[node] = module
+    for info in CONTROLLERS.values():
+        modules[info.node] = info.module
     order = [n for n in NODE_ORDER if n in params]
     children: dict[str, subprocess.Popen[bytes]] = {}
     stop = {"signal": 0}
@@ -291,8 +342,8 @@ def run_in_process(exp: Experiment, params: dict[str, dict[str, Any]]) -> int:
         "recorder": ("flexlink_msgs_py.recorder_node", "RecorderNode"),
         "estimator": ("flexlink_estimation.estimator_node", "EstimatorNode"),
     }
-    for module, cls, node in CONTROLLERS.values():
-        classes[node] = (module, cls)
+    for info in CONTROLLERS.values():
+        classes[info.node] = (info.module, info.cls)
     executor = EventsExecutor()
     nodes: dict[str, Any] = {}
     try:
@@ -331,7 +382,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage")
     parser.add_argument("--in-process", action="store_true", help="all nodes in one process")
     parser.add_argument(
-        "--controller", choices=sorted(CONTROLLERS), help="override the experiment's controller"
+        "--controller",
+        choices=sorted(CONTROLLERS),
+        help="the controller active at start (default: the experiment's)",
+    )
+    parser.add_argument(
+        "--standby",
+        nargs="+",
+        choices=sorted(CONTROLLERS),
+        default=[],
+        metavar="NAME",
+        help="controllers loaded inactive, ready for scripts/switch_controller.py",
     )
     parser.add_argument("--state-source", choices=sorted(STATE_TOPICS), help="override the state source")
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the suite (0-232)")
@@ -347,8 +408,24 @@ def main(argv: list[str] | None = None) -> int:
         if not args.duration > 0:
             parser.error("--duration must be > 0")
         changes["duration"] = args.duration
-    if args.controller:
-        changes["controller"] = {**exp.controller, "name": args.controller}
+    if args.controller and args.controller != exp.controller["name"]:
+        # the experiment's gains belong to its controller; a standby entry keeps its own
+        given = {c["name"]: c for c in exp.standby}
+        changes["controller"] = given.get(args.controller, {"name": args.controller})
+        changes["standby"] = [c for c in exp.standby if c["name"] != args.controller]
+    standby = list(changes.get("standby", exp.standby))
+    active = changes.get("controller", exp.controller)["name"]
+    for name in args.standby:
+        if name != active and name not in [c["name"] for c in standby]:
+            standby.append({"name": name})
+    if args.standby:
+        changes["standby"] = standby
+    if "force" in [active, *[c["name"] for c in standby]] and not exp.contact:
+        print(
+            f"launch: {exp.source}: the force controller needs the experiment's 'contact' surface",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
     if args.state_source:
         changes["state_source"] = args.state_source
     if changes:
@@ -370,7 +447,9 @@ def main(argv: list[str] | None = None) -> int:
     mode = "lockstep" if args.lockstep else "real time"
     form = "in one process" if args.in_process else "as separate processes"
     print(
-        f"launch: {exp.name} ({exp.preset}, {exp.controller['name']}, {mode}, {exp.duration:g} s) {form}",
+        f"launch: {exp.name} ({exp.preset}, {exp.controller['name']}"
+        + "".join(f", {c['name']} standby" for c in exp.standby)
+        + f", {mode}, {exp.duration:g} s) {form}",
         flush=True,
     )
     start = time.monotonic()

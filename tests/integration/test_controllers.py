@@ -241,3 +241,25 @@ def test_gauge_names_are_validated(ros):
     with pytest.raises(ParameterError, match="strain_gauges"):
         add_controller(ros, "energy", "book", {"strain_gauges": ["link1_gauge1"]})
     assert names.gauge_names([0, 1]) == ["link1_gauge1", "link2_gauge1"]
+
+
+def test_a_controller_activated_beside_an_active_one_waits_then_takes_over_with_a_warning(ros):
+    """Activating without deactivating the other: the new one waits ``handoff_timeout``
+    for the other to stop, then takes over with a warning; from then on both answer,
+    and the simulator counts the extra answers (it is not hidden)."""
+    params = {"setpoint": [1.0, 1.4]}
+    probe = ros.add(Probe, lockstep=True)
+    old = add_controller(ros, "inverse_dynamics", "book", params)
+    new = add_controller(ros, "sliding_mode", "book", params, initial_state="inactive", handoff_timeout=0.3)
+    sim = add_simulator(ros, "book", {}, 2.0)
+    ros.spin_until(lambda: sim.counters["steps"] >= 100, 60.0, "100 steps")
+    ros.spin_until(lambda: "/inverse_dynamics_controller" in new.peers, DISCOVERY_TIMEOUT, "the status")
+    new.trigger_activate()
+    before = new.counters["commands"]
+    ros.spin_for(0.15)
+    assert new.counters["commands"] == before == 0  # still waiting for the other to stop
+    ros.spin_until(lambda: new.counters["commands"] > 0, 5.0, "the take-over")
+    ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
+    warnings = [s.message for s in probe.statuses("/sliding_mode_controller")]
+    assert any("took over" in m for m in warnings)
+    assert sim.counters["unexpected_commands"] > 0

@@ -9,10 +9,14 @@ A controller node is a managed node around a pure law (:mod:`flexlink_control.in
 * **activate**: the law is reset (integrals, inverse-kinematics iterates), then the
   controller answers every new input stamp with one ``effort_controller/commands``
   message, starting with the newest one it has that nobody has answered.
-* **deactivate**: it stops answering and publishes, latched on ``controller_handoff``,
-  the last stamp it answered; it returns only when its commands and that message are
-  acknowledged by every reliable subscriber, so the controller activated next has them
-  before its own activation request.
+* **deactivate**: it stops answering.
+
+Each controller keeps its status latched on ``controller_handoff`` (active or inactive,
+and the last state stamp it answered). A controller being activated while another
+still says "active" waits for that one's "inactive" before it answers, and then answers
+only the stamps after the other's last one: so a switch never answers a step twice nor
+skips one, whatever the order in which the messages arrive. (If the other never says
+"inactive" within ``handoff_timeout``, it takes over with a warning.)
 
 Only one controller is active at a time: ``scripts/switch_controller.py`` deactivates
 the active one and activates the next. In lockstep, the simulator waits for the answer
@@ -27,24 +31,25 @@ non-finite torque, the node commands zero torque and reports it.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import convert, names, qos, topics
 from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
+    as_float,
     as_float_list,
     as_int,
     as_str,
@@ -135,7 +140,22 @@ class ControllerNode(LifecycleNode):
         self.reference: Reference | None = None
         self.latest: tuple[int, Sample] | None = None
         self.last_answered: int | None = None
-        self.handoff_stamp: int | None = None
+        self.handoff_stamp: int | None = None  # the highest last stamp of the other controllers
+        self.peers: dict[str, convert.ControllerStatus] = {}
+        self.handoff_timeout = as_float(
+            "handoff_timeout",
+            declare(
+                self,
+                "handoff_timeout",
+                2.0,
+                "on activation, how long to wait for an active controller to stop",
+                units="s",
+                float_range=(0.0, 60.0),
+            ),
+            0.0,
+            60.0,
+        )
+        self._waiting_since: float | None = None
         self.counters = {
             "commands": 0,
             "rejected_inputs": 0,
@@ -199,7 +219,7 @@ class ControllerNode(LifecycleNode):
         self.command_pub = self.create_lifecycle_publisher(
             Float64MultiArray, topics.EFFORT_COMMANDS, command_qos
         )
-        self.handoff_pub = self.create_publisher(Header, topics.CONTROLLER_HANDOFF, qos.HANDOFF_QOS)
+        self.handoff_pub = self.create_publisher(DiagnosticStatus, topics.CONTROLLER_HANDOFF, qos.HANDOFF_QOS)
         self.gate = MatchGate(self, [(self.command_pub, self.required_subscribers if self.lockstep else 0)])
         state_qos = qos.state_qos(self.lockstep)
         self._kinds: list[str] = []
@@ -213,7 +233,9 @@ class ControllerNode(LifecycleNode):
             self.create_subscription(
                 JointTrajectory, topics.JOINT_REFERENCE, self.on_reference, qos.COMMAND_QOS
             ),
-            self.create_subscription(Header, topics.CONTROLLER_HANDOFF, self.on_handoff, qos.HANDOFF_QOS),
+            self.create_subscription(
+                DiagnosticStatus, topics.CONTROLLER_HANDOFF, self.on_handoff, qos.HANDOFF_QOS
+            ),
             self.handoff_pub,
         ]
         self.configure_extra()
@@ -226,35 +248,54 @@ class ControllerNode(LifecycleNode):
         self.active = True
         self.counters["activations"] += 1
         self.first_answer = None
-        # The pending step is answered from the executor, after any handoff message
-        # already delivered (the previous controller's, sent before this request). A
-        # one-shot timer: the EventsExecutor runs events in order and has no guard conditions.
-        self._kick = self.create_timer(0.0, self.on_activation_kick, clock=self._steady)
+        self.publish_status()
+        self._waiting_since = time.monotonic()
+        # answered from the executor: the handoff may still be on its way
+        self._kick = self.create_timer(0.0, self.on_handoff_check, clock=self._steady)
         return result
 
-    def on_activation_kick(self) -> None:
-        if self._kick is not None:
-            self.destroy_timer(self._kick)
-            self._kick = None
-        if not self.active:
+    def others_active(self) -> list[str]:
+        return sorted(name for name, st in self.peers.items() if st.active)
+
+    def on_handoff_check(self) -> None:
+        """Start answering once no other controller says it is active (or after the timeout)."""
+        if not self.active or self._waiting_since is None:
+            self._stop_kick()
             return
+        others = self.others_active()
+        if others and time.monotonic() - self._waiting_since < self.handoff_timeout:
+            if self._kick is not None and self._kick.timer_period_ns == 0:
+                self._stop_kick()
+                self._kick = self.create_timer(0.005, self.on_handoff_check, clock=self._steady)
+            return
+        self._stop_kick()
+        self._waiting_since = None
+        if others:
+            self.get_logger().warning(
+                f"{', '.join(others)} still active after {self.handoff_timeout:g} s: taking over"
+            )
+            self.publish_diagnostics(convert.WARN, f"took over from {', '.join(others)}, still active")
         self.get_logger().info(f"active after stamp {self.floor()}")
         if self.latest is not None and self._unanswered(self.latest[0]):
             self.gate.call(self.answer, *self.latest)
 
+    def _stop_kick(self) -> None:
+        if self._kick is not None:
+            self.destroy_timer(self._kick)
+            self._kick = None
+
+    def publish_status(self) -> None:
+        last = self.last_answered if self.last_answered is not None else -1
+        status = convert.ControllerStatus(self.get_fully_qualified_name(), self.active, last)
+        self.handoff_pub.publish(convert.controller_status(status))
+
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False
         self.gate.pending = None
-        stamp = self.last_answered if self.last_answered is not None else -1
-        header = Header(frame_id=self.get_fully_qualified_name())
-        header.stamp = convert.ns_to_time(max(stamp, 0))
-        if stamp >= 0:
-            self.handoff_pub.publish(header)
-        # the next controller must hold our last command and the handoff before it activates
-        for pub in (self.command_pub, self.handoff_pub):
-            if not pub.wait_for_all_acked(Duration(seconds=1.0)):
-                self.get_logger().warning(f"deactivate: {pub.topic_name} not acknowledged within 1 s")
-        self.get_logger().info(f"inactive after stamp {stamp}")
+        self._waiting_since = None
+        self._stop_kick()
+        self.publish_status()
+        self.get_logger().info(f"inactive after stamp {self.last_answered}")
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -262,7 +303,9 @@ class ControllerNode(LifecycleNode):
         return super().on_cleanup(state)
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.active = False
+        if self.active:
+            self.active = False
+            self.publish_status()
         self._teardown()
         return super().on_shutdown(state)
 
@@ -324,7 +367,7 @@ class ControllerNode(LifecycleNode):
 
     def on_sample(self, stamp: int, sample: Sample) -> None:
         self.latest = (stamp, sample)
-        if self.active and self._unanswered(stamp):
+        if self.active and self._waiting_since is None and self._unanswered(stamp):
             # lockstep: the answer waits until every command subscriber is matched
             self.gate.call(self.answer, stamp, sample)
 
@@ -336,14 +379,23 @@ class ControllerNode(LifecycleNode):
     def _unanswered(self, stamp: int) -> bool:
         return stamp > self.floor()
 
-    def on_handoff(self, msg: Header) -> None:
-        if msg.frame_id == self.get_fully_qualified_name():
+    def on_handoff(self, msg: DiagnosticStatus) -> None:
+        try:
+            status = convert.read_controller_status(msg)
+        except convert.ConversionError as exc:
+            self.counters["rejected_inputs"] += 1
+            self.publish_diagnostics(convert.WARN, f"rejected {exc}")
             return
-        stamp = convert.time_to_ns(msg.stamp)
+        if status.name == self.get_fully_qualified_name():
+            return
+        self.peers[status.name] = status
+        stamp = status.last_answered_ns
+        if stamp < 0:
+            return
         if self.active and self.first_answer is not None and stamp >= self.first_answer:
-            # the handoff arrived after we had started: the same stamp got two answers
+            # another controller answered a stamp we answered too (it was active with us)
             self.counters["double_answers"] += 1
-            self.publish_diagnostics(convert.WARN, f"handoff from {msg.frame_id} at {stamp} arrived late")
+            self.publish_diagnostics(convert.WARN, f"{status.name} also answered stamp {stamp}")
         self.handoff_stamp = stamp if self.handoff_stamp is None else max(self.handoff_stamp, stamp)
 
     def on_reference(self, msg: JointTrajectory) -> None:

@@ -27,10 +27,12 @@ __all__ = [
     "OK",
     "STALE",
     "WARN",
+    "ControllerStatus",
     "ConversionError",
     "JointSample",
     "arm_marker",
     "clock",
+    "controller_status",
     "covariance_array",
     "diagnostic_array",
     "diagnostic_status",
@@ -38,6 +40,7 @@ __all__ = [
     "joint_state",
     "ns_to_time",
     "point_stamped",
+    "read_controller_status",
     "read_covariance",
     "read_effort_command",
     "read_force_reference",
@@ -311,3 +314,37 @@ def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> Dia
     msg.header.stamp = ns_to_time(stamp_ns)
     msg.status = list(statuses)
     return msg
+
+
+# -- diagnostic_msgs/DiagnosticStatus: controller_handoff
+
+
+@dataclass(frozen=True)
+class ControllerStatus:
+    """A controller's latched status: its node name, whether it is active, and the last
+    state stamp it answered [ns] (−1: none yet)."""
+
+    name: str
+    active: bool
+    last_answered_ns: int
+
+
+def controller_status(status: ControllerStatus) -> DiagnosticStatus:
+    msg = DiagnosticStatus(level=OK, name=status.name, message="active" if status.active else "inactive")
+    msg.values = [KeyValue(key="last_answered_ns", value=str(status.last_answered_ns))]
+    return msg
+
+
+def read_controller_status(msg: DiagnosticStatus) -> ControllerStatus:
+    if not msg.name or msg.message not in ("active", "inactive"):
+        raise ConversionError(
+            f"controller_handoff: need a name and 'active' or 'inactive', got {msg.message!r}"
+        )
+    values = {kv.key: kv.value for kv in msg.values}
+    try:
+        last = int(values["last_answered_ns"])
+    except (KeyError, ValueError):
+        raise ConversionError("controller_handoff: 'last_answered_ns' must be an integer") from None
+    if last < -1:
+        raise ConversionError(f"controller_handoff: last_answered_ns {last} < -1")
+    return ControllerStatus(msg.name, msg.message == "active", last)

@@ -54,11 +54,13 @@ STATUS_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
-#: controller_handoff: reliable and latched (transient local, the last sample of each
-#: controller), so a controller activated later still learns where the last one stopped
+#: controller_handoff: reliable and latched (transient local), so a controller activated
+#: later still learns where the last one stopped. Depth 10, not 1: with KEEP_LAST(1) a
+#: status published while the previous one was still unacknowledged (Fast DDS acks on its
+#: heartbeat period) did not reach the readers at all in an in-process test.
 HANDOFF_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=1,
+    depth=10,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

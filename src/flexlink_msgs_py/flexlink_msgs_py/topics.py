@@ -39,8 +39,8 @@ EFFORT_COMMANDS = "effort_controller/commands"
 JOINT_REFERENCE = "joint_reference"
 FORCE_REFERENCE = "force_reference"
 DIAGNOSTICS = "/diagnostics"
-#: std_msgs/Header from a controller that was deactivated: frame_id = its node name,
-#: stamp = the last state stamp it answered (the next controller answers the ones after)
+#: latched status of each controller (name, active or not, the last state stamp it
+#: answered): a controller activated next answers the stamps after that one
 CONTROLLER_HANDOFF = "controller_handoff"
 
 #: what the simulator publishes
@@ -71,7 +71,7 @@ TOPIC_TYPES: dict[str, str] = {
     JOINT_REFERENCE: "trajectory_msgs/msg/JointTrajectory",
     FORCE_REFERENCE: "geometry_msgs/msg/WrenchStamped",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
-    CONTROLLER_HANDOFF: "std_msgs/msg/Header",
+    CONTROLLER_HANDOFF: "diagnostic_msgs/msg/DiagnosticStatus",
 }
 
 

@@ -1,0 +1,162 @@
+#!/usr/bin/env python3
+"""Swap the active controller of a running flexlink suite, the ros2_control way.
+
+    scripts/switch_controller.py --to sliding_mode [--namespace /arm1] [--domain-id 7]
+
+Finds the suite's controller nodes (``inverse_dynamics_controller``,
+``sliding_mode_controller``, ``energy_controller``, ``force_controller``) through their
+lifecycle services, configures the target if it is unconfigured, deactivates the
+active one and activates the target: stop, then start, so only one is ever active. The
+deactivated controller hands the last stamp it answered to the next one
+(``controller_handoff``), so in lockstep no step is lost or answered twice; in real time
+the simulator holds the last command while the switch happens (the time is printed).
+
+The same transitions by hand: ``ros2 lifecycle set /inverse_dynamics_controller
+deactivate`` then ``ros2 lifecycle set /sliding_mode_controller activate``.
+
+Exit status: 0 switched (or already active), 1 a transition failed, 2 no such
+controller in the suite or a usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from typing import Any
+
+EXIT_FAILED, EXIT_USAGE = 1, 2
+
+
+class SwitchError(RuntimeError):
+    """A controller is missing or a lifecycle transition failed."""
+
+    def __init__(self, message: str, code: int = EXIT_FAILED):
+        super().__init__(message)
+        self.code = code
+
+
+def _join(namespace: str, node: str) -> str:
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return f"{ns}/{node}"
+
+
+def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = print) -> float:
+    """Make ``to`` the only active controller; returns the stop→start time [s]."""
+    import rclpy
+    from lifecycle_msgs.msg import State, Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    from rclpy.experimental import EventsExecutor
+
+    from flexlink_control.registry import CONTROLLERS
+
+    if to not in CONTROLLERS:
+        raise SwitchError(f"unknown controller {to!r} (one of {', '.join(CONTROLLERS)})", EXIT_USAGE)
+    rclpy.init(args=[])
+    node = rclpy.create_node(f"switch_controller_{os.getpid()}")
+    executor = EventsExecutor()
+    executor.add_node(node)
+
+    def call(client: Any, request: Any) -> Any:
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise SwitchError(f"{client.srv_name}: no answer within {timeout:g} s")
+            executor.spin_once(timeout_sec=0.01)
+        return future.result()
+
+    try:
+        clients = {
+            name: (
+                node.create_client(GetState, _join(namespace, info.node) + "/get_state"),
+                node.create_client(ChangeState, _join(namespace, info.node) + "/change_state"),
+            )
+            for name, info in CONTROLLERS.items()
+        }
+        # discovery sometimes takes ~2.7 s here: wait for the target, then give the others a moment
+        deadline = time.monotonic() + timeout
+        while not clients[to][0].service_is_ready():
+            if time.monotonic() > deadline:
+                raise SwitchError(
+                    f"no controller {_join(namespace, CONTROLLERS[to].node)} in the suite (is it loaded? "
+                    "scripts/launch.py --standby NAME)",
+                    EXIT_USAGE,
+                )
+            executor.spin_once(timeout_sec=0.05)
+        settle = time.monotonic() + 0.5
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.05)
+        states = {
+            name: call(get, GetState.Request()).current_state.id
+            for name, (get, _) in clients.items()
+            if get.service_is_ready()
+        }
+        log("controllers: " + ", ".join(f"{n} {_label(s)}" for n, s in states.items()))
+
+        def transition(name: str, transition_id: int, label: str) -> None:
+            result = call(clients[name][1], ChangeState.Request(transition=Transition(id=transition_id)))
+            if not result.success:
+                raise SwitchError(f"{name}: {label} failed (see its log)")
+
+        if states[to] == State.PRIMARY_STATE_UNCONFIGURED:
+            transition(to, Transition.TRANSITION_CONFIGURE, "configure")
+        elif states[to] not in (State.PRIMARY_STATE_INACTIVE, State.PRIMARY_STATE_ACTIVE):
+            raise SwitchError(f"{to} is {_label(states[to])}; it cannot be activated")
+        active = [n for n, s in states.items() if s == State.PRIMARY_STATE_ACTIVE and n != to]
+        if states[to] == State.PRIMARY_STATE_ACTIVE and not active:
+            log(f"{to} is active already")
+            return 0.0
+        start = time.monotonic()
+        for name in active:
+            transition(name, Transition.TRANSITION_DEACTIVATE, "deactivate")
+        if states[to] != State.PRIMARY_STATE_ACTIVE:
+            transition(to, Transition.TRANSITION_ACTIVATE, "activate")
+        elapsed = time.monotonic() - start
+        log(f"switched {', '.join(active) or 'nothing'} → {to} in {elapsed * 1e3:.1f} ms")
+        return elapsed
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _label(state_id: int) -> str:
+    return {0: "unknown", 1: "unconfigured", 2: "inactive", 3: "active", 4: "finalized"}.get(
+        state_id, f"transitioning ({state_id})"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    from flexlink_control.registry import CONTROLLERS
+
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--to", required=True, choices=sorted(CONTROLLERS), help="the controller to activate")
+    parser.add_argument("--namespace", default="/", help="the suite's namespace (default /)")
+    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the suite (0-232)")
+    parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for each service")
+    parser.add_argument("--network", action="store_true", help="discover beyond localhost")
+    args = parser.parse_args(argv)
+    if args.domain_id is not None:
+        if not 0 <= args.domain_id <= 232:
+            parser.error("--domain-id must be in 0..232")
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    if not args.network:
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if not args.timeout > 0:
+        parser.error("--timeout must be > 0")
+    try:
+        switch(
+            args.to, args.namespace, args.timeout, log=lambda m: print(f"switch_controller: {m}", flush=True)
+        )
+    except SwitchError as exc:
+        print(f"switch_controller: {exc}", file=sys.stderr)
+        return exc.code
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
