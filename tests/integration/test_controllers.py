@@ -245,11 +245,11 @@ def test_gauge_names_are_validated(ros):
 
 def test_a_controller_activated_beside_an_active_one_waits_then_takes_over_with_a_warning(ros):
     """Activating without deactivating the other: the new one waits ``handoff_timeout``
-    for the other to stop, then takes over with a warning; from then on both answer,
-    and the simulator counts the extra answers (it is not hidden)."""
+    for the other to stop, then takes over with a warning. From then on both answer, which
+    breaks lockstep's one answer per step; the bag shows it (more commands than states)."""
     params = {"setpoint": [1.0, 1.4]}
     probe = ros.add(Probe, lockstep=True)
-    old = add_controller(ros, "inverse_dynamics", "book", params)
+    add_controller(ros, "inverse_dynamics", "book", params)
     new = add_controller(ros, "sliding_mode", "book", params, initial_state="inactive", handoff_timeout=0.3)
     sim = add_simulator(ros, "book", {}, 2.0)
     ros.spin_until(lambda: sim.counters["steps"] >= 100, 60.0, "100 steps")
@@ -262,4 +262,5 @@ def test_a_controller_activated_beside_an_active_one_waits_then_takes_over_with_
     ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
     warnings = [s.message for s in probe.statuses("/sliding_mode_controller")]
     assert any("took over" in m for m in warnings)
-    assert sim.counters["unexpected_commands"] > 0
+    ros.spin_for(0.2)
+    assert len(probe.got[topics.EFFORT_COMMANDS]) > len(probe.got[topics.JOINT_STATES])
