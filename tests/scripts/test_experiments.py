@@ -1,0 +1,105 @@
+"""Every shipped experiment loads, wires its nodes consistently, and runs through launch.py."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from ros_harness import fresh_domain_id
+
+ROOT = Path(__file__).resolve().parents[2]
+EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
+_spec = importlib.util.spec_from_file_location("flexlink_launch_script", ROOT / "scripts" / "launch.py")
+assert _spec is not None
+assert _spec.loader is not None
+launch = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(launch)
+
+
+def test_every_controller_has_an_experiment_on_book_or_deluca():
+    used = {
+        (launch.load_experiment(p).controller["name"], launch.load_experiment(p).preset) for p in EXPERIMENTS
+    }
+    for name in launch.CONTROLLERS:
+        assert (name, "deluca") in used, name
+    for name in ("inverse_dynamics", "sliding_mode", "energy"):
+        assert (name, "book") in used, name
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=lambda p: p.stem)
+def test_shipped_experiment_runs_briefly_through_launch(path):
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "launch.py"),
+            str(path),
+            "--lockstep",
+            "--in-process",
+            "--duration",
+            "0.05",
+            "--domain-id",
+            str(fresh_domain_id()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "done in" in out.stdout
+
+
+def subscribers(params: dict) -> dict[str, int]:
+    return {e.split("=")[0]: int(e.split("=")[1]) for e in params["simulator"]["lockstep_subscribers"]}
+
+
+def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
+    """SMC on the estimate, inverse dynamics on the estimate too, energy on joint_states
+    and strain, with a recorder: every publisher waits for all of them."""
+    exp = launch.load_experiment(ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml")
+    exp = dataclasses.replace(exp, standby=[*exp.standby, {"name": "energy"}])
+    params = launch.node_parameters(exp, lockstep=True, bag=tmp_path / "bag", storage="mcap")
+    assert params["sliding_mode_controller"]["initial_state"] == "active"
+    assert params["inverse_dynamics_controller"]["initial_state"] == "inactive"
+    assert params["energy_controller"]["initial_state"] == "inactive"
+    assert params["estimator"]["lockstep_output_subscribers"] == 2 + 1  # two controllers, the recorder
+    counts = subscribers(params)
+    assert counts["joint_states"] == 1 + 1 + 1  # recorder, estimator, energy
+    assert counts["strain"] == 1 + 1  # recorder, energy
+    assert "sim/true_state" in counts
+    assert counts["sim/true_state"] == 1
+    assert counts["/clock"] == 1 + 3 + 1  # recorder, three controllers, estimator
+    for node in ("sliding_mode_controller", "inverse_dynamics_controller", "energy_controller"):
+        assert params[node]["lockstep_command_subscribers"] == 2
+
+
+def test_force_experiment_gives_the_surface_to_simulator_and_controller(tmp_path):
+    exp = launch.load_experiment(ROOT / "experiments" / "deluca_force.yaml")
+    params = launch.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
+    sim, ctrl = params["simulator"], params["force_controller"]
+    assert sim["contact_enabled"] is True
+    for key in ("contact_point", "contact_normal", "contact_stiffness"):
+        assert sim[key] == ctrl[key]
+    assert sim["contact_damping"] == 2.0
+    assert ctrl["rate_hz"] == sim["rate_hz"]
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ("  standby:\n    - {name: force}\n", "needs a contact surface"),
+        ("  standby:\n    - {name: energy}\n    - {name: energy}\n", "loaded once"),
+        ("  standby:\n    - {name: pid}\n", "standby[0].name"),
+        ("  contact: {point: [1, 0], normal: [1, 0], stifness: 10}\n", "experiment.contact.stifness"),
+    ],
+)
+def test_bad_standby_and_contact_sections_are_clear_errors(tmp_path, change, message):
+    text = (ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.rstrip("\n") + "\n" + change)
+    with pytest.raises(launch.ExperimentError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        launch.load_experiment(bad)
