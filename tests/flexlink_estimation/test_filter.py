@@ -144,6 +144,17 @@ def test_measurement_errors_are_caught_and_the_gate_rejects_outliers():
     np.testing.assert_array_equal(kf.x, before)
 
 
+def test_a_prediction_from_an_absurd_estimate_is_a_filter_error_not_a_crash():
+    """Seen through ROS: deluca's closed loop diverged, the estimate reached v ~ 1e60 and
+    M(q) turned singular inside predict; the node must get a FilterError it can handle."""
+    kf = ArmKalmanFilter(model_of("deluca"), FilterConfig(dt=1e-3))
+    x = kf.x.copy()
+    x[:6] = [-3.09e60, 8.13e54, -7.43e61, -7.00e61, 6.12e88, 1.89e88]  # the last one before the crash
+    kf.reset(x)
+    with pytest.raises(FilterError, match="prediction"):
+        kf.predict(np.zeros(2))
+
+
 def test_relinearising_beats_a_frozen_linearisation_on_a_large_deluca_motion():
     """The documented choice (docs/estimation.md): re-evaluating A(q̂), B(q̂) each step."""
     relinearised, _ = run_closed_loop("deluca", {"relinearise": True}, theta_d=(0.8, 1.2), seconds=6.0)

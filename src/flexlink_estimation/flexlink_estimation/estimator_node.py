@@ -186,6 +186,7 @@ class EstimatorNode(Node):
             "gated": 0,
             "time_jumps": 0,
             "resets": 0,
+            "filter_failures": 0,
             "duplicates": 0,
         }
         self.create_timer(1.0, self.on_status_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -232,12 +233,9 @@ class EstimatorNode(Node):
             self.counters["time_jumps"] += 1
             self.publish_diagnostics(convert.WARN, "time went backwards: filter reset")
             self.last_stamp = None
+        periods = 0
         if self.last_stamp is None:
-            x0 = np.zeros(self.filter.n_state)
-            x0[: self.model.n_links] = joint.position
-            x0[self.model.n_coordinates : self.model.n_coordinates + self.model.n_links] = joint.velocity
-            self.filter.reset(x0)
-            self.counters["resets"] += 1
+            self.restart(joint)
         else:
             periods = round((stamp - self.last_stamp) / dt_ns)
             if periods > _MAX_BRIDGED_PERIODS:
@@ -246,24 +244,34 @@ class EstimatorNode(Node):
                 self.last_stamp = None
                 self.step(joint, strain)
                 return
-            assert joint.effort is not None
-            for _ in range(max(periods, 1)):
-                self.filter.predict(joint.effort)
-        z = self.filter.measurement(
-            joint.position,
-            joint.velocity,
-            strain.position if strain else None,
-            strain.velocity if strain else None,
-        )
         try:
+            if self.last_stamp is not None:
+                assert joint.effort is not None
+                for _ in range(max(periods, 1)):
+                    self.filter.predict(joint.effort)
+            z = self.filter.measurement(
+                joint.position,
+                joint.velocity,
+                strain.position if strain else None,
+                strain.velocity if strain else None,
+            )
             if not self.filter.update(z):
                 self.counters["gated"] += 1
         except FilterError as exc:
-            self.publish_diagnostics(convert.ERROR, f"filter reset: {exc}")
-            self.last_stamp = None
-            return
+            # never publish a broken estimate, and still answer this stamp (lockstep waits
+            # for it): restart from the measured joints, modes at zero
+            self.counters["filter_failures"] += 1
+            self.publish_diagnostics(convert.ERROR, f"filter restarted from the measurement: {exc}")
+            self.restart(joint)
         self.last_stamp = stamp
         self.publish(stamp)
+
+    def restart(self, joint: convert.JointSample) -> None:
+        x0 = np.zeros(self.filter.n_state)
+        x0[: self.model.n_links] = joint.position
+        x0[self.model.n_coordinates : self.model.n_coordinates + self.model.n_links] = joint.velocity
+        self.filter.reset(x0)
+        self.counters["resets"] += 1
 
     def publish(self, stamp: int) -> None:
         idx = self.model.index

@@ -240,10 +240,16 @@ class ArmKalmanFilter:
         idx = self.model.index
         x = self.x
         q, qd = x[idx.q], x[idx.qd]
-        M, h = self.model.mass_matrix_and_bias(q, qd)
-        F, B, Q = self.discrete_model(q, M)
+        try:
+            M, h = self.model.mass_matrix_and_bias(q, qd)
+            F, B, Q = self.discrete_model(q, M)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            # an estimate far outside the model's range (M singular): the filter cannot go on
+            raise FilterError(f"prediction failed at this estimate: {exc}") from exc
         u = self.model.input_matrix @ np.asarray(tau, dtype=float) - h
         self.kf.predict(u=u, B=B, F=F, Q=Q)
+        if not (np.all(np.isfinite(self.kf.x)) and np.all(np.isfinite(self.kf.P))):
+            raise FilterError("prediction is not finite")
 
     def update(self, z: FloatArray) -> bool:
         """Measurement update (5.84). Returns False when the Mahalanobis gate rejects z."""
@@ -260,6 +266,8 @@ class ArmKalmanFilter:
             self.rejected += 1
             return False
         self.kf.update(z)
+        if not np.all(np.isfinite(self.kf.x)):
+            raise FilterError("update is not finite")
         P = 0.5 * (self.kf.P + self.kf.P.T)
         try:
             np.linalg.cholesky(P)
