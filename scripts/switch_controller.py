@@ -5,14 +5,16 @@
 
 Finds the suite's controller nodes (``inverse_dynamics_controller``,
 ``sliding_mode_controller``, ``energy_controller``, ``force_controller``) through their
-lifecycle services, configures the target if it is unconfigured, deactivates the
-active one and activates the target: stop, then start, so only one is ever active. The
-deactivated controller hands the last stamp it answered to the next one
-(``controller_handoff``), so in lockstep no step is lost or answered twice; in real time
-the simulator holds the last command while the switch happens (the time is printed).
+lifecycle services and configures the target if it is unconfigured. Then it activates
+the target, which holds its commands while another controller says it is active, and
+deactivates the active one. That one's latched status on ``controller_handoff`` says
+which stamp it answered last, and the target answers from the next. So only one
+controller ever commands, in lockstep no step is lost or answered twice, and in real
+time the commands change hands within about a period.
 
-The same transitions by hand: ``ros2 lifecycle set /inverse_dynamics_controller
-deactivate`` then ``ros2 lifecycle set /sliding_mode_controller activate``.
+The same transitions by hand: ``ros2 lifecycle set /sliding_mode_controller activate``
+then ``ros2 lifecycle set /inverse_dynamics_controller deactivate`` (the other order works
+too, with a gap of two service calls in real time).
 
 Exit status: 0 switched (or already active), 1 a transition failed, 2 no such
 controller in the suite or a usage error.
@@ -27,6 +29,7 @@ import time
 from typing import Any
 
 EXIT_FAILED, EXIT_USAGE = 1, 2
+DISCOVERY_TIME = 3.0  # s: the slow discovery measured here takes ~2.7 s
 
 
 class SwitchError(RuntimeError):
@@ -75,7 +78,10 @@ def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = prin
             )
             for name, info in CONTROLLERS.items()
         }
-        # discovery sometimes takes ~2.7 s here: wait for the target, then give the others a moment
+        # Discovery sometimes takes ~2.7 s here, and each node's services are discovered
+        # on their own: wait for the target, then until an active controller shows up
+        # (the usual case) or, if none does, for the discovery time, so the active one
+        # is never missed and left running beside the target.
         deadline = time.monotonic() + timeout
         while not clients[to][0].service_is_ready():
             if time.monotonic() > deadline:
@@ -85,14 +91,17 @@ def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = prin
                     EXIT_USAGE,
                 )
             executor.spin_once(timeout_sec=0.05)
-        settle = time.monotonic() + 0.5
-        while time.monotonic() < settle:
+        settle = time.monotonic() + DISCOVERY_TIME
+        states: dict[str, int] = {}
+        while True:
+            for name, (get, _) in clients.items():
+                if name not in states and get.service_is_ready():
+                    states[name] = call(get, GetState.Request()).current_state.id
+            if any(s == State.PRIMARY_STATE_ACTIVE for n, s in states.items() if n != to):
+                break
+            if time.monotonic() > settle:
+                break
             executor.spin_once(timeout_sec=0.05)
-        states = {
-            name: call(get, GetState.Request()).current_state.id
-            for name, (get, _) in clients.items()
-            if get.service_is_ready()
-        }
         log("controllers: " + ", ".join(f"{n} {_label(s)}" for n, s in states.items()))
 
         def transition(name: str, transition_id: int, label: str) -> None:
@@ -109,10 +118,14 @@ def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = prin
             log(f"{to} is active already")
             return 0.0
         start = time.monotonic()
-        for name in active:
-            transition(name, Transition.TRANSITION_DEACTIVATE, "deactivate")
+        # Activate first: the target sees the other still active, holds its commands and
+        # waits for that one's "inactive" status, which the deactivation right after
+        # publishes. Commands change hands on that one message, not on two service round
+        # trips (measured here: 8-74 ms with deactivate first, under load).
         if states[to] != State.PRIMARY_STATE_ACTIVE:
             transition(to, Transition.TRANSITION_ACTIVATE, "activate")
+        for name in active:
+            transition(name, Transition.TRANSITION_DEACTIVATE, "deactivate")
         elapsed = time.monotonic() - start
         log(f"switched {', '.join(active) or 'nothing'} → {to} in {elapsed * 1e3:.1f} ms")
         return elapsed

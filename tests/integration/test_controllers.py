@@ -135,8 +135,11 @@ SWITCHES = [
 ]
 
 
+@pytest.mark.parametrize("order", ["stop_then_start", "start_then_stop"])
 @pytest.mark.parametrize(("first", "second", "preset"), SWITCHES)
-def test_switch_mid_run_in_lockstep_loses_no_step_and_starts_the_new_law_fresh(ros, first, second, preset):
+def test_switch_mid_run_in_lockstep_loses_no_step_and_starts_the_new_law_fresh(
+    ros, first, second, preset, order
+):
     """The first controller answers steps 0..K−1, the second K..end: every step exactly
     once, each command equal to its own law's (the second one reset at K), so the
     torque jump at K is exactly the difference of the two laws at that state."""
@@ -146,8 +149,12 @@ def test_switch_mid_run_in_lockstep_loses_no_step_and_starts_the_new_law_fresh(r
     new = add_controller(ros, second, preset, params, initial_state="inactive")
     sim = add_simulator(ros, preset, {}, 0.6)
     ros.spin_until(lambda: sim.counters["steps"] >= 300, 60.0, "300 steps")
-    old.trigger_deactivate()
-    new.trigger_activate()
+    if order == "stop_then_start":
+        old.trigger_deactivate()
+        new.trigger_activate()
+    else:  # what switch_controller.py does: the new one holds until the old one's status says stopped
+        new.trigger_activate()
+        old.trigger_deactivate()
     switch = old.last_answered
     ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
     ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) > 600, DISCOVERY_TIMEOUT, "the last answer")

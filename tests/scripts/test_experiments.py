@@ -17,6 +17,7 @@ _spec = importlib.util.spec_from_file_location("flexlink_launch_script", ROOT / 
 assert _spec is not None
 assert _spec.loader is not None
 launch = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = launch
 _spec.loader.exec_module(launch)
 
 
@@ -72,7 +73,7 @@ def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
     assert counts["strain"] == 1 + 1  # recorder, energy
     assert "sim/true_state" in counts
     assert counts["sim/true_state"] == 1
-    assert counts["/clock"] == 1 + 3 + 1  # recorder, three controllers, estimator
+    assert counts["/clock"] == 2 + 3 + 1  # recorder (records it, runs on it), three controllers, estimator
     for node in ("sliding_mode_controller", "inverse_dynamics_controller", "energy_controller"):
         assert params[node]["lockstep_command_subscribers"] == 2
 

@@ -147,8 +147,9 @@ class ControllerNode(LifecycleNode):
             declare(
                 self,
                 "handoff_timeout",
-                2.0,
-                "on activation, how long to wait for an active controller to stop",
+                2.0 if self.lockstep else 0.005,
+                "on activation, how long to wait for an active controller to stop "
+                "(lockstep 2 s: no step may be answered twice; real time 5 ms: the commands must flow)",
                 units="s",
                 float_range=(0.0, 60.0),
             ),
@@ -249,35 +250,37 @@ class ControllerNode(LifecycleNode):
         self.counters["activations"] += 1
         self.first_answer = None
         self.publish_status()
-        self._waiting_since = time.monotonic()
-        # answered from the executor: the handoff may still be on its way
-        self._kick = self.create_timer(0.0, self.on_handoff_check, clock=self._steady)
+        if self.others_active():
+            # wait for the active one's "inactive" (on_handoff), at most handoff_timeout
+            self._waiting_since = time.monotonic()
+            self._kick = self.create_timer(self.handoff_timeout, self.on_handoff_timeout, clock=self._steady)
+        else:
+            self.start_answering()
         return result
 
     def others_active(self) -> list[str]:
         return sorted(name for name, st in self.peers.items() if st.active)
 
-    def on_handoff_check(self) -> None:
-        """Start answering once no other controller says it is active (or after the timeout)."""
+    def start_answering(self) -> None:
+        """Answer the newest unanswered stamp, then every new one."""
+        self._stop_kick()
+        self._waiting_since = None
+        self.get_logger().info(f"active after stamp {self.floor()}")
+        if self.latest is not None and self._unanswered(self.latest[0]):
+            self.gate.call(self.answer, *self.latest)
+
+    def on_handoff_timeout(self) -> None:
         if not self.active or self._waiting_since is None:
             self._stop_kick()
             return
         others = self.others_active()
-        if others and time.monotonic() - self._waiting_since < self.handoff_timeout:
-            if self._kick is not None and self._kick.timer_period_ns == 0:
-                self._stop_kick()
-                self._kick = self.create_timer(0.005, self.on_handoff_check, clock=self._steady)
-            return
-        self._stop_kick()
-        self._waiting_since = None
-        if others:
-            self.get_logger().warning(
-                f"{', '.join(others)} still active after {self.handoff_timeout:g} s: taking over"
-            )
+        text = f"{', '.join(others)} still active after {self.handoff_timeout:g} s: taking over"
+        if self.lockstep:  # two answers per step would break the lockstep
+            self.get_logger().warning(text)
             self.publish_diagnostics(convert.WARN, f"took over from {', '.join(others)}, still active")
-        self.get_logger().info(f"active after stamp {self.floor()}")
-        if self.latest is not None and self._unanswered(self.latest[0]):
-            self.gate.call(self.answer, *self.latest)
+        else:  # real time: a brief overlap is harmless (the simulator holds the newest command)
+            self.get_logger().info(text)
+        self.start_answering()
 
     def _stop_kick(self) -> None:
         if self._kick is not None:
@@ -391,12 +394,18 @@ class ControllerNode(LifecycleNode):
         self.peers[status.name] = status
         stamp = status.last_answered_ns
         if stamp < 0:
+            self._handoff_received()
             return
         if self.active and self.first_answer is not None and stamp >= self.first_answer:
             # another controller answered a stamp we answered too (it was active with us)
             self.counters["double_answers"] += 1
             self.publish_diagnostics(convert.WARN, f"{status.name} also answered stamp {stamp}")
         self.handoff_stamp = stamp if self.handoff_stamp is None else max(self.handoff_stamp, stamp)
+        self._handoff_received()
+
+    def _handoff_received(self) -> None:
+        if self.active and self._waiting_since is not None and not self.others_active():
+            self.start_answering()
 
     def on_reference(self, msg: JointTrajectory) -> None:
         try:
