@@ -138,11 +138,11 @@ def test_realtime_switch_hands_the_commands_over(tmp_path):
     worst the watchdog trips once and recovers when the new controller's commands come."""
     data, printed = run_with_switch(tmp_path, lockstep=False, duration=8.0, rate_hz=200.0)
     assert "inverse_dynamics → sliding_mode" in printed
-    statuses = [convert.read_controller_status(m) for _, m in data["/controller_handoff"]]
-    assert [(s.name, s.active) for s in statuses][-2:] == [
-        ("/sliding_mode_controller", True),
-        ("/inverse_dynamics_controller", False),
-    ]
+    # the latest status of each controller (the bag's order across two writers is arrival order)
+    latest = {
+        s.name: s.active for s in (convert.read_controller_status(m) for _, m in data["/controller_handoff"])
+    }
+    assert latest == {"/sliding_mode_controller": True, "/inverse_dynamics_controller": False}
     counters = sim_counters(data)
     assert int(counters["watchdog_trips"]) <= 1
     assert counters["watchdog_tripped"] == "False"  # commands flow again at the end
