@@ -38,7 +38,7 @@ from flexlink_msgs_py import topics
 
 EXIT_USAGE, EXIT_NODE_FAILED = 2, 1
 
-STATE_TOPICS = {"truth": "sim/true_state", "estimate": "state_estimate"}
+STATE_TOPICS = topics.STATE_SOURCES
 # start order: consumers first (the simulator waits for them in lockstep)
 NODE_ORDER = ("recorder", *[c.node for c in CONTROLLERS.values()], "estimator", "simulator")
 CONTACT_KEYS = {"point": "contact_point", "normal": "contact_normal", "stiffness": "contact_stiffness"}

@@ -62,7 +62,7 @@ from .interface import Controller, Reference, Sample
 
 __all__ = ["INITIAL_STATES", "STATE_TOPICS", "ControllerNode"]
 
-STATE_TOPICS = {"estimate": topics.STATE_ESTIMATE, "truth": topics.TRUE_STATE}
+STATE_TOPICS = topics.STATE_SOURCES
 INITIAL_STATES = ("active", "inactive", "unconfigured")
 _MAX_PENDING = 64  # stamps waiting for their other inputs
 
@@ -140,7 +140,6 @@ class ControllerNode(LifecycleNode):
         self.reference: Reference | None = None
         self.latest: tuple[int, Sample] | None = None
         self.last_answered: int | None = None
-        self.handoff_stamp: int | None = None  # the highest last stamp of the other controllers
         self.peers: dict[str, convert.ControllerStatus] = {}
         self.handoff_timeout = as_float(
             "handoff_timeout",
@@ -172,7 +171,7 @@ class ControllerNode(LifecycleNode):
         self.coordinate_names = names.coordinate_names(self.model.params.modes_per_link)
         self.first_answer: int | None = None  # the first stamp answered since activation
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._kick: Any = None
+        self._handoff_timer: Any = None
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
         self.create_timer(1.0, self.on_status_timer, clock=self._steady)
 
@@ -253,7 +252,9 @@ class ControllerNode(LifecycleNode):
         if self.others_active():
             # wait for the active one's "inactive" (on_handoff), at most handoff_timeout
             self._waiting_since = time.monotonic()
-            self._kick = self.create_timer(self.handoff_timeout, self.on_handoff_timeout, clock=self._steady)
+            self._handoff_timer = self.create_timer(
+                self.handoff_timeout, self.on_handoff_timeout, clock=self._steady
+            )
         else:
             self.start_answering()
         return result
@@ -263,7 +264,7 @@ class ControllerNode(LifecycleNode):
 
     def start_answering(self) -> None:
         """Answer the newest unanswered stamp, then every new one."""
-        self._stop_kick()
+        self._stop_handoff_timer()
         self._waiting_since = None
         self.get_logger().info(f"active after stamp {self.floor()}")
         if self.latest is not None and self._unanswered(self.latest[0]):
@@ -271,7 +272,7 @@ class ControllerNode(LifecycleNode):
 
     def on_handoff_timeout(self) -> None:
         if not self.active or self._waiting_since is None:
-            self._stop_kick()
+            self._stop_handoff_timer()
             return
         others = self.others_active()
         text = f"{', '.join(others)} still active after {self.handoff_timeout:g} s: taking over"
@@ -282,10 +283,10 @@ class ControllerNode(LifecycleNode):
             self.get_logger().info(text)
         self.start_answering()
 
-    def _stop_kick(self) -> None:
-        if self._kick is not None:
-            self.destroy_timer(self._kick)
-            self._kick = None
+    def _stop_handoff_timer(self) -> None:
+        if self._handoff_timer is not None:
+            self.destroy_timer(self._handoff_timer)
+            self._handoff_timer = None
 
     def publish_status(self) -> None:
         last = self.last_answered if self.last_answered is not None else -1
@@ -296,7 +297,7 @@ class ControllerNode(LifecycleNode):
         self.active = False
         self.gate.pending = None
         self._waiting_since = None
-        self._stop_kick()
+        self._stop_handoff_timer()
         self.publish_status()
         self.get_logger().info(f"inactive after stamp {self.last_answered}")
         return super().on_deactivate(state)
@@ -362,9 +363,8 @@ class ControllerNode(LifecycleNode):
         n, t = self.model.n_links, stamp * 1e-9
         strain = parts["strain"].position if "strain" in parts else None
         if "state" in parts:
-            state = parts["state"]
-            base = Sample.from_state(t, state.position, state.velocity, n)
-            return Sample(t, base.theta, base.theta_dot, q=base.q, qd=base.qd, strain=strain)
+            q, qd = parts["state"].position, parts["state"].velocity
+            return Sample(t, q[:n], qd[:n], q=q, qd=qd, strain=strain)
         joints = parts["joints"]
         return Sample(t, joints.position, joints.velocity, strain=strain)
 
@@ -373,6 +373,12 @@ class ControllerNode(LifecycleNode):
         if self.active and self._waiting_since is None and self._unanswered(stamp):
             # lockstep: the answer waits until every command subscriber is matched
             self.gate.call(self.answer, stamp, sample)
+
+    @property
+    def handoff_stamp(self) -> int | None:
+        """The last stamp any other controller answered (from their latched statuses)."""
+        answered = [st.last_answered_ns for st in self.peers.values() if st.last_answered_ns >= 0]
+        return max(answered) if answered else None
 
     def floor(self) -> int:
         """Stamps up to this one are answered (by us or by the controller before us)."""
@@ -400,7 +406,6 @@ class ControllerNode(LifecycleNode):
             # another controller answered a stamp we answered too (it was active with us)
             self.counters["double_answers"] += 1
             self.publish_diagnostics(convert.WARN, f"{status.name} also answered stamp {stamp}")
-        self.handoff_stamp = stamp if self.handoff_stamp is None else max(self.handoff_stamp, stamp)
         self._handoff_received()
 
     def _handoff_received(self) -> None:

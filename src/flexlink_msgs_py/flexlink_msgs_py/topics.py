@@ -18,6 +18,7 @@ __all__ = [
     "SIMULATOR_TOPICS",
     "STATE_COVARIANCE",
     "STATE_ESTIMATE",
+    "STATE_SOURCES",
     "STRAIN",
     "TOPIC_TYPES",
     "TRUE_STATE",
@@ -42,6 +43,9 @@ DIAGNOSTICS = "/diagnostics"
 #: latched status of each controller (name, active or not, the last state stamp it
 #: answered): a controller activated next answers the stamps after that one
 CONTROLLER_HANDOFF = "controller_handoff"
+
+#: where a controller's full state comes from, by its ``state_source`` parameter
+STATE_SOURCES = {"estimate": STATE_ESTIMATE, "truth": TRUE_STATE}
 
 #: what the simulator publishes
 SIMULATOR_TOPICS = (
