@@ -48,15 +48,5 @@ class Probe(Node):
 
 
 def all_sim_topics(count: int = 1) -> list[str]:
-    return [
-        f"{t}={count}"
-        for t in (
-            topics.JOINT_STATES,
-            topics.STRAIN,
-            topics.TRUE_STATE,
-            topics.END_EFFECTOR,
-            topics.CONTACT_WRENCH,
-            topics.ARM_MARKER,
-            topics.CLOCK,
-        )
-    ]
+    """``lockstep_subscribers`` entries: ``count`` subscribers on each topic the probe records."""
+    return [f"{t}={count}" for t in topics.SIMULATOR_TOPICS if t != topics.DIAGNOSTICS]

@@ -31,7 +31,6 @@ non-finite torque, the node commands zero torque and reports it.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -155,7 +154,7 @@ class ControllerNode(LifecycleNode):
             0.0,
             60.0,
         )
-        self._waiting_since: float | None = None
+        self._awaiting_handoff = False  # active, holding until the active one says it stopped
         self.counters = {
             "commands": 0,
             "rejected_inputs": 0,
@@ -251,7 +250,7 @@ class ControllerNode(LifecycleNode):
         self.publish_status()
         if self.others_active():
             # wait for the active one's "inactive" (on_handoff), at most handoff_timeout
-            self._waiting_since = time.monotonic()
+            self._awaiting_handoff = True
             self._handoff_timer = self.create_timer(
                 self.handoff_timeout, self.on_handoff_timeout, clock=self._steady
             )
@@ -265,13 +264,13 @@ class ControllerNode(LifecycleNode):
     def start_answering(self) -> None:
         """Answer the newest unanswered stamp, then every new one."""
         self._stop_handoff_timer()
-        self._waiting_since = None
+        self._awaiting_handoff = False
         self.get_logger().info(f"active after stamp {self.floor()}")
         if self.latest is not None and self._unanswered(self.latest[0]):
             self.gate.call(self.answer, *self.latest)
 
     def on_handoff_timeout(self) -> None:
-        if not self.active or self._waiting_since is None:
+        if not self.active or not self._awaiting_handoff:
             self._stop_handoff_timer()
             return
         others = self.others_active()
@@ -296,7 +295,7 @@ class ControllerNode(LifecycleNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False
         self.gate.pending = None
-        self._waiting_since = None
+        self._awaiting_handoff = False
         self._stop_handoff_timer()
         self.publish_status()
         self.get_logger().info(f"inactive after stamp {self.last_answered}")
@@ -370,7 +369,7 @@ class ControllerNode(LifecycleNode):
 
     def on_sample(self, stamp: int, sample: Sample) -> None:
         self.latest = (stamp, sample)
-        if self.active and self._waiting_since is None and self._unanswered(stamp):
+        if self.active and not self._awaiting_handoff and self._unanswered(stamp):
             # lockstep: the answer waits until every command subscriber is matched
             self.gate.call(self.answer, stamp, sample)
 
@@ -409,7 +408,7 @@ class ControllerNode(LifecycleNode):
         self._handoff_received()
 
     def _handoff_received(self) -> None:
-        if self.active and self._waiting_since is not None and not self.others_active():
+        if self.active and self._awaiting_handoff and not self.others_active():
             self.start_answering()
 
     def on_reference(self, msg: JointTrajectory) -> None:
