@@ -21,19 +21,12 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from flexlink_sim.checks import finite_vector
+
 __all__ = ["INPUTS", "ControlOutput", "Controller", "Reference", "Sample"]
 
 FloatArray = NDArray[np.float64]
 INPUTS = ("state", "joints", "strain")
-
-
-def _vector(name: str, value: object, n: int | None = None) -> FloatArray:
-    a = np.asarray(value, dtype=float)
-    if a.ndim != 1 or (n is not None and a.shape != (n,)):
-        raise ValueError(f"{name} must have shape ({n},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite")
-    return a
 
 
 @dataclass(frozen=True)
@@ -45,10 +38,10 @@ class Reference:
     theta_ddot: FloatArray
 
     def __post_init__(self) -> None:
-        theta = _vector("theta_d", self.theta)
+        theta = finite_vector("theta_d", self.theta)
         object.__setattr__(self, "theta", theta)
-        object.__setattr__(self, "theta_dot", _vector("theta_d_dot", self.theta_dot, theta.size))
-        object.__setattr__(self, "theta_ddot", _vector("theta_d_ddot", self.theta_ddot, theta.size))
+        object.__setattr__(self, "theta_dot", finite_vector("theta_d_dot", self.theta_dot, theta.size))
+        object.__setattr__(self, "theta_ddot", finite_vector("theta_d_ddot", self.theta_ddot, theta.size))
 
     @classmethod
     def setpoint(cls, theta: FloatArray) -> Reference:

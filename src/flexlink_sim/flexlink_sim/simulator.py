@@ -10,12 +10,12 @@ that is not finite, or that leaves the configured bounds, stops the integration
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .checks import finite_vector
 from .contact import ContactSurface
 from .integrators import rk4_step
 from .model import ArmModel, dynamics
@@ -23,19 +23,6 @@ from .model import ArmModel, dynamics
 __all__ = ["Disturbance", "Measurement", "MeasurementNoise", "SimConfig", "Simulator"]
 
 FloatArray = NDArray[np.float64]
-
-
-def _vector(
-    name: str, value: Sequence[float] | FloatArray, n: int, minimum: float | None = None
-) -> FloatArray:
-    v = np.asarray(value, dtype=float)
-    if v.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries, got {v.size}")
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite")
-    if minimum is not None and np.any(v < minimum):
-        raise ValueError(f"{name} must be >= {minimum:g}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -55,8 +42,8 @@ class Disturbance:
 
     def validate(self, n: int) -> None:
         for name in ("constant", "amplitude", "frequency", "phase"):
-            _vector(f"disturbance {name}", getattr(self, name), n)
-        _vector("disturbance noise_std", self.noise_std, n, minimum=0.0)
+            finite_vector(f"disturbance {name}", getattr(self, name), n)
+        finite_vector("disturbance noise_std", self.noise_std, n, minimum=0.0)
 
     def deterministic(self, t: float) -> FloatArray:
         return np.asarray(self.constant + self.amplitude * np.cos(self.frequency * t + self.phase))
@@ -121,16 +108,16 @@ class Simulator:
             raise ValueError(f"dt must be > 0, got {config.dt}")
         if config.substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {config.substeps}")
-        _vector("initial state", config.x0, 2 * N)
-        _vector("max_effort", config.max_effort, n, minimum=0.0)
+        finite_vector("initial state", config.x0, 2 * N)
+        finite_vector("max_effort", config.max_effort, n, minimum=0.0)
         if np.any(config.max_effort <= 0.0):
             raise ValueError("max_effort must be > 0")
         config.disturbance.validate(n)
         G = len(config.gauges)
-        _vector("noise position", config.noise.position, n, minimum=0.0)
-        _vector("noise velocity", config.noise.velocity, n, minimum=0.0)
-        _vector("noise strain", config.noise.strain, G, minimum=0.0)
-        _vector("noise strain_rate", config.noise.strain_rate, G, minimum=0.0)
+        finite_vector("noise position", config.noise.position, n, minimum=0.0)
+        finite_vector("noise velocity", config.noise.velocity, n, minimum=0.0)
+        finite_vector("noise strain", config.noise.strain, G, minimum=0.0)
+        finite_vector("noise strain_rate", config.noise.strain_rate, G, minimum=0.0)
         self.model = model
         self.config = config
         self.strain_matrix = model.kinematics.strain_matrix(list(config.gauges))
