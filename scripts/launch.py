@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import dataclasses
 import os
 import signal
 import subprocess
@@ -237,7 +238,14 @@ def node_parameters(
     )
     params["simulator"] = sim
     if bag is not None:
-        params["recorder"] = {"bag": str(bag), "storage": storage, "mode": mode, "use_sim_time": lockstep}
+        described = {**dataclasses.asdict(exp), "mode": mode}
+        params["recorder"] = {
+            "bag": str(bag),
+            "storage": storage,
+            "mode": mode,
+            "use_sim_time": lockstep,
+            "experiment": yaml.safe_dump(described, sort_keys=False),
+        }
     return params
 
 
@@ -429,9 +437,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.state_source:
         changes["state_source"] = args.state_source
     if changes:
-        from dataclasses import replace
-
-        exp = replace(exp, **changes)
+        exp = dataclasses.replace(exp, **changes)
     if args.bag is not None and args.bag.exists():
         print(f"launch: --bag {args.bag} exists already; give a new directory", file=sys.stderr)
         return EXIT_USAGE

@@ -3,9 +3,10 @@
 Subscriptions are raw (serialized CDR bytes), written as received, with the node's
 clock as the log time (sim time when ``use_sim_time`` is set). A topic enters the bag
 when its first message arrives, so the bag holds the topics that exist. MCAP storage by
-default, sqlite3 on request. SIGINT and SIGTERM close the bag cleanly (see ``runner``);
-after a SIGKILL the messages of an MCAP bag up to the kill remain readable with the
-``mcap`` package (see README).
+default, sqlite3 on request. The ``experiment`` parameter (YAML text, set by
+``scripts/launch.py``) goes into the bag's metadata, so a report needs only the bag.
+SIGINT and SIGTERM close the bag cleanly (see ``runner``); after a SIGKILL the messages
+of an MCAP bag up to the kill remain readable with the ``mcap`` package (see README).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from . import qos, topics
+from .bagread import EXPERIMENT_KEY
 from .ros_parameters import ParameterError, as_str, declare, declare_mode
 from .runner import run_node
 
@@ -43,6 +45,16 @@ class RecorderNode(Node):
         storage = as_str("storage", declare(self, "storage", "mcap", "mcap | sqlite3"), ("mcap", "sqlite3"))
         mode = declare_mode(self, "realtime | lockstep (selects QoS)")
         wanted = declare(self, "topics", list(topics.TOPIC_TYPES), "topics to record")
+        experiment = as_str(
+            "experiment",
+            declare(
+                self,
+                "experiment",
+                "",
+                "YAML description of the run, stored in the bag's metadata (custom_data "
+                f"'{EXPERIMENT_KEY}') for scripts/report.py",
+            ),
+        )
         unknown = [t for t in wanted if t not in topics.TOPIC_TYPES]
         if unknown:
             raise ParameterError(f"parameter 'topics': unknown topics {unknown}")
@@ -53,6 +65,8 @@ class RecorderNode(Node):
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         self.writer = Writer(self.path, version=9, storage_plugin=plugin)
         self.writer.open()
+        if experiment:
+            self.writer.set_custom_data(EXPERIMENT_KEY, experiment)
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
         lockstep = mode == "lockstep"

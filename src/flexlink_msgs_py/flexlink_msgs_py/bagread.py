@@ -1,0 +1,261 @@
+"""Read a flexlink rosbag2 (written by the recorder) into numpy arrays, without a ROS graph.
+
+Uses ``rosbags`` only: no rclpy, no running nodes. Times are seconds relative to the
+first ``sim/true_state`` stamp (sim time in lockstep, wall time in real time). Stamped
+messages use their header stamp; commands (``Float64MultiArray``, no header) use the
+recorder's log time, which in lockstep is the sim clock of the step they answer.
+
+The recorder stores the experiment that produced the bag in the bag's metadata
+(``custom_data[EXPERIMENT_KEY]``, YAML), so a report needs nothing but the bag.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.errors import ReaderError
+from rosbags.typesys import Stores, get_typestore
+
+from . import topics
+
+__all__ = [
+    "EXPERIMENT_KEY",
+    "REQUIRED_TOPICS",
+    "BagError",
+    "Diagnostic",
+    "MissingTopicsError",
+    "RunData",
+    "Signal",
+    "read_run",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: key of the recorder's experiment description in the bag's ``custom_data``
+EXPERIMENT_KEY = "flexlink/experiment"
+#: topics without which there is no run to report
+REQUIRED_TOPICS = (topics.TRUE_STATE, topics.JOINT_STATES, topics.EFFORT_COMMANDS)
+_NS = 1e-9
+
+
+class BagError(ValueError):
+    """The bag cannot be read: missing, empty, corrupt, or not a flexlink run."""
+
+
+class MissingTopicsError(BagError):
+    """The bag lacks topics a report needs; ``missing`` names them."""
+
+    def __init__(self, path: Path, missing: list[str], present: list[str]):
+        self.missing = missing
+        super().__init__(
+            f"{path}: missing topic(s) {', '.join(missing)} "
+            f"(present: {', '.join(present) if present else 'none'})"
+        )
+
+
+@dataclass(frozen=True)
+class Signal:
+    """Named samples: times ``t`` [s] ``(k,)``, ``position``/``velocity`` ``(k, m)``,
+    optional ``effort`` ``(k, m)``, column ``names`` ``(m,)``."""
+
+    t: FloatArray
+    names: tuple[str, ...]
+    position: FloatArray
+    velocity: FloatArray
+    effort: FloatArray | None = None
+
+    def column(self, name: str) -> int:
+        return self.names.index(name)
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One ``DiagnosticStatus`` of ``/diagnostics``: stamp [s], node name, level (0 OK,
+    1 WARN, 2 ERROR, 3 STALE), message and key/values."""
+
+    t: float
+    name: str
+    level: int
+    message: str
+    values: Mapping[str, str]
+
+
+@dataclass
+class RunData:
+    """One recorded run. Arrays ``(k, ·)`` per topic; ``None`` for a topic not recorded."""
+
+    path: Path
+    topics: dict[str, int]  # topic → message count
+    experiment: dict[str, Any]  # the launcher's description; {} if the bag has none
+    t0_ns: int
+    true_state: Signal
+    joint_states: Signal
+    command_t: FloatArray  # (k,) [s]
+    command: FloatArray  # (k, n) [N·m]
+    state_estimate: Signal | None = None
+    end_effector_t: FloatArray | None = None
+    end_effector: FloatArray | None = None  # (k, 2) [m]
+    contact_t: FloatArray | None = None
+    contact_force: FloatArray | None = None  # (k, 2) [N], the force of the tip on the surface
+    reference_t: FloatArray | None = None
+    reference: FloatArray | None = None  # (k, n) θ_d of joint_reference [rad]
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.command.shape[1])
+
+
+def _stamp_ns(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def _joint_signal(rows: list[Any], t0: int) -> Signal:
+    names = tuple(rows[0].name)
+    for msg in rows:
+        if tuple(msg.name) != names:
+            raise BagError(f"names changed within the topic: {names} then {tuple(msg.name)}")
+    t = np.array([(_stamp_ns(m) - t0) * _NS for m in rows])
+    pos = np.array([m.position for m in rows], dtype=float).reshape(len(rows), len(names))
+    vel = np.array([m.velocity for m in rows], dtype=float).reshape(len(rows), len(names))
+    effort = None
+    if all(len(m.effort) == len(names) for m in rows):
+        effort = np.array([m.effort for m in rows], dtype=float).reshape(len(rows), len(names))
+    return Signal(t, names, pos, vel, effort)
+
+
+def read_run(path: Path | str, require: Iterable[str] = REQUIRED_TOPICS) -> RunData:
+    """Read the run recorded in the rosbag2 directory ``path``.
+
+    Raises:
+        BagError: no such bag, no ``metadata.yaml``, unreadable storage, or no messages.
+        MissingTopicsError: a topic of ``require`` is absent (or has no messages).
+    """
+    path = Path(path)
+    if not path.is_dir():
+        raise BagError(f"{path}: not a rosbag2 directory")
+    typestore = get_typestore(Stores.ROS2_KILTED)
+    wanted = {
+        topics.TRUE_STATE,
+        topics.JOINT_STATES,
+        topics.EFFORT_COMMANDS,
+        topics.STATE_ESTIMATE,
+        topics.END_EFFECTOR,
+        topics.CONTACT_WRENCH,
+        topics.JOINT_REFERENCE,
+        topics.DIAGNOSTICS,
+    }
+    rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
+    try:
+        with Reader(path) as reader:
+            counts: dict[str, int] = {}
+            selected = []
+            for conn in reader.connections:
+                rel = _relative(conn.topic)
+                counts[rel] = counts.get(rel, 0) + conn.msgcount
+                if rel in wanted:
+                    selected.append(conn)
+            present = sorted(t for t, c in counts.items() if c > 0)
+            missing = [t for t in require if counts.get(t, 0) == 0]
+            if missing:
+                raise MissingTopicsError(path, missing, present)
+            custom = _custom_data(path)
+            for conn, log_ns, raw in reader.messages(connections=selected):
+                rows[_relative(conn.topic)].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
+    except MissingTopicsError:
+        raise
+    except (
+        ReaderError,
+        OSError,
+        KeyError,
+        ValueError,
+        AssertionError,
+        IndexError,
+        EOFError,
+        yaml.YAMLError,
+    ) as exc:
+        raise BagError(f"{path}: cannot read the bag: {exc}") from exc
+    experiment: dict[str, Any] = {}
+    if EXPERIMENT_KEY in custom:
+        try:
+            loaded = yaml.safe_load(custom[EXPERIMENT_KEY])
+        except yaml.YAMLError as exc:
+            raise BagError(f"{path}: metadata {EXPERIMENT_KEY} is not valid YAML: {exc}") from exc
+        if isinstance(loaded, dict):
+            experiment = loaded
+    for topic in require:  # counted in the metadata but absent from the storage
+        if not rows.get(topic):
+            raise MissingTopicsError(path, [topic], present)
+
+    try:
+        truth_rows = [m for _, m in rows[topics.TRUE_STATE]]
+        t0 = _stamp_ns(truth_rows[0])
+        true_state = _joint_signal(truth_rows, t0)
+        joint_states = _joint_signal([m for _, m in rows[topics.JOINT_STATES]], t0)
+        commands = rows[topics.EFFORT_COMMANDS]
+        command_t = np.array([(log - t0) * _NS for log, _ in commands])
+        widths = {len(m.data) for _, m in commands}
+        if len(widths) != 1:
+            raise BagError(f"{path}: commands of different lengths {sorted(widths)}")
+        command = np.array([m.data for _, m in commands], dtype=float).reshape(len(commands), widths.pop())
+        run = RunData(
+            path=path,
+            topics=counts,
+            experiment=experiment,
+            t0_ns=t0,
+            true_state=true_state,
+            joint_states=joint_states,
+            command_t=command_t,
+            command=command,
+        )
+        if rows[topics.STATE_ESTIMATE]:
+            run.state_estimate = _joint_signal([m for _, m in rows[topics.STATE_ESTIMATE]], t0)
+        if rows[topics.END_EFFECTOR]:
+            ee = [m for _, m in rows[topics.END_EFFECTOR]]
+            run.end_effector_t = np.array([(_stamp_ns(m) - t0) * _NS for m in ee])
+            run.end_effector = np.array([[m.point.x, m.point.y] for m in ee])
+        if rows[topics.CONTACT_WRENCH]:
+            cw = [m for _, m in rows[topics.CONTACT_WRENCH]]
+            run.contact_t = np.array([(_stamp_ns(m) - t0) * _NS for m in cw])
+            run.contact_force = np.array([[m.wrench.force.x, m.wrench.force.y] for m in cw])
+        refs = [(log, m) for log, m in rows[topics.JOINT_REFERENCE] if len(m.points)]
+        if refs:
+            run.reference_t = np.array([(log - t0) * _NS for log, _ in refs])
+            run.reference = np.array([list(m.points[0].positions) for _, m in refs], dtype=float)
+        for _, arr in rows[topics.DIAGNOSTICS]:
+            t = (_stamp_ns(arr) - t0) * _NS
+            for st in arr.status:
+                level = st.level if isinstance(st.level, int) else int.from_bytes(bytes(st.level), "little")
+                values = {kv.key: kv.value for kv in st.values}
+                run.diagnostics.append(Diagnostic(t, st.name, level, st.message, values))
+    except (AttributeError, TypeError, ValueError) as exc:
+        if isinstance(exc, BagError):
+            raise
+        raise BagError(f"{path}: messages are not those of a flexlink run: {exc}") from exc
+    return run
+
+
+def _custom_data(path: Path) -> dict[str, str]:
+    """The ``custom_data`` of the bag's ``metadata.yaml`` (rosbag2 format version ≥ 6)."""
+    doc = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+    info = doc.get("rosbag2_bagfile_information", {}) if isinstance(doc, dict) else {}
+    custom = info.get("custom_data") if isinstance(info, dict) else None
+    return dict(custom) if isinstance(custom, dict) else {}
+
+
+def _relative(topic: str) -> str:
+    """A recorded topic name relative to the suite's namespace (``/arm1/joint_states`` →
+    ``joint_states``); the absolute topics ``/clock`` and ``/diagnostics`` stay as they are."""
+    if topic in (topics.CLOCK, topics.DIAGNOSTICS):
+        return topic
+    for rel in topics.TOPIC_TYPES:
+        if not rel.startswith("/") and (topic == "/" + rel or topic.endswith("/" + rel)):
+            return rel
+    return topic
