@@ -1,0 +1,873 @@
+#!/usr/bin/env python3
+"""Figures and metrics from recorded flexlink runs (rosbag2 directories of scripts/launch.py).
+
+    .venv/bin/python scripts/report.py bags/run1 [bags/run2 ...] [--out report] [--svg]
+
+Reads the bags with ``rosbags`` (no ROS graph needed) and writes, under ``--out``:
+
+- ``index.md``: the metrics table and every figure, one section per run;
+- ``metrics.json``: the same metrics, per run, with units in the key names;
+- ``<run>/``: per run, in the manner of the seed's Figs. 5.3–5.9: ``joints.png`` (θ, θ̇
+  against the set-point), ``modes.png`` (each link's vibration modes; Kalman estimates
+  dashed), ``estimates.png`` (estimate against truth, when an estimator ran),
+  ``torques.png``, ``model_term.png`` (f̂ of θ̈ = f + N11 τ on the state the controller
+  used, against the true f: Fig. 5.9b; inverse dynamics and sliding mode), ``force.png``
+  and ``tip_path.png`` (force runs), ``arm.png`` (the deformed arm at chosen instants)
+  and ``arm.gif`` (its animation);
+- ``overlay_<preset>_*.png`` when several runs share a preset: joint errors, first modes
+  and torques, one colour per run and one line style per controller.
+
+The experiment (preset, controller, gains, set-point, contact surface) comes from the
+bag's metadata, written there by the recorder; ``--preset`` and ``--setpoint`` stand in
+for bags recorded otherwise. A missing, empty or corrupt bag, or one without the
+topics a report needs, is an error that names what is wrong (exit status 2).
+
+Metrics (per joint unless said): settling time into a 2 % band of the step, overshoot
+[% of the step], final error and its RMS over the last 5 s, IAE ∫|e| dt, RMS of each
+vibration mode over the last 5 s, peak and RMS command torque, control energy ∫τ² dt,
+the relative RMS error of the mode estimates over t ≥ 5 s, the contact force over the
+last 2 s against F_d, and the simulator's missed periods, watchdog trips, rejected
+commands and divergence from /diagnostics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import math
+import sys
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from PIL import Image
+
+from flexlink_control import metrics
+from flexlink_control.sliding_mode import joint_dynamics
+from flexlink_msgs_py.bagread import BagError, RunData, read_run
+from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model
+from flexlink_sim.params import PresetError, load_preset
+
+EXIT_USAGE = 2
+LAST_WINDOW_S = 5.0  # steady-state and residual-vibration window
+FORCE_WINDOW_S = 2.0
+ESTIMATE_FROM_S = 5.0  # the filter's start-up is excluded from its error
+MAX_PLOT_POINTS = 4000
+LINE_STYLES = {"inverse_dynamics": "-", "sliding_mode": "--", "energy": "-.", "force": ":"}
+MODEL_BASED = ("inverse_dynamics", "sliding_mode")
+
+
+class ReportError(ValueError):
+    """A run cannot be reported: what is missing is in the message."""
+
+
+@dataclass
+class Run:
+    """A bag and what it ran."""
+
+    data: RunData
+    name: str
+    preset: str
+    controller: str
+    state_source: str
+    description: str
+    setpoint: np.ndarray  # (n,) final θ_d [rad]
+    model: ArmModel | None
+    contact: dict[str, Any]
+    force_setpoint: float | None
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.data.true_state.t
+
+    @property
+    def n(self) -> int:
+        return self.data.n_joints
+
+    def theta(self) -> np.ndarray:
+        return self.data.true_state.position[:, : self.n]
+
+    def theta_dot(self) -> np.ndarray:
+        return self.data.true_state.velocity[:, : self.n]
+
+    def mode_names(self) -> list[str]:
+        return list(self.data.true_state.names[self.n :])
+
+    def reference(self) -> np.ndarray:
+        """θ_d at each true-state sample ``(k, n)``: joint_reference held, else the set-point."""
+        d = self.data
+        ref = np.tile(self.setpoint, (self.t.size, 1))
+        if d.reference is not None and d.reference_t is not None:
+            idx = np.searchsorted(d.reference_t, self.t, side="right") - 1
+            have = idx >= 0
+            ref[have] = d.reference[idx[have]]
+        return ref
+
+    def divergence(self) -> tuple[float, str] | None:
+        for diag in self.data.diagnostics:
+            if diag.level == 2 and diag.message.startswith("integration stopped"):
+                return diag.t, diag.message.removeprefix("integration stopped: ")
+        return None
+
+
+def describe(data: RunData, preset: str | None = None, setpoint: Sequence[float] | None = None) -> Run:
+    """What ran, from the bag's metadata and the overrides; errors name what is missing."""
+    exp = data.experiment
+    n = data.n_joints
+    preset = preset or exp.get("preset")
+    if setpoint is None:
+        if exp.get("setpoint") is not None:
+            setpoint = exp["setpoint"]
+        elif data.reference is not None:
+            setpoint = data.reference[-1]
+        else:
+            raise ReportError(
+                f"{data.path}: the bag has no experiment metadata and no joint_reference; "
+                "give --setpoint (and --preset)"
+            )
+    sp = np.asarray(setpoint, dtype=float)
+    if sp.shape != (n,):
+        raise ReportError(f"{data.path}: set-point {sp.tolist()} does not have {n} joints")
+    model = None
+    if preset:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", NonPhysicalModelWarning)
+                model = build_model(load_preset(preset))
+        except PresetError as exc:
+            raise ReportError(f"{data.path}: preset {preset!r}: {exc}") from exc
+        if model.n_coordinates != len(data.true_state.names):
+            raise ReportError(
+                f"{data.path}: preset {preset!r} has {model.n_coordinates} coordinates, "
+                f"the bag's sim/true_state {len(data.true_state.names)}"
+            )
+    controller = dict(exp.get("controller") or {})
+    force = controller.get("force_setpoint")
+    return Run(
+        data=data,
+        name=str(exp.get("name") or data.path.name),
+        preset=str(preset or "unknown"),
+        controller=str(controller.get("name", "unknown")),
+        state_source=str(controller.get("state_source", exp.get("state_source", "truth"))),
+        description=str(exp.get("description", "")),
+        setpoint=sp,
+        model=model,
+        contact=dict(exp.get("contact") or {}),
+        force_setpoint=float(force)
+        if force is not None
+        else (0.0 if controller.get("name") == "force" else None),
+    )
+
+
+# -- metrics --------------------------------------------------------------------------
+
+
+def _floats(values: Any) -> list[float | None]:
+    out: list[float | None] = []
+    for v in np.atleast_1d(np.asarray(values, dtype=object)):
+        out.append(None if v is None or not math.isfinite(float(v)) else float(v))
+    return out
+
+
+def _last_status(run: Run) -> dict[str, dict[str, Any]]:
+    nodes: dict[str, dict[str, Any]] = {}
+    for diag in run.data.diagnostics:
+        nodes[diag.name] = {"level": diag.level, "message": diag.message, "values": dict(diag.values)}
+    return nodes
+
+
+def _int(values: dict[str, str], key: str) -> int | None:
+    try:
+        return int(values[key])
+    except (KeyError, ValueError):
+        return None
+
+
+def compute_metrics(run: Run) -> dict[str, Any]:
+    """Every metric of one run (see the module docstring), JSON-ready."""
+    t, n = run.t, run.n
+    theta = run.theta()
+    ref = run.reference()
+    e = theta - ref
+    last = metrics.window(t, LAST_WINDOW_S)
+    out: dict[str, Any] = {
+        "name": run.name,
+        "bag": str(run.data.path),
+        "preset": run.preset,
+        "controller": run.controller,
+        "state_source": run.state_source,
+        "mode": run.data.experiment.get("mode"),
+        "duration_s": float(t[-1] - t[0]),
+    }
+    div = run.divergence()
+    out["diverged"] = {"t_s": div[0], "reason": div[1]} if div else None
+    joint_target = run.controller != "force"  # the force law has no joint set-point
+    none = [None] * n
+    out["joints"] = {
+        "names": list(run.data.true_state.names[:n]),
+        "setpoint_rad": _floats(run.setpoint),
+        "settling_time_s": metrics.settling_time(t, theta, ref[-1], theta[0]) if joint_target else none,
+        "overshoot_percent": metrics.overshoot_percent(theta, ref[-1], theta[0]) if joint_target else none,
+        "final_error_rad": _floats(e[-1]) if joint_target else none,
+        "steady_state_error_rms_rad": _floats(metrics.rms(e[last])) if joint_target else none,
+        "iae_rad_s": _floats(metrics.iae(t, e)) if joint_target else none,
+    }
+    modes = run.data.true_state.position[:, n:]
+    out["vibration"] = {"names": run.mode_names(), "rms_last_5s": _floats(metrics.rms(modes[last]))}
+    ct, tau = run.data.command_t, run.data.command
+    out["torque"] = {
+        "peak_Nm": _floats(np.max(np.abs(tau), axis=0)),
+        "rms_Nm": _floats(metrics.rms(tau)),
+        "control_energy_N2m2s": _floats(metrics.control_energy(ct, tau)),
+    }
+    out["estimation"] = None
+    est = run.data.state_estimate
+    if est is not None:
+        _, i_true, i_est = np.intersect1d(t, est.t, return_indices=True)
+        cols = [est.column(name) for name in run.mode_names()]
+        t_common = t[i_true]
+        start = ESTIMATE_FROM_S if t_common[-1] - t_common[0] >= 2 * ESTIMATE_FROM_S else t_common[0]
+        keep = t_common >= start
+        out["estimation"] = {
+            "window_s": [float(start), float(t_common[-1])],
+            "mode_relative_rms_error": metrics.relative_rms_error(
+                est.position[i_est][keep][:, cols], modes[i_true][keep]
+            ),
+            "samples": int(keep.sum()),
+        }
+    out["force"] = None
+    if run.contact and run.data.contact_force is not None and run.data.contact_t is not None:
+        normal = np.asarray(run.contact.get("normal", [1.0, 0.0]), dtype=float)
+        normal = normal / np.linalg.norm(normal)
+        fn = run.data.contact_force @ normal
+        w = metrics.window(run.data.contact_t, FORCE_WINDOW_S)
+        touching = np.flatnonzero(fn > 0.0)
+        fd = run.force_setpoint
+        mean = float(np.mean(fn[w]))
+        out["force"] = {
+            "setpoint_N": fd,
+            "mean_last_2s_N": mean,
+            "std_last_2s_N": float(np.std(fn[w])),
+            "error_N": None if fd is None else mean - fd,
+            "error_percent": None if not fd else 100.0 * (mean - fd) / fd,
+            "first_contact_s": float(run.data.contact_t[touching[0]]) if touching.size else None,
+        }
+    nodes = _last_status(run)
+    sim = next((v["values"] for k, v in nodes.items() if k.rsplit("/", 1)[-1] == "simulator"), {})
+    rtf = sim.get("real_time_factor")
+    out["diagnostics"] = {
+        "missed_periods": _int(sim, "missed_periods"),
+        "watchdog_trips": _int(sim, "watchdog_trips"),
+        "rejected_commands": _int(sim, "rejected_commands"),
+        "steps": _int(sim, "steps"),
+        "real_time_factor": float(rtf) if rtf else None,
+        "nodes": nodes,
+    }
+    return out
+
+
+# -- figures --------------------------------------------------------------------------
+
+
+def _decimate(k: int) -> slice:
+    return slice(None, None, max(1, math.ceil(k / MAX_PLOT_POINTS)))
+
+
+def _mark_divergence(run: Run, axes: Sequence[Any]) -> None:
+    div = run.divergence()
+    if div:
+        for ax in axes:
+            ax.axvline(div[0], color="red", lw=0.8, ls=":")
+        axes[0].annotate(
+            f"integration stopped at {div[0]:.2f} s",
+            (div[0], 1.0),
+            xycoords=("data", "axes fraction"),
+            ha="left",
+            va="top",
+            color="red",
+            fontsize=8,
+        )
+
+
+def _save(fig: Any, path: Path, svg: bool) -> list[Path]:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    written = [path]
+    if svg:
+        fig.savefig(path.with_suffix(".svg"))
+        written.append(path.with_suffix(".svg"))
+    plt.close(fig)
+    return written
+
+
+def _title(run: Run, what: str) -> str:
+    return f"{run.name}: {what}"
+
+
+def fig_joints(run: Run, path: Path, svg: bool) -> list[Path]:
+    s = _decimate(run.t.size)
+    t, ref = run.t[s], run.reference()[s]
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for i in range(run.n):
+        (line,) = axes[0].plot(t, run.theta()[s, i], label=f"θ{i + 1}")
+        axes[0].plot(t, ref[:, i], color=line.get_color(), ls="--", lw=0.9, label=f"θd{i + 1}")
+        axes[1].plot(t, run.theta_dot()[s, i], color=line.get_color(), label=f"θ̇{i + 1}")
+    axes[0].set_ylabel("joint angle [rad]")
+    axes[1].set_ylabel("joint rate [rad/s]")
+    axes[1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8, ncol=2)
+    axes[0].set_title(_title(run, "joints against the set-point (cf. Figs. 5.3a–5.8a)"))
+    _mark_divergence(run, axes)
+    return _save(fig, path, svg)
+
+
+def _mode_axes(run: Run) -> tuple[Any, Any, dict[str, Any]]:
+    links = sorted({name.split("_")[0] for name in run.mode_names()})
+    fig, axes = plt.subplots(len(links), 1, figsize=(8, 2.6 * len(links) + 0.6), sharex=True, squeeze=False)
+    return fig, axes[:, 0], {link: axes[i, 0] for i, link in enumerate(links)}
+
+
+def fig_modes(run: Run, path: Path, svg: bool) -> list[Path]:
+    s = _decimate(run.t.size)
+    fig, axes, by_link = _mode_axes(run)
+    est = run.data.state_estimate
+    for j, name in enumerate(run.mode_names()):
+        ax = by_link[name.split("_")[0]]
+        (line,) = ax.plot(run.t[s], run.data.true_state.position[s, run.n + j], label=name.split("_")[1])
+        if est is not None:
+            se = _decimate(est.t.size)
+            ax.plot(
+                est.t[se],
+                est.position[se, est.column(name)],
+                color=line.get_color(),
+                ls="--",
+                lw=0.9,
+                label=f"{name.split('_')[1]} estimate",
+            )
+    for link, ax in by_link.items():
+        unit = "" if run.preset == "book" else " [m]"
+        ax.set_ylabel(f"{link} modes{unit}")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8, ncol=2)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(run, "vibration modes (cf. Figs. 5.3b–5.8b)"))
+    _mark_divergence(run, axes)
+    return _save(fig, path, svg)
+
+
+def fig_estimates(run: Run, path: Path, svg: bool) -> list[Path]:
+    est = run.data.state_estimate
+    assert est is not None
+    _, i_true, i_est = np.intersect1d(run.t, est.t, return_indices=True)
+    s = _decimate(i_true.size)
+    t = run.t[i_true][s]
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for j, name in enumerate(run.mode_names()):
+        truth = run.data.true_state.position[i_true][s, run.n + j]
+        estimate = est.position[i_est][s, est.column(name)]
+        (line,) = axes[0].plot(t, estimate, lw=1.2, label=f"{name} estimate")
+        axes[0].plot(t, truth, color=line.get_color(), ls=":", lw=1.0)
+        axes[1].plot(t, estimate - truth, color=line.get_color(), label=name)
+    axes[0].set_ylabel("v̂ (solid), v (dotted)")
+    axes[1].set_ylabel("v̂ − v")
+    axes[1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7, ncol=2)
+    axes[0].set_title(_title(run, "Kalman estimates of the modes against truth (cf. Fig. 5.9a)"))
+    _mark_divergence(run, axes)
+    return _save(fig, path, svg)
+
+
+def fig_torques(run: Run, path: Path, svg: bool) -> list[Path]:
+    ct, tau = run.data.command_t, run.data.command
+    s = _decimate(ct.size)
+    fig, axes = plt.subplots(run.n, 1, figsize=(8, 2.4 * run.n + 0.6), sharex=True, squeeze=False)
+    for i in range(run.n):
+        ax = axes[i, 0]
+        ax.plot(ct[s], tau[s, i], lw=1.0)
+        ax.set_ylabel(f"T{i + 1} [N·m]")
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[0, 0].set_title(_title(run, f"joint torques commanded by {run.controller} (cf. Fig. 5.9b top)"))
+    _mark_divergence(run, list(axes[:, 0]))
+    return _save(fig, path, svg)
+
+
+def model_terms(run: Run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Times, f̂ on the state the controller used and f on the true state, ``(k, n)`` each,
+    of θ̈ = f + N11 τ (5.64), at up to MAX_PLOT_POINTS instants."""
+    assert run.model is not None
+    truth = run.data.true_state
+    used = run.data.state_estimate if run.state_source == "estimate" else truth
+    if used is None:
+        raise ReportError(f"{run.data.path}: the controller ran on estimates, but none were recorded")
+    _, i_true, i_used = np.intersect1d(truth.t, used.t, return_indices=True)
+    pick = np.arange(0, i_true.size, max(1, math.ceil(i_true.size / MAX_PLOT_POINTS)))
+    order = [used.column(name) for name in truth.names]
+    f_hat, f = [], []
+    for a, b in zip(i_true[pick], i_used[pick], strict=True):
+        f_hat.append(joint_dynamics(run.model, used.position[b, order], used.velocity[b, order])[0])
+        f.append(joint_dynamics(run.model, truth.position[a], truth.velocity[a])[0])
+    return truth.t[i_true[pick]], np.array(f_hat), np.array(f)
+
+
+def fig_model_term(run: Run, path: Path, svg: bool) -> list[Path]:
+    t, f_hat, f = model_terms(run)
+    fig, axes = plt.subplots(run.n, 1, figsize=(8, 2.4 * run.n + 0.6), sharex=True, squeeze=False)
+    where = "the Kalman estimate" if run.state_source == "estimate" else "the true state"
+    for i in range(run.n):
+        ax = axes[i, 0]
+        ax.plot(t, f_hat[:, i], lw=1.2, label=f"f̂{i + 1} (on {where})")
+        ax.plot(t, f[:, i], ls=":", lw=1.0, color="black", label=f"f{i + 1} (true state)")
+        ax.set_ylabel(f"f{i + 1} [rad/s²]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[0, 0].set_title(_title(run, "model term f of θ̈ = f + N11 τ (5.64), cf. Fig. 5.9b bottom"))
+    _mark_divergence(run, list(axes[:, 0]))
+    return _save(fig, path, svg)
+
+
+def fig_force(run: Run, path: Path, svg: bool) -> list[Path]:
+    ct, force = run.data.contact_t, run.data.contact_force
+    assert ct is not None
+    assert force is not None
+    normal = np.asarray(run.contact.get("normal", [1.0, 0.0]), dtype=float)
+    normal = normal / np.linalg.norm(normal)
+    s = _decimate(ct.size)
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    ax.plot(ct[s], (force @ normal)[s], lw=1.0, label="contact force F·η")
+    if run.force_setpoint is not None:
+        ax.axhline(
+            run.force_setpoint, color="black", ls="--", lw=0.9, label=f"F_d = {run.force_setpoint:g} N"
+        )
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("normal force [N]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(_title(run, "contact force against F_d (5.55)"))
+    return _save(fig, path, svg)
+
+
+def fig_tip_path(run: Run, path: Path, svg: bool) -> list[Path]:
+    et, p = run.data.end_effector_t, run.data.end_effector
+    assert et is not None
+    assert p is not None
+    point = np.asarray(run.contact.get("point", [0.0, 0.0]), dtype=float)
+    normal = np.asarray(run.contact.get("normal", [1.0, 0.0]), dtype=float)
+    normal = normal / np.linalg.norm(normal)
+    tangent = np.array([-normal[1], normal[0]])
+    s = _decimate(et.size)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    sc = axes[0].scatter(p[s, 0], p[s, 1], c=et[s], s=3, cmap="viridis")
+    span = max(np.ptp(p[:, 0]), np.ptp(p[:, 1]), 0.05)
+    ends = np.array([point - span * tangent, point + span * tangent])
+    axes[0].plot(ends[:, 0], ends[:, 1], color="gray", lw=3, alpha=0.6, label="surface (5.47)")
+    axes[0].set_xlabel("x [m]")
+    axes[0].set_ylabel("y [m]")
+    axes[0].set_aspect("equal", adjustable="datalim")
+    axes[0].legend(loc="best", fontsize=8)
+    fig.colorbar(sc, ax=axes[0], label="t [s]")
+    axes[1].plot(et[s], 1e3 * ((p[s] - point) @ normal), lw=1.0)
+    axes[1].axhline(0.0, color="gray", lw=2, alpha=0.6)
+    axes[1].set_xlabel("t [s]")
+    axes[1].set_ylabel("tip penetration (p − p₀)·η [mm]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].set_title(_title(run, "tip path and the surface"))
+    return _save(fig, path, svg)
+
+
+def _arm_instants(run: Run, count: int) -> np.ndarray:
+    div = run.divergence()
+    end = run.t[-1] if div is None else min(run.t[-1], div[0])
+    idx = np.searchsorted(run.t, np.linspace(run.t[0], end, count))
+    return np.unique(np.clip(idx, 0, run.t.size - 1))
+
+
+def arm_shapes(run: Run, indices: np.ndarray, scale: float) -> list[np.ndarray]:
+    """Points of the deformed arm ``(p, 2)`` [m] at the given samples, modes × ``scale``."""
+    assert run.model is not None
+    shapes = []
+    for k in indices:
+        q = run.data.true_state.position[k].copy()
+        q[run.n :] *= scale
+        shapes.append(run.model.kinematics.link_points(q, 24))
+    return shapes
+
+
+def deflection_scale(run: Run, indices: np.ndarray) -> float:
+    """A 1-2-5 factor that makes the largest deflection at the instants ~10 % of the arm;
+    1 for a contact run, whose tip must be drawn where it touches."""
+    assert run.model is not None
+    if run.contact:
+        return 1.0
+    length = float(np.sum(run.model.kinematics.lengths))
+    worst = 0.0
+    for bent, rigid in zip(arm_shapes(run, indices, 1.0), arm_shapes(run, indices, 0.0), strict=True):
+        worst = max(worst, float(np.max(np.linalg.norm(bent - rigid, axis=1))))
+    if not math.isfinite(worst) or worst <= 0 or worst >= 0.1 * length:
+        return 1.0
+    raw = 0.1 * length / worst
+    exp = 10 ** math.floor(math.log10(raw))
+    return float(max(m * exp for m in (1, 2, 5) if m * exp <= raw))
+
+
+def _arm_axes(run: Run, shapes: list[np.ndarray], scale: float) -> tuple[Any, Any]:
+    fig, ax = plt.subplots(figsize=(6.4, 6))
+    pts = np.vstack(shapes)
+    reach = float(np.sum(run.model.kinematics.lengths)) if run.model else 1.0
+    lo = np.minimum(pts.min(axis=0), -0.1 * reach)
+    hi = np.maximum(pts.max(axis=0), 0.1 * reach)
+    pad = 0.08 * float(np.max(hi - lo))
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if run.contact:
+        point = np.asarray(run.contact.get("point", [0.0, 0.0]), dtype=float)
+        normal = np.asarray(run.contact.get("normal", [1.0, 0.0]), dtype=float)
+        normal = normal / np.linalg.norm(normal)
+        tangent = np.array([-normal[1], normal[0]])
+        ends = np.array([point - reach * tangent, point + reach * tangent])
+        ax.plot(ends[:, 0], ends[:, 1], color="gray", lw=4, alpha=0.5)
+    ax.plot([0], [0], "ks", ms=7)
+    note = f", deflection ×{scale:g}" if scale != 1.0 else ""
+    ax.set_title(_title(run, f"deformed arm{note}"), fontsize=10)
+    return fig, ax
+
+
+def fig_arm(run: Run, path: Path, svg: bool, instants: Sequence[float] | None = None) -> list[Path]:
+    if instants:
+        idx = np.unique(np.clip(np.searchsorted(run.t, np.asarray(instants, dtype=float)), 0, run.t.size - 1))
+    else:
+        idx = _arm_instants(run, 6)
+    scale = deflection_scale(run, idx)
+    shapes = arm_shapes(run, idx, scale)
+    fig, ax = _arm_axes(run, shapes, scale)
+    colours = plt.get_cmap("viridis")(np.linspace(0, 1, len(shapes)))
+    for k, pts, colour in zip(idx, shapes, colours, strict=True):
+        ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=2.2, label=f"t = {run.t[k]:.2f} s")
+        ax.plot(pts[-1, 0], pts[-1, 1], "o", color=colour, ms=4)
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, path, svg)
+
+
+def animate_arm(run: Run, path: Path, frames: int = 80, fps: int = 10) -> Path:
+    """A GIF of the deformed arm over the run (``frames`` evenly spaced instants).
+
+    The axes are drawn once and each frame only redraws the arm (blitting), so a frame
+    costs milliseconds, not a full figure render."""
+    idx = _arm_instants(run, frames)
+    scale = deflection_scale(run, idx)
+    shapes = arm_shapes(run, idx, scale)
+    fig, ax = _arm_axes(run, shapes, scale)
+    (line,) = ax.plot([], [], color="tab:blue", lw=2.5, animated=True)
+    (tip,) = ax.plot([], [], color="tab:orange", lw=0.8, alpha=0.7, animated=True)
+    label = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top", animated=True)
+    trail = np.array([s[-1] for s in shapes])
+    fig.set_dpi(70)
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for i, pts in enumerate(shapes):
+        canvas.restore_region(background)
+        line.set_data(pts[:, 0], pts[:, 1])
+        tip.set_data(trail[: i + 1, 0], trail[: i + 1, 1])
+        label.set_text(f"t = {run.t[idx[i]]:.2f} s")
+        for artist in (line, tip, label):
+            ax.draw_artist(artist)
+        rgba = np.asarray(canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[:, :, :3].copy()).quantize(colors=64))
+    plt.close(fig)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+    return path
+
+
+def run_figures(
+    run: Run, out: Path, svg: bool, animate: bool, instants: Sequence[float] | None
+) -> list[Path]:
+    """Every figure of one run into ``out`` (created); returns the files written."""
+    out.mkdir(parents=True, exist_ok=True)
+    files = fig_joints(run, out / "joints.png", svg)
+    files += fig_modes(run, out / "modes.png", svg)
+    if run.data.state_estimate is not None:
+        files += fig_estimates(run, out / "estimates.png", svg)
+    files += fig_torques(run, out / "torques.png", svg)
+    if run.model is not None and run.controller in MODEL_BASED:
+        files += fig_model_term(run, out / "model_term.png", svg)
+    if run.contact and run.data.contact_force is not None:
+        files += fig_force(run, out / "force.png", svg)
+    if run.contact and run.data.end_effector is not None:
+        files += fig_tip_path(run, out / "tip_path.png", svg)
+    if run.model is not None:
+        files += fig_arm(run, out / "arm.png", svg, instants)
+        if animate:
+            files.append(animate_arm(run, out / "arm.gif"))
+    return files
+
+
+def overlay_figures(runs: Sequence[Run], out: Path, svg: bool) -> list[Path]:
+    """Per preset with two runs or more: joint errors, each link's first mode, torques."""
+    files: list[Path] = []
+    presets = sorted({r.preset for r in runs})
+    for preset in presets:
+        group = [r for r in runs if r.preset == preset]
+        if len(group) < 2:
+            continue
+        n = group[0].n
+        colours = plt.get_cmap("tab10")(np.arange(len(group)) % 10)
+        panels = {
+            "joint_error": (n, "e{} = θ{} − θd{} [rad]"),
+            "first_modes": (n, "link{} mode 1"),
+            "torques": (n, "T{} [N·m]"),
+        }
+        for kind, (rows, ylabel) in panels.items():
+            fig, axes = plt.subplots(rows, 1, figsize=(9, 2.6 * rows + 0.8), sharex=True, squeeze=False)
+            for run, colour in zip(group, colours, strict=True):
+                style = LINE_STYLES.get(run.controller, "-")
+                label = f"{run.name} ({run.controller})"
+                for i in range(rows):
+                    ax = axes[i, 0]
+                    if kind == "joint_error":
+                        s = _decimate(run.t.size)
+                        y, t = (run.theta() - run.reference())[s, i], run.t[s]
+                    elif kind == "first_modes":
+                        s = _decimate(run.t.size)
+                        name = f"link{i + 1}_mode1"
+                        if name not in run.data.true_state.names:
+                            continue
+                        y, t = run.data.true_state.position[s, run.data.true_state.column(name)], run.t[s]
+                    else:
+                        s = _decimate(run.data.command_t.size)
+                        y, t = run.data.command[s, i], run.data.command_t[s]
+                    ax.plot(t, y, color=colour, ls=style, lw=1.1, label=label if i == 0 else None)
+                    ax.set_ylabel(ylabel.format(i + 1, i + 1, i + 1))
+                    ax.grid(alpha=0.3)
+            finite = [r for r in group if r.divergence() is None]
+            if kind != "torques" and finite and len(finite) < len(group):
+                # a diverged run would set the scale: zoom to the runs that stayed in range
+                for i in range(rows):
+                    lim = 0.0
+                    for r in finite:
+                        if kind == "joint_error":
+                            lim = max(lim, float(np.max(np.abs(r.theta() - r.reference())[:, i])))
+                        elif f"link{i + 1}_mode1" in r.data.true_state.names:
+                            col = r.data.true_state.column(f"link{i + 1}_mode1")
+                            lim = max(lim, float(np.max(np.abs(r.data.true_state.position[:, col]))))
+                    if lim > 0:
+                        axes[i, 0].set_ylim(-1.15 * lim, 1.15 * lim)
+            axes[-1, 0].set_xlabel("t [s]")
+            axes[0, 0].legend(loc="upper right", fontsize=7)
+            axes[0, 0].set_title(f"{preset}: {kind.replace('_', ' ')}, every run")
+            files += _save(fig, out / f"overlay_{preset}_{kind}.png", svg)
+    return files
+
+
+# -- the report -----------------------------------------------------------------------
+
+
+def _fmt(values: Any, digits: int = 3) -> str:
+    if values is None:
+        return "—"
+    if isinstance(values, list | tuple):
+        return ", ".join(_fmt(v, digits) for v in values)
+    if isinstance(values, float):
+        return f"{values:.{digits}g}"
+    return str(values)
+
+
+def _row(cells: Sequence[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
+    """Two Markdown tables: tracking (per joint), then vibration, effort and health."""
+    track = [
+        _row(
+            [
+                "run",
+                "preset",
+                "controller",
+                "state",
+                "settling 2 % [s]",
+                "overshoot [%]",
+                "final error [rad]",
+                "error RMS, last 5 s [rad]",
+                "IAE [rad·s]",
+                "result",
+            ]
+        )
+    ]
+    track.append("|" + "---|" * 10)
+    other = [
+        _row(
+            [
+                "run",
+                "vibration RMS, last 5 s",
+                "peak τ [N·m]",
+                "RMS τ [N·m]",
+                "∫τ² dt [N²·m²·s]",
+                "mode estimate error",
+                "contact force, last 2 s",
+                "missed periods / watchdog trips",
+            ]
+        )
+    ]
+    other.append("|" + "---|" * 8)
+    for m in all_metrics:
+        j, tq, d, est, force = m["joints"], m["torque"], m["diagnostics"], m["estimation"], m["force"]
+        result = f"**diverged** at {m['diverged']['t_s']:.2f} s" if m["diverged"] else "ran"
+        force_txt = "—"
+        if force and force["error_N"] is not None:
+            force_txt = (
+                f"{force['mean_last_2s_N']:.4g} ± {force['std_last_2s_N']:.2g} N "
+                f"(F_d {force['setpoint_N']:g} N, {force['error_percent']:+.2g} %)"
+            )
+        track.append(
+            _row(
+                [
+                    m["name"],
+                    m["preset"],
+                    m["controller"],
+                    m["state_source"],
+                    _fmt(j["settling_time_s"]),
+                    _fmt(j["overshoot_percent"], 2),
+                    _fmt(j["final_error_rad"], 2),
+                    _fmt(j["steady_state_error_rms_rad"], 2),
+                    _fmt(j["iae_rad_s"]),
+                    result,
+                ]
+            )
+        )
+        other.append(
+            _row(
+                [
+                    m["name"],
+                    _fmt(m["vibration"]["rms_last_5s"], 2),
+                    _fmt(tq["peak_Nm"]),
+                    _fmt(tq["rms_Nm"]),
+                    _fmt(tq["control_energy_N2m2s"]),
+                    _fmt(est["mode_relative_rms_error"], 2) if est else "—",
+                    force_txt,
+                    f"{_fmt(d['missed_periods'])} / {_fmt(d['watchdog_trips'])}",
+                ]
+            )
+        )
+    return "\n".join(track) + "\n\n" + "\n".join(other)
+
+
+def write_index(
+    runs: Sequence[Run], all_metrics: Sequence[dict[str, Any]], figures: dict[str, list[Path]], out: Path
+) -> Path:
+    lines = [
+        "# flexlink report",
+        "",
+        f"From {len(runs)} bag(s), written by `scripts/report.py` on "
+        f"{_dt.datetime.now(_dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}. Metrics: `metrics.json`.",
+        "",
+        "Joint metrics are per joint (joint 1, joint 2) against the set-point, on the true state; "
+        "settling is into a 2 % band of the step; vibration is the RMS of each mode "
+        "(link 1's, then link 2's); the mode estimate error is ‖v̂ − v‖/‖v‖ (RMS) over t ≥ 5 s.",
+        "",
+        metrics_table(all_metrics),
+        "",
+    ]
+    if figures.get("overlay"):
+        lines += ["## Every run together", ""]
+        lines += [
+            f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in figures["overlay"] if p.suffix == ".png"
+        ]
+        lines.append("")
+    for run, m in zip(runs, all_metrics, strict=True):
+        lines += [f"## {run.name}", ""]
+        if run.description:
+            lines += [run.description, ""]
+        lines += [f"Bag `{run.data.path}`; {run.preset}, {run.controller} on the {run.state_source}."]
+        if m["diverged"]:
+            lines += ["", f"**Diverged** at t = {m['diverged']['t_s']:.2f} s: {m['diverged']['reason']}."]
+        lines.append("")
+        for p in figures.get(run.name, []):
+            if p.suffix in (".png", ".gif"):
+                lines.append(f"![{p.stem}]({p.relative_to(out).as_posix()})")
+        lines.append("")
+    path = out / "index.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
+
+
+def _unique(names: list[str]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for name in names:
+        seen[name] = seen.get(name, 0) + 1
+        out.append(name if seen[name] == 1 else f"{name}_{seen[name]}")
+    return out
+
+
+def report(
+    bags: Sequence[Path],
+    out: Path,
+    svg: bool = False,
+    animate: bool = True,
+    preset: str | None = None,
+    setpoint: Sequence[float] | None = None,
+    instants: Sequence[float] | None = None,
+    log: Any = print,
+) -> dict[str, Any]:
+    """Read every bag, write the figures, ``metrics.json`` and ``index.md``; returns the metrics."""
+    runs = [describe(read_run(b), preset, setpoint) for b in bags]
+    for run, name in zip(runs, _unique([r.name for r in runs]), strict=True):
+        run.name = name
+    out.mkdir(parents=True, exist_ok=True)
+    all_metrics = [compute_metrics(r) for r in runs]
+    figures: dict[str, list[Path]] = {}
+    for run in runs:
+        log(f"report: {run.name}: figures")
+        figures[run.name] = run_figures(run, out / run.name, svg, animate, instants)
+    figures["overlay"] = overlay_figures(runs, out, svg)
+    doc = {"generated_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"), "runs": all_metrics}
+    (out / "metrics.json").write_text(json.dumps(doc, indent=2), encoding="utf-8")
+    write_index(runs, all_metrics, figures, out)
+    return doc
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("bags", nargs="+", type=Path, help="rosbag2 directories")
+    parser.add_argument("--out", type=Path, default=Path("report"), help="output directory (default: report)")
+    parser.add_argument("--svg", action="store_true", help="write SVG beside every PNG")
+    parser.add_argument("--no-animation", action="store_true", help="skip the arm GIFs")
+    parser.add_argument("--preset", help="the robot, for bags without experiment metadata")
+    parser.add_argument("--setpoint", type=float, nargs="+", help="θ_d [rad], for bags without metadata")
+    parser.add_argument("--instants", type=float, nargs="+", help="times [s] of the deformed-arm picture")
+    args = parser.parse_args(argv)
+    try:
+        report(
+            args.bags, args.out, args.svg, not args.no_animation, args.preset, args.setpoint, args.instants
+        )
+    except (BagError, ReportError) as exc:
+        print(f"report: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"report: {args.out / 'index.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,351 @@
+"""scripts/report.py: figures and metrics from bags, checked against values computed here.
+
+Two kinds of bag: one recorded by the real suite (launch.py, lockstep, in one process),
+whose metrics are recomputed here straight from the bag with rosbags; and synthetic bags
+written here with analytic signals (a first-order step, a sine mode, a force run), whose
+metrics have closed forms. Broken bags give a message and exit status 2, not a traceback.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from ros_harness import fresh_domain_id
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+ROOT = Path(__file__).resolve().parents[2]
+REPORT = ROOT / "scripts" / "report.py"
+_spec = importlib.util.spec_from_file_location("flexlink_report_script", REPORT)
+assert _spec is not None
+assert _spec.loader is not None
+report = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = report
+_spec.loader.exec_module(report)
+
+TS = get_typestore(Stores.ROS2_KILTED)
+T_ = TS.types
+NAMES = ["joint1", "joint2", "link1_mode1", "link1_mode2", "link2_mode1", "link2_mode2"]
+
+
+def run_report(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, str(REPORT), *args], capture_output=True, text=True, timeout=300, check=False
+    )
+
+
+# -- a bag recorded by the suite ------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """§5.3.4.2 (sliding mode on Kalman estimates, inverse dynamics on standby), 0.4 s."""
+    bag = tmp_path_factory.mktemp("recorded") / "smc"
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "launch.py"),
+            str(ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"),
+            "--lockstep",
+            "--in-process",
+            "--duration",
+            "0.4",
+            "--bag",
+            str(bag),
+            "--domain-id",
+            str(fresh_domain_id()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    return bag
+
+
+def read_topic(bag: Path, topic: str) -> list[tuple[int, object]]:
+    with AnyReader([bag], default_typestore=TS) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages(connections=conns)]
+
+
+def stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def test_recorded_bag_gives_every_figure_and_metrics_matching_the_bag(recorded, tmp_path):
+    out = run_report(str(recorded), "--out", str(tmp_path), "--svg")
+    assert out.returncode == 0, out.stderr
+    run_dir = tmp_path / "seed_5_3_4_2_sliding_mode"
+    for name in ("joints", "modes", "estimates", "torques", "model_term", "arm"):
+        for suffix in (".png", ".svg"):
+            assert (run_dir / f"{name}{suffix}").stat().st_size > 1000, name + suffix
+    assert (run_dir / "arm.gif").stat().st_size > 1000
+    index = (tmp_path / "index.md").read_text()
+    assert "seed_5_3_4_2_sliding_mode/model_term.png" in index
+    assert "seed_5_3_4_2_sliding_mode/arm.gif" in index
+    (m,) = json.loads((tmp_path / "metrics.json").read_text())["runs"]
+    # what the recorder stored from the experiment
+    assert (m["preset"], m["controller"], m["state_source"], m["mode"]) == (
+        "book",
+        "sliding_mode",
+        "estimate",
+        "lockstep",
+    )
+
+    truth = read_topic(recorded, "/sim/true_state")
+    t = np.array([stamp(s) for _, s in truth])
+    q = np.array([s.position for _, s in truth])
+    setpoint = np.array([1.0, 1.4])  # the experiment file's
+    e = q[:, :2] - setpoint
+    assert m["joints"]["final_error_rad"] == pytest.approx(e[-1], rel=1e-12)
+    iae = [
+        sum(0.5 * (abs(e[k, j]) + abs(e[k + 1, j])) * (t[k + 1] - t[k]) for k in range(t.size - 1))
+        for j in (0, 1)
+    ]
+    assert m["joints"]["iae_rad_s"] == pytest.approx(iae, rel=1e-9)
+    # the run is shorter than the 5 s window: the RMS is over all of it
+    assert m["vibration"]["rms_last_5s"] == pytest.approx(np.sqrt(np.mean(q[:, 2:] ** 2, axis=0)), rel=1e-9)
+
+    commands = np.array([c.data for _, c in read_topic(recorded, "/effort_controller/commands")])
+    assert m["torque"]["peak_Nm"] == pytest.approx(np.max(np.abs(commands), axis=0), rel=1e-12)
+    assert m["torque"]["rms_Nm"] == pytest.approx(np.sqrt(np.mean(commands**2, axis=0)), rel=1e-12)
+
+    estimates = {stamp(s): s for _, s in read_topic(recorded, "/state_estimate")}
+    pairs = [(q[k, 2:], np.asarray(estimates[tk].position)[2:]) for k, tk in enumerate(t) if tk in estimates]
+    true_v = np.array([p[0] for p in pairs])
+    est_v = np.array([p[1] for p in pairs])
+    rel = np.sqrt(np.mean((est_v - true_v) ** 2)) / np.sqrt(np.mean(true_v**2))
+    assert len(pairs) >= 0.95 * t.size
+    assert m["estimation"]["mode_relative_rms_error"] == pytest.approx(rel, rel=1e-9)
+    assert m["diagnostics"]["rejected_commands"] == 0
+    assert m["diverged"] is None
+
+
+# -- synthetic bags with closed-form metrics -------------------------------------------
+
+
+def header(t: float):
+    ns = round(t * 1e9)
+    return T_["std_msgs/msg/Header"](
+        stamp=T_["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id="base_link"
+    )
+
+
+def joint_state(t: float, names, pos, vel, effort=()):
+    return T_["sensor_msgs/msg/JointState"](
+        header=header(t),
+        name=list(names),
+        position=np.asarray(pos, dtype=float),
+        velocity=np.asarray(vel, dtype=float),
+        effort=np.asarray(effort, dtype=float),
+    )
+
+
+def vector(x=0.0, y=0.0):
+    return T_["geometry_msgs/msg/Vector3"](x=x, y=y, z=0.0)
+
+
+TAU, OMEGA, AMP, DT, DURATION = 0.4, 2 * math.pi, 0.02, 0.005, 10.0
+SETPOINT = [0.5, -0.25]
+
+
+def write_bag(path: Path, *, experiment: dict | None, topics=None, force: bool = False) -> None:
+    """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
+    simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
+    force 0.5 + 0.01 sin(2πt) N along the normal after t = 2 s."""
+    wanted = topics or [
+        "/sim/true_state",
+        "/joint_states",
+        "/effort_controller/commands",
+        "/end_effector",
+        "/contact_wrench",
+        "/diagnostics",
+    ]
+    types = {
+        "/sim/true_state": "sensor_msgs/msg/JointState",
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
+        "/end_effector": "geometry_msgs/msg/PointStamped",
+        "/contact_wrench": "geometry_msgs/msg/WrenchStamped",
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    }
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    if experiment is not None:
+        writer.set_custom_data("flexlink/experiment", yaml.safe_dump(experiment))
+    conns = {topic: writer.add_connection(topic, types[topic], typestore=TS) for topic in wanted}
+
+    def put(topic, t, msg):
+        if topic in conns:
+            writer.write(conns[topic], round(t * 1e9), TS.serialize_cdr(msg, types[topic]))
+
+    for k in range(round(DURATION / DT) + 1):
+        t = k * DT
+        theta = [s * (1 - math.exp(-t / TAU)) for s in SETPOINT]
+        theta_dot = [s / TAU * math.exp(-t / TAU) for s in SETPOINT]
+        v = [AMP * math.sin(OMEGA * t)] * 4
+        vd = [AMP * OMEGA * math.cos(OMEGA * t)] * 4
+        tau = [math.sin(t), 2 * math.cos(t)]
+        put("/sim/true_state", t, joint_state(t, NAMES, theta + v, theta_dot + vd))
+        put("/joint_states", t, joint_state(t, NAMES[:2], theta, theta_dot, tau))
+        layout = T_["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+        put(
+            "/effort_controller/commands",
+            t,
+            T_["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.array(tau)),
+        )
+        fx = 0.5 + 0.01 * math.sin(2 * math.pi * t) if force and t >= 2.0 else 0.0
+        point = T_["geometry_msgs/msg/Point"](x=0.7 + 0.1 * min(t / 2.0, 1.0), y=0.0, z=0.0)
+        put("/end_effector", t, T_["geometry_msgs/msg/PointStamped"](header=header(t), point=point))
+        wrench = T_["geometry_msgs/msg/Wrench"](force=vector(fx), torque=vector())
+        put("/contact_wrench", t, T_["geometry_msgs/msg/WrenchStamped"](header=header(t), wrench=wrench))
+        if k % 200 == 0:
+            kv = T_["diagnostic_msgs/msg/KeyValue"]
+            status = T_["diagnostic_msgs/msg/DiagnosticStatus"](
+                level=0,
+                name="/simulator",
+                message="running",
+                hardware_id="book",
+                values=[kv(key="missed_periods", value="3"), kv(key="watchdog_trips", value="1")],
+            )
+            put(
+                "/diagnostics",
+                t,
+                T_["diagnostic_msgs/msg/DiagnosticArray"](header=header(t), status=[status]),
+            )
+    writer.close()
+
+
+def experiment(name: str, controller: dict, **extra) -> dict:
+    return {"name": name, "preset": "book", "setpoint": SETPOINT, "controller": controller, **extra}
+
+
+def test_synthetic_step_has_the_closed_form_metrics(tmp_path):
+    bag = tmp_path / "bag"
+    write_bag(bag, experiment=experiment("step", {"name": "sliding_mode"}))
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    j = m["joints"]
+    assert j["settling_time_s"] == pytest.approx([TAU * math.log(50)] * 2, abs=DT)
+    assert j["overshoot_percent"] == [0.0, 0.0]
+    exact_iae = [abs(s) * TAU * (1 - math.exp(-DURATION / TAU)) for s in SETPOINT]
+    assert j["iae_rad_s"] == pytest.approx(exact_iae, rel=1e-3)
+    assert j["final_error_rad"] == pytest.approx([-s * math.exp(-DURATION / TAU) for s in SETPOINT], rel=1e-9)
+    assert m["vibration"]["rms_last_5s"] == pytest.approx([AMP / math.sqrt(2)] * 4, rel=1e-3)
+    assert m["torque"]["peak_Nm"] == pytest.approx([1.0, 2.0], rel=1e-4)
+    assert m["torque"]["rms_Nm"] == pytest.approx(
+        [math.sqrt(0.5 - math.sin(20) / 40), 2 * math.sqrt(0.5 + math.sin(20) / 40)], rel=2e-3
+    )
+    assert m["torque"]["control_energy_N2m2s"] == pytest.approx(
+        [5 - math.sin(20) / 4, 4 * (5 + math.sin(20) / 4)], rel=1e-4
+    )
+    assert (m["diagnostics"]["missed_periods"], m["diagnostics"]["watchdog_trips"]) == (3, 1)
+    assert m["estimation"] is None
+    assert m["force"] is None
+    assert (tmp_path / "r" / "step" / "model_term.png").is_file()
+
+
+def test_synthetic_force_run_gives_force_figures_and_error(tmp_path):
+    bag = tmp_path / "bag"
+    exp = experiment(
+        "press",
+        {"name": "force", "force_setpoint": 0.48},
+        contact={"point": [0.8, 0.0], "normal": [1.0, 0.0], "stiffness": 1000.0},
+    )
+    write_bag(bag, experiment=exp, force=True)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"))
+    assert out.returncode == 0, out.stderr
+    for name in ("force.png", "tip_path.png", "arm.png", "arm.gif", "joints.png", "torques.png"):
+        assert (tmp_path / "r" / "press" / name).stat().st_size > 1000, name
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    f = m["force"]
+    assert f["mean_last_2s_N"] == pytest.approx(0.5, abs=1e-5)  # two whole periods of the sine
+    assert f["error_N"] == pytest.approx(0.02, abs=1e-5)
+    assert f["error_percent"] == pytest.approx(100 * 0.02 / 0.48, rel=1e-3)
+    assert f["std_last_2s_N"] == pytest.approx(0.01 / math.sqrt(2), rel=1e-2)
+    assert f["first_contact_s"] == pytest.approx(2.0)
+    assert m["joints"]["settling_time_s"] == [None, None]  # the force law has no joint set-point
+
+
+def test_several_bags_give_overlays_one_style_per_controller(tmp_path):
+    for name, ctrl in (("a", "inverse_dynamics"), ("b", "energy")):
+        write_bag(tmp_path / name, experiment=experiment(name, {"name": ctrl}))
+    out = run_report(str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    for kind in ("joint_error", "first_modes", "torques"):
+        assert (tmp_path / "r" / f"overlay_book_{kind}.png").is_file()
+    assert (tmp_path / "r" / "a" / "model_term.png").is_file()  # inverse dynamics uses f̂
+    assert not (tmp_path / "r" / "b" / "model_term.png").exists()  # energy has no model term
+    runs = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert [r["name"] for r in runs] == ["a", "b"]
+
+
+def test_a_bag_without_metadata_needs_the_setpoint_and_takes_it_from_the_command_line(tmp_path):
+    bag = tmp_path / "bag"
+    write_bag(bag, experiment=None)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"))
+    assert out.returncode == 2
+    assert "--setpoint" in out.stderr
+    assert "Traceback" not in out.stderr
+    out = run_report(
+        str(bag),
+        "--out",
+        str(tmp_path / "r"),
+        "--no-animation",
+        "--preset",
+        "book",
+        "--setpoint",
+        *map(str, SETPOINT),
+    )
+    assert out.returncode == 0, out.stderr
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        ("missing_topics", "missing topic(s) /sim/true_state, effort_controller/commands"),
+        ("empty_dir", "cannot read the bag"),
+        ("no_such_dir", "not a rosbag2 directory"),
+        ("corrupt_storage", "cannot read the bag"),
+        ("corrupt_metadata", "cannot read the bag"),
+        ("wrong_preset", "preset 'single' has 3 coordinates"),
+    ],
+)
+def test_broken_bags_give_a_clear_message_and_exit_2(tmp_path, make, message):
+    bag = tmp_path / "bag"
+    if make == "missing_topics":
+        write_bag(bag, experiment=experiment("x", {"name": "energy"}), topics=["/joint_states"])
+        message = "missing topic(s) sim/true_state, effort_controller/commands"
+    elif make == "empty_dir":
+        bag.mkdir()
+    elif make == "corrupt_storage":
+        write_bag(bag, experiment=experiment("x", {"name": "energy"}))
+        (storage,) = bag.glob("*.mcap")
+        data = storage.read_bytes()
+        storage.write_bytes(data[: len(data) // 3])
+    elif make == "corrupt_metadata":
+        write_bag(bag, experiment=experiment("x", {"name": "energy"}))
+        (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
+    elif make == "wrong_preset":
+        write_bag(bag, experiment=experiment("x", {"name": "energy"}))
+        out = run_report(str(bag), "--out", str(tmp_path / "r"), "--preset", "single")
+        assert out.returncode == 2
+        assert "preset 'single' has 3 coordinates" in out.stderr
+        assert "Traceback" not in out.stderr
+        return
+    out = run_report(str(bag), "--out", str(tmp_path / "r"))
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert message in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr
