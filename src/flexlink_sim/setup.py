@@ -13,6 +13,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/presets", glob("flexlink_sim/presets/*.yaml")),
+        ("share/" + package_name + "/rviz", ["rviz/flexlink.rviz"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

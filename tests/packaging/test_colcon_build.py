@@ -68,6 +68,24 @@ def test_every_package_is_installed_with_its_ament_markers(workspace):
     assert presets == ["book.yaml", "deluca.yaml", "single.yaml"]
 
 
+def test_rviz_config_is_installed_and_shows_the_simulators_topics(workspace):
+    """The RViz 2 view is in share/flexlink_sim/rviz, parses, is in the simulator's frame,
+    and displays the interface's marker and tip topics, best effort (compatible with the
+    real-time and lockstep publishers alike)."""
+    import yaml
+
+    from flexlink_msgs_py import topics
+
+    path = workspace / "install" / "flexlink_sim" / "share" / "flexlink_sim" / "rviz" / "flexlink.rviz"
+    config = yaml.safe_load(path.read_text())
+    manager = config["Visualization Manager"]
+    assert manager["Global Options"]["Fixed Frame"] == "base_link"
+    shown = {d["Class"]: d["Topic"] for d in manager["Displays"] if "Topic" in d}
+    assert shown["rviz_default_plugins/Marker"]["Value"] == "/" + topics.ARM_MARKER
+    assert shown["rviz_default_plugins/PointStamped"]["Value"] == "/" + topics.END_EFFECTOR
+    assert {t["Reliability Policy"] for t in shown.values()} == {"Best Effort"}
+
+
 def test_installed_executable_runs(workspace):
     exe = workspace / "install" / "flexlink_sim" / "lib" / "flexlink_sim" / "robot_info"
     assert exe.is_file()
