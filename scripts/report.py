@@ -112,9 +112,17 @@ class Run:
         return ref
 
     def divergence(self) -> tuple[float, str] | None:
+        """When [s] and why the simulator stopped integrating, from its ERROR diagnostic
+        (its ``sim_time_s``, else the time the diagnostic was recorded)."""
         for diag in self.data.diagnostics:
             if diag.level == 2 and diag.message.startswith("integration stopped"):
-                return diag.t, diag.message.removeprefix("integration stopped: ")
+                try:
+                    t = float(diag.values["sim_time_s"]) - self.data.t0_ns * 1e-9
+                    if self.data.experiment.get("mode") != "lockstep":
+                        t = diag.t  # in real time sim_time_s counts from the node's start
+                except (KeyError, ValueError):
+                    t = diag.t
+                return t, diag.message.removeprefix("integration stopped: ")
         return None
 
 
@@ -297,8 +305,8 @@ def _mark_divergence(run: Run, axes: Sequence[Any]) -> None:
         )
 
 
-def _save(fig: Any, path: Path, svg: bool) -> list[Path]:
-    fig.tight_layout()
+def _save(fig: Any, path: Path, svg: bool, bottom: float = 0.0) -> list[Path]:
+    fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
     fig.savefig(path, dpi=110)
     written = [path]
     if svg:
@@ -672,9 +680,11 @@ def overlay_figures(runs: Sequence[Run], out: Path, svg: bool) -> list[Path]:
                     if lim > 0:
                         axes[i, 0].set_ylim(-1.15 * lim, 1.15 * lim)
             axes[-1, 0].set_xlabel("t [s]")
-            axes[0, 0].legend(loc="upper right", fontsize=7)
+            rows_of_legend = math.ceil(len(group) / 2)
+            fig.legend(loc="lower center", ncol=2, fontsize=8, frameon=False)
             axes[0, 0].set_title(f"{preset}: {kind.replace('_', ' ')}, every run")
-            files += _save(fig, out / f"overlay_{preset}_{kind}.png", svg)
+            bottom = (0.25 + 0.22 * rows_of_legend) / fig.get_figheight()
+            files += _save(fig, out / f"overlay_{preset}_{kind}.png", svg, bottom)
     return files
 
 

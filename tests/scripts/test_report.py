@@ -160,7 +160,9 @@ TAU, OMEGA, AMP, DT, DURATION = 0.4, 2 * math.pi, 0.02, 0.005, 10.0
 SETPOINT = [0.5, -0.25]
 
 
-def write_bag(path: Path, *, experiment: dict | None, topics=None, force: bool = False) -> None:
+def write_bag(
+    path: Path, *, experiment: dict | None, topics=None, force: bool = False, diverge_at: float | None = None
+) -> None:
     """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
     simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
     force 0.5 + 0.01 sin(2πt) N along the normal after t = 2 s."""
@@ -210,8 +212,22 @@ def write_bag(path: Path, *, experiment: dict | None, topics=None, force: bool =
         put("/end_effector", t, T_["geometry_msgs/msg/PointStamped"](header=header(t), point=point))
         wrench = T_["geometry_msgs/msg/Wrench"](force=vector(fx), torque=vector())
         put("/contact_wrench", t, T_["geometry_msgs/msg/WrenchStamped"](header=header(t), wrench=wrench))
+        kv = T_["diagnostic_msgs/msg/KeyValue"]
+        if diverge_at is not None and abs(t - diverge_at) < DT / 2:
+            # as the simulator does: stamped with its own (wall) clock, sim time in the values
+            status = T_["diagnostic_msgs/msg/DiagnosticStatus"](
+                level=2,
+                name="/simulator",
+                message="integration stopped: |v| > 1e3",
+                hardware_id="book",
+                values=[kv(key="sim_time_s", value=f"{t:.6f}")],
+            )
+            put(
+                "/diagnostics",
+                t,
+                T_["diagnostic_msgs/msg/DiagnosticArray"](header=header(1.8e9), status=[status]),
+            )
         if k % 200 == 0:
-            kv = T_["diagnostic_msgs/msg/KeyValue"]
             status = T_["diagnostic_msgs/msg/DiagnosticStatus"](
                 level=0,
                 name="/simulator",
@@ -255,6 +271,16 @@ def test_synthetic_step_has_the_closed_form_metrics(tmp_path):
     assert m["estimation"] is None
     assert m["force"] is None
     assert (tmp_path / "r" / "step" / "model_term.png").is_file()
+
+
+def test_a_diverged_run_is_reported_with_the_simulated_time_it_stopped(tmp_path):
+    bag = tmp_path / "bag"
+    write_bag(bag, experiment=experiment("blows_up", {"name": "energy"}, mode="lockstep"), diverge_at=3.42)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert m["diverged"] == {"t_s": pytest.approx(3.42), "reason": "|v| > 1e3"}
+    assert "**diverged** at 3.42 s" in (tmp_path / "r" / "index.md").read_text()
 
 
 def test_synthetic_force_run_gives_force_figures_and_error(tmp_path):

@@ -41,7 +41,7 @@ FloatArray = NDArray[np.float64]
 #: key of the recorder's experiment description in the bag's ``custom_data``
 EXPERIMENT_KEY = "flexlink/experiment"
 #: topics without which there is no run to report
-REQUIRED_TOPICS = (topics.TRUE_STATE, topics.JOINT_STATES, topics.EFFORT_COMMANDS)
+REQUIRED_TOPICS = (topics.TRUE_STATE, topics.EFFORT_COMMANDS)
 _NS = 1e-9
 
 
@@ -77,8 +77,9 @@ class Signal:
 
 @dataclass(frozen=True)
 class Diagnostic:
-    """One ``DiagnosticStatus`` of ``/diagnostics``: stamp [s], node name, level (0 OK,
-    1 WARN, 2 ERROR, 3 STALE), message and key/values."""
+    """One ``DiagnosticStatus`` of ``/diagnostics``: when it was recorded [s] (the
+    recorder's clock, which is sim time in lockstep), node name, level (0 OK, 1 WARN,
+    2 ERROR, 3 STALE), message and key/values."""
 
     t: float
     name: str
@@ -96,9 +97,9 @@ class RunData:
     experiment: dict[str, Any]  # the launcher's description; {} if the bag has none
     t0_ns: int
     true_state: Signal
-    joint_states: Signal
     command_t: FloatArray  # (k,) [s]
     command: FloatArray  # (k, n) [N·m]
+    joint_states: Signal | None = None  # the measurements, when read with ``measurements``
     state_estimate: Signal | None = None
     end_effector_t: FloatArray | None = None
     end_effector: FloatArray | None = None  # (k, 2) [m]
@@ -131,8 +132,14 @@ def _joint_signal(rows: list[Any], t0: int) -> Signal:
     return Signal(t, names, pos, vel, effort)
 
 
-def read_run(path: Path | str, require: Iterable[str] = REQUIRED_TOPICS) -> RunData:
+def read_run(
+    path: Path | str, require: Iterable[str] = REQUIRED_TOPICS, measurements: bool = False
+) -> RunData:
     """Read the run recorded in the rosbag2 directory ``path``.
+
+    Deserialising is what costs (~40 µs a message), so only what a report uses is read:
+    the measured ``joint_states`` with ``measurements``, the tip and contact topics only
+    when the experiment has a contact surface (or the bag does not say).
 
     Raises:
         BagError: no such bag, no ``metadata.yaml``, unreadable storage, or no messages.
@@ -142,45 +149,9 @@ def read_run(path: Path | str, require: Iterable[str] = REQUIRED_TOPICS) -> RunD
     if not path.is_dir():
         raise BagError(f"{path}: not a rosbag2 directory")
     typestore = get_typestore(Stores.ROS2_KILTED)
-    wanted = {
-        topics.TRUE_STATE,
-        topics.JOINT_STATES,
-        topics.EFFORT_COMMANDS,
-        topics.STATE_ESTIMATE,
-        topics.END_EFFECTOR,
-        topics.CONTACT_WRENCH,
-        topics.JOINT_REFERENCE,
-        topics.DIAGNOSTICS,
-    }
-    rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
     try:
-        with Reader(path) as reader:
-            counts: dict[str, int] = {}
-            selected = []
-            for conn in reader.connections:
-                rel = _relative(conn.topic)
-                counts[rel] = counts.get(rel, 0) + conn.msgcount
-                if rel in wanted:
-                    selected.append(conn)
-            present = sorted(t for t, c in counts.items() if c > 0)
-            missing = [t for t in require if counts.get(t, 0) == 0]
-            if missing:
-                raise MissingTopicsError(path, missing, present)
-            custom = _custom_data(path)
-            for conn, log_ns, raw in reader.messages(connections=selected):
-                rows[_relative(conn.topic)].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
-    except MissingTopicsError:
-        raise
-    except (
-        ReaderError,
-        OSError,
-        KeyError,
-        ValueError,
-        AssertionError,
-        IndexError,
-        EOFError,
-        yaml.YAMLError,
-    ) as exc:
+        custom = _custom_data(path)
+    except (OSError, yaml.YAMLError) as exc:
         raise BagError(f"{path}: cannot read the bag: {exc}") from exc
     experiment: dict[str, Any] = {}
     if EXPERIMENT_KEY in custom:
@@ -190,6 +161,39 @@ def read_run(path: Path | str, require: Iterable[str] = REQUIRED_TOPICS) -> RunD
             raise BagError(f"{path}: metadata {EXPERIMENT_KEY} is not valid YAML: {exc}") from exc
         if isinstance(loaded, dict):
             experiment = loaded
+    wanted = {
+        topics.TRUE_STATE,
+        topics.EFFORT_COMMANDS,
+        topics.STATE_ESTIMATE,
+        topics.JOINT_REFERENCE,
+        topics.DIAGNOSTICS,
+        *require,
+    }
+    if measurements:
+        wanted.add(topics.JOINT_STATES)
+    if experiment.get("contact") or not experiment:
+        wanted |= {topics.END_EFFECTOR, topics.CONTACT_WRENCH}
+    rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
+    try:
+        with Reader(path) as reader:
+            counts: dict[str, int] = {}
+            selected: dict[int, str] = {}
+            for conn in reader.connections:
+                rel = _relative(conn.topic)
+                counts[rel] = counts.get(rel, 0) + conn.msgcount
+                if rel in wanted:
+                    selected[conn.id] = rel
+            present = sorted(t for t, c in counts.items() if c > 0)
+            missing = [t for t in require if counts.get(t, 0) == 0]
+            if missing:
+                raise MissingTopicsError(path, missing, present)
+            chosen = [c for c in reader.connections if c.id in selected]
+            for conn, log_ns, raw in reader.messages(connections=chosen):
+                rows[selected[conn.id]].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
+    except MissingTopicsError:
+        raise
+    except (ReaderError, OSError, KeyError, ValueError, AssertionError, IndexError, EOFError) as exc:
+        raise BagError(f"{path}: cannot read the bag: {exc}") from exc
     for topic in require:  # counted in the metadata but absent from the storage
         if not rows.get(topic):
             raise MissingTopicsError(path, [topic], present)
@@ -198,7 +202,6 @@ def read_run(path: Path | str, require: Iterable[str] = REQUIRED_TOPICS) -> RunD
         truth_rows = [m for _, m in rows[topics.TRUE_STATE]]
         t0 = _stamp_ns(truth_rows[0])
         true_state = _joint_signal(truth_rows, t0)
-        joint_states = _joint_signal([m for _, m in rows[topics.JOINT_STATES]], t0)
         commands = rows[topics.EFFORT_COMMANDS]
         command_t = np.array([(log - t0) * _NS for log, _ in commands])
         widths = {len(m.data) for _, m in commands}
@@ -211,17 +214,18 @@ def read_run(path: Path | str, require: Iterable[str] = REQUIRED_TOPICS) -> RunD
             experiment=experiment,
             t0_ns=t0,
             true_state=true_state,
-            joint_states=joint_states,
             command_t=command_t,
             command=command,
         )
+        if rows.get(topics.JOINT_STATES):
+            run.joint_states = _joint_signal([m for _, m in rows[topics.JOINT_STATES]], t0)
         if rows[topics.STATE_ESTIMATE]:
             run.state_estimate = _joint_signal([m for _, m in rows[topics.STATE_ESTIMATE]], t0)
-        if rows[topics.END_EFFECTOR]:
+        if rows.get(topics.END_EFFECTOR):
             ee = [m for _, m in rows[topics.END_EFFECTOR]]
             run.end_effector_t = np.array([(_stamp_ns(m) - t0) * _NS for m in ee])
             run.end_effector = np.array([[m.point.x, m.point.y] for m in ee])
-        if rows[topics.CONTACT_WRENCH]:
+        if rows.get(topics.CONTACT_WRENCH):
             cw = [m for _, m in rows[topics.CONTACT_WRENCH]]
             run.contact_t = np.array([(_stamp_ns(m) - t0) * _NS for m in cw])
             run.contact_force = np.array([[m.wrench.force.x, m.wrench.force.y] for m in cw])
@@ -229,8 +233,9 @@ def read_run(path: Path | str, require: Iterable[str] = REQUIRED_TOPICS) -> RunD
         if refs:
             run.reference_t = np.array([(log - t0) * _NS for log, _ in refs])
             run.reference = np.array([list(m.points[0].positions) for _, m in refs], dtype=float)
-        for _, arr in rows[topics.DIAGNOSTICS]:
-            t = (_stamp_ns(arr) - t0) * _NS
+        for log_ns, arr in rows[topics.DIAGNOSTICS]:
+            # the log time: a node's stamp may be wall time while the run is on sim time
+            t = (log_ns - t0) * _NS
             for st in arr.status:
                 level = st.level if isinstance(st.level, int) else int.from_bytes(bytes(st.level), "little")
                 values = {kv.key: kv.value for kv in st.values}
