@@ -34,7 +34,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
 from flexlink_msgs_py.bagread import BagError  # noqa: E402
-from report import ReportError, report  # noqa: E402
+from report import ReportError, outcome, report  # noqa: E402
 
 EXIT_FAILED, EXIT_USAGE = 1, 2
 
@@ -196,9 +196,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILED
     wall = time.monotonic() - start
     for m in doc["runs"]:
-        status = f"diverged at {m['diverged']['t_s']:.2f} s" if m["diverged"] else "ran"
         final = ", ".join(f"{e:.3g}" if e is not None else "—" for e in m["joints"]["final_error_rad"])
-        print(f"  {m['name']:<42} {status:<22} final joint error [rad]: {final}")
+        print(f"  {m['name']:<40} final joint error [rad] {final:<18} {outcome(m).replace('**', '')}")
     print(f"compare: done in {wall:.0f} s wall; report: {args.out / 'index.md'}", flush=True)
     return 0 if len(done) == len(plan) else EXIT_FAILED
 

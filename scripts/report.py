@@ -27,7 +27,9 @@ Metrics (per joint unless said): settling time into a 2 % band of the step, over
 vibration mode over the last 5 s, peak and RMS command torque, control energy ∫τ² dt,
 the relative RMS error of the mode estimates over t ≥ 5 s, the contact force over the
 last 2 s against F_d, and the simulator's missed periods, watchdog trips, rejected
-commands and divergence from /diagnostics.
+commands and divergence from /diagnostics; and, on arms with physical mode shapes, the
+largest link-tip slope: a run beyond MAX_TIP_SLOPE (0.5 rad) has left the
+small-deflection model, and the table says so.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ from PIL import Image
 from flexlink_control import metrics
 from flexlink_control.sliding_mode import joint_dynamics
 from flexlink_msgs_py.bagread import BagError, RunData, read_run
+from flexlink_sim.kinematics import MAX_TIP_SLOPE
 from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model
 from flexlink_sim.params import PresetError, load_preset
 
@@ -230,6 +233,16 @@ def compute_metrics(run: Run) -> dict[str, Any]:
     }
     modes = run.data.true_state.position[:, n:]
     out["vibration"] = {"names": run.mode_names(), "rms_last_5s": _floats(metrics.rms(modes[last]))}
+    out["model_validity"] = None
+    if run.model is not None and run.model.params.model == "assumed_modes":
+        # the book's (5.86) coordinates are not deflections: no slope bound applies there
+        slopes = np.abs(run.model.kinematics.tip_slopes(run.data.true_state.position))
+        outside = np.flatnonzero(np.max(slopes, axis=1) > MAX_TIP_SLOPE)
+        out["model_validity"] = {
+            "max_tip_slope_rad": _floats(np.max(slopes, axis=0)),
+            "bound_rad": MAX_TIP_SLOPE,
+            "left_at_s": float(t[outside[0]]) if outside.size else None,
+        }
     ct, tau = run.data.command_t, run.data.command
     out["torque"] = {
         "peak_Nm": _floats(np.max(np.abs(tau), axis=0)),
@@ -705,6 +718,17 @@ def _row(cells: Sequence[str]) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
+def outcome(m: dict[str, Any]) -> str:
+    """Diverged, left the small-deflection model, or ran."""
+    if m["diverged"]:
+        return f"**diverged** at {m['diverged']['t_s']:.2f} s"
+    validity = m.get("model_validity")
+    if validity and validity["left_at_s"] is not None:
+        worst = max(v for v in validity["max_tip_slope_rad"] if v is not None)
+        return f"**left the model** at {validity['left_at_s']:.2f} s (tip slope up to {worst:.2g} rad)"
+    return "ran"
+
+
 def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
     """Two Markdown tables: tracking (per joint), then vibration, effort and health."""
     track = [
@@ -741,7 +765,7 @@ def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
     other.append("|" + "---|" * 8)
     for m in all_metrics:
         j, tq, d, est, force = m["joints"], m["torque"], m["diagnostics"], m["estimation"], m["force"]
-        result = f"**diverged** at {m['diverged']['t_s']:.2f} s" if m["diverged"] else "ran"
+        result = outcome(m)
         force_txt = "—"
         if force and force["error_N"] is not None:
             force_txt = (
@@ -810,6 +834,12 @@ def write_index(
         lines += [f"Bag `{run.data.path}`; {run.preset}, {run.controller} on the {run.state_source}."]
         if m["diverged"]:
             lines += ["", f"**Diverged** at t = {m['diverged']['t_s']:.2f} s: {m['diverged']['reason']}."]
+        elif outcome(m) != "ran":
+            lines += [
+                "",
+                f"{outcome(m)}: beyond the small-deflection bound {MAX_TIP_SLOPE} rad the "
+                "assumed-modes model no longer describes a real arm.",
+            ]
         lines.append("")
         for p in figures.get(run.name, []):
             if p.suffix in (".png", ".gif"):

@@ -35,6 +35,7 @@ import numpy as np
 
 from flexlink_control.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
 from flexlink_sim.integrators import rk4_step
+from flexlink_sim.kinematics import MAX_TIP_SLOPE
 from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, dynamics
 from flexlink_sim.params import load_preset
 
@@ -68,16 +69,12 @@ EXPERIMENTS = [
         10.0,
     ),
 ]
-# The assumed-modes model is a small-deflection model: a run whose link-tip slope exceeds
-# this [rad] has left its range of validity and is stopped and reported as diverged.
-MAX_TIP_SLOPE = 0.5
 THETA_D = np.array([1.0, 1.4])
 DT = 1e-3
 
 
 def tip_slopes(model: ArmModel, q: np.ndarray) -> np.ndarray:
-    kin = model.kinematics
-    return np.array([kin.tip_slope[i] @ q[kin.v_slices[i]] for i in range(model.n_links)])
+    return model.kinematics.tip_slopes(q)
 
 
 def reference(exp: Experiment, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -131,3 +131,23 @@ def test_default_gauges_are_at_each_link_base(any_model):
 def test_gauges_off_the_arm_are_rejected(deluca, gauge):
     with pytest.raises(ValueError, match="gauge 0"):
         deluca.kinematics.strain_matrix([gauge])
+
+
+def test_tip_slopes_are_the_derivative_of_each_links_deflection_at_its_tip(physical_model):
+    """w′_i(L_i) against a central difference of w_i(x) = Σ φ_ij(x) v_ij at the tip (the
+    shape functions are analytic through x = L), for one state and for a batch."""
+    kin = physical_model.kinematics
+    rng = np.random.default_rng(11)
+    qs = np.array([random_configuration(physical_model, rng) for _ in range(5)])
+    h = 1e-5
+    expected = np.array(
+        [
+            [
+                (shape.at(L + h) - shape.at(L - h)) @ q[vs] / (2 * h)
+                for shape, L, vs in zip(kin.shapes, kin.lengths, kin.v_slices, strict=True)
+            ]
+            for q in qs
+        ]
+    )
+    np.testing.assert_allclose(kin.tip_slopes(qs), expected, rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(kin.tip_slopes(qs[0]), expected[0], rtol=1e-7, atol=1e-12)

@@ -161,7 +161,13 @@ SETPOINT = [0.5, -0.25]
 
 
 def write_bag(
-    path: Path, *, experiment: dict | None, topics=None, force: bool = False, diverge_at: float | None = None
+    path: Path,
+    *,
+    experiment: dict | None,
+    topics=None,
+    force: bool = False,
+    diverge_at: float | None = None,
+    amp: float = AMP,
 ) -> None:
     """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
     simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
@@ -196,8 +202,8 @@ def write_bag(
         t = k * DT
         theta = [s * (1 - math.exp(-t / TAU)) for s in SETPOINT]
         theta_dot = [s / TAU * math.exp(-t / TAU) for s in SETPOINT]
-        v = [AMP * math.sin(OMEGA * t)] * 4
-        vd = [AMP * OMEGA * math.cos(OMEGA * t)] * 4
+        v = [amp * math.sin(OMEGA * t)] * 4
+        vd = [amp * OMEGA * math.cos(OMEGA * t)] * 4
         tau = [math.sin(t), 2 * math.cos(t)]
         put("/sim/true_state", t, joint_state(t, NAMES, theta + v, theta_dot + vd))
         put("/joint_states", t, joint_state(t, NAMES[:2], theta, theta_dot, tau))
@@ -281,6 +287,32 @@ def test_a_diverged_run_is_reported_with_the_simulated_time_it_stopped(tmp_path)
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert m["diverged"] == {"t_s": pytest.approx(3.42), "reason": "|v| > 1e3"}
     assert "**diverged** at 3.42 s" in (tmp_path / "r" / "index.md").read_text()
+
+
+@pytest.mark.parametrize("amp", [0.02, 0.5])
+def test_a_run_beyond_the_small_deflection_bound_is_flagged(tmp_path, amp):
+    """On deluca (physical mode shapes) a link-tip slope w′(L) = Σ φ′_j(L) v_j above 0.5 rad
+    is outside the model; the first sample where it is, is the time reported."""
+    from flexlink_sim import build_model, load_preset
+
+    kin = build_model(load_preset("deluca")).kinematics
+    bag = tmp_path / "bag"
+    write_bag(bag, experiment={**experiment("big", {"name": "energy"}), "preset": "deluca"}, amp=amp)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    slope_per_amp = [float(np.sum(kin.shapes[i].at(kin.lengths[i], 1))) for i in (0, 1)]
+    assert m["model_validity"]["max_tip_slope_rad"] == pytest.approx(
+        [amp * abs(c) for c in slope_per_amp], rel=1e-4
+    )
+    worst = max(abs(c) for c in slope_per_amp)
+    if amp * worst <= 0.5:
+        assert m["model_validity"]["left_at_s"] is None
+    else:
+        t = np.arange(0.0, DURATION + DT / 2, DT)
+        first = t[np.flatnonzero(amp * worst * np.abs(np.sin(OMEGA * t)) > 0.5)[0]]
+        assert m["model_validity"]["left_at_s"] == pytest.approx(first)
+        assert "**left the model**" in (tmp_path / "r" / "index.md").read_text()
 
 
 def test_synthetic_force_run_gives_force_figures_and_error(tmp_path):

@@ -27,9 +27,13 @@ from numpy.typing import NDArray
 
 from .modes import ModeShapes
 
-__all__ = ["Evaluation", "Kinematics", "PointSet"]
+__all__ = ["MAX_TIP_SLOPE", "Evaluation", "Kinematics", "PointSet"]
 
 FloatArray = NDArray[np.float64]
+
+#: The assumed-modes model is a small-deflection model (w′ ≪ 1): a state whose link-tip
+#: slope exceeds this [rad] is outside its range of validity.
+MAX_TIP_SLOPE = 0.5
 # per link: positions (P_i, 2), Jacobians (P_i, 2, N), velocity-product accelerations (P_i, 2)
 Evaluation = tuple[list[FloatArray], list[FloatArray], list[FloatArray] | None]
 
@@ -143,6 +147,13 @@ class Kinematics:
         """Tip position p = k(θ, v) [m] ``(2,)`` and J = ∂k/∂q ``(2, N)`` from one evaluation."""
         positions, jacobians, _ = self.evaluate(self.tips, q)
         return positions[-1][-1], jacobians[-1][-1]
+
+    def tip_slopes(self, q: FloatArray) -> FloatArray:
+        """Slope w′_i(L_i) at each link's tip [rad], shape ``(..., n)`` for q ``(..., N)``."""
+        q = np.asarray(q, dtype=float)
+        return np.stack(
+            [q[..., vs] @ ts for vs, ts in zip(self.v_slices, self.tip_slope, strict=True)], axis=-1
+        )
 
     def tip_position(self, q: FloatArray) -> FloatArray:
         """End-effector position p = k(θ, v) (5.37, 5.43) in the base frame, shape ``(2,)`` [m]."""
