@@ -234,8 +234,7 @@ def compute_metrics(run: Run) -> dict[str, Any]:
     modes = run.data.true_state.position[:, n:]
     out["vibration"] = {"names": run.mode_names(), "rms_last_5s": _floats(metrics.rms(modes[last]))}
     out["model_validity"] = None
-    if run.model is not None and run.model.params.model == "assumed_modes":
-        # the book's (5.86) coordinates are not deflections: no slope bound applies there
+    if _physical(run):  # the book's (5.86) coordinates are not deflections: no slope bound
         slopes = np.abs(run.model.kinematics.tip_slopes(run.data.true_state.position))
         outside = np.flatnonzero(np.max(slopes, axis=1) > MAX_TIP_SLOPE)
         out["model_validity"] = {
@@ -528,9 +527,17 @@ def arm_shapes(run: Run, indices: np.ndarray, scale: float) -> list[np.ndarray]:
     return shapes
 
 
+def _physical(run: Run) -> bool:
+    """Whether the modal coordinates are deflections (not the book's (5.86) coordinates)."""
+    return run.model is not None and run.model.params.model == "assumed_modes"
+
+
 def deflection_scale(run: Run, indices: np.ndarray) -> float:
-    """A 1-2-5 factor that makes the largest deflection at the instants ~10 % of the arm;
-    1 for a contact run, whose tip must be drawn where it touches."""
+    """A 1-2-5 factor that makes the largest deflection at the instants ~10 % of the arm.
+
+    On a physical arm it only exaggerates (≥ 1), and is 1 in a contact run, whose tip must
+    be drawn where it touches. The book's coordinates have no physical scale, so there it
+    may shrink too: its pictures show the shape, not the size."""
     assert run.model is not None
     if run.contact:
         return 1.0
@@ -538,7 +545,7 @@ def deflection_scale(run: Run, indices: np.ndarray) -> float:
     worst = 0.0
     for bent, rigid in zip(arm_shapes(run, indices, 1.0), arm_shapes(run, indices, 0.0), strict=True):
         worst = max(worst, float(np.max(np.linalg.norm(bent - rigid, axis=1))))
-    if not math.isfinite(worst) or worst <= 0 or worst >= 0.1 * length:
+    if not math.isfinite(worst) or worst <= 0 or (_physical(run) and worst >= 0.1 * length):
         return 1.0
     raw = 0.1 * length / worst
     exp = 10 ** math.floor(math.log10(raw))
@@ -546,14 +553,16 @@ def deflection_scale(run: Run, indices: np.ndarray) -> float:
 
 
 def _arm_axes(run: Run, shapes: list[np.ndarray], scale: float) -> tuple[Any, Any]:
-    fig, ax = plt.subplots(figsize=(6.4, 6))
     pts = np.vstack(shapes)
     reach = float(np.sum(run.model.kinematics.lengths)) if run.model else 1.0
     lo = np.minimum(pts.min(axis=0), -0.1 * reach)
     hi = np.maximum(pts.max(axis=0), 0.1 * reach)
     pad = 0.08 * float(np.max(hi - lo))
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    lo, hi = lo - pad, hi + pad
+    aspect = float((hi[1] - lo[1]) / (hi[0] - lo[0]))
+    fig, ax = plt.subplots(figsize=(6.4, min(max(5.6 * aspect, 2.8), 7.0) + 0.9))
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.set_xlabel("x [m]")
@@ -566,8 +575,10 @@ def _arm_axes(run: Run, shapes: list[np.ndarray], scale: float) -> tuple[Any, An
         ends = np.array([point - reach * tangent, point + reach * tangent])
         ax.plot(ends[:, 0], ends[:, 1], color="gray", lw=4, alpha=0.5)
     ax.plot([0], [0], "ks", ms=7)
-    note = f", deflection ×{scale:g}" if scale != 1.0 else ""
-    ax.set_title(_title(run, f"deformed arm{note}"), fontsize=10)
+    notes = [f"deflection ×{scale:g}"] if scale != 1.0 else []
+    if not _physical(run):
+        notes.append("book coordinates: the shape, not its size")
+    ax.set_title(_title(run, "deformed arm") + ("\n" + "; ".join(notes) if notes else ""), fontsize=10)
     return fig, ax
 
 
