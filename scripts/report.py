@@ -114,6 +114,19 @@ class Run:
             ref[have] = d.reference[idx[have]]
         return ref
 
+    def contact_normal(self) -> np.ndarray:
+        normal = np.asarray(self.contact.get("normal", [1.0, 0.0]), dtype=float)
+        return np.asarray(normal / np.linalg.norm(normal))
+
+    def force_target(self) -> float | None:
+        """F_d [N] in effect at the end: the last ``force_reference`` (which overrides the
+        parameter) along the normal, else the experiment's ``force_setpoint``; ``None``
+        if the bag says neither."""
+        ref = self.data.force_reference
+        if ref is not None and ref.size:
+            return float(ref[-1] @ self.contact_normal())
+        return self.force_setpoint
+
     def divergence(self) -> tuple[float, str] | None:
         """When [s] and why the simulator stopped integrating, from its ERROR diagnostic
         (its ``sim_time_s``, else the time the diagnostic was recorded)."""
@@ -172,9 +185,7 @@ def describe(data: RunData, preset: str | None = None, setpoint: Sequence[float]
         setpoint=sp,
         model=model,
         contact=dict(exp.get("contact") or {}),
-        force_setpoint=float(force)
-        if force is not None
-        else (0.0 if controller.get("name") == "force" else None),
+        force_setpoint=float(force) if force is not None else None,
     )
 
 
@@ -265,12 +276,11 @@ def compute_metrics(run: Run) -> dict[str, Any]:
         }
     out["force"] = None
     if run.contact and run.data.contact_force is not None and run.data.contact_t is not None:
-        normal = np.asarray(run.contact.get("normal", [1.0, 0.0]), dtype=float)
-        normal = normal / np.linalg.norm(normal)
+        normal = run.contact_normal()
         fn = run.data.contact_force @ normal
         w = metrics.window(run.data.contact_t, FORCE_WINDOW_S)
         touching = np.flatnonzero(fn > 0.0)
-        fd = run.force_setpoint
+        fd = run.force_target()
         mean = float(np.mean(fn[w]))
         out["force"] = {
             "setpoint_N": fd,
@@ -463,15 +473,18 @@ def fig_force(run: Run, path: Path, svg: bool) -> list[Path]:
     ct, force = run.data.contact_t, run.data.contact_force
     assert ct is not None
     assert force is not None
-    normal = np.asarray(run.contact.get("normal", [1.0, 0.0]), dtype=float)
-    normal = normal / np.linalg.norm(normal)
+    normal = run.contact_normal()
     s = _decimate(ct.size)
     fig, ax = plt.subplots(figsize=(8, 3.6))
     ax.plot(ct[s], (force @ normal)[s], lw=1.0, label="contact force F·η")
-    if run.force_setpoint is not None:
-        ax.axhline(
-            run.force_setpoint, color="black", ls="--", lw=0.9, label=f"F_d = {run.force_setpoint:g} N"
+    ref_t, ref = run.data.force_reference_t, run.data.force_reference
+    if ref is not None and ref_t is not None:
+        ax.step(
+            ref_t, ref @ normal, where="post", color="black", ls="--", lw=0.9, label="F_d (force_reference)"
         )
+    elif run.force_setpoint is not None:
+        fd = run.force_setpoint
+        ax.axhline(fd, color="black", ls="--", lw=0.9, label=f"F_d = {fd:g} N")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("normal force [N]")
     ax.grid(alpha=0.3)
@@ -485,8 +498,7 @@ def fig_tip_path(run: Run, path: Path, svg: bool) -> list[Path]:
     assert et is not None
     assert p is not None
     point = np.asarray(run.contact.get("point", [0.0, 0.0]), dtype=float)
-    normal = np.asarray(run.contact.get("normal", [1.0, 0.0]), dtype=float)
-    normal = normal / np.linalg.norm(normal)
+    normal = run.contact_normal()
     tangent = np.array([-normal[1], normal[0]])
     s = _decimate(et.size)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
@@ -569,8 +581,7 @@ def _arm_axes(run: Run, shapes: list[np.ndarray], scale: float) -> tuple[Any, An
     ax.set_ylabel("y [m]")
     if run.contact:
         point = np.asarray(run.contact.get("point", [0.0, 0.0]), dtype=float)
-        normal = np.asarray(run.contact.get("normal", [1.0, 0.0]), dtype=float)
-        normal = normal / np.linalg.norm(normal)
+        normal = run.contact_normal()
         tangent = np.array([-normal[1], normal[0]])
         ends = np.array([point - reach * tangent, point + reach * tangent])
         ax.plot(ends[:, 0], ends[:, 1], color="gray", lw=4, alpha=0.5)
@@ -778,7 +789,9 @@ def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
         j, tq, d, est, force = m["joints"], m["torque"], m["diagnostics"], m["estimation"], m["force"]
         result = outcome(m)
         force_txt = "—"
-        if force and force["error_N"] is not None:
+        if force and force["error_N"] is None:
+            force_txt = f"{force['mean_last_2s_N']:.4g} ± {force['std_last_2s_N']:.2g} N (F_d not recorded)"
+        elif force:
             force_txt = (
                 f"{force['mean_last_2s_N']:.4g} ± {force['std_last_2s_N']:.2g} N "
                 f"(F_d {force['setpoint_N']:g} N, {force['error_percent']:+.2g} %)"

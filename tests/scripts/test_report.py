@@ -168,6 +168,7 @@ def write_bag(
     force: bool = False,
     diverge_at: float | None = None,
     amp: float = AMP,
+    force_reference: float | None = None,
 ) -> None:
     """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
     simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
@@ -187,7 +188,10 @@ def write_bag(
         "/end_effector": "geometry_msgs/msg/PointStamped",
         "/contact_wrench": "geometry_msgs/msg/WrenchStamped",
         "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+        "/force_reference": "geometry_msgs/msg/WrenchStamped",
     }
+    if force_reference is not None:
+        wanted = [*wanted, "/force_reference"]
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     if experiment is not None:
@@ -218,6 +222,9 @@ def write_bag(
         put("/end_effector", t, T_["geometry_msgs/msg/PointStamped"](header=header(t), point=point))
         wrench = T_["geometry_msgs/msg/Wrench"](force=vector(fx), torque=vector())
         put("/contact_wrench", t, T_["geometry_msgs/msg/WrenchStamped"](header=header(t), wrench=wrench))
+        if force_reference is not None and k == round(1.0 / DT):
+            wrench = T_["geometry_msgs/msg/Wrench"](force=vector(force_reference), torque=vector())
+            put("/force_reference", t, T_["geometry_msgs/msg/WrenchStamped"](header=header(t), wrench=wrench))
         kv = T_["diagnostic_msgs/msg/KeyValue"]
         if diverge_at is not None and abs(t - diverge_at) < DT / 2:
             # as the simulator does: stamped with its own (wall) clock, sim time in the values
@@ -313,6 +320,23 @@ def test_a_run_beyond_the_small_deflection_bound_is_flagged(tmp_path, amp):
         first = t[np.flatnonzero(amp * worst * np.abs(np.sin(OMEGA * t)) > 0.5)[0]]
         assert m["model_validity"]["left_at_s"] == pytest.approx(first)
         assert "**left the model**" in (tmp_path / "r" / "index.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("setpoint", "reference", "target"), [(0.48, 0.45, 0.45), (None, None, None), (None, 0.4, 0.4)]
+)
+def test_the_force_target_is_the_force_reference_else_the_parameter(tmp_path, setpoint, reference, target):
+    controller = {"name": "force"} if setpoint is None else {"name": "force", "force_setpoint": setpoint}
+    exp = experiment("press", controller, contact={"point": [0.8, 0.0], "normal": [1.0, 0.0]})
+    write_bag(tmp_path / "bag", experiment=exp, force=True, force_reference=reference)
+    out = run_report(str(tmp_path / "bag"), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert m["force"]["setpoint_N"] == target
+    if target is None:  # the bag does not say: no error is made up
+        assert m["force"]["error_N"] is None
+    else:
+        assert m["force"]["error_N"] == pytest.approx(0.5 - target, abs=1e-5)
 
 
 def test_synthetic_force_run_gives_force_figures_and_error(tmp_path):

@@ -105,6 +105,8 @@ class RunData:
     end_effector: FloatArray | None = None  # (k, 2) [m]
     contact_t: FloatArray | None = None
     contact_force: FloatArray | None = None  # (k, 2) [N], the force of the tip on the surface
+    force_reference_t: FloatArray | None = None
+    force_reference: FloatArray | None = None  # (k, 2) [N], force_reference messages (F_d)
     reference_t: FloatArray | None = None
     reference: FloatArray | None = None  # (k, n) θ_d of joint_reference [rad]
     diagnostics: list[Diagnostic] = field(default_factory=list)
@@ -172,7 +174,7 @@ def read_run(
     if measurements:
         wanted.add(topics.JOINT_STATES)
     if experiment.get("contact") or not experiment:
-        wanted |= {topics.END_EFFECTOR, topics.CONTACT_WRENCH}
+        wanted |= {topics.END_EFFECTOR, topics.CONTACT_WRENCH, topics.FORCE_REFERENCE}
     rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
     try:
         with Reader(path) as reader:
@@ -229,6 +231,10 @@ def read_run(
             cw = [m for _, m in rows[topics.CONTACT_WRENCH]]
             run.contact_t = np.array([(_stamp_ns(m) - t0) * _NS for m in cw])
             run.contact_force = np.array([[m.wrench.force.x, m.wrench.force.y] for m in cw])
+        if rows.get(topics.FORCE_REFERENCE):
+            fr = rows[topics.FORCE_REFERENCE]
+            run.force_reference_t = np.array([(log - t0) * _NS for log, _ in fr])
+            run.force_reference = np.array([[m.wrench.force.x, m.wrench.force.y] for _, m in fr])
         refs = [(log, m) for log, m in rows[topics.JOINT_REFERENCE] if len(m.points)]
         if refs:
             run.reference_t = np.array([(log - t0) * _NS for log, _ in refs])
