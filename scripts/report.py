@@ -35,6 +35,7 @@ small-deflection model, and the table says so.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as _dt
 import json
 import math
@@ -132,18 +133,25 @@ class Run:
         (its ``sim_time_s``, else the time the diagnostic was recorded)."""
         for diag in self.data.diagnostics:
             if diag.level == 2 and diag.message.startswith("integration stopped"):
-                try:
-                    t = float(diag.values["sim_time_s"]) - self.data.t0_ns * 1e-9
-                    if self.data.experiment.get("mode") != "lockstep":
-                        t = diag.t  # in real time sim_time_s counts from the node's start
-                except (KeyError, ValueError):
-                    t = diag.t
+                t = diag.t
+                if self.data.experiment.get("mode") == "lockstep":  # stamps are sim time
+                    with contextlib.suppress(KeyError, ValueError):
+                        t = float(diag.values["sim_time_s"]) - self.data.t0_ns * 1e-9
                 return t, diag.message.removeprefix("integration stopped: ")
         return None
 
 
 def describe(data: RunData, preset: str | None = None, setpoint: Sequence[float] | None = None) -> Run:
     """What ran, from the bag's metadata and the overrides; errors name what is missing."""
+    try:
+        return _describe(data, preset, setpoint)
+    except (TypeError, ValueError, AttributeError) as exc:
+        if isinstance(exc, ReportError):
+            raise
+        raise ReportError(f"{data.path}: the bag's experiment metadata is malformed: {exc}") from exc
+
+
+def _describe(data: RunData, preset: str | None, setpoint: Sequence[float] | None) -> Run:
     exp = data.experiment
     n = data.n_joints
     preset = preset or exp.get("preset")

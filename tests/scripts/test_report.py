@@ -403,6 +403,7 @@ def test_a_bag_without_metadata_needs_the_setpoint_and_takes_it_from_the_command
         ("corrupt_storage", "cannot read the bag"),
         ("corrupt_metadata", "cannot read the bag"),
         ("wrong_preset", "preset 'single' has 3 coordinates"),
+        ("malformed_metadata", "experiment metadata is malformed"),
     ],
 )
 def test_broken_bags_give_a_clear_message_and_exit_2(tmp_path, make, message):
@@ -420,6 +421,8 @@ def test_broken_bags_give_a_clear_message_and_exit_2(tmp_path, make, message):
     elif make == "corrupt_metadata":
         write_bag(bag, experiment=experiment("x", {"name": "energy"}))
         (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
+    elif make == "malformed_metadata":
+        write_bag(bag, experiment={**experiment("x", {"name": "energy"}), "setpoint": ["up", "down"]})
     elif make == "wrong_preset":
         write_bag(bag, experiment=experiment("x", {"name": "energy"}))
         out = run_report(str(bag), "--out", str(tmp_path / "r"), "--preset", "single")
