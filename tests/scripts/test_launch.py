@@ -132,18 +132,26 @@ def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        # as at a terminal: a shell without job control runs background jobs (such as a
+        # CI script started with &) with SIGINT ignored, and children inherit that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     lines: list[str] = []
     reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
     reader.start()
-    deadline = time.monotonic() + 60
-    while not any("recording /joint_states" in line for line in lines):
-        assert time.monotonic() < deadline, "".join(lines)
-        assert proc.poll() is None, "".join(lines)
-        time.sleep(0.05)
-    time.sleep(0.5)  # record for a while (real time, 1 kHz)
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
+    try:
+        deadline = time.monotonic() + 60
+        while not any("recording /joint_states" in line for line in lines):
+            assert time.monotonic() < deadline, "".join(lines)
+            assert proc.poll() is None, "".join(lines)
+            time.sleep(0.05)
+        time.sleep(0.5)  # record for a while (real time, 1 kHz)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
+    finally:  # a 600 s real-time suite left running would load every later test
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=30)
     reader.join(timeout=10)
     assert proc.returncode == 130, "".join(lines)
     assert _children_of_launch("flexlink_launch_") == []
