@@ -169,10 +169,12 @@ def write_bag(
     diverge_at: float | None = None,
     amp: float = AMP,
     force_reference: float | None = None,
+    wall=None,
 ) -> None:
     """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
     simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
-    force 0.5 + 0.01 sin(2πt) N along the normal after t = 2 s."""
+    force 0.5 + 0.01 sin(2πt) N along the normal after t = 2 s; with ``wall`` (sim time →
+    wall time), stamped and logged in wall time with a /clock, as a real-time run is."""
     wanted = topics or [
         "/sim/true_state",
         "/joint_states",
@@ -189,9 +191,12 @@ def write_bag(
         "/contact_wrench": "geometry_msgs/msg/WrenchStamped",
         "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
         "/force_reference": "geometry_msgs/msg/WrenchStamped",
+        "/clock": "rosgraph_msgs/msg/Clock",
     }
     if force_reference is not None:
         wanted = [*wanted, "/force_reference"]
+    if wall is not None:
+        wanted = [*wanted, "/clock"]
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     if experiment is not None:
@@ -204,27 +209,37 @@ def write_bag(
 
     for k in range(round(DURATION / DT) + 1):
         t = k * DT
+        ts = t if wall is None else wall(t)  # stamps and log times
+        if wall is not None:  # the simulator's /clock, logged just before the step's state
+            sim = T_["builtin_interfaces/msg/Time"](
+                sec=round(t * 1e9) // 10**9, nanosec=round(t * 1e9) % 10**9
+            )
+            put("/clock", ts - 1e-6, T_["rosgraph_msgs/msg/Clock"](clock=sim))
         theta = [s * (1 - math.exp(-t / TAU)) for s in SETPOINT]
         theta_dot = [s / TAU * math.exp(-t / TAU) for s in SETPOINT]
         v = [amp * math.sin(OMEGA * t)] * 4
         vd = [amp * OMEGA * math.cos(OMEGA * t)] * 4
         tau = [math.sin(t), 2 * math.cos(t)]
-        put("/sim/true_state", t, joint_state(t, NAMES, theta + v, theta_dot + vd))
-        put("/joint_states", t, joint_state(t, NAMES[:2], theta, theta_dot, tau))
+        put("/sim/true_state", ts, joint_state(ts, NAMES, theta + v, theta_dot + vd))
+        put("/joint_states", ts, joint_state(ts, NAMES[:2], theta, theta_dot, tau))
         layout = T_["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
         put(
             "/effort_controller/commands",
-            t,
+            ts,
             T_["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.array(tau)),
         )
         fx = 0.5 + 0.01 * math.sin(2 * math.pi * t) if force and t >= 2.0 else 0.0
         point = T_["geometry_msgs/msg/Point"](x=0.7 + 0.1 * min(t / 2.0, 1.0), y=0.0, z=0.0)
-        put("/end_effector", t, T_["geometry_msgs/msg/PointStamped"](header=header(t), point=point))
+        put("/end_effector", ts, T_["geometry_msgs/msg/PointStamped"](header=header(ts), point=point))
         wrench = T_["geometry_msgs/msg/Wrench"](force=vector(fx), torque=vector())
-        put("/contact_wrench", t, T_["geometry_msgs/msg/WrenchStamped"](header=header(t), wrench=wrench))
+        put("/contact_wrench", ts, T_["geometry_msgs/msg/WrenchStamped"](header=header(ts), wrench=wrench))
         if force_reference is not None and k == round(1.0 / DT):
             wrench = T_["geometry_msgs/msg/Wrench"](force=vector(force_reference), torque=vector())
-            put("/force_reference", t, T_["geometry_msgs/msg/WrenchStamped"](header=header(t), wrench=wrench))
+            put(
+                "/force_reference",
+                ts,
+                T_["geometry_msgs/msg/WrenchStamped"](header=header(ts), wrench=wrench),
+            )
         kv = T_["diagnostic_msgs/msg/KeyValue"]
         if diverge_at is not None and abs(t - diverge_at) < DT / 2:
             # as the simulator does: stamped with its own (wall) clock, sim time in the values
@@ -237,7 +252,7 @@ def write_bag(
             )
             put(
                 "/diagnostics",
-                t,
+                ts,
                 T_["diagnostic_msgs/msg/DiagnosticArray"](header=header(1.8e9), status=[status]),
             )
         if k % 200 == 0:
@@ -250,8 +265,8 @@ def write_bag(
             )
             put(
                 "/diagnostics",
-                t,
-                T_["diagnostic_msgs/msg/DiagnosticArray"](header=header(t), status=[status]),
+                ts,
+                T_["diagnostic_msgs/msg/DiagnosticArray"](header=header(ts), status=[status]),
             )
     writer.close()
 
@@ -337,6 +352,27 @@ def test_the_force_target_is_the_force_reference_else_the_parameter(tmp_path, se
         assert m["force"]["error_N"] is None
     else:
         assert m["force"]["error_N"] == pytest.approx(0.5 - target, abs=1e-5)
+
+
+def test_a_real_time_bag_is_put_on_simulated_time_through_the_recorded_clock(tmp_path):
+    """Wall stamps 1.8e9 s on, and a simulator that runs at half speed with a stall of
+    0.3 s at t = 4 s: the metrics are those of the simulated signals all the same."""
+
+    def wall(t: float) -> float:
+        return 1.8e9 + 2.0 * t + (0.3 if t >= 4.0 else 0.0)
+
+    bag = tmp_path / "bag"
+    write_bag(bag, experiment={**experiment("rt", {"name": "sliding_mode"}), "mode": "realtime"}, wall=wall)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert m["duration_s"] == pytest.approx(DURATION)
+    assert m["joints"]["settling_time_s"] == pytest.approx([TAU * math.log(50)] * 2, abs=DT)
+    exact_iae = [abs(s) * TAU * (1 - math.exp(-DURATION / TAU)) for s in SETPOINT]
+    assert m["joints"]["iae_rad_s"] == pytest.approx(exact_iae, rel=1e-3)
+    assert m["torque"]["control_energy_N2m2s"] == pytest.approx(
+        [5 - math.sin(20) / 4, 4 * (5 + math.sin(20) / 4)], rel=1e-4
+    )
 
 
 def test_synthetic_force_run_gives_force_figures_and_error(tmp_path):

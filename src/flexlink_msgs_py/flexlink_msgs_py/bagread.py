@@ -1,9 +1,10 @@
 """Read a flexlink rosbag2 (written by the recorder) into numpy arrays, without a ROS graph.
 
-Uses ``rosbags`` only: no rclpy, no running nodes. Times are seconds relative to the
-first ``sim/true_state`` stamp (sim time in lockstep, wall time in real time). Stamped
-messages use their header stamp; commands (``Float64MultiArray``, no header) use the
-recorder's log time, which in lockstep is the sim clock of the step they answer.
+Uses ``rosbags`` only: no rclpy, no running nodes. Times are seconds of simulated time
+since the first ``sim/true_state``. Stamped messages use their header stamp; commands
+(``Float64MultiArray``, no header) use the recorder's log time, which in lockstep is the
+sim clock of the step they answer. In real time, stamps and log times are wall time,
+and the recorded ``/clock`` maps them to sim time (see ``_Clock``).
 
 The recorder stores the experiment that produced the bag in the bag's metadata
 (``custom_data[EXPERIMENT_KEY]``, YAML), so a report needs nothing but the bag.
@@ -95,7 +96,8 @@ class RunData:
     path: Path
     topics: dict[str, int]  # topic → message count
     experiment: dict[str, Any]  # the launcher's description; {} if the bag has none
-    t0_ns: int
+    t0_ns: int  # the first sim/true_state stamp
+    sim_time_from_clock: bool  # real time: times mapped to sim time through /clock
     true_state: Signal
     command_t: FloatArray  # (k,) [s]
     command: FloatArray  # (k, n) [N·m]
@@ -120,12 +122,61 @@ def _stamp_ns(msg: Any) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
-def _joint_signal(rows: list[Any], t0: int) -> Signal:
+class _Clock:
+    """Recorded nanoseconds → seconds of simulated time since the first true state.
+
+    In lockstep every stamp and log time is sim time already. In real time they are wall
+    time, and a simulator that misses periods simulates less than the wall clock shows.
+    The recorded ``/clock`` (reliable, one message per step, published just before the
+    step's state) gives each step's sim time: a true state is the step of the last
+    ``/clock`` logged before it, and a message stamped like a true state (the
+    measurements, the estimate of that measurement, the tip) is that step. Unstamped
+    messages (commands, references, diagnostics) are the step of the last ``/clock``
+    logged before them."""
+
+    def __init__(self, truth: list[tuple[int, Any]], clock: list[tuple[int, Any]]):
+        first = _stamp_ns(truth[0][1])
+        self.mapped = len(clock) >= 2
+        self.stamp_sim: dict[int, int] = {}
+        if self.mapped:
+            self.clock_log = np.array([log for log, _ in clock], dtype=np.int64)
+            self.clock_sim = np.array([_clock_ns(m) for _, m in clock], dtype=np.int64)
+            sims = self._logs_to_sim(np.array([log for log, _ in truth], dtype=np.int64))
+            self.stamp_sim = {_stamp_ns(m): int(v) for (_, m), v in zip(truth, sims, strict=True)}
+            first = self.stamp_sim[first]
+        self.origin = first
+
+    def _logs_to_sim(self, logs: NDArray[np.int64]) -> NDArray[np.int64]:
+        idx = np.clip(np.searchsorted(self.clock_log, logs, side="right") - 1, 0, None)
+        return np.asarray(self.clock_sim[idx])
+
+    def logs(self, ns: list[int]) -> FloatArray:
+        """Seconds for recorder log times."""
+        raw = np.asarray(ns, dtype=np.int64)
+        sim = self._logs_to_sim(raw) if self.mapped else raw
+        return np.asarray((sim - self.origin) * _NS)
+
+    def stamps(self, ns: list[int], logs: list[int]) -> FloatArray:
+        """Seconds for header stamps (``logs``: their log times, for a stamp no true
+        state carries)."""
+        if not self.mapped:
+            return np.asarray((np.asarray(ns, dtype=np.int64) - self.origin) * _NS)
+        by_log = self.logs(logs)
+        return np.array(
+            [
+                (self.stamp_sim[s] - self.origin) * _NS if s in self.stamp_sim else fallback
+                for s, fallback in zip(ns, by_log, strict=True)
+            ]
+        )
+
+
+def _joint_signal(logged: list[tuple[int, Any]], clock: _Clock) -> Signal:
+    rows = [m for _, m in logged]
     names = tuple(rows[0].name)
     for msg in rows:
         if tuple(msg.name) != names:
             raise BagError(f"names changed within the topic: {names} then {tuple(msg.name)}")
-    t = np.array([(_stamp_ns(m) - t0) * _NS for m in rows])
+    t = clock.stamps([_stamp_ns(m) for m in rows], [log for log, _ in logged])
     pos = np.array([m.position for m in rows], dtype=float).reshape(len(rows), len(names))
     vel = np.array([m.velocity for m in rows], dtype=float).reshape(len(rows), len(names))
     effort = None
@@ -173,6 +224,8 @@ def read_run(
     }
     if measurements:
         wanted.add(topics.JOINT_STATES)
+    if experiment.get("mode") != "lockstep":  # stamps are wall time: /clock maps them
+        wanted.add(topics.CLOCK)
     if experiment.get("contact") or not experiment:
         wanted |= {topics.END_EFFECTOR, topics.CONTACT_WRENCH, topics.FORCE_REFERENCE}
     rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
@@ -201,11 +254,11 @@ def read_run(
             raise MissingTopicsError(path, [topic], present)
 
     try:
-        truth_rows = [m for _, m in rows[topics.TRUE_STATE]]
-        t0 = _stamp_ns(truth_rows[0])
-        true_state = _joint_signal(truth_rows, t0)
+        t0 = _stamp_ns(rows[topics.TRUE_STATE][0][1])
+        clock = _Clock(rows[topics.TRUE_STATE], rows.get(topics.CLOCK, []))
+        true_state = _joint_signal(rows[topics.TRUE_STATE], clock)
         commands = rows[topics.EFFORT_COMMANDS]
-        command_t = np.array([(log - t0) * _NS for log, _ in commands])
+        command_t = clock.logs([log for log, _ in commands])
         widths = {len(m.data) for _, m in commands}
         if len(widths) != 1:
             raise BagError(f"{path}: commands of different lengths {sorted(widths)}")
@@ -215,33 +268,38 @@ def read_run(
             topics=counts,
             experiment=experiment,
             t0_ns=t0,
+            sim_time_from_clock=clock.mapped,
             true_state=true_state,
             command_t=command_t,
             command=command,
         )
         if rows.get(topics.JOINT_STATES):
-            run.joint_states = _joint_signal([m for _, m in rows[topics.JOINT_STATES]], t0)
+            run.joint_states = _joint_signal(rows[topics.JOINT_STATES], clock)
         if rows[topics.STATE_ESTIMATE]:
-            run.state_estimate = _joint_signal([m for _, m in rows[topics.STATE_ESTIMATE]], t0)
+            run.state_estimate = _joint_signal(rows[topics.STATE_ESTIMATE], clock)
         if rows.get(topics.END_EFFECTOR):
             ee = [m for _, m in rows[topics.END_EFFECTOR]]
-            run.end_effector_t = np.array([(_stamp_ns(m) - t0) * _NS for m in ee])
+            run.end_effector_t = clock.stamps(
+                [_stamp_ns(m) for m in ee], [g for g, _ in rows[topics.END_EFFECTOR]]
+            )
             run.end_effector = np.array([[m.point.x, m.point.y] for m in ee])
         if rows.get(topics.CONTACT_WRENCH):
             cw = [m for _, m in rows[topics.CONTACT_WRENCH]]
-            run.contact_t = np.array([(_stamp_ns(m) - t0) * _NS for m in cw])
+            run.contact_t = clock.stamps(
+                [_stamp_ns(m) for m in cw], [g for g, _ in rows[topics.CONTACT_WRENCH]]
+            )
             run.contact_force = np.array([[m.wrench.force.x, m.wrench.force.y] for m in cw])
         if rows.get(topics.FORCE_REFERENCE):
             fr = rows[topics.FORCE_REFERENCE]
-            run.force_reference_t = np.array([(log - t0) * _NS for log, _ in fr])
+            run.force_reference_t = clock.logs([log for log, _ in fr])
             run.force_reference = np.array([[m.wrench.force.x, m.wrench.force.y] for _, m in fr])
         refs = [(log, m) for log, m in rows[topics.JOINT_REFERENCE] if len(m.points)]
         if refs:
-            run.reference_t = np.array([(log - t0) * _NS for log, _ in refs])
+            run.reference_t = clock.logs([log for log, _ in refs])
             run.reference = np.array([list(m.points[0].positions) for _, m in refs], dtype=float)
         for log_ns, arr in rows[topics.DIAGNOSTICS]:
             # the log time: a node's stamp may be wall time while the run is on sim time
-            t = (log_ns - t0) * _NS
+            t = float(clock.logs([log_ns])[0])
             for st in arr.status:
                 level = st.level if isinstance(st.level, int) else int.from_bytes(bytes(st.level), "little")
                 values = {kv.key: kv.value for kv in st.values}
@@ -251,6 +309,10 @@ def read_run(
             raise
         raise BagError(f"{path}: messages are not those of a flexlink run: {exc}") from exc
     return run
+
+
+def _clock_ns(msg: Any) -> int:
+    return int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
 
 
 def _custom_data(path: Path) -> dict[str, str]:
