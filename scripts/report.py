@@ -350,6 +350,22 @@ def _title(run: Run, what: str) -> str:
     return f"{run.name}: {what}"
 
 
+def _finish(
+    run: Run, fig: Any, axes: Any, path: Path, svg: bool, title: str, legend_size: float | None = 8
+) -> list[Path]:
+    """Grid and legend on every panel of a time-series figure, the time axis, the title
+    and the divergence mark; then save it."""
+    panels = list(np.ravel(axes))
+    for ax in panels:
+        ax.grid(alpha=0.3)
+        if legend_size:
+            ax.legend(loc="best", fontsize=legend_size, ncol=2)
+    panels[-1].set_xlabel("t [s]")
+    panels[0].set_title(_title(run, title))
+    _mark_divergence(run, panels)
+    return _save(fig, path, svg)
+
+
 def fig_joints(run: Run, path: Path, svg: bool) -> list[Path]:
     s = _decimate(run.t.size)
     t, ref = run.t[s], run.reference()[s]
@@ -360,13 +376,7 @@ def fig_joints(run: Run, path: Path, svg: bool) -> list[Path]:
         axes[1].plot(t, run.theta_dot()[s, i], color=line.get_color(), label=f"θ̇{i + 1}")
     axes[0].set_ylabel("joint angle [rad]")
     axes[1].set_ylabel("joint rate [rad/s]")
-    axes[1].set_xlabel("t [s]")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8, ncol=2)
-    axes[0].set_title(_title(run, "joints against the set-point (cf. Figs. 5.3a–5.8a)"))
-    _mark_divergence(run, axes)
-    return _save(fig, path, svg)
+    return _finish(run, fig, axes, path, svg, "joints against the set-point (cf. Figs. 5.3a–5.8a)")
 
 
 def _mode_axes(run: Run) -> tuple[Any, Any, dict[str, Any]]:
@@ -395,12 +405,7 @@ def fig_modes(run: Run, path: Path, svg: bool) -> list[Path]:
     for link, ax in by_link.items():
         unit = "" if run.preset == "book" else " [m]"
         ax.set_ylabel(f"{link} modes{unit}")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8, ncol=2)
-    axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(_title(run, "vibration modes (cf. Figs. 5.3b–5.8b)"))
-    _mark_divergence(run, axes)
-    return _save(fig, path, svg)
+    return _finish(run, fig, axes, path, svg, "vibration modes (cf. Figs. 5.3b–5.8b)")
 
 
 def fig_estimates(run: Run, path: Path, svg: bool) -> list[Path]:
@@ -418,13 +423,8 @@ def fig_estimates(run: Run, path: Path, svg: bool) -> list[Path]:
         axes[1].plot(t, estimate - truth, color=line.get_color(), label=name)
     axes[0].set_ylabel("v̂ (solid), v (dotted)")
     axes[1].set_ylabel("v̂ − v")
-    axes[1].set_xlabel("t [s]")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=7, ncol=2)
-    axes[0].set_title(_title(run, "Kalman estimates of the modes against truth (cf. Fig. 5.9a)"))
-    _mark_divergence(run, axes)
-    return _save(fig, path, svg)
+    title = "Kalman estimates of the modes against truth (cf. Fig. 5.9a)"
+    return _finish(run, fig, axes, path, svg, title, legend_size=7)
 
 
 def fig_torques(run: Run, path: Path, svg: bool) -> list[Path]:
@@ -435,11 +435,8 @@ def fig_torques(run: Run, path: Path, svg: bool) -> list[Path]:
         ax = axes[i, 0]
         ax.plot(ct[s], tau[s, i], lw=1.0)
         ax.set_ylabel(f"T{i + 1} [N·m]")
-        ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("t [s]")
-    axes[0, 0].set_title(_title(run, f"joint torques commanded by {run.controller} (cf. Fig. 5.9b top)"))
-    _mark_divergence(run, list(axes[:, 0]))
-    return _save(fig, path, svg)
+    title = f"joint torques commanded by {run.controller} (cf. Fig. 5.9b top)"
+    return _finish(run, fig, axes, path, svg, title, legend_size=None)
 
 
 def model_terms(run: Run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -469,12 +466,8 @@ def fig_model_term(run: Run, path: Path, svg: bool) -> list[Path]:
         ax.plot(t, f_hat[:, i], lw=1.2, label=f"f̂{i + 1} (on {where})")
         ax.plot(t, f[:, i], ls=":", lw=1.0, color="black", label=f"f{i + 1} (true state)")
         ax.set_ylabel(f"f{i + 1} [rad/s²]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    axes[-1, 0].set_xlabel("t [s]")
-    axes[0, 0].set_title(_title(run, "model term f of θ̈ = f + N11 τ (5.64), cf. Fig. 5.9b bottom"))
-    _mark_divergence(run, list(axes[:, 0]))
-    return _save(fig, path, svg)
+    title = "model term f of θ̈ = f + N11 τ (5.64), cf. Fig. 5.9b bottom"
+    return _finish(run, fig, axes, path, svg, title)
 
 
 def fig_force(run: Run, path: Path, svg: bool) -> list[Path]:

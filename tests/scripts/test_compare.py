@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -10,15 +9,11 @@ from pathlib import Path
 
 import yaml
 from ros_harness import fresh_domain_id
+from script_module import load_script
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPARE = ROOT / "scripts" / "compare.py"
-_spec = importlib.util.spec_from_file_location("flexlink_compare_script", COMPARE)
-assert _spec is not None
-assert _spec.loader is not None
-compare = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = compare
-_spec.loader.exec_module(compare)
+compare = load_script("compare")
 
 
 def run_compare(*args: str) -> subprocess.CompletedProcess[str]:

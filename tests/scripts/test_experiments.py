@@ -3,22 +3,17 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 from ros_harness import fresh_domain_id
+from script_module import load_script
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
-_spec = importlib.util.spec_from_file_location("flexlink_launch_script", ROOT / "scripts" / "launch.py")
-assert _spec is not None
-assert _spec.loader is not None
-launch = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = launch
-_spec.loader.exec_module(launch)
+launch = load_script("launch")
 
 
 def test_every_controller_has_an_experiment_on_book_or_deluca():

@@ -8,7 +8,6 @@ metrics have closed forms. Broken bags give a message and exit status 2, not a t
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import subprocess
@@ -22,15 +21,11 @@ from ros_harness import fresh_domain_id
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from script_module import load_script
 
 ROOT = Path(__file__).resolve().parents[2]
 REPORT = ROOT / "scripts" / "report.py"
-_spec = importlib.util.spec_from_file_location("flexlink_report_script", REPORT)
-assert _spec is not None
-assert _spec.loader is not None
-report = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = report
-_spec.loader.exec_module(report)
+report = load_script("report")
 
 TS = get_typestore(Stores.ROS2_KILTED)
 T_ = TS.types
