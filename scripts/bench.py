@@ -1,0 +1,212 @@
+#!/usr/bin/env python3
+"""Performance benchmarks of flexlink: a table on stdout and every figure as JSON.
+
+    .venv/bin/python scripts/bench.py [--json bench/results.json] [--smoke]
+
+Each case is a fixed amount of work, so runs are comparable:
+
+- ``core``: the pure core, with no ROS. One RK4 step of each preset's dynamics, one
+  Kalman-filter step (predict and update, re-linearised), and one ``compute`` of each
+  controller. These are µs per call, as percentiles over repeated blocks.
+- ``lockstep``: simulated seconds per wall second of the §5.3.4.2 chain (simulator →
+  estimator → sliding mode, no recorder), in one process and as separate processes.
+  The speed is taken between the simulator's first and last progress lines, so start-up
+  and discovery are not counted.
+
+Still to come (issue 7): the real-time closed loop at 500 Hz and 1 kHz (missed periods,
+latency, CPU per process), and the batched core for Monte Carlo studies.
+``--smoke`` runs every case briefly and applies no threshold; CI runs it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from collections.abc import Callable
+from datetime import UTC, datetime
+from functools import partial
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from flexlink_control.energy import EnergyController, EnergyGains
+from flexlink_control.force import ForceController, ForceGains
+from flexlink_control.interface import Reference, Sample
+from flexlink_control.inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
+from flexlink_control.sliding_mode import SlidingModeController, SlidingModeGains
+from flexlink_estimation.filter import ArmKalmanFilter, FilterConfig
+from flexlink_sim.contact import ContactSurface
+from flexlink_sim.integrators import rk4_step
+from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, dynamics
+from flexlink_sim.params import load_preset
+
+ROOT = Path(__file__).resolve().parents[1]
+DT = 1e-3
+PERCENTILES = (50, 90, 99)
+#: the simulator's periodic log line, with its rcutils wall-clock stamp
+PROGRESS = re.compile(r"\[(?P<wall>[0-9]+\.[0-9]+)\] \[simulator\]: t = (?P<t>[0-9.]+) s")
+VERSIONS = ("numpy", "scipy", "filterpy", "rosbags", "ros-rclpy", "ros-rmw-fastrtps-cpp")
+
+
+def machine() -> dict[str, Any]:
+    versions = {}
+    for name in VERSIONS:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "load_average_1min": os.getloadavg()[0],
+        "versions": versions,
+    }
+
+
+def time_call(fn: Callable[[], object], calls: int, blocks: int) -> dict[str, float]:
+    """µs per call: ``blocks`` timed blocks of ``calls`` calls each, after a warm-up."""
+    for _ in range(max(1, calls // 10)):
+        fn()
+    per_call = []
+    for _ in range(blocks):
+        start = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        per_call.append((time.perf_counter() - start) / calls * 1e6)
+    values = np.array(per_call)
+    return {f"p{p}_us": float(np.percentile(values, p)) for p in PERCENTILES} | {"calls": calls * blocks}
+
+
+def _model(preset: str) -> ArmModel:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NonPhysicalModelWarning)
+        return build_model(load_preset(preset))
+
+
+def core_cases(calls: int, blocks: int) -> dict[str, dict[str, float]]:
+    """The pure core: dynamics, filter and control laws at a representative state."""
+    out: dict[str, dict[str, float]] = {}
+    for preset in ("book", "deluca"):
+        model = _model(preset)
+        n, N = model.n_links, model.n_coordinates
+        x = np.zeros(2 * N)
+        x[:n] = (0.3, 0.5)
+        x[n:N] = 1e-3
+        tau = np.array([0.01, -0.01])
+        out[f"rk4_step/{preset}"] = time_call(
+            partial(rk4_step, dynamics, 0.0, x, DT, tau, model), calls, blocks
+        )
+
+        kf = ArmKalmanFilter(model, FilterConfig(dt=DT))
+        z = np.zeros(2 * n)
+
+        def filter_step(kf: ArmKalmanFilter = kf, z: np.ndarray = z, tau: np.ndarray = tau) -> None:
+            kf.predict(tau)
+            kf.update(z)
+
+        out[f"filter_step/{preset}"] = time_call(filter_step, calls, blocks)
+
+        q, qd = x[:N], x[N:]
+        sample = Sample(0.0, q[:n], qd[:n], q=q, qd=qd, strain=np.full(n, 1e-3))
+        reference = Reference.setpoint(np.array([1.0, 1.4]))
+        ones = np.ones(n)
+        laws = {
+            "inverse_dynamics": InverseDynamicsController(model, InverseDynamicsGains(10 * ones, 10 * ones)),
+            "sliding_mode": SlidingModeController(model, SlidingModeGains(3 * ones, ones, ones, "sat", 0.05)),
+            "energy": EnergyController(EnergyGains(ones, ones, ones)),
+            "force": ForceController(
+                model,
+                ContactSurface(np.array([0.8, 0.0]), np.array([1.0, 0.0]), 1000.0),
+                ForceGains(2 * ones, 0.5 * ones),
+                DT,
+                force=0.5,
+            ),
+        }
+        for name, law in laws.items():
+            out[f"control_step/{name}/{preset}"] = time_call(
+                partial(law.compute, sample, reference), calls, blocks
+            )
+    return out
+
+
+def lockstep_speed(experiment: Path, duration: float, processes: bool, domain_id: int) -> dict[str, Any]:
+    """Steady-state lockstep speed of one experiment through launch.py (no recorder)."""
+    cmd = [sys.executable, str(ROOT / "scripts" / "launch.py"), str(experiment), "--lockstep"]
+    cmd += ["--duration", f"{duration:g}", "--domain-id", str(domain_id)]
+    if not processes:
+        cmd.append("--in-process")
+    start = time.monotonic()
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    wall = time.monotonic() - start
+    if out.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stderr[-2000:]}")
+    points = [(float(m["wall"]), float(m["t"])) for m in PROGRESS.finditer(out.stdout + out.stderr)]
+    steady = None
+    if len(points) >= 2 and points[-1][0] > points[0][0]:
+        steady = (points[-1][1] - points[0][1]) / (points[-1][0] - points[0][0])
+    return {
+        "simulated_s": duration,
+        "wall_s": wall,
+        "overall_speed": duration / wall,
+        "steady_speed": steady,
+        "progress_lines": len(points),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--json", type=Path, help="write the results here (e.g. bench/results.json)")
+    parser.add_argument("--smoke", action="store_true", help="every case briefly, for CI (no thresholds)")
+    parser.add_argument("--domain-id", type=int, default=90, help="ROS_DOMAIN_ID of the suites (default 90)")
+    args = parser.parse_args(argv)
+    calls, blocks, duration = (20, 3, 1.0) if args.smoke else (200, 15, 10.0)
+    results: dict[str, Any] = {
+        "generated_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "smoke": args.smoke,
+        "machine": machine(),
+    }
+    print(f"bench: core ({calls} calls × {blocks} blocks per case)", flush=True)
+    results["core"] = core_cases(calls, blocks)
+    print(f"{'case':<40} {'p50 [µs]':>10} {'p90':>10} {'p99':>10}")
+    for name, r in results["core"].items():
+        print(f"{name:<40} {r['p50_us']:>10.1f} {r['p90_us']:>10.1f} {r['p99_us']:>10.1f}")
+    # the three-node chain of the issue: the seed's §5.3.4.2 run without its standby controller
+    doc = yaml.safe_load((ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml").read_text())
+    doc["experiment"].pop("standby", None)
+    results["lockstep"] = {"experiment": "seed_5_3_4_2_sliding_mode without standby"}
+    print(f"bench: lockstep, simulator → estimator → sliding mode, {duration:g} s simulated", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        experiment = Path(tmp) / "chain.yaml"
+        experiment.write_text(yaml.safe_dump(doc))
+        for form, processes in (("in_process", False), ("processes", True)):
+            r = lockstep_speed(experiment, duration, processes, args.domain_id)
+            results["lockstep"][form] = r
+            steady = f"{r['steady_speed']:.2f}×" if r["steady_speed"] is not None else "—"
+            print(
+                f"lockstep {form:<12} steady {steady:>7}  overall {r['overall_speed']:.2f}× "
+                f"({r['wall_s']:.1f} s wall)"
+            )
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2), encoding="utf-8")
+        print(f"bench: {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

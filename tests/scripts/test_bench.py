@@ -1,0 +1,49 @@
+"""scripts/bench.py --smoke (what CI runs): every case runs and lands in the JSON."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from ros_harness import fresh_domain_id
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
+    out_file = tmp_path / "results.json"
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "bench.py"),
+            "--smoke",
+            "--json",
+            str(out_file),
+            "--domain-id",
+            str(fresh_domain_id()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    results = json.loads(out_file.read_text())
+    assert results["smoke"] is True
+    assert results["machine"]["cpus"] >= 1
+    assert results["machine"]["versions"]["ros-rclpy"]
+    for preset in ("book", "deluca"):
+        for case in (
+            "rk4_step",
+            "filter_step",
+            *(f"control_step/{c}" for c in ("inverse_dynamics", "sliding_mode", "energy", "force")),
+        ):
+            r = results["core"][f"{case}/{preset}"]
+            assert 0 < r["p50_us"] <= r["p90_us"] <= r["p99_us"], case
+    for form in ("in_process", "processes"):
+        r = results["lockstep"][form]
+        assert r["simulated_s"] == 1.0
+        assert r["overall_speed"] > 0
+    assert "rk4_step/deluca" in out.stdout
