@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flexlink_sim.checks import gain_vectors
+
 from .interface import ControlOutput, Reference, Sample
 
 __all__ = ["EnergyController", "EnergyGains"]
@@ -36,13 +38,8 @@ class EnergyGains:
     ki: FloatArray
 
     def __post_init__(self) -> None:
-        arrays = [np.asarray(getattr(self, k), dtype=float) for k in ("kp", "kd", "ki")]
-        if arrays[0].ndim != 1 or any(a.shape != arrays[0].shape for a in arrays):
-            raise ValueError("kp, kd and ki must be 1-D of equal length")
-        for name, a in zip(("kp", "kd", "ki"), arrays, strict=True):
-            if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
-                raise ValueError(f"gains {name} must be finite and > 0")
-            object.__setattr__(self, name, a)
+        for name, value in gain_vectors({"kp": self.kp, "kd": self.kd, "ki": self.ki}).items():
+            object.__setattr__(self, name, value)
 
 
 class EnergyController:

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flexlink_sim.checks import gain_vectors
 from flexlink_sim.contact import ContactSurface
 from flexlink_sim.model import ArmModel
 
@@ -70,14 +71,8 @@ class ForceGains:
     contact_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
-        k1, k2 = np.asarray(self.k1, dtype=float), np.asarray(self.k2, dtype=float)
-        if k1.ndim != 1 or k1.shape != k2.shape:
-            raise ValueError("k1 and k2 must be 1-D of equal length")
-        for name, a in (("k1", k1), ("k2", k2)):
-            if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
-                raise ValueError(f"gains {name} must be finite and > 0")
-        object.__setattr__(self, "k1", k1)
-        object.__setattr__(self, "k2", k2)
+        for name, value in gain_vectors({"k1": self.k1, "k2": self.k2}).items():
+            object.__setattr__(self, name, value)
         for name in ("ik_gain", "approach_speed"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flexlink_sim.checks import gain_vectors
 from flexlink_sim.model import ArmModel
 
 from .interface import ControlOutput, Reference, Sample
@@ -50,16 +51,9 @@ class InverseDynamicsGains:
     kd: FloatArray
 
     def __post_init__(self) -> None:
-        kp = np.asarray(self.kp, dtype=float)
-        kd = np.asarray(self.kd, dtype=float)
-        if kp.ndim != 1 or kp.shape != kd.shape:
-            raise ValueError(f"kp and kd must be 1-D of equal length, got {kp.shape} and {kd.shape}")
-        if not (np.all(np.isfinite(kp)) and np.all(np.isfinite(kd))):
-            raise ValueError("gains must be finite")
-        if np.any(kp <= 0.0) or np.any(kd <= 0.0):
-            raise ValueError("gains must be > 0 (the error dynamics (5.12) must be stable)")
-        object.__setattr__(self, "kp", kp)
-        object.__setattr__(self, "kd", kd)
+        # > 0: the error dynamics (5.12) must be stable
+        for name, value in gain_vectors({"kp": self.kp, "kd": self.kd}).items():
+            object.__setattr__(self, name, value)
 
 
 def inverse_dynamics_torque(

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flexlink_sim.checks import gain_vectors
 from flexlink_sim.model import ArmModel
 
 from .interface import ControlOutput, Reference, Sample
@@ -50,13 +51,9 @@ class SlidingModeGains:
     phi: float = 0.05
 
     def __post_init__(self) -> None:
-        arrays = [np.asarray(getattr(self, k), dtype=float) for k in ("lam", "eta", "delta_f")]
-        if arrays[0].ndim != 1 or any(a.shape != arrays[0].shape for a in arrays):
-            raise ValueError("lam, eta and delta_f must be 1-D of equal length")
-        for name, a, strict in zip(("lam", "eta", "delta_f"), arrays, (True, True, False), strict=True):
-            if not np.all(np.isfinite(a)) or np.any(a <= 0.0 if strict else a < 0.0):
-                raise ValueError(f"gains {name} must be finite and {'> 0' if strict else '>= 0'}")
-            object.__setattr__(self, name, a)
+        gains = {"lam": self.lam, "eta": self.eta, "delta_f": self.delta_f}
+        for name, value in gain_vectors(gains, nonnegative={"delta_f"}).items():
+            object.__setattr__(self, name, value)
         if self.boundary not in BOUNDARIES:
             raise ValueError(f"boundary must be one of {BOUNDARIES}, got {self.boundary!r}")
         if not (np.isfinite(self.phi) and self.phi > 0.0):

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["finite_vector"]
+__all__ = ["finite_vector", "gain_vectors"]
 
 FloatArray = NDArray[np.float64]
 
@@ -29,3 +29,22 @@ def finite_vector(
     if minimum is not None and np.any(v < minimum):
         raise ValueError(f"{name} must be >= {minimum:g}")
     return v
+
+
+def gain_vectors(gains: Mapping[str, object], nonnegative: Collection[str] = ()) -> dict[str, FloatArray]:
+    """Per-joint gains by name, as float arrays: all 1-D of one length, finite, and > 0
+    (≥ 0 for the names in ``nonnegative``); ``ValueError`` naming the gain otherwise."""
+    arrays = {name: np.asarray(value, dtype=float) for name, value in gains.items()}
+    first = next(iter(arrays.values()))
+    if first.ndim != 1 or any(a.shape != first.shape for a in arrays.values()):
+        shapes = ", ".join(f"{name} {a.shape}" for name, a in arrays.items())
+        raise ValueError(f"gains {', '.join(arrays)} must be 1-D of equal length, got {shapes}")
+    for name, a in arrays.items():
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"gains {name} must be finite")
+        if name in nonnegative:
+            if np.any(a < 0.0):
+                raise ValueError(f"gains {name} must be >= 0")
+        elif np.any(a <= 0.0):
+            raise ValueError(f"gains {name} must be > 0")
+    return arrays
