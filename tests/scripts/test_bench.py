@@ -3,32 +3,14 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 from ros_harness import fresh_domain_id
-
-ROOT = Path(__file__).resolve().parents[2]
+from script_module import run_script
 
 
 def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
     out_file = tmp_path / "results.json"
-    out = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "scripts" / "bench.py"),
-            "--smoke",
-            "--json",
-            str(out_file),
-            "--domain-id",
-            str(fresh_domain_id()),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
+    out = run_script("bench", "--smoke", "--json", str(out_file), domain_id=fresh_domain_id())
     assert out.returncode == 0, out.stdout + out.stderr
     results = json.loads(out_file.read_text())
     assert results["smoke"] is True

@@ -4,26 +4,18 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import yaml
 from ros_harness import fresh_domain_id
-from script_module import load_script
+from script_module import load_script, run_script
 
 ROOT = Path(__file__).resolve().parents[2]
-COMPARE = ROOT / "scripts" / "compare.py"
 compare = load_script("compare")
 
 
 def run_compare(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, str(COMPARE), *args, "--domain-id", str(fresh_domain_id())],
-        capture_output=True,
-        text=True,
-        timeout=400,
-        check=False,
-    )
+    return run_script("compare", *args, timeout=400, domain_id=fresh_domain_id())
 
 
 def test_the_study_is_the_seeds_book_runs_and_four_controllers_on_disturbed_deluca():

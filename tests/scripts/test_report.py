@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,10 +20,9 @@ from ros_harness import fresh_domain_id
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
-from script_module import load_script
+from script_module import load_script, run_script
 
 ROOT = Path(__file__).resolve().parents[2]
-REPORT = ROOT / "scripts" / "report.py"
 report = load_script("report")
 
 TS = get_typestore(Stores.ROS2_KILTED)
@@ -33,9 +31,7 @@ NAMES = ["joint1", "joint2", "link1_mode1", "link1_mode2", "link2_mode1", "link2
 
 
 def run_report(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, str(REPORT), *args], capture_output=True, text=True, timeout=300, check=False
-    )
+    return run_script("report", *args)
 
 
 # -- a bag recorded by the suite ------------------------------------------------------
@@ -45,24 +41,17 @@ def run_report(*args: str) -> subprocess.CompletedProcess[str]:
 def recorded(tmp_path_factory):
     """§5.3.4.2 (sliding mode on Kalman estimates, inverse dynamics on standby), 0.4 s."""
     bag = tmp_path_factory.mktemp("recorded") / "smc"
-    out = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "scripts" / "launch.py"),
-            str(ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"),
-            "--lockstep",
-            "--in-process",
-            "--duration",
-            "0.4",
-            "--bag",
-            str(bag),
-            "--domain-id",
-            str(fresh_domain_id()),
-        ],
-        capture_output=True,
-        text=True,
+    out = run_script(
+        "launch",
+        str(ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"),
+        "--lockstep",
+        "--in-process",
+        "--duration",
+        "0.4",
+        "--bag",
+        str(bag),
         timeout=180,
-        check=False,
+        domain_id=fresh_domain_id(),
     )
     assert out.returncode == 0, out.stdout + out.stderr
     return bag
