@@ -242,6 +242,8 @@ class ArmKalmanFilter:
         q, qd = x[idx.q], x[idx.qd]
         try:
             M, h = self.model.mass_matrix_and_bias(q, qd)
+            if self.model.params.model != "constant_inertia":
+                np.linalg.cholesky(M)  # a physical arm's inertia is positive definite at every q
             F, B, Q = self.discrete_model(q, M)
         except (np.linalg.LinAlgError, ValueError) as exc:
             # an estimate far outside the model's range (M singular): the filter cannot go on

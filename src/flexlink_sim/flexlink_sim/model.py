@@ -17,7 +17,9 @@ with ``q = [θ, v]`` (N = n + Σ m_i), ``B = [I_n; 0]``, D and K acting on v onl
       G = −Σ m_p J_pᵀ g,
 
   which is Lagrange's equation for that kinetic energy (the Coriolis/centrifugal vector
-  equals C(q, q̇) q̇ with C from the Christoffel symbols of M; tests check both).
+  equals C(q, q̇) q̇ with C from the Christoffel symbols of M; tests check both). These
+  sums are precomputed once into constant tensors (:mod:`flexlink_sim.expansion`), so
+  one evaluation is a few array operations, for one arm or a batch of B arms.
   K_i = EI ∫ φ_i''ᵀ φ_i'' dx and D_i = diag(2 ζ ω_k ρL) (modal damping, mode shapes
   normalised to generalised mass ρL).
 * :class:`ConstantInertiaModel` (``book``): the seed's constant M, D, K (5.86), F = G = 0.
@@ -36,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .contact import ContactSurface
+from .expansion import InertiaExpansion, cholesky_solve
 from .kinematics import Kinematics, PointSet
 from .modes import ModeShapes, clamped_mass_modes, gauss_legendre
 from .params import RobotParams
@@ -205,6 +208,8 @@ class ArmModel:
         ``tip_jacobian`` is J(q) when the caller has it already."""
         Q = self.input_matrix @ tau
         if tip_force is not None:
+            if Q.ndim > 1:
+                raise ValueError("contact forces are not supported for a batch of arms")
             J = self.kinematics.tip_jacobian(q) if tip_jacobian is None else tip_jacobian
             Q = Q - J.T @ tip_force
         return Q
@@ -217,11 +222,16 @@ class ArmModel:
         tip_force: FloatArray | None = None,
         tip_jacobian: FloatArray | None = None,
     ) -> FloatArray:
-        """q̈ from (5.42), shape ``(N,)``."""
+        """q̈ from (5.42), shape ``(N,)``; for a batch, q, q̇ ``(N, B)`` and τ ``(n, B)``
+        give ``(N, B)``.
+
+        Raises:
+            numpy.linalg.LinAlgError: M(q) is singular (a batch: not positive definite).
+        """
         M, h = self.mass_matrix_and_bias(q, qd)
         Q = self.generalized_forces(q, tau, tip_force, tip_jacobian)
         rhs = Q - h - self.damping @ qd - self.stiffness @ q
-        return np.asarray(np.linalg.solve(M, rhs), dtype=float)
+        return cholesky_solve(M, rhs) if M.ndim > 2 else np.asarray(np.linalg.solve(M, rhs), dtype=float)
 
     def tip_force(self, q: FloatArray, qd: FloatArray, contact: ContactSurface | None) -> FloatArray | None:
         """Contact force (5.47) of the tip on a surface, or ``None`` without one."""
@@ -260,10 +270,10 @@ class ConstantInertiaModel(ArmModel):
         return self._M
 
     def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
-        return np.zeros(self.n_coordinates)
+        return np.zeros(np.shape(q))
 
     def gravity(self, q: FloatArray) -> FloatArray:
-        return np.zeros(self.n_coordinates)
+        return np.zeros(np.shape(q))
 
     def link_frequencies_hz(self) -> list[list[float]]:
         """Per link, the frequencies of its modes with the joints locked: eig(K_ii, M22_ii)."""
@@ -301,6 +311,7 @@ class AssumedModesModel(ArmModel):
             rot += params.hub_inertia[i] * np.outer(A[i], A[i])
         rot += params.payload_inertia * np.outer(A[n], A[n])
         self._rotary_inertia = rot
+        self.expansion = InertiaExpansion(kin, self._points, self._weights, rot, params.gravity)
         self._omega = []
         for i, (link, shape, (x, w)) in enumerate(zip(params.links, self.shapes, rules, strict=True)):
             assert link.density is not None
@@ -316,11 +327,16 @@ class AssumedModesModel(ArmModel):
         """Per link, the natural frequencies of its clamped(-mass) eigenproblem [Hz]."""
         return [[float(w) / (2 * np.pi) for w in omega] for omega in self._omega]
 
-    def _assemble(
+    def point_sums(
         self, q: FloatArray, qd: FloatArray | None, mass: bool, bias: bool, gravity: bool
     ) -> tuple[FloatArray, FloatArray]:
-        """Σ over the quadrature points and lumped masses of m_p J_pᵀ J_p (if ``mass``) and
-        of m_p J_pᵀ (a0_p [if bias] + [0, g] [if gravity]), i.e. M and h = F + G."""
+        """The defining sums over the quadrature points and lumped masses: m_p J_pᵀ J_p
+        (if ``mass``) and m_p J_pᵀ (a0_p [if bias] + [0, g] [if gravity]), i.e. M and
+        h = F + G, for one arm (q ``(N,)``).
+
+        The model evaluates the same quantities from :attr:`expansion` (~4× faster, and
+        batched); this form is kept as the reference the tests hold it to.
+        """
         _, jacobians, accels = self.kinematics.evaluate(self._points, q, qd if bias else None)
         N = self.n_coordinates
         M = self._rotary_inertia.copy() if mass else np.zeros((0, 0))
@@ -337,17 +353,20 @@ class AssumedModesModel(ArmModel):
         return M, h
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
-        return self._assemble(q, None, mass=True, bias=False, gravity=False)[0]
+        """M(q), shape ``(N, N)`` (``(N, N, B)`` for q ``(N, B)``)."""
+        return self.expansion.mass_matrix(q)
 
     def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
-        return self._assemble(q, qd, mass=False, bias=True, gravity=False)[1]
+        _, h = self.expansion.mass_matrix_and_bias(q, qd)
+        return h - self.expansion.gravity_vector(q)
 
     def gravity(self, q: FloatArray) -> FloatArray:
-        return self._assemble(q, None, mass=False, bias=False, gravity=True)[1]
+        return self.expansion.gravity_vector(q)
 
     def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """M(q) and h = F(q, q̇) + G(q) from one kinematic evaluation."""
-        return self._assemble(q, qd, mass=True, bias=True, gravity=True)
+        """M(q) and h = F(q, q̇) + G(q), shapes ``(N, N)`` and ``(N,)`` (a batch: q, q̇
+        ``(N, B)`` give ``(N, N, B)`` and ``(N, B)``)."""
+        return self.expansion.mass_matrix_and_bias(q, qd)
 
     def potential_energy(self, q: FloatArray) -> float:
         V = super().potential_energy(q)
@@ -379,14 +398,17 @@ def dynamics(
 
     Args:
         t: time [s] (the model is time-invariant; kept for the solver interface).
-        x: state, shape ``(2N,)``.
-        u: joint torques, shape ``(n,)``.
+        x: state, shape ``(2N,)``, or ``(2N, B)`` for B arms (solve_ivp's ``vectorized``
+            layout); the result has the same shape.
+        u: joint torques, shape ``(n,)`` or ``(n, B)``.
         model: the arm.
         contact: optional compliant surface (5.47).
     """
     idx = model.index
     q, qd = x[idx.q], x[idx.qd]
     tau = np.asarray(u, dtype=float)
+    if contact is not None and x.ndim > 1:
+        raise ValueError("contact is not supported for a batch of arms")
     if contact is None:
         return np.concatenate([qd, model.accelerations(q, qd, tau)])
     _, J, force = model.tip_contact(q, qd, contact)
