@@ -200,3 +200,17 @@ def test_contact_force_enters_as_minus_j_transpose(deluca):
     pushed = dynamics(0.0, x, np.zeros(2), deluca, surface)
     J = deluca.kinematics.tip_jacobian(q)
     np.testing.assert_allclose(deluca.mass_matrix(q) @ (pushed[6:] - free[6:]), -J.T @ F, atol=1e-12)
+
+
+def test_book_accelerations_solve_5_4_with_and_without_contact(book):
+    """The constant-M fast path (M⁻¹ products formed once) is (5.4) solved for q̈."""
+    rng = np.random.default_rng(31)
+    q, qd, tau = rng.normal(size=6), rng.normal(size=6), rng.normal(size=2)
+    rhs = book.input_matrix @ tau - book.damping @ qd - book.stiffness @ q
+    np.testing.assert_allclose(
+        book.accelerations(q, qd, tau), np.linalg.solve(book.mass_matrix(q), rhs), rtol=1e-12
+    )
+    force = np.array([0.3, -0.2])
+    J = book.kinematics.tip_jacobian(q)
+    expected = np.linalg.solve(book.mass_matrix(q), rhs - J.T @ force)
+    np.testing.assert_allclose(book.accelerations(q, qd, tau, force), expected, rtol=1e-12)
