@@ -78,3 +78,24 @@ def test_invalid_gains_are_rejected(kw):
     arrays = {k: np.array(v) if isinstance(v, list) else v for k, v in args.items()}
     with pytest.raises(ValueError, match=r"gains|boundary|phi|equal length"):
         SlidingModeGains(**arrays)
+
+
+@pytest.mark.parametrize("preset", ["deluca", "book"])
+@pytest.mark.parametrize("boundary", ["sign", "tanh"])
+def test_a_batch_of_arms_gets_each_arms_own_torque(preset, boundary, request):
+    """The law on q, q̇ of shape (N, B) equals B separate calls (the Monte Carlo path)."""
+    model = request.getfixturevalue(preset)
+    rng = np.random.default_rng(51)
+    B = 5
+    q = np.concatenate([rng.normal(scale=0.5, size=(2, B)), rng.normal(scale=0.01, size=(4, B))])
+    qd = rng.normal(scale=0.2, size=(6, B))
+    gains = SlidingModeGains(np.array([3.0, 2.0]), np.array([1.0, 0.5]), np.array([0.2, 0.1]), boundary, 0.05)
+    ref = (np.array([0.2, 0.3]), np.array([0.1, 0.0]), np.array([0.0, -0.1]))
+    batch = sliding_mode_torque(model, q, qd, *ref, gains)
+    assert batch.tau.shape == (2, B)
+    assert batch.g.shape == ((2, 2) if preset == "book" else (2, 2, B))  # the book's M is constant
+    for b in range(B):
+        one = sliding_mode_torque(model, q[:, b], qd[:, b], *ref, gains)
+        np.testing.assert_allclose(batch.tau[:, b], one.tau, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(batch.f_hat[:, b], one.f_hat, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(batch.g if preset == "book" else batch.g[..., b], one.g, rtol=1e-10)

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexlink_sim.checks import gain_vectors
+from flexlink_sim.expansion import cholesky_solve
 from flexlink_sim.model import ArmModel
 
 from .interface import ControlOutput, Reference, Sample
@@ -83,12 +84,24 @@ class SlidingModeOutput:
 
 
 def joint_dynamics(model: ArmModel, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """f (n,) and g = N11 (n×n) of θ̈ = f + g τ at (q, q̇)."""
+    """f (n,) and g = N11 (n×n) of θ̈ = f + g τ at (q, q̇); for a batch of B arms,
+    q, q̇ ``(N, B)`` give f ``(n, B)`` and g ``(n, n, B)`` (``(n, n)`` if M is constant)."""
     n = model.n_links
     M, h = model.mass_matrix_and_bias(q, qd)
-    N_joint = np.linalg.solve(M, np.eye(model.n_coordinates))[:n]
-    f = N_joint @ (-h - model.damping @ qd - model.stiffness @ q)
-    return np.asarray(f), np.asarray(N_joint[:, :n])
+    rhs = -h - model.damping @ qd - model.stiffness @ q
+    if M.ndim == 2:
+        N_joint = np.linalg.solve(M, np.eye(model.n_coordinates))[:n]
+        return np.asarray(N_joint @ rhs), np.asarray(N_joint[:, :n])
+    # a batch: M X = [B_in | rhs] gives N11 = X[:n, :n] and f = X[:n, n]
+    columns = np.concatenate(
+        [
+            np.broadcast_to(model.input_matrix[..., None], (*model.input_matrix.shape, q.shape[-1])),
+            rhs[:, None],
+        ],
+        axis=1,
+    )
+    X = cholesky_solve(M, columns)
+    return X[:n, n], X[:n, :n]
 
 
 def sliding_mode_torque(
@@ -100,15 +113,19 @@ def sliding_mode_torque(
     theta_d_ddot: FloatArray,
     gains: SlidingModeGains,
 ) -> SlidingModeOutput:
-    """(5.71) at the state (q, q̇) (estimated or true), shapes as in inverse dynamics."""
+    """(5.71) at the state (q, q̇) (estimated or true), shapes as in inverse dynamics; a
+    batch of B arms takes q, q̇ ``(N, B)`` and gives τ, s, f̂ ``(n, B)`` and g ``(n, n, B)``
+    (the reference and gains are shared)."""
     n = model.n_links
     if gains.lam.shape != (n,):
         raise ValueError(f"gains are for {gains.lam.shape[0]} joints, the model has {n}")
     f_hat, g = joint_dynamics(model, q, qd)
-    e, e_dot = q[:n] - theta_d, qd[:n] - theta_d_dot
-    s = e_dot + gains.lam * e
-    v = theta_d_ddot - f_hat - gains.lam * e_dot - gains.k * gains.switch(s)
-    tau = np.linalg.solve(g, v)
+    column = (slice(None),) + (None,) * (q.ndim - 1)  # per-joint vectors against (n[, B])
+    lam, k = gains.lam[column], gains.k[column]
+    e, e_dot = q[:n] - theta_d[column], qd[:n] - theta_d_dot[column]
+    s = e_dot + lam * e
+    v = theta_d_ddot[column] - f_hat - lam * e_dot - k * gains.switch(s)
+    tau = np.linalg.solve(g, v) if g.ndim == 2 else cholesky_solve(g, v)
     return SlidingModeOutput(tau=np.asarray(tau), s=np.asarray(s), f_hat=f_hat, g=g)
 
 

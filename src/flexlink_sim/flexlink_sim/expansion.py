@@ -226,12 +226,14 @@ class InertiaExpansion:
 
 
 def cholesky_solve(A: FloatArray, b: FloatArray) -> FloatArray:
-    """x with A x = b for symmetric positive-definite A ``(N, N[, B])``, b ``(N[, B])``.
+    """x with A x = b for symmetric positive-definite A.
 
-    A without a batch axis goes to LAPACK (b may then be ``(N, B)``: one M for all arms).
-    With a batch axis the Cholesky factorisation runs column by column over all arms at
-    once: numpy's batched ``solve`` loops over the arms in C and took ~0.46 µs per 6 × 6
-    system here, this ~0.19 µs at B = 10 000.
+    Shapes: A ``(N, N)`` with b ``(N[, k])``; or a batch, A ``(N, N, B)`` with b
+    ``(N, B)`` or ``(N, k, B)`` (k right-hand sides per arm).
+
+    A without a batch axis goes to LAPACK. With a batch axis the Cholesky factorisation
+    runs column by column over all arms at once: numpy's batched ``solve`` loops over the
+    arms in C and took ~0.46 µs per 6 × 6 system here, this ~0.19 µs at B = 10 000.
 
     Raises:
         numpy.linalg.LinAlgError: A is not positive definite (for some arm).
@@ -239,6 +241,7 @@ def cholesky_solve(A: FloatArray, b: FloatArray) -> FloatArray:
     if A.ndim == 2:
         return np.asarray(np.linalg.solve(A, b), dtype=float)
     n = A.shape[0]
+    vector = b.ndim == 2
     L = np.zeros_like(A)
     for j in range(n):
         d = A[j, j] - np.square(L[j, :j]).sum(axis=0)
@@ -247,10 +250,12 @@ def cholesky_solve(A: FloatArray, b: FloatArray) -> FloatArray:
         L[j, j] = np.sqrt(d)
         if j + 1 < n:
             L[j + 1 :, j] = (A[j + 1 :, j] - (L[j + 1 :, :j] * L[j, :j][None]).sum(axis=1)) / L[j, j]
-    y = np.empty_like(b)
+    # forward and back substitution; a vector b keeps its 2-D layout (faster than (N, 1, B))
+    Lr = L if vector else L[:, :, None, :]
+    y = np.empty(b.shape)
     for i in range(n):
-        y[i] = (b[i] - (L[i, :i] * y[:i]).sum(axis=0)) / L[i, i]
-    x = np.empty_like(b)
+        y[i] = (b[i] - (Lr[i, :i] * y[:i]).sum(axis=0)) / L[i, i]
+    x = np.empty(b.shape)
     for i in reversed(range(n)):
-        x[i] = (y[i] - (L[i + 1 :, i] * x[i + 1 :]).sum(axis=0)) / L[i, i]
+        x[i] = (y[i] - (Lr[i + 1 :, i] * x[i + 1 :]).sum(axis=0)) / L[i, i]
     return x

@@ -351,6 +351,14 @@ class AssumedModesModel(ArmModel):
         """Per link, the natural frequencies of its clamped(-mass) eigenproblem [Hz]."""
         return [[float(w) / (2 * np.pi) for w in omega] for omega in self._omega]
 
+    def unit_payload_expansion(self) -> InertiaExpansion:
+        """The part of M and h due to 1 kg at the last link's tip (the payload point), in
+        the model's mode shapes: M and h are affine in the payload mass."""
+        weights = [np.zeros_like(w) for w in self._weights]
+        weights[-1][-1] = 1.0
+        N = self.n_coordinates
+        return InertiaExpansion(self.kinematics, self._points, weights, np.zeros((N, N)), self.params.gravity)
+
     def point_sums(
         self, q: FloatArray, qd: FloatArray | None, mass: bool, bias: bool, gravity: bool
     ) -> tuple[FloatArray, FloatArray]:
