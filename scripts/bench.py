@@ -3,7 +3,7 @@
 
     .venv/bin/python scripts/bench.py [--json bench/results.json] [--smoke]
 
-Each case is a fixed amount of work, so runs are comparable:
+Each case is a fixed amount of work, so runs are comparable (~3 min in all):
 
 - ``core``: the pure core, with no ROS. One RK4 step of each preset's dynamics, one
   Kalman-filter step (predict and update, re-linearised), and one ``compute`` of each
@@ -12,9 +12,16 @@ Each case is a fixed amount of work, so runs are comparable:
   estimator → sliding mode, no recorder), in one process and as separate processes.
   The speed is taken between the simulator's first and last progress lines, so start-up
   and discovery are not counted.
+- ``realtime``: the same chain on the wall clock at 500 Hz and 1 kHz for 10 s, as three
+  processes (also under SCHED_FIFO when this machine allows it) and in one process.
+  A late step is one at whose tick no command had arrived since the previous step was
+  published (the issue's "missed period"); the latency is a command's arrival minus the
+  publication of the newest state (a lower bound: commands carry no stamp). Both come
+  from the simulator's last log line. CPU % per process is sampled from /proc between
+  the first and last progress lines.
+- ``batched``: arm-steps per second of B arms stepped together by
+  ``flexlink_sim.population`` (RK4, 1 ms), B = 1, 100, 1000, 10 000.
 
-Still to come (issue 7): the real-time closed loop at 500 Hz and 1 kHz (missed periods,
-latency, CPU per process), and the batched core for Monte Carlo studies.
 ``--smoke`` runs every case briefly and applies no threshold; CI runs it.
 """
 
@@ -50,12 +57,25 @@ from flexlink_sim.contact import ContactSurface
 from flexlink_sim.integrators import rk4_step
 from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, dynamics
 from flexlink_sim.params import load_preset
+from flexlink_sim.population import ArmPopulation
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from launch import check_scheduling
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3
 PERCENTILES = (50, 90, 99)
 #: the simulator's periodic log line, with its rcutils wall-clock stamp
 PROGRESS = re.compile(r"\[(?P<wall>[0-9]+\.[0-9]+)\] \[simulator\]: t = (?P<t>[0-9.]+) s")
+#: the simulator's last line in real time
+DONE = re.compile(
+    r"\[simulator\]: done: .*steps (?P<steps>[0-9]+), missed periods (?P<missed>[0-9]+), "
+    r"watchdog trips (?P<trips>[0-9]+), .*late commands (?P<late>[0-9]+), command latency "
+    r"p50 (?P<p50>[0-9.]+|None) µs p99 (?P<p99>[0-9.]+|None) µs max (?P<max>[0-9.]+|None) µs "
+    r"\((?P<commands>[0-9]+) commands\)"
+)
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+FIFO_PRIORITY = 50
 VERSIONS = ("numpy", "scipy", "filterpy", "rosbags", "ros-rclpy", "ros-rmw-fastrtps-cpp")
 
 
@@ -166,6 +186,123 @@ def lockstep_speed(experiment: Path, duration: float, processes: bool, domain_id
     }
 
 
+def _children(pid: int) -> list[int]:
+    """Direct children of a process, from /proc."""
+    out = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    return out
+
+
+def _cpu_seconds(pid: int) -> tuple[str, float] | None:
+    """(node or program name, user + system CPU seconds) of a live process."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return None
+    fields = stat.rsplit(")", 1)[1].split()
+    cpu = (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime
+    args = [a.decode(errors="replace") for a in argv if a]
+    name = args[args.index("-m") + 1].rsplit(".", 1)[-1] if "-m" in args else "launch.py"
+    return name, cpu
+
+
+def realtime_loop(
+    experiment: Path,
+    rate_hz: float,
+    duration: float,
+    processes: bool,
+    domain_id: int,
+    tuning: tuple[str, ...] = (),
+) -> dict[str, Any]:
+    """One real-time run of the chain: late steps and command latency from the simulator,
+    CPU per process sampled from /proc over the steady part (between the simulator's first
+    and last progress lines, so imports and discovery are not counted)."""
+    doc = yaml.safe_load(experiment.read_text())
+    doc["experiment"]["rate_hz"] = rate_hz
+    with tempfile.TemporaryDirectory() as tmp:
+        exp = Path(tmp) / "chain.yaml"
+        exp.write_text(yaml.safe_dump(doc))
+        log = Path(tmp) / "log.txt"
+        cmd = [sys.executable, str(ROOT / "scripts" / "launch.py"), str(exp), "--duration", f"{duration:g}"]
+        cmd += ["--domain-id", str(domain_id), *tuning] + ([] if processes else ["--in-process"])
+        samples: dict[str, list[tuple[float, float]]] = {}
+        with log.open("w") as sink:
+            proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT)
+            deadline = time.monotonic() + duration + 120.0
+            while proc.poll() is None and time.monotonic() < deadline:
+                now = time.time()
+                for pid in [proc.pid, *_children(proc.pid)]:
+                    got = _cpu_seconds(pid)
+                    if got is not None:
+                        samples.setdefault(got[0], []).append((now, got[1]))
+                time.sleep(0.2)
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+                raise RuntimeError(f"{' '.join(cmd)} did not finish")
+        text = log.read_text()
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{text[-2000:]}")
+    done = DONE.search(text)
+    if done is None:
+        raise RuntimeError(f"no 'done' line from the simulator:\n{text[-2000:]}")
+    points = [float(m["wall"]) for m in PROGRESS.finditer(text)]
+    start, end = (points[0], points[-1]) if len(points) >= 2 else (0.0, float("inf"))
+    cpu = {}
+    for name, series in samples.items():
+        inside = [(t, c) for t, c in series if start <= t <= end]
+        if not processes and name != "launch.py":
+            continue  # in one process, launch.py holds every node
+        if len(inside) >= 2 and inside[-1][0] > inside[0][0]:
+            cpu[name] = round(100.0 * (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0]), 1)
+    steps = int(done["steps"])
+
+    def number(key: str) -> float | None:
+        return None if done[key] == "None" else float(done[key])
+
+    return {
+        "rate_hz": rate_hz,
+        "simulated_s": duration,
+        "steps": steps,
+        "late_steps": int(done["late"]),
+        "late_percent": 100.0 * int(done["late"]) / max(steps, 1),
+        "timer_overruns": int(done["missed"]),
+        "watchdog_trips": int(done["trips"]),
+        "commands": int(done["commands"]),
+        "latency_p50_us": number("p50"),
+        "latency_p99_us": number("p99"),
+        "latency_max_us": number("max"),
+        "cpu_percent": cpu,
+    }
+
+
+def batched_cases(sizes: tuple[int, ...], arm_steps: int) -> dict[str, dict[str, float]]:
+    """Arm-steps per second of B deluca (and book) arms stepped together (RK4, 1 ms)."""
+    out: dict[str, dict[str, float]] = {}
+    for preset in ("deluca", "book"):
+        model = _model(preset)
+        n, N = model.n_links, model.n_coordinates
+        for size in sizes:
+            pop = ArmPopulation(model, size)
+            x = np.zeros((2 * N, size))
+            x[:n] = np.array([0.3, 0.5])[:, None]
+            x[n:N] = 1e-3
+            u = np.full((n, size), 0.01)
+            steps = max(3, min(2_000, arm_steps // size))  # one arm: 2 000 steps, not 200 000
+            pop.step(0.0, x, u, DT)  # warm-up
+            start = time.perf_counter()
+            for k in range(steps):
+                x = pop.step(k * DT, x, u, DT)
+            wall = time.perf_counter() - start
+            out[f"{preset}/{size}"] = {"arms": size, "steps": steps, "arm_steps_per_s": size * steps / wall}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -174,7 +311,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--smoke", action="store_true", help="every case briefly, for CI (no thresholds)")
     parser.add_argument("--domain-id", type=int, default=90, help="ROS_DOMAIN_ID of the suites (default 90)")
     args = parser.parse_args(argv)
-    calls, blocks, duration = (20, 3, 1.0) if args.smoke else (200, 15, 10.0)
+    calls, blocks, duration = (20, 3, 1.0) if args.smoke else (60, 11, 10.0)
+    sizes, arm_steps = ((1, 100), 2_000) if args.smoke else ((1, 100, 1000, 10_000), 200_000)
     results: dict[str, Any] = {
         "generated_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "smoke": args.smoke,
@@ -201,6 +339,35 @@ def main(argv: list[str] | None = None) -> int:
                 f"lockstep {form:<12} steady {steady:>7}  overall {r['overall_speed']:.2f}× "
                 f"({r['wall_s']:.1f} s wall)"
             )
+        results["realtime"] = {"experiment": results["lockstep"]["experiment"]}
+        print(
+            f"bench: real time, same chain, {duration:g} s per run; late = a step whose command had not "
+            "arrived; latency = command arrival − publication of the newest state",
+            flush=True,
+        )
+        header = f"{'form':<22} {'rate':>6} {'late %':>8} {'p50 µs':>8} {'p99 µs':>8} {'max µs':>8}"
+        print(header + "  CPU % per process")
+        forms: list[tuple[str, bool, tuple[str, ...]]] = [("processes", True, ()), ("in_process", False, ())]
+        refused = check_scheduling(FIFO_PRIORITY)
+        if refused is None:
+            forms.insert(1, ("processes+sched_fifo", True, ("--sched-fifo", str(FIFO_PRIORITY))))
+        else:
+            results["realtime"]["sched_fifo_skipped"] = refused
+            print(f"(SCHED_FIFO case skipped: {refused})")
+        for form, processes, tuning in forms:
+            for rate in (500.0, 1000.0):
+                r = realtime_loop(experiment, rate, duration, processes, args.domain_id, tuning)
+                results["realtime"][f"{form}/{rate:g}Hz"] = r
+                cpu = ", ".join(f"{k.removesuffix('_node')} {v:g}" for k, v in r["cpu_percent"].items())
+                print(
+                    f"{form:<22} {rate:>6g} {r['late_percent']:>8.2f} {r['latency_p50_us'] or 0:>8.0f} "
+                    f"{r['latency_p99_us'] or 0:>8.0f} {r['latency_max_us'] or 0:>8.0f}  {cpu}",
+                    flush=True,
+                )
+    print(f"bench: batched core, RK4 at 1 ms, {arm_steps:,} arm-steps per size", flush=True)
+    results["batched"] = batched_cases(sizes, arm_steps)
+    for name, r in results["batched"].items():
+        print(f"batched {name:<20} {r['arm_steps_per_s']:>14,.0f} arm-steps/s")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2), encoding="utf-8")

@@ -254,7 +254,48 @@ def _die_with_parent() -> None:  # runs in the child before exec
     libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
-def run_processes(exp: Experiment, params: dict[str, dict[str, Any]], env: dict[str, str]) -> int:
+@dataclass(frozen=True)
+class Scheduling:
+    """Opt-in real-time scheduling: SCHED_FIFO at ``priority`` (0: the default policy) and
+    CPU pinning per node (``cpus``; empty: no pinning). Threads the node starts later
+    (Fast DDS's) inherit both. (Pinning the simulator to one CPU and the rest to the other
+    made a 2-CPU run worse, 25 % late steps at 1 kHz against 2.5 % unpinned, so launch.py
+    offers only the priority; ``cpus`` is for callers that know their machine.)"""
+
+    priority: int = 0
+    cpus: Mapping[str, frozenset[int]] = field(default_factory=dict)
+
+    def apply(self, node: str | None) -> None:
+        """Apply to the calling process (``node`` None: every node is in it)."""
+        if node is not None and node in self.cpus:
+            os.sched_setaffinity(0, self.cpus[node])
+        if self.priority:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+
+
+def check_scheduling(priority: int) -> str | None:
+    """Why SCHED_FIFO at ``priority`` is not allowed here, or None (tried on this process,
+    then undone)."""
+    if not priority:
+        return None
+    low, high = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+    if not low <= priority <= high:
+        return f"--sched-fifo must be in {low}..{high}"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError:
+        return (
+            "--sched-fifo: this user may not use SCHED_FIFO (EPERM). Run as root, grant "
+            "CAP_SYS_NICE, or allow it in /etc/security/limits.conf (e.g. '@realtime - rtprio 90' "
+            "and add the user to 'realtime'); or run without --sched-fifo"
+        )
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return None
+
+
+def run_processes(
+    exp: Experiment, params: dict[str, dict[str, Any]], env: dict[str, str], sched: Scheduling = Scheduling()
+) -> int:
     modules = {
         "simulator": "flexlink_sim.simulator_node",
         "recorder": "flexlink_msgs_py.recorder_node",
@@ -281,9 +322,12 @@ def run_processes(exp: Experiment, params: dict[str, dict[str, Any]], env: dict[
                     "--params-file",
                     str(file),
                 ]
-                children[node] = subprocess.Popen(
-                    cmd, env=env, start_new_session=True, preexec_fn=_die_with_parent
-                )
+
+                def prepare(node: str = node) -> None:  # in the child, before exec
+                    _die_with_parent()
+                    sched.apply(node)
+
+                children[node] = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=prepare)
             while not stop["signal"]:
                 sim_rc = children["simulator"].poll()
                 dead = {
@@ -333,7 +377,9 @@ def _stop_all(children: Mapping[str, subprocess.Popen[bytes]], expect_clean: boo
     return rc
 
 
-def run_in_process(exp: Experiment, params: dict[str, dict[str, Any]]) -> int:
+def run_in_process(
+    exp: Experiment, params: dict[str, dict[str, Any]], sched: Scheduling = Scheduling()
+) -> int:
     import importlib
 
     import rclpy
@@ -341,6 +387,9 @@ def run_in_process(exp: Experiment, params: dict[str, dict[str, Any]]) -> int:
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
+    from flexlink_msgs_py.runner import freeze_heap
+
+    sched.apply(None)  # before rclpy starts its threads, so they inherit it
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = {"signal": 0}
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -364,6 +413,7 @@ def run_in_process(exp: Experiment, params: dict[str, dict[str, Any]]) -> int:
             nodes[name] = factory(name, parameter_overrides=overrides)
             executor.add_node(nodes[name])
         sim = nodes["simulator"]
+        freeze_heap()
         while not sim.done and not stop["signal"]:
             executor.spin_once(timeout_sec=0.1)
         drain_until = time.monotonic() + 0.5
@@ -405,7 +455,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--state-source", choices=sorted(STATE_TOPICS), help="override the state source")
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the suite (0-232)")
     parser.add_argument("--network", action="store_true", help="discover beyond localhost")
+    parser.add_argument(
+        "--sched-fifo",
+        type=int,
+        default=0,
+        metavar="PRIO",
+        help="run every node under SCHED_FIFO at this priority (1-99; off by default; needs root, "
+        "CAP_SYS_NICE or an rtprio limit)",
+    )
     args = parser.parse_args(argv)
+    problem = check_scheduling(args.sched_fifo)
+    if problem:
+        print(f"launch: {problem}", file=sys.stderr)
+        return EXIT_USAGE
+
     try:
         exp = load_experiment(args.experiment)
     except ExperimentError as exc:
@@ -458,8 +521,9 @@ def main(argv: list[str] | None = None) -> int:
         + f", {mode}, {exp.duration:g} s) {form}",
         flush=True,
     )
+    sched = Scheduling(args.sched_fifo)
     start = time.monotonic()
-    rc = run_in_process(exp, params) if args.in_process else run_processes(exp, params, env)
+    rc = run_in_process(exp, params, sched) if args.in_process else run_processes(exp, params, env, sched)
     wall = time.monotonic() - start
     if rc == 0:
         where = f"; bag: {args.bag}" if args.bag else ""

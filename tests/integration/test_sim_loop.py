@@ -7,6 +7,7 @@ import pytest
 from probe import Probe, all_sim_topics
 from rclpy.parameter import Parameter
 from ros_harness import DISCOVERY_TIMEOUT, RosHarness
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
@@ -160,6 +161,29 @@ def test_watchdog_trips_without_commands_and_recovers(ros):
     ros.spin_until(
         lambda: any(s.message.startswith("rejected command") for s in probe.statuses()), 2.0, "a WARN"
     )
+
+
+def test_real_time_counts_late_commands_and_times_the_answers(ros):
+    """A probe answers every joint_states: each answer is timed against the publication;
+    once it stops answering, every step is late (the issue's "missed period")."""
+    probe, sim = realtime(ros, command_timeout=5.0)
+    answering = {"on": True}
+
+    def answer(_msg: JointState) -> None:
+        if answering["on"]:
+            probe.commands.publish(convert.effort_command(np.zeros(2)))
+
+    probe.create_subscription(JointState, topics.JOINT_STATES, answer, qos.state_qos(False))
+    ros.spin_until(lambda: sim.latency.count >= 100, 10.0, "100 timed answers")
+    lat = sim.latency.summary_us()
+    assert 0.0 < lat["p50_us"] <= lat["p99_us"] <= lat["max_us"] < 5000.0  # within the 5 ms period
+    assert sim.counters["late_commands"] <= 0.1 * sim.counters["steps"]
+    assert sim.status_values()["command_latency_p99_us"] == lat["p99_us"]
+    answering["on"] = False
+    ros.spin_for(0.05)  # what is in flight
+    late, steps = sim.counters["late_commands"], sim.counters["steps"]
+    ros.spin_until(lambda: sim.counters["steps"] >= steps + 40, 5.0, "40 more steps")
+    assert sim.counters["late_commands"] - late == sim.counters["steps"] - steps
 
 
 def test_saturation_limits_the_applied_torque(ros):

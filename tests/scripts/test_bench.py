@@ -29,3 +29,16 @@ def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
         assert r["simulated_s"] == 1.0
         assert r["overall_speed"] > 0
     assert "rk4_step/deluca" in out.stdout
+    for key, r in results["realtime"].items():
+        if "/" not in key:
+            continue  # the experiment's name, or why SCHED_FIFO was skipped
+        assert r["simulated_s"] == 1.0
+        assert r["steps"] >= 0.9 * r["rate_hz"], key  # the simulator kept to the wall clock
+        assert 0.0 <= r["late_percent"] <= 100.0
+        assert r["cpu_percent"], key  # sampled from /proc
+    assert {"processes/500Hz", "processes/1000Hz", "in_process/500Hz", "in_process/1000Hz"} <= set(
+        results["realtime"]
+    )
+    for preset in ("book", "deluca"):
+        for size in (1, 100):
+            assert results["batched"][f"{preset}/{size}"]["arm_steps_per_s"] > 0

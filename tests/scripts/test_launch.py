@@ -172,3 +172,62 @@ def test_kalman_experiment_runs_the_estimator_in_both_forms_with_the_same_data(t
         assert len(data[topic]) == 501, topic
     assert len(data["/effort_controller/commands"]) == 501
     assert bag_data(inproc) == data
+
+
+def _fifo_allowed() -> bool:
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    except PermissionError:
+        return False
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return True
+
+
+def test_an_out_of_range_sched_fifo_priority_is_refused_before_anything_starts():
+    out = launch(str(SEED), "--sched-fifo", "200", "--duration", "0.1")
+    assert out.returncode == 2
+    assert "--sched-fifo must be in 1..99" in out.stderr
+    assert "launch: seed" not in out.stdout  # nothing was started
+
+
+@pytest.mark.skipif(not _fifo_allowed(), reason="this user may not use SCHED_FIFO (no root/CAP_SYS_NICE)")
+@pytest.mark.parametrize("form", [[], ["--in-process"]])
+def test_sched_fifo_runs_every_node_under_the_real_time_policy(form):
+    """Every node process (or, in one process, the launcher) runs under SCHED_FIFO: the
+    policy field of /proc/<pid>/stat, read while the suite runs."""
+    proc = subprocess.Popen(
+        [sys.executable, str(LAUNCH), str(SEED), "--sched-fifo", "10", "--duration", "3", *form,
+         "--domain-id", str(fresh_domain_id())],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        policies: dict[int, int] = {}
+        deadline = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < deadline:
+            for pid in _suite_pids(proc.pid):
+                try:
+                    policies[pid] = int((Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split())[38])
+                except (OSError, IndexError, ValueError):
+                    continue
+            time.sleep(0.2)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out
+    nodes = [pid for pid in policies if pid != proc.pid] if not form else [proc.pid]
+    assert nodes, "no node process was seen"
+    assert all(policies[pid] == 1 for pid in nodes), policies  # 1 = SCHED_FIFO
+
+
+def _suite_pids(root: int) -> list[int]:
+    pids = [root]
+    for task in Path(f"/proc/{root}/task").glob("*"):
+        try:
+            pids += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    return pids

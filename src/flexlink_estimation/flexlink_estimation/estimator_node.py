@@ -276,8 +276,11 @@ class EstimatorNode(Node):
     def publish(self, stamp: int) -> None:
         idx = self.model.index
         x = self.filter.x
-        self.cov_pub.publish(convert.covariance_array(self.filter.P, self.labels))
-        self.modes_pub.publish(convert.joint_state(stamp, self.modes, x[idx.v], x[idx.v_dot]))
+        # only to subscribers: the covariance alone is 4N² doubles per step
+        if self.cov_pub.get_subscription_count():
+            self.cov_pub.publish(convert.covariance_array(self.filter.P, self.labels))
+        if self.modes_pub.get_subscription_count():
+            self.modes_pub.publish(convert.joint_state(stamp, self.modes, x[idx.v], x[idx.v_dot]))
         self.estimate_pub.publish(convert.joint_state(stamp, self.coordinates, x[idx.q], x[idx.qd]))
         self.counters["estimates"] += 1
 

@@ -8,6 +8,7 @@ exits 2; anything else is a real error and propagates (non-zero exit, traceback)
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 from collections.abc import Callable
@@ -20,11 +21,19 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ["run_node"]
+__all__ = ["freeze_heap", "run_node"]
 
 N = TypeVar("N", bound=Node)
 
 EXIT_CONFIG = 2
+
+
+def freeze_heap() -> None:
+    """Collect once, then move every object alive after start-up (modules, the model, the
+    node) out of the cyclic collector's reach (``gc.freeze``): the periodic collections
+    during the loop then walk only what the loop allocates, not the whole heap."""
+    gc.collect()
+    gc.freeze()
 
 
 def run_node(
@@ -52,6 +61,7 @@ def run_node(
         print(f"{program}: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_CONFIG
+    freeze_heap()
     executor = EventsExecutor()
     executor.add_node(node)
     try:

@@ -19,6 +19,7 @@ are recovered by linearising ours, and the distal links keep their length.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -83,6 +84,7 @@ class Kinematics:
         A[n, self.v_slices[n - 1]] = self.tip_slope[n - 1]
         self.angle_map = A
         self.tips = self.point_set([np.empty(0) for _ in self.lengths])
+        self._link_point_sets: dict[int, PointSet] = {}
 
     def point_set(self, x_per_link: Sequence[FloatArray]) -> PointSet:
         """A :class:`PointSet` with the given abscissae plus each link's tip appended."""
@@ -156,8 +158,19 @@ class Kinematics:
         )
 
     def tip_position(self, q: FloatArray) -> FloatArray:
-        """End-effector position p = k(θ, v) (5.37, 5.43) in the base frame, shape ``(2,)`` [m]."""
-        return self.tip(q)[0]
+        """End-effector position p = k(θ, v) (5.37, 5.43) in the base frame, shape ``(2,)`` [m].
+
+        ``Σ_i R(α_i) [L_i, w_i(L_i)]``, in scalar arithmetic: the simulator publishes it at
+        every step, and this is ~10× cheaper than :meth:`evaluate` for the one point.
+        """
+        alpha = self.angle_map @ q
+        x = y = 0.0
+        for i, vs in enumerate(self.v_slices):
+            c, s = math.cos(alpha[i]), math.sin(alpha[i])
+            w = float(self.tip_phi[i] @ q[vs])
+            x += c * self.lengths[i] - s * w
+            y += s * self.lengths[i] + c * w
+        return np.array([x, y])
 
     def tip_jacobian(self, q: FloatArray) -> FloatArray:
         """J = [J_θ  J_v] = ∂k/∂q (5.41, 5.45–5.46), shape ``(2, N)``."""
@@ -171,7 +184,10 @@ class Kinematics:
         """Points along the deformed arm, base first, shape ``(1 + n·samples, 2)`` [m]."""
         if samples_per_link < 1:
             raise ValueError("samples_per_link must be >= 1")
-        pts = self.point_set([np.linspace(0.0, L, samples_per_link + 1)[1:-1] for L in self.lengths])
+        pts = self._link_point_sets.get(samples_per_link)
+        if pts is None:  # the mode shapes at the samples, evaluated once per sample count
+            pts = self.point_set([np.linspace(0.0, L, samples_per_link + 1)[1:-1] for L in self.lengths])
+            self._link_point_sets[samples_per_link] = pts
         positions, _, _ = self.evaluate(pts, q)
         return np.vstack([np.zeros((1, 2)), *positions])
 

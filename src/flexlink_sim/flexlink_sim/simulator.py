@@ -196,5 +196,7 @@ class Simulator:
         """Tip position [m] and the contact force of the tip on the surface [N] (zero without one)."""
         idx = self.model.index
         q, qd = self.x[idx.q], self.x[idx.qd]
+        if self.config.contact is None:
+            return self.model.kinematics.tip_position(q), np.zeros(2)
         p, _, force = self.model.tip_contact(q, qd, self.config.contact)
         return p, (force if force is not None else np.zeros(2))

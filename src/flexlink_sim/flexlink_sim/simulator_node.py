@@ -49,6 +49,7 @@ from flexlink_msgs_py.ros_parameters import (
 from flexlink_msgs_py.runner import run_node
 
 from .contact import ContactSurface
+from .latency import LatencyHistogram
 from .modes import ModeShapeError
 from .node_model import declare_model
 from .params import PresetError
@@ -236,12 +237,20 @@ class SimulatorNode(Node):
         except ValueError as exc:
             raise ParameterError(str(exc)) from exc
         self.frame_id = as_str("frame_id", declare(self, "frame_id", "base_link", "frame of the arm's base"))
-        self.marker_decimation = as_int(
+        decimation = as_int(
             "marker_decimation",
-            declare(self, "marker_decimation", 10, "publish arm_marker every k steps", int_range=(1, 100000)),
-            1,
+            declare(
+                self,
+                "marker_decimation",
+                0,
+                "publish arm_marker every k steps; 0: about 30 Hz (a view needs no more, and each "
+                "marker costs ~0.2 ms of the step)",
+                int_range=(0, 100000),
+            ),
+            0,
             100000,
         )
+        self.marker_decimation = decimation or max(1, round(rate / 30.0))
         self.required_subscribers = _subscriber_counts(
             declare(
                 self,
@@ -282,8 +291,16 @@ class SimulatorNode(Node):
             "rejected_commands": 0,
             "watchdog_trips": 0,
             "missed_periods": 0,
+            "late_commands": 0,
             "unexpected_commands": 0,
         }
+        # real time: a step is late when no command arrived between the previous step's
+        # publication and its tick; the latency of a command is its arrival minus the
+        # publication of the newest state (Float64MultiArray carries no stamp, so a late
+        # answer to an older state is timed against the newer one: a lower bound)
+        self.latency = LatencyHistogram()
+        self._published_wall: float | None = None
+        self._command_since_publish = False
         self.last_rejection = ""
         self.done = False
         self.finishing: float | None = None  # wall time the last step was published
@@ -313,6 +330,9 @@ class SimulatorNode(Node):
         if tau is not None:
             self.command = tau
             self.last_command_wall = time.monotonic()
+            if not self.lockstep and self._published_wall is not None:
+                self.latency.add(self.last_command_wall - self._published_wall)
+                self._command_since_publish = True
         if self.lockstep:
             if not self.awaiting_command:
                 self.counters["unexpected_commands"] += 1
@@ -349,6 +369,8 @@ class SimulatorNode(Node):
         if self.last_command_wall is None:  # no controller yet: zero torque, not a watchdog trip
             self.advance(np.zeros(self.model.n_links))
             return
+        if not self._command_since_publish:
+            self.counters["late_commands"] += 1
         fresh = now - self.last_command_wall <= self.command_timeout
         if not fresh and not self.watchdog_tripped:
             self.watchdog_tripped = True
@@ -383,32 +405,56 @@ class SimulatorNode(Node):
         self.done = True
         wall = time.monotonic() - self._wall_start
         c = self.counters
+        timing = ""
+        if not self.lockstep:
+            lat = self.latency.summary_us()
+            timing = (
+                f", late commands {c['late_commands']}, command latency p50 {lat['p50_us']} µs "
+                f"p99 {lat['p99_us']} µs max {lat['max_us']} µs ({lat['count']} commands)"
+            )
         self.get_logger().info(
             f"done: {self.sim.time:g} s simulated in {wall:.2f} s wall "
             f"({self.sim.time / wall:.2f}× real time); steps {c['steps']}, "
             f"missed periods {c['missed_periods']}, watchdog trips {c['watchdog_trips']}, "
-            f"rejected commands {c['rejected_commands']}"
+            f"rejected commands {c['rejected_commands']}{timing}"
         )
 
     def publish_step(self) -> None:
+        """Step k's topics. joint_states and strain (the sensors) always go out; the
+        others only while someone subscribes: their messages cost ~10–30 µs each to build
+        and send, of a 1 ms period (a subscriber matched later gets them from then on,
+        as it would anyway)."""
         sim_ns = round(self.sim.time * _NS)
         stamp = sim_ns if self.lockstep else self.get_clock().now().nanoseconds
         idx = self.model.index
         meas = self.sim.measure()
         q, qd = self.sim.x[idx.q], self.sim.x[idx.qd]
-        p, force = self.sim.tip()
-        self.pub[topics.CLOCK].publish(convert.clock(sim_ns))
-        self.pub[topics.TRUE_STATE].publish(convert.joint_state(stamp, self.coordinate_names, q, qd))
-        self.pub[topics.STRAIN].publish(
+        pub = self.pub
+        if pub[topics.CLOCK].get_subscription_count() or self.lockstep:
+            pub[topics.CLOCK].publish(convert.clock(sim_ns))
+        if pub[topics.TRUE_STATE].get_subscription_count():
+            pub[topics.TRUE_STATE].publish(convert.joint_state(stamp, self.coordinate_names, q, qd))
+        pub[topics.STRAIN].publish(
             convert.joint_state(
                 stamp, self.gauge_names, meas.strain, meas.strain_rate, frame_id=self.frame_id
             )
         )
-        self.pub[topics.END_EFFECTOR].publish(convert.point_stamped(stamp, self.frame_id, p))
-        self.pub[topics.CONTACT_WRENCH].publish(convert.wrench_stamped(stamp, self.frame_id, force))
-        if self.sim.step_index % self.marker_decimation == 0:
+        tip_wanted = (
+            pub[topics.END_EFFECTOR].get_subscription_count()
+            or pub[topics.CONTACT_WRENCH].get_subscription_count()
+        )
+        if tip_wanted:
+            p, force = self.sim.tip()
+            if pub[topics.END_EFFECTOR].get_subscription_count():
+                pub[topics.END_EFFECTOR].publish(convert.point_stamped(stamp, self.frame_id, p))
+            if pub[topics.CONTACT_WRENCH].get_subscription_count():
+                pub[topics.CONTACT_WRENCH].publish(convert.wrench_stamped(stamp, self.frame_id, force))
+        if (
+            self.sim.step_index % self.marker_decimation == 0
+            and pub[topics.ARM_MARKER].get_subscription_count()
+        ):
             points = self.model.kinematics.link_points(q, 16)
-            self.pub[topics.ARM_MARKER].publish(convert.arm_marker(stamp, self.frame_id, points))
+            pub[topics.ARM_MARKER].publish(convert.arm_marker(stamp, self.frame_id, points))
         if self.lockstep:
             self.awaiting_command = True
         # joint_states last: in lockstep it is what a controller answers
@@ -417,6 +463,8 @@ class SimulatorNode(Node):
                 stamp, self.joint_names, meas.position, meas.velocity, self.sim.applied_effort
             )
         )
+        self._published_wall = time.monotonic()
+        self._command_since_publish = False
 
     # -- status, reset, parameters --------------------------------------------------
     def status_values(self) -> dict[str, object]:
@@ -426,6 +474,7 @@ class SimulatorNode(Node):
             "sim_time_s": f"{self.sim.time:.6f}",
             "real_time_factor": f"{self.sim.time / wall:.3f}" if wall > 0 else "0",
             "watchdog_tripped": self.watchdog_tripped,
+            **{f"command_latency_{k}": "" if v is None else v for k, v in self.latency.summary_us().items()},
             "diverged": self.sim.diverged or "",
             "last_rejection": self.last_rejection,
             "mode": self.mode,
