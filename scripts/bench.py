@@ -70,7 +70,8 @@ PROGRESS = re.compile(r"\[(?P<wall>[0-9]+\.[0-9]+)\] \[simulator\]: t = (?P<t>[0
 #: the simulator's last line in real time
 DONE = re.compile(
     r"\[simulator\]: done: .*steps (?P<steps>[0-9]+), missed periods (?P<missed>[0-9]+), "
-    r"watchdog trips (?P<trips>[0-9]+), .*late commands (?P<late>[0-9]+), command latency "
+    r"watchdog trips (?P<trips>[0-9]+), .*late commands (?P<late>[0-9]+) of (?P<commanded>[0-9]+) steps "
+    r"since the first, command latency "
     r"p50 (?P<p50>[0-9.]+|None) µs p99 (?P<p99>[0-9.]+|None) µs max (?P<max>[0-9.]+|None) µs "
     r"\((?P<commands>[0-9]+) commands\)"
 )
@@ -260,7 +261,7 @@ def realtime_loop(
             continue  # in one process, launch.py holds every node
         if len(inside) >= 2 and inside[-1][0] > inside[0][0]:
             cpu[name] = round(100.0 * (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0]), 1)
-    steps = int(done["steps"])
+    steps, commanded = int(done["steps"]), int(done["commanded"])
 
     def number(key: str) -> float | None:
         return None if done[key] == "None" else float(done[key])
@@ -269,8 +270,9 @@ def realtime_loop(
         "rate_hz": rate_hz,
         "simulated_s": duration,
         "steps": steps,
+        "commanded_steps": commanded,
         "late_steps": int(done["late"]),
-        "late_percent": 100.0 * int(done["late"]) / max(steps, 1),
+        "late_percent": 100.0 * int(done["late"]) / max(commanded, 1),
         "timer_overruns": int(done["missed"]),
         "watchdog_trips": int(done["trips"]),
         "commands": int(done["commands"]),

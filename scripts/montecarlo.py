@@ -325,7 +325,7 @@ def histograms(values: dict[str, np.ndarray], path: Path, svg: bool, title: str)
         ("error_rms_last_5s_rad", "joint error RMS, last 5 s [rad]", "joint"),
         ("settling_time_s", "settling time (2 %) [s]", "joint"),
         ("vibration_rms_last_5s_m", "first-mode RMS, last 5 s [m]", "link"),
-        ("peak_torque_Nm", "peak torque [N·m]", "joint"),
+        ("control_energy_N2m2s", "control effort ∫τ² dt [N²·m²·s]", "joint"),
     ]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
     for ax, (key, label, what) in zip(axes.ravel(), panels, strict=True):

@@ -160,3 +160,15 @@ def test_relinearising_beats_a_frozen_linearisation_on_a_large_deluca_motion():
     relinearised, _ = run_closed_loop("deluca", {"relinearise": True}, theta_d=(0.8, 1.2), seconds=6.0)
     frozen, _ = run_closed_loop("deluca", {"relinearise": False}, theta_d=(0.8, 1.2), seconds=6.0)
     assert relinearised < 0.1 * frozen
+
+
+def test_tustin_equals_scipys_bilinear_discretisation():
+    from scipy.signal import cont2discrete
+
+    from flexlink_estimation.filter import tustin
+
+    A, B = continuous_model(model_of("deluca"), np.array([0.3, -0.5, 0.01, 0.0, 0.005, 0.0]))
+    Ad, Bd = tustin(A, B, 1e-3)
+    Ad_ref, Bd_ref, *_ = cont2discrete((A, B, np.eye(12), np.zeros((12, 6))), 1e-3, method="bilinear")
+    np.testing.assert_allclose(Ad, Ad_ref, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(Bd, Bd_ref, rtol=1e-12, atol=1e-16)

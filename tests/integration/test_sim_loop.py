@@ -184,6 +184,7 @@ def test_real_time_counts_late_commands_and_times_the_answers(ros):
     late, steps = sim.counters["late_commands"], sim.counters["steps"]
     ros.spin_until(lambda: sim.counters["steps"] >= steps + 40, 5.0, "40 more steps")
     assert sim.counters["late_commands"] - late == sim.counters["steps"] - steps
+    assert 0 < sim.counters["commanded_steps"] <= sim.counters["steps"]
 
 
 def test_saturation_limits_the_applied_torque(ros):

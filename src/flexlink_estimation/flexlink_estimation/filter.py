@@ -44,6 +44,7 @@ __all__ = [
     "FilterConfig",
     "FilterError",
     "continuous_model",
+    "tustin",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -53,6 +54,16 @@ MEASUREMENT_SETS = ("joints", "joints+strain")
 
 class FilterError(ValueError):
     """A filter is mis-configured (dimensions, covariances) or its covariance broke down."""
+
+
+def tustin(A: FloatArray, B: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+    """A_d = (I − A dt/2)⁻¹ (I + A dt/2), B_d = (I − A dt/2)⁻¹ B dt: the bilinear transform
+    of ``scipy.signal.cont2discrete(..., method="bilinear")`` (its generalised bilinear
+    rule with α = ½), in one solve; scipy's wrapper took 120 µs of a 290 µs filter step."""
+    n = A.shape[0]
+    half = 0.5 * dt * A
+    solved = np.linalg.solve(np.eye(n) - half, np.hstack([np.eye(n) + half, dt * B]))
+    return np.asarray(solved[:, :n], dtype=float), np.asarray(solved[:, n:], dtype=float)
 
 
 def continuous_model(
@@ -222,8 +233,10 @@ class ArmKalmanFilter:
         Ba[: self.n_state] = B
         if self.n_dist:
             Aa[: self.n_state, self.n_state :] = B @ self.model.input_matrix  # d enters as a joint torque
-        method = "bilinear" if c.discretisation == "tustin" else "zoh"
-        Ad, Bd, *_ = cont2discrete((Aa, Ba, np.eye(dim), np.zeros((dim, N))), c.dt, method=method)
+        if c.discretisation == "tustin":
+            Ad, Bd = tustin(Aa, Ba, c.dt)
+        else:
+            Ad, Bd, *_ = cont2discrete((Aa, Ba, np.eye(dim), np.zeros((dim, N))), c.dt, method="zoh")
         # white acceleration noise on q̈ (mapped through M⁻¹ is not assumed: Qc is on q̈ itself)
         Qc = np.zeros(dim)
         Qc[N : N + n] = c.q_theta

@@ -292,6 +292,7 @@ class SimulatorNode(Node):
             "watchdog_trips": 0,
             "missed_periods": 0,
             "late_commands": 0,
+            "commanded_steps": 0,
             "unexpected_commands": 0,
         }
         # real time: a step is late when no command arrived between the previous step's
@@ -369,6 +370,7 @@ class SimulatorNode(Node):
         if self.last_command_wall is None:  # no controller yet: zero torque, not a watchdog trip
             self.advance(np.zeros(self.model.n_links))
             return
+        self.counters["commanded_steps"] += 1  # steps since the first command: what can be late
         if not self._command_since_publish:
             self.counters["late_commands"] += 1
         fresh = now - self.last_command_wall <= self.command_timeout
@@ -409,7 +411,8 @@ class SimulatorNode(Node):
         if not self.lockstep:
             lat = self.latency.summary_us()
             timing = (
-                f", late commands {c['late_commands']}, command latency p50 {lat['p50_us']} µs "
+                f", late commands {c['late_commands']} of {c['commanded_steps']} steps since the first, "
+                f"command latency p50 {lat['p50_us']} µs "
                 f"p99 {lat['p99_us']} µs max {lat['max_us']} µs ({lat['count']} commands)"
             )
         self.get_logger().info(
