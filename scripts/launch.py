@@ -249,6 +249,14 @@ def node_parameters(
     return params
 
 
+#: Fast DDS over UDP only, unless the caller's environment says otherwise. With its
+#: shared-memory transport, a publisher stalled for ~1 s whenever a subscriber process was
+#: killed (2 of 6 SIGKILLed controllers froze the simulator 1.0 s; over UDP 0 of 8, the
+#: watchdog zeroed the torque in 43–57 ms: tests/integration/test_faults.py). Throughput
+#: was the same either way (../shared/ROS2_NOTES.md).
+TRANSPORT_ENV = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+
+
 def _die_with_parent() -> None:  # runs in the child before exec
     libc = ctypes.CDLL("libc.so.6", use_errno=True)
     libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
@@ -507,11 +515,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         parser.error("--domain-id must be in 0..232")
     env = dict(os.environ)
+    env.update({k: v for k, v in TRANSPORT_ENV.items() if k not in os.environ})
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     if not args.network:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
+    os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "FASTDDS_"))})
     params = node_parameters(exp, args.lockstep, args.bag, args.storage)
     mode = "lockstep" if args.lockstep else "real time"
     form = "in one process" if args.in_process else "as separate processes"

@@ -31,7 +31,8 @@ class RosHarness:
     def __init__(self) -> None:
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=fresh_domain_id())
+        self.domain_id = fresh_domain_id()  # node processes a test starts join this domain
+        rclpy.init(context=self.context, domain_id=self.domain_id)
         self.executor = EventsExecutor(context=self.context)
         self.nodes: list[rclpy.node.Node] = []
 

@@ -1,0 +1,220 @@
+"""Faults of a running suite, injected into real node processes over DDS (issue 8):
+a controller or the estimator killed with SIGKILL mid-run in real time.
+
+The nodes run as separate processes in the test's own ROS domain; the test's probe
+node watches what the arm receives (joint_states' effort is the applied torque) and
+the simulator's diagnostics."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from probe import Probe
+from ros_harness import DISCOVERY_TIMEOUT, RosHarness
+from script_module import load_script
+from sensor_msgs.msg import JointState
+
+from flexlink_control.registry import CONTROLLERS
+from flexlink_msgs_py import qos, topics
+
+ROOT = Path(__file__).resolve().parents[2]
+launch = load_script("launch")
+MODULES = {
+    "simulator": "flexlink_sim.simulator_node",
+    "estimator": "flexlink_estimation.estimator_node",
+    **{info.node: info.module for info in CONTROLLERS.values()},
+}
+START_TIMEOUT = 30.0  # a node process imports numpy, scipy and rclpy, then discovers
+
+
+class Suite:
+    """Node processes started from an experiment's parameters (as launch.py would), each
+    startable and killable on its own: launch.py itself stops the suite when a child dies."""
+
+    def __init__(self, ros: RosHarness, experiment: str, tmp: Path):
+        exp = launch.load_experiment(ROOT / "experiments" / f"{experiment}.yaml")
+        self.params = launch.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
+        self.params["simulator"]["duration"] = 0.0  # run until stopped
+        self.env = dict(
+            os.environ, ROS_DOMAIN_ID=str(ros.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
+        )
+        self.tmp = tmp
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+
+    def start(self, node: str, **overrides: object) -> subprocess.Popen[bytes]:
+        file = self.tmp / f"{node}.yaml"
+        file.write_text(
+            yaml.safe_dump({"/**": {"ros__parameters": {**self.params.get(node, {}), **overrides}}})
+        )
+        cmd = [
+            sys.executable,
+            "-m",
+            MODULES[node],
+            "--ros-args",
+            "-r",
+            f"__node:={node}",
+            "--params-file",
+            str(file),
+        ]
+        proc = subprocess.Popen(cmd, env=self.env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.procs[node] = proc
+        return proc
+
+    def kill(self, node: str) -> None:
+        self.procs[node].send_signal(signal.SIGKILL)
+        self.procs[node].wait(timeout=10)
+
+    def stop_all(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+class Arm:
+    """What the arm receives: (stamp, effort) of each joint_states, the stamp being the
+    simulator's wall clock (real time), so times are the simulator's, not the probe's."""
+
+    def __init__(self, ros: RosHarness):
+        self.ros = ros
+        self.probe = ros.add(Probe, lockstep=False)
+        self.samples: list[tuple[float, np.ndarray]] = []
+        self.states: list[np.ndarray] = []
+        self._scanned = 0
+        self.probe.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, qos.state_qos(False))
+        self.probe.create_subscription(JointState, topics.TRUE_STATE, self._on_truth, qos.state_qos(False))
+
+    def _on_joints(self, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self.samples.append((stamp, np.array(msg.effort)))
+
+    def _on_truth(self, msg: JointState) -> None:
+        self.states.append(np.array(msg.position))
+
+    def wait_for_torque(self, nonzero: bool, timeout: float, after: float = 0.0) -> float:
+        """Stamp [s, wall clock] of the first joint_states stamped after ``after`` whose
+        effort is (non)zero; each sample is looked at once."""
+        self._scanned = 0 if after else self._scanned
+        found: list[float] = []
+
+        def seen() -> bool:
+            while self._scanned < len(self.samples):
+                t, effort = self.samples[self._scanned]
+                self._scanned += 1
+                if t >= after and bool(np.any(effort != 0.0)) == nonzero:
+                    found.append(t)
+                    return True
+            return False
+
+        self.ros.spin_until(seen, timeout, f"{'non-zero' if nonzero else 'zero'} applied torque")
+        return found[0]
+
+    def warnings(self, text: str) -> list[str]:
+        return [s.message for s in self.probe.statuses() if text in s.message]
+
+
+@pytest.fixture
+def ros() -> Iterator[RosHarness]:
+    harness = RosHarness()
+    try:
+        yield harness
+    finally:
+        harness.close()
+
+
+@pytest.fixture
+def suite_factory(ros, tmp_path) -> Iterator:
+    suites: list[Suite] = []
+
+    def make(experiment: str) -> Suite:
+        suites.append(Suite(ros, experiment, tmp_path))
+        return suites[-1]
+
+    try:
+        yield make
+    finally:
+        for s in suites:
+            s.stop_all()
+
+
+def test_a_killed_controller_zeroes_the_torque_within_the_watchdog_and_a_new_one_takes_over(
+    ros, suite_factory
+):
+    arm = Arm(ros)
+    suite = suite_factory("seed_5_2_5_1_inverse_dynamics")
+    suite.start("simulator")
+    suite.start("inverse_dynamics_controller")
+    arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT)
+    timeout = float(suite.params["simulator"].get("command_timeout", 0.05))
+    killed_at = time.time()
+    suite.kill("inverse_dynamics_controller")
+    zero_at = arm.wait_for_torque(nonzero=False, timeout=5.0, after=killed_at)
+    # the watchdog period, on the simulator's own clock, plus up to 25 ms of timer jitter on
+    # 2 busy vCPUs (ticks 16 ms apart were seen). Over shared memory this failed 2 times
+    # in 6: the simulator froze for 1.0 s when the controller died (see launch.TRANSPORT_ENV)
+    assert zero_at - killed_at < timeout + 0.025, zero_at - killed_at
+    ros.spin_until(lambda: arm.warnings("watchdog: no command"), DISCOVERY_TIMEOUT, "the watchdog's WARN")
+    # with zero torque the arm coasts and its structural damping acts: it stays bounded
+    ros.spin_for(1.0)
+    later = np.array(arm.states[-500:])
+    assert np.all(np.isfinite(later))
+    assert np.abs(later).max() < 10.0
+    restarted_at = time.time()
+    suite.start("inverse_dynamics_controller")
+    arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT, after=restarted_at)
+    ros.spin_until(lambda: arm.warnings("commands are back"), DISCOVERY_TIMEOUT, "the watchdog's recovery")
+
+
+def test_a_killed_estimator_stops_the_controller_that_uses_its_estimate(ros, suite_factory):
+    """Sliding mode on the estimate answers new estimates only: with the estimator gone it
+    commands nothing (no stale estimate is reused), and the simulator's watchdog zeroes
+    the torque."""
+    arm = Arm(ros)
+    suite = suite_factory("seed_5_3_4_2_sliding_mode")
+    suite.start("simulator")
+    suite.start("estimator")
+    suite.start("sliding_mode_controller")
+    arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT)
+    # the probe's own command subscription is live (DDS repairs a late reader's history)
+    ros.spin_until(lambda: len(arm.probe.got[topics.EFFORT_COMMANDS]) > 20, DISCOVERY_TIMEOUT, "commands")
+    killed_at = time.time()
+    suite.kill("estimator")
+    arm.wait_for_torque(nonzero=False, timeout=5.0, after=killed_at)
+    commands = len(arm.probe.got[topics.EFFORT_COMMANDS])
+    ros.spin_for(0.5)
+    assert len(arm.probe.got[topics.EFFORT_COMMANDS]) == commands
+
+
+def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_factory):
+    """The energy law reads joint_states and strain itself: killing the estimator beside
+    it changes nothing."""
+    arm = Arm(ros)
+    suite = suite_factory("deluca_energy")
+    suite.start("simulator")
+    suite.start("estimator", preset="deluca", mode="realtime", rate_hz=1000.0, use_sim_time=False)
+    suite.start("energy_controller")
+    arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT)
+    ros.spin_until(lambda: len(arm.probe.got[topics.EFFORT_COMMANDS]) > 20, DISCOVERY_TIMEOUT, "commands")
+    ros.spin_until(
+        lambda: arm.probe.statuses("/estimator") != [], DISCOVERY_TIMEOUT, "the estimator's diagnostics"
+    )
+    suite.kill("estimator")
+    before = len(arm.probe.got[topics.EFFORT_COMMANDS])
+    ros.spin_for(1.0)
+    assert len(arm.probe.got[topics.EFFORT_COMMANDS]) - before > 300  # ~1000 at 1 kHz
+    assert np.any(arm.samples[-1][1] != 0.0)
+    assert not arm.warnings("watchdog: no command")
