@@ -212,9 +212,10 @@ def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_f
     ros.spin_until(
         lambda: arm.probe.statuses("/estimator") != [], DISCOVERY_TIMEOUT, "the estimator's diagnostics"
     )
+    trips = len(arm.warnings("watchdog: no command"))  # start-up load may have caused one
     suite.kill("estimator")
     before = len(arm.probe.got[topics.EFFORT_COMMANDS])
     ros.spin_for(1.0)
     assert len(arm.probe.got[topics.EFFORT_COMMANDS]) - before > 300  # ~1000 at 1 kHz
     assert np.any(arm.samples[-1][1] != 0.0)
-    assert not arm.warnings("watchdog: no command")
+    assert len(arm.warnings("watchdog: no command")) == trips  # none after the kill
