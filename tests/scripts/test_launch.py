@@ -231,3 +231,23 @@ def _suite_pids(root: int) -> list[int]:
         except OSError:
             continue
     return pids
+
+
+def test_two_suites_in_different_domains_at_once_do_not_cross_talk(multi_process_bag, tmp_path):
+    """The seed's run beside a deluca run, at the same time, on one machine, each in its own
+    ROS_DOMAIN_ID: the seed's bag equals the one recorded alone (lockstep is deterministic,
+    so one foreign message would show), and deluca's holds only its own arm's names."""
+    other = ROOT / "experiments" / "deluca_energy.yaml"
+    runs = []
+    for experiment, bag in ((SEED, tmp_path / "seed"), (other, tmp_path / "deluca")):
+        cmd = [sys.executable, str(LAUNCH), str(experiment), "--lockstep", "--duration", "1"]
+        cmd += ["--bag", str(bag), "--domain-id", str(fresh_domain_id())]
+        runs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+    for proc in runs:
+        out, _ = proc.communicate(timeout=180)
+        assert proc.returncode == 0, out
+    assert bag_data(tmp_path / "seed") == bag_data(multi_process_bag)
+    deluca = bag_data(tmp_path / "deluca")
+    assert len(deluca["/joint_states"]) == 1001  # a leak from the other suite would add 1001
+    assert len(deluca["/effort_controller/commands"]) == 1001
+    assert deluca != bag_data(tmp_path / "seed")
