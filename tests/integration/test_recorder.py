@@ -121,3 +121,52 @@ def test_recorder_process_closes_the_bag_on_signal(tmp_path, sig):
     assert (bag / "metadata.yaml").is_file()  # written by a clean close only
     with Reader(bag) as reader:
         assert reader.message_count == 0
+
+
+def test_a_killed_recorder_leaves_what_it_wrote_recoverable(tmp_path):
+    """SIGKILL leaves an MCAP file without footer or metadata.yaml, which rosbags cannot
+    open; scripts/recover_bag.py rewrites every message of the chunks on disk into a
+    complete bag: a gap-free prefix of what was sent, in order."""
+    from rclpy.node import Node
+    from ros_harness import RosHarness
+    from script_module import run_script
+    from sensor_msgs.msg import JointState
+
+    from flexlink_msgs_py import convert, qos
+
+    ros = RosHarness()
+    bag = tmp_path / "bag"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(ros.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    cmd = [sys.executable, "-m", "flexlink_msgs_py.recorder_node", "--ros-args"]
+    cmd += ["-p", f"bag:={bag}", "-p", "mode:=lockstep", "-p", f"topics:=['{topics.JOINT_STATES}']"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        feeder = ros.add(lambda **kw: Node("feeder", **kw))
+        pub = feeder.create_publisher(JointState, topics.JOINT_STATES, qos.LOCKSTEP_QOS)
+        ros.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0, "the recorder")
+        sent = 30_000
+        for k in range(sent):
+            pub.publish(convert.joint_state(k * 1_000_000, ["joint1", "joint2"], np.full(2, k), np.zeros(2)))
+        mcap = bag / "bag.mcap"
+        ros.spin_until(lambda: mcap.exists() and mcap.stat().st_size > 1_500_000, 30.0, "chunks on disk")
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        ros.close()
+    assert not (bag / "metadata.yaml").exists()
+    out = run_script("recover_bag", str(bag), str(tmp_path / "recovered"))
+    assert out.returncode == 0, out.stdout + out.stderr
+    typestore = get_typestore(Stores.ROS2_KILTED)
+    with Reader(tmp_path / "recovered") as reader:
+        stamps = [
+            convert.time_to_ns(typestore.deserialize_cdr(raw, conn.msgtype).header.stamp)
+            for conn, _, raw in reader.messages()
+        ]
+    assert 1000 <= len(stamps) <= sent
+    assert stamps == [k * 1_000_000 for k in range(len(stamps))]
+    again = run_script("recover_bag", str(bag), str(tmp_path / "recovered"))
+    assert again.returncode == 2  # never overwrites
+    assert "exists already" in again.stderr
