@@ -219,3 +219,87 @@ def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_f
     assert len(arm.probe.got[topics.EFFORT_COMMANDS]) - before > 300  # ~1000 at 1 kHz
     assert np.any(arm.samples[-1][1] != 0.0)
     assert len(arm.warnings("watchdog: no command")) == trips  # none after the kill
+
+
+def _status_values(probe: Probe, name: str) -> dict[str, str]:
+    statuses = probe.statuses(name)
+    return {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
+
+
+def test_bad_commands_from_another_process_are_rejected_counted_and_never_applied(ros, suite_factory):
+    from std_msgs.msg import Float64MultiArray
+
+    from flexlink_msgs_py import convert
+
+    arm = Arm(ros)
+    suite = suite_factory("seed_5_2_5_1_inverse_dynamics")
+    suite.start("simulator", command_timeout=5.0)
+    ros.spin_until(lambda: arm.probe.commands.get_subscription_count() >= 1, START_TIMEOUT, "the simulator")
+
+    def applied() -> bool:  # resent until it arrives: discovery is not symmetric
+        arm.probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
+        ros.spin_for(0.05)
+        return bool(arm.samples) and list(arm.samples[-1][1]) == [0.1, 0.2]
+
+    ros.spin_until(applied, START_TIMEOUT, "the valid command applied")
+    for data in ([np.nan, 0.0], [0.0, np.inf], [1.0], [], [1.0, 2.0, 3.0]):
+        arm.probe.commands.publish(Float64MultiArray(data=data))
+    ros.spin_until(
+        lambda: _status_values(arm.probe, "/simulator").get("rejected_commands") == "5",
+        DISCOVERY_TIMEOUT,
+        "five rejections on /diagnostics",
+    )
+    assert arm.warnings("rejected command")
+    ros.spin_for(0.05)
+    assert list(arm.samples[-1][1]) == [0.1, 0.2]  # the last valid command is still applied
+    arm.probe.commands.publish(convert.effort_command(np.array([1e9, -1e9])))
+    ros.spin_until(lambda: list(arm.samples[-1][1]) == [100.0, -100.0], DISCOVERY_TIMEOUT, "saturation")
+
+
+def test_bad_measurements_from_another_process_never_give_a_non_finite_estimate(ros, suite_factory):
+    from flexlink_msgs_py import convert
+
+    arm = Arm(ros)
+    estimates: list[np.ndarray] = []
+    arm.probe.create_subscription(
+        JointState,
+        topics.STATE_ESTIMATE,
+        lambda m: estimates.append(np.array(m.position)),
+        qos.state_qos(False),
+    )
+    measurements = arm.probe.create_publisher(JointState, topics.JOINT_STATES, qos.state_qos(False))
+    suite = suite_factory("seed_5_3_4_1_inverse_dynamics_kf")
+    suite.start("estimator", measurements="joints")
+    ros.spin_until(lambda: measurements.get_subscription_count() >= 1, START_TIMEOUT, "the estimator")
+
+    def joints(k: int, position=(0.0, 0.0), names=("joint1", "joint2")) -> JointState:
+        return convert.joint_state(k * 1_000_000, list(names), np.array(position), np.zeros(2), np.zeros(2))
+
+    sent = [0]
+
+    def estimated() -> bool:  # new stamps until one is answered: discovery is not symmetric
+        sent[0] += 1
+        measurements.publish(joints(sent[0], (0.01 * sent[0], 0.0)))
+        ros.spin_for(0.05)
+        return len(estimates) >= 3
+
+    ros.spin_until(estimated, START_TIMEOUT, "three estimates")
+    k = sent[0]
+    for bad in (
+        joints(k + 1, (np.nan, 0.0)),
+        joints(k + 1, names=("joint2", "jointX")),
+        joints(k),
+        joints(k - 1),
+    ):
+        measurements.publish(bad)
+        ros.spin_for(0.02)  # best effort: one at a time
+    measurements.publish(joints(k + 10**6))  # a forward jump of 1000 s
+    ros.spin_until(
+        lambda: _status_values(arm.probe, "/estimator").get("time_jumps") == "2",
+        DISCOVERY_TIMEOUT,
+        "the backwards stamp and the forward gap on /diagnostics",
+    )
+    values = _status_values(arm.probe, "/estimator")
+    assert values["rejected_measurements"] == "2"
+    assert values["duplicates"] == "1"
+    assert all(np.all(np.isfinite(e)) for e in estimates)
