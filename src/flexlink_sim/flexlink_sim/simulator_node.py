@@ -300,6 +300,8 @@ class SimulatorNode(Node):
         # publication of the newest state (Float64MultiArray carries no stamp, so a late
         # answer to an older state is timed against the newer one: a lower bound)
         self.latency = LatencyHistogram()
+        self.window_latency = LatencyHistogram()  # since the last progress line (a trend)
+        self._window_late = 0
         self._published_wall: float | None = None
         self._command_since_publish = False
         self.last_rejection = ""
@@ -333,6 +335,7 @@ class SimulatorNode(Node):
             self.last_command_wall = time.monotonic()
             if not self.lockstep and self._published_wall is not None:
                 self.latency.add(self.last_command_wall - self._published_wall)
+                self.window_latency.add(self.last_command_wall - self._published_wall)
                 self._command_since_publish = True
         if self.lockstep:
             if not self.awaiting_command:
@@ -507,7 +510,15 @@ class SimulatorNode(Node):
             self.publish_diagnostics(convert.OK, "running" if self.started else "waiting for a controller")
         if self.started and not self.done:
             wall = time.monotonic() - self._wall_start
-            self.get_logger().info(f"t = {self.sim.time:.2f} s ({self.sim.time / wall:.2f}× real time)")
+            line = f"t = {self.sim.time:.2f} s ({self.sim.time / wall:.2f}× real time)"
+            if not self.lockstep:  # this period's late steps and command latency: a trend
+                late = self.counters["late_commands"] - self._window_late
+                p99 = self.window_latency.percentile(99)
+                line += f", last period: {late} late steps, latency p99 "
+                line += "—" if p99 is None else f"{p99 * 1e6:.0f} µs"
+                self._window_late = self.counters["late_commands"]
+                self.window_latency = LatencyHistogram()
+            self.get_logger().info(line)
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait until reliable subscribers have acknowledged everything published."""
