@@ -60,6 +60,7 @@ from flexlink_sim.params import load_preset
 from flexlink_sim.population import ArmPopulation
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import proc_stats
 from launch import check_scheduling
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,7 +76,6 @@ DONE = re.compile(
     r"p50 (?P<p50>[0-9.]+|None) µs p99 (?P<p99>[0-9.]+|None) µs max (?P<max>[0-9.]+|None) µs "
     r"\((?P<commands>[0-9]+) commands\)"
 )
-CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 FIFO_PRIORITY = 50
 VERSIONS = ("numpy", "scipy", "filterpy", "rosbags", "ros-rclpy", "ros-rmw-fastrtps-cpp")
 
@@ -187,29 +187,10 @@ def lockstep_speed(experiment: Path, duration: float, processes: bool, domain_id
     }
 
 
-def _children(pid: int) -> list[int]:
-    """Direct children of a process, from /proc."""
-    out = []
-    for task in Path(f"/proc/{pid}/task").glob("*"):
-        try:
-            out += [int(c) for c in (task / "children").read_text().split()]
-        except OSError:
-            continue
-    return out
-
-
 def _cpu_seconds(pid: int) -> tuple[str, float] | None:
     """(node or program name, user + system CPU seconds) of a live process."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-    except OSError:
-        return None
-    fields = stat.rsplit(")", 1)[1].split()
-    cpu = (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime
-    args = [a.decode(errors="replace") for a in argv if a]
-    name = args[args.index("-m") + 1].rsplit(".", 1)[-1] if "-m" in args else "launch.py"
-    return name, cpu
+    name, cpu = proc_stats.node_name(pid), proc_stats.cpu_seconds(pid)
+    return None if name is None or cpu is None else (name, cpu)
 
 
 def realtime_loop(
@@ -237,7 +218,7 @@ def realtime_loop(
             deadline = time.monotonic() + duration + 120.0
             while proc.poll() is None and time.monotonic() < deadline:
                 now = time.time()
-                for pid in [proc.pid, *_children(proc.pid)]:
+                for pid in [proc.pid, *proc_stats.children(proc.pid)]:
                     got = _cpu_seconds(pid)
                     if got is not None:
                         samples.setdefault(got[0], []).append((now, got[1]))

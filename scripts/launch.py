@@ -264,19 +264,15 @@ def _die_with_parent() -> None:  # runs in the child before exec
 
 @dataclass(frozen=True)
 class Scheduling:
-    """Opt-in real-time scheduling: SCHED_FIFO at ``priority`` (0: the default policy) and
-    CPU pinning per node (``cpus``; empty: no pinning). Threads the node starts later
-    (Fast DDS's) inherit both. (Pinning the simulator to one CPU and the rest to the other
-    made a 2-CPU run worse, 25 % late steps at 1 kHz against 2.5 % unpinned, so launch.py
-    offers only the priority; ``cpus`` is for callers that know their machine.)"""
+    """Opt-in real-time scheduling: SCHED_FIFO at ``priority`` (0: the default policy).
+    Threads a node starts later (Fast DDS's) inherit it. (CPU pinning was measured and left
+    out: the simulator on one CPU and the rest on the other gave 25 % late steps at 1 kHz
+    against 2.5 % unpinned.)"""
 
     priority: int = 0
-    cpus: Mapping[str, frozenset[int]] = field(default_factory=dict)
 
-    def apply(self, node: str | None) -> None:
-        """Apply to the calling process (``node`` None: every node is in it)."""
-        if node is not None and node in self.cpus:
-            os.sched_setaffinity(0, self.cpus[node])
+    def apply(self) -> None:
+        """Apply to the calling process."""
         if self.priority:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
 
@@ -331,9 +327,9 @@ def run_processes(
                     str(file),
                 ]
 
-                def prepare(node: str = node) -> None:  # in the child, before exec
+                def prepare() -> None:  # in the child, before exec
                     _die_with_parent()
-                    sched.apply(node)
+                    sched.apply()
 
                 children[node] = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=prepare)
             while not stop["signal"]:
@@ -397,7 +393,7 @@ def run_in_process(
 
     from flexlink_msgs_py.runner import freeze_heap
 
-    sched.apply(None)  # before rclpy starts its threads, so they inherit it
+    sched.apply()  # before rclpy starts its threads, so they inherit it
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = {"signal": 0}
     for sig in (signal.SIGINT, signal.SIGTERM):

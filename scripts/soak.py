@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import statistics
 import subprocess
@@ -40,6 +39,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
+import proc_stats  # noqa: E402
 from flexlink_msgs_py.bagread import read_run  # noqa: E402
 
 EXPERIMENT = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
@@ -47,27 +47,6 @@ WINDOW = re.compile(
     r"\[simulator\]: t = (?P<t>[0-9.]+) s .*last period: (?P<late>[0-9]+) late steps, "
     r"latency p99 (?P<p99>[0-9]+|—)"
 )
-PAGE_KB = os.sysconf("SC_PAGE_SIZE") / 1024
-
-
-def _children(pid: int) -> list[int]:
-    out = []
-    for task in Path(f"/proc/{pid}/task").glob("*"):
-        try:
-            out += [int(c) for c in (task / "children").read_text().split()]
-        except OSError:
-            continue
-    return out
-
-
-def _rss_mb(pid: int) -> tuple[str, float] | None:
-    try:
-        statm = Path(f"/proc/{pid}/statm").read_text().split()
-        argv = [a.decode() for a in Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0") if a]
-    except OSError:
-        return None
-    name = argv[argv.index("-m") + 1].rsplit(".", 1)[-1] if "-m" in argv else "launch.py"
-    return name, int(statm[1]) * PAGE_KB / 1024
 
 
 def chain(tmp: Path, rate_hz: float = 1000.0) -> Path:
@@ -91,10 +70,10 @@ def real_time(experiment: Path, minutes: float, domain_id: int, log: Path) -> di
             while proc.poll() is None:
                 if time.monotonic() - start > seconds + 120:
                     raise RuntimeError("the real-time run did not finish")
-                for pid in _children(proc.pid):
-                    got = _rss_mb(pid)
-                    if got is not None:
-                        rss.setdefault(got[0], []).append((time.monotonic() - start, got[1]))
+                for pid in proc_stats.children(proc.pid):
+                    name, mb = proc_stats.node_name(pid), proc_stats.rss_mb(pid)
+                    if name is not None and mb is not None:
+                        rss.setdefault(name, []).append((time.monotonic() - start, mb))
                 time.sleep(2.0)
         finally:
             if proc.poll() is None:

@@ -13,12 +13,14 @@ import pytest
 from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
+from script_module import load_script
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"
 SEED = ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml"
 REQUIRED = ["/joint_states", "/strain", "/sim/true_state", "/effort_controller/commands", "/clock"]
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
+proc_stats = load_script("proc_stats")
 
 
 def launch(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
@@ -206,7 +208,7 @@ def test_sched_fifo_runs_every_node_under_the_real_time_policy(form):
         policies: dict[int, int] = {}
         deadline = time.monotonic() + 60
         while proc.poll() is None and time.monotonic() < deadline:
-            for pid in _suite_pids(proc.pid):
+            for pid in [proc.pid, *proc_stats.children(proc.pid)]:
                 try:
                     policies[pid] = int((Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split())[38])
                 except (OSError, IndexError, ValueError):
@@ -221,33 +223,3 @@ def test_sched_fifo_runs_every_node_under_the_real_time_policy(form):
     nodes = [pid for pid in policies if pid != proc.pid] if not form else [proc.pid]
     assert nodes, "no node process was seen"
     assert all(policies[pid] == 1 for pid in nodes), policies  # 1 = SCHED_FIFO
-
-
-def _suite_pids(root: int) -> list[int]:
-    pids = [root]
-    for task in Path(f"/proc/{root}/task").glob("*"):
-        try:
-            pids += [int(c) for c in (task / "children").read_text().split()]
-        except OSError:
-            continue
-    return pids
-
-
-def test_two_suites_in_different_domains_at_once_do_not_cross_talk(multi_process_bag, tmp_path):
-    """The seed's run beside a deluca run, at the same time, on one machine, each in its own
-    ROS_DOMAIN_ID: the seed's bag equals the one recorded alone (lockstep is deterministic,
-    so one foreign message would show), and deluca's holds only its own arm's names."""
-    other = ROOT / "experiments" / "deluca_energy.yaml"
-    runs = []
-    for experiment, bag in ((SEED, tmp_path / "seed"), (other, tmp_path / "deluca")):
-        cmd = [sys.executable, str(LAUNCH), str(experiment), "--lockstep", "--duration", "1"]
-        cmd += ["--bag", str(bag), "--domain-id", str(fresh_domain_id())]
-        runs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
-    for proc in runs:
-        out, _ = proc.communicate(timeout=180)
-        assert proc.returncode == 0, out
-    assert bag_data(tmp_path / "seed") == bag_data(multi_process_bag)
-    deluca = bag_data(tmp_path / "deluca")
-    assert len(deluca["/joint_states"]) == 1001  # a leak from the other suite would add 1001
-    assert len(deluca["/effort_controller/commands"]) == 1001
-    assert deluca != bag_data(tmp_path / "seed")

@@ -445,15 +445,13 @@ class SimulatorNode(Node):
                 stamp, self.gauge_names, meas.strain, meas.strain_rate, frame_id=self.frame_id
             )
         )
-        tip_wanted = (
-            pub[topics.END_EFFECTOR].get_subscription_count()
-            or pub[topics.CONTACT_WRENCH].get_subscription_count()
-        )
-        if tip_wanted:
+        tip_wanted = pub[topics.END_EFFECTOR].get_subscription_count() > 0
+        force_wanted = pub[topics.CONTACT_WRENCH].get_subscription_count() > 0
+        if tip_wanted or force_wanted:
             p, force = self.sim.tip()
-            if pub[topics.END_EFFECTOR].get_subscription_count():
+            if tip_wanted:
                 pub[topics.END_EFFECTOR].publish(convert.point_stamped(stamp, self.frame_id, p))
-            if pub[topics.CONTACT_WRENCH].get_subscription_count():
+            if force_wanted:
                 pub[topics.CONTACT_WRENCH].publish(convert.wrench_stamped(stamp, self.frame_id, force))
         if (
             self.sim.step_index % self.marker_decimation == 0
