@@ -2,15 +2,15 @@
 """Long-run check of the node suite: memory, latency trend, and no lost messages.
 
     .venv/bin/python scripts/soak.py                       # 10 min real time + 2 min lockstep
-    .venv/bin/python scripts/soak.py --minutes 0.5 --lockstep-seconds 5   # what CI runs
+    .venv/bin/python scripts/soak.py --minutes 0.6 --lockstep-seconds 3   # what CI runs
 
 1. **Real time**: the §5.3.4.2 chain (simulator → estimator → sliding mode) as separate
    processes for ``--minutes``. Every 2 s the resident memory (RSS) of each node process
    is read from /proc, and each second the simulator logs that second's late steps and
    command-latency p99.
-   - Memory growth is RSS at the end minus RSS once the first fifth of the run is over
-     (imports, discovery and allocator warm-up done). It must stay under ``--max-growth-mb``
-     per process (default 20 MB).
+   - Memory growth is RSS at the end minus RSS once the first fifth of the run, and at
+     least 15 s, is over (imports, discovery and allocator warm-up done). It must stay under
+     ``--max-growth-mb`` per process (default 20 MB).
    - The latency trend is the median of the per-second p99 over the last third of the run
      against the first third, reported. With ``--max-latency-rise`` it is also checked.
 2. **Lockstep**: the same chain recorded to a bag for ``--lockstep-seconds`` simulated. Every
@@ -43,6 +43,9 @@ import proc_stats  # noqa: E402
 from flexlink_msgs_py.bagread import read_run  # noqa: E402
 
 EXPERIMENT = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
+#: memory is compared from here on: a node process under load was still importing (its RSS
+#: rising from 114 to 162 MB) 4 s after launch in CI
+WARM_UP_S = 15.0
 WINDOW = re.compile(
     r"\[simulator\]: t = (?P<t>[0-9.]+) s .*last period: (?P<late>[0-9]+) late steps, "
     r"latency p99 (?P<p99>[0-9]+|—)"
@@ -88,7 +91,7 @@ def real_time(experiment: Path, minutes: float, domain_id: int, log: Path) -> di
     ]
     growth = {}
     for name, series in rss.items():
-        settled = [mb for t, mb in series if t >= 0.2 * seconds]
+        settled = [mb for t, mb in series if t >= max(0.2 * seconds, WARM_UP_S)]
         if len(settled) >= 2:
             growth[name] = {
                 "settled_mb": round(settled[0], 1),

@@ -11,7 +11,7 @@ from script_module import run_script
 def test_short_soak_holds_memory_and_loses_no_lockstep_message(tmp_path):
     out_file = tmp_path / "soak.json"
     out = run_script(
-        "soak", "--minutes", "0.3", "--lockstep-seconds", "3", "--json", str(out_file),
+        "soak", "--minutes", "0.6", "--lockstep-seconds", "3", "--json", str(out_file),
         timeout=400, domain_id=fresh_domain_id(),
     )  # fmt: skip
     assert out.returncode == 0, out.stdout + out.stderr
@@ -20,7 +20,7 @@ def test_short_soak_holds_memory_and_loses_no_lockstep_message(tmp_path):
     memory = result["realtime"]["memory"]
     assert {"simulator_node", "estimator_node", "sliding_mode_node"} <= set(memory)
     assert all(m["growth_mb"] <= 20.0 for m in memory.values())
-    assert result["realtime"]["windows"] >= 10  # a per-second trend line from the simulator
+    assert result["realtime"]["windows"] >= 20  # a per-second trend line from the simulator
     lockstep = result["lockstep"]
     assert lockstep["true_state"] == lockstep["estimates"] == lockstep["commands"] == 3001
     assert lockstep["gap_free"]
