@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import threading
@@ -67,7 +68,9 @@ def run_with_switch(
     reader.start()
     try:
         deadline = time.monotonic() + 60
-        while not any("[simulator]: t = " in line for line in lines):  # stepping for a second
+        # the suite is stepping: a progress line past t = 0 (at t = 0 the controller may still
+        # be waiting for its command subscribers, and would hand over having answered nothing)
+        while not any(m and float(m[1]) > 0.05 for m in map(PROGRESS.search, list(lines))):
             assert time.monotonic() < deadline, "".join(lines)
             assert suite.poll() is None, "".join(lines)
             time.sleep(0.05)
@@ -88,6 +91,9 @@ def run_with_switch(
     assert switched.returncode == 0, switched.stdout + switched.stderr
     assert suite.returncode == 0, out
     return read_bag(bag), switched.stdout
+
+
+PROGRESS = re.compile(r"\[simulator\]: t = ([0-9.]+) s")
 
 
 def handoff(data: dict) -> int:
