@@ -128,15 +128,6 @@ class Arm:
 
 
 @pytest.fixture
-def ros() -> Iterator[RosHarness]:
-    harness = RosHarness()
-    try:
-        yield harness
-    finally:
-        harness.close()
-
-
-@pytest.fixture
 def suite_factory(ros, tmp_path) -> Iterator:
     suites: list[Suite] = []
 
