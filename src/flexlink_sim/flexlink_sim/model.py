@@ -265,11 +265,10 @@ class ConstantInertiaModel(ArmModel):
                 f"{params.name}: inertia matrix M is not positive definite (eigenvalues {negative} "
                 "<= 0); it is not the inertia of a physical arm. Loaded as published."
             )
-        # M is constant, so q̈ = M⁻¹B τ − M⁻¹D q̇ − M⁻¹K q (− M⁻¹Jᵀ F_c) with the products
-        # formed once: one evaluation is three matrix-vector products, not a solve
+        # M is constant, so q̈ = M⁻¹(B τ − Jᵀ F_c) − M⁻¹D q̇ − M⁻¹K q with the products
+        # formed once: one evaluation is a few matrix-vector products, not a solve
         inverse = np.linalg.inv(self._M)
         self._inverse = inverse
-        self._inverse_input = inverse @ self.input_matrix
         self._inverse_damping = inverse @ self.damping
         self._inverse_stiffness = inverse @ self.stiffness
 
@@ -285,12 +284,8 @@ class ConstantInertiaModel(ArmModel):
         tip_jacobian: FloatArray | None = None,
     ) -> FloatArray:
         """q̈ from (5.4): F = G = 0 and M constant."""
-        qdd = self._inverse_input @ tau - self._inverse_damping @ qd - self._inverse_stiffness @ q
-        if tip_force is not None:
-            if qdd.ndim > 1:
-                raise ValueError("contact forces are not supported for a batch of arms")
-            J = self.kinematics.tip_jacobian(q) if tip_jacobian is None else tip_jacobian
-            qdd = qdd - self._inverse @ (J.T @ tip_force)
+        Q = self.generalized_forces(q, tau, tip_force, tip_jacobian)
+        qdd = self._inverse @ Q - self._inverse_damping @ qd - self._inverse_stiffness @ q
         return np.asarray(qdd, dtype=float)
 
     def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
