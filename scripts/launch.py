@@ -8,7 +8,9 @@ The experiment's ``controller`` is loaded active; those under ``standby`` (and
 ``scripts/switch_controller.py --to NAME`` can swap them in while the suite runs.
 
 By default every node is its own process, over DDS (discovery limited to this host
-unless ``--network``); ``--in-process`` runs them in one process on one executor. The
+unless ``--network``); ``--in-process`` runs them in one process on one executor.
+``--namespace /arm1`` puts every node and topic of the suite under ``/arm1``, ``/clock``
+and ``/diagnostics`` included, so suites in one domain do not hear each other. The
 run ends when the simulator has simulated ``duration`` seconds: the recorder gets a
 moment to drain, then every node is stopped with SIGINT, and the bag is closed. Ctrl-C
 (or SIGTERM) stops every child and closes the bag. If a node dies, the others are
@@ -171,7 +173,7 @@ def _controller(where: str, key: str, value: Any) -> dict[str, Any]:
 
 
 def node_parameters(
-    exp: Experiment, lockstep: bool, bag: Path | None, storage: str
+    exp: Experiment, lockstep: bool, bag: Path | None, storage: str, namespace: str = "/"
 ) -> dict[str, dict[str, Any]]:
     """ROS parameters of each node of the suite, keyed by node name.
 
@@ -238,7 +240,7 @@ def node_parameters(
     )
     params["simulator"] = sim
     if bag is not None:
-        described = {**dataclasses.asdict(exp), "mode": mode}
+        described = {**dataclasses.asdict(exp), "mode": mode, "namespace": namespace}
         params["recorder"] = {
             "bag": str(bag),
             "storage": storage,
@@ -255,6 +257,27 @@ def node_parameters(
 #: watchdog zeroed the torque in 43–57 ms: tests/integration/test_faults.py). Throughput
 #: was the same either way (../shared/ROS2_NOTES.md).
 TRANSPORT_ENV = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+
+
+def namespace_remaps(namespace: str) -> list[str]:
+    """Remap rules that put a suite in ``namespace``: ``__ns`` moves the nodes and with them
+    the relative topics, and the other two move the absolute ones, ``/clock`` (each suite's
+    simulator has its own) and ``/diagnostics``. None for the root namespace."""
+    if namespace == "/":
+        return []
+    return [f"__ns:={namespace}", *(f"{t}:={namespace}{t}" for t in (topics.CLOCK, topics.DIAGNOSTICS))]
+
+
+def check_namespace(namespace: str) -> str | None:
+    """Why ``namespace`` is not a valid ROS 2 node namespace, or None."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    try:
+        validate_namespace(namespace)
+    except InvalidNamespaceException as exc:
+        return f"--namespace {namespace!r}: {str(exc).splitlines()[0]}"
+    return None
 
 
 def _die_with_parent() -> None:  # runs in the child before exec
@@ -298,7 +321,11 @@ def check_scheduling(priority: int) -> str | None:
 
 
 def run_processes(
-    exp: Experiment, params: dict[str, dict[str, Any]], env: dict[str, str], sched: Scheduling = Scheduling()
+    exp: Experiment,
+    params: dict[str, dict[str, Any]],
+    env: dict[str, str],
+    sched: Scheduling = Scheduling(),
+    namespace: str = "/",
 ) -> int:
     modules = {
         "simulator": "flexlink_sim.simulator_node",
@@ -323,6 +350,7 @@ def run_processes(
                     "--ros-args",
                     "-r",
                     f"__node:={node}",
+                    *[arg for rule in namespace_remaps(namespace) for arg in ("-r", rule)],
                     "--params-file",
                     str(file),
                 ]
@@ -382,7 +410,7 @@ def _stop_all(children: Mapping[str, subprocess.Popen[bytes]], expect_clean: boo
 
 
 def run_in_process(
-    exp: Experiment, params: dict[str, dict[str, Any]], sched: Scheduling = Scheduling()
+    exp: Experiment, params: dict[str, dict[str, Any]], sched: Scheduling = Scheduling(), namespace: str = "/"
 ) -> int:
     import importlib
 
@@ -414,7 +442,10 @@ def run_in_process(
             module, cls = classes[name]
             factory = getattr(importlib.import_module(module), cls)
             overrides = [Parameter(k, value=v) for k, v in params[name].items()]
-            nodes[name] = factory(name, parameter_overrides=overrides)
+            remaps = [arg for rule in namespace_remaps(namespace) for arg in ("-r", rule)]
+            nodes[name] = factory(
+                name, parameter_overrides=overrides, cli_args=["--ros-args", *remaps] if remaps else None
+            )
             executor.add_node(nodes[name])
         sim = nodes["simulator"]
         freeze_heap()
@@ -458,6 +489,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--state-source", choices=sorted(STATE_TOPICS), help="override the state source")
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the suite (0-232)")
+    parser.add_argument(
+        "--namespace",
+        default="/",
+        help="ROS namespace of every node and topic of the suite, /clock and /diagnostics "
+        "included (default /)",
+    )
     parser.add_argument("--network", action="store_true", help="discover beyond localhost")
     parser.add_argument(
         "--sched-fifo",
@@ -468,7 +505,7 @@ def main(argv: list[str] | None = None) -> int:
         "CAP_SYS_NICE or an rtprio limit)",
     )
     args = parser.parse_args(argv)
-    problem = check_scheduling(args.sched_fifo)
+    problem = check_scheduling(args.sched_fifo) or check_namespace(args.namespace)
     if problem:
         print(f"launch: {problem}", file=sys.stderr)
         return EXIT_USAGE
@@ -517,18 +554,22 @@ def main(argv: list[str] | None = None) -> int:
     if not args.network:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "FASTDDS_"))})
-    params = node_parameters(exp, args.lockstep, args.bag, args.storage)
+    params = node_parameters(exp, args.lockstep, args.bag, args.storage, args.namespace)
     mode = "lockstep" if args.lockstep else "real time"
     form = "in one process" if args.in_process else "as separate processes"
     print(
         f"launch: {exp.name} ({exp.preset}, {exp.controller['name']}"
         + "".join(f", {c['name']} standby" for c in exp.standby)
-        + f", {mode}, {exp.duration:g} s) {form}",
+        + f", {mode}, {exp.duration:g} s) {form}"
+        + (f" in {args.namespace}" if args.namespace != "/" else ""),
         flush=True,
     )
     sched = Scheduling(args.sched_fifo)
     start = time.monotonic()
-    rc = run_in_process(exp, params, sched) if args.in_process else run_processes(exp, params, env, sched)
+    if args.in_process:
+        rc = run_in_process(exp, params, sched, args.namespace)
+    else:
+        rc = run_processes(exp, params, env, sched, args.namespace)
     wall = time.monotonic() - start
     if rc == 0:
         where = f"; bag: {args.bag}" if args.bag else ""

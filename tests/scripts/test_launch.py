@@ -15,6 +15,8 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 from script_module import load_script
 
+from flexlink_msgs_py.bagread import read_run
+
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"
 SEED = ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml"
@@ -33,17 +35,21 @@ def launch(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[st
     )
 
 
-def bag_data(path: Path) -> dict[str, list[str]]:
+def bag_data(path: Path, namespace: str = "") -> dict[str, list[str]]:
     """Per topic, the messages' content in canonical form (deserialised), /diagnostics left out:
     it reports wall-clock figures. Raw bytes may differ in CDR end padding between the
-    intra-process and inter-process paths, so content is compared, not bytes."""
+    intra-process and inter-process paths, so content is compared, not bytes. Topics are
+    keyed without the suite's ``namespace``, and node names in messages lose it too; a topic
+    outside it fails the test."""
     out: dict[str, list[str]] = {}
     with Reader(path) as reader:
         for conn in reader.connections:
-            if conn.topic == "/diagnostics":
+            assert conn.topic.startswith(namespace + "/"), (conn.topic, namespace)
+            topic = conn.topic.removeprefix(namespace)
+            if topic == "/diagnostics":
                 continue
-            out[conn.topic] = [
-                repr(TYPESTORE.deserialize_cdr(d, conn.msgtype))
+            out[topic] = [  # controller_handoff names its nodes fully qualified
+                repr(TYPESTORE.deserialize_cdr(d, conn.msgtype)).replace(f"name='{namespace}/", "name='/")
                 for _, _, d in reader.messages(connections=[conn])
             ]
     return out
@@ -187,10 +193,19 @@ def _fifo_allowed() -> bool:
     return True
 
 
-def test_an_out_of_range_sched_fifo_priority_is_refused_before_anything_starts():
-    out = launch(str(SEED), "--sched-fifo", "200", "--duration", "0.1")
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [
+        (["--sched-fifo", "200"], "--sched-fifo must be in 1..99"),
+        (["--namespace", "arm1"], "--namespace 'arm1': Invalid namespace: namespace must be absolute"),
+        (["--namespace", "/arm-1"], "must not contain characters other than alphanumerics"),
+    ],
+)
+def test_a_bad_option_is_refused_before_anything_starts(option, message):
+    out = launch(str(SEED), *option, "--duration", "0.1")
     assert out.returncode == 2
-    assert "--sched-fifo must be in 1..99" in out.stderr
+    assert message in out.stderr
+    assert "Traceback" not in out.stderr
     assert "launch: seed" not in out.stdout  # nothing was started
 
 
@@ -223,3 +238,53 @@ def test_sched_fifo_runs_every_node_under_the_real_time_policy(form):
     nodes = [pid for pid in policies if pid != proc.pid] if not form else [proc.pid]
     assert nodes, "no node process was seen"
     assert all(policies[pid] == 1 for pid in nodes), policies  # 1 = SCHED_FIFO
+
+
+@pytest.mark.parametrize("apart", ["domains", "namespaces"])
+def test_two_suites_at_once_do_not_cross_talk(multi_process_bag, tmp_path, apart):
+    """The seed's run beside a deluca run, at the same time, on one machine, each in its own
+    ROS_DOMAIN_ID, or both in one domain under their own namespaces (the seed's in one
+    process, deluca's as processes): the seed's bag equals the one recorded alone (lockstep
+    is deterministic, so one foreign message would show), and deluca's holds exactly its
+    own 1001 steps. Under namespaces every topic, /clock and /diagnostics included, is
+    inside the suite's namespace, and every diagnostic comes from the suite's own nodes."""
+    other = ROOT / "experiments" / "deluca_energy.yaml"
+    shared = fresh_domain_id()
+    suites = {"seed": (SEED, ["--in-process"]), "deluca": (other, [])}
+    runs = []
+    for name, (experiment, extra) in suites.items():
+        cmd = [sys.executable, str(LAUNCH), str(experiment), "--lockstep", "--duration", "1"]
+        cmd += ["--bag", str(tmp_path / name), *extra]
+        if apart == "domains":
+            cmd += ["--domain-id", str(fresh_domain_id())]
+        else:
+            cmd += ["--domain-id", str(shared), "--namespace", f"/{name}"]
+        runs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+    for proc in runs:
+        out, _ = proc.communicate(timeout=180)
+        assert proc.returncode == 0, out
+    ns = {name: (f"/{name}" if apart == "namespaces" else "") for name in suites}
+    seed = bag_data(tmp_path / "seed", ns["seed"])
+    assert seed == bag_data(multi_process_bag)
+    deluca = bag_data(tmp_path / "deluca", ns["deluca"])
+    assert len(deluca["/joint_states"]) == 1001  # a leak from the other suite would add 1001
+    assert len(deluca["/clock"]) == 1001
+    assert len(deluca["/effort_controller/commands"]) == 1001
+    assert deluca != seed
+    if apart == "namespaces":
+        for name in suites:
+            with Reader(tmp_path / name) as reader:
+                diag = [c for c in reader.connections if c.topic == f"/{name}/diagnostics"]
+                assert diag, [c.topic for c in reader.connections]
+                sources = {
+                    status.name
+                    for _, _, raw in reader.messages(connections=diag)
+                    for status in TYPESTORE.deserialize_cdr(raw, diag[0].msgtype).status
+                }
+            assert sources
+            assert all(s.startswith(f"/{name}/") for s in sources), sources
+        run = read_run(tmp_path / "deluca")  # what report.py reads, namespace or not
+        assert run.experiment["namespace"] == "/deluca"
+        assert len(run.command_t) == 1001
+        assert {"/clock", "/diagnostics"} <= set(run.topics)
+        assert run.diagnostics

@@ -324,11 +324,11 @@ def _custom_data(path: Path) -> dict[str, str]:
 
 
 def _relative(topic: str) -> str:
-    """A recorded topic name relative to the suite's namespace (``/arm1/joint_states`` →
-    ``joint_states``); the absolute topics ``/clock`` and ``/diagnostics`` stay as they are."""
-    if topic in (topics.CLOCK, topics.DIAGNOSTICS):
-        return topic
-    for rel in topics.TOPIC_TYPES:
-        if not rel.startswith("/") and (topic == "/" + rel or topic.endswith("/" + rel)):
-            return rel
+    """A recorded topic name as the interface names it, whatever the suite's namespace:
+    ``/arm1/joint_states`` → ``joint_states``, and ``/arm1/clock`` → ``/clock`` (launch.py
+    moves the absolute topics under a suite's namespace too)."""
+    for name in topics.TOPIC_TYPES:
+        tail = "/" + name.lstrip("/")
+        if topic == tail or topic.endswith(tail):
+            return name
     return topic
