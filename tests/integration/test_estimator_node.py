@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from ros_harness import DISCOVERY_TIMEOUT
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -157,3 +159,91 @@ def test_reset_service_restarts_the_filter_from_the_next_measurement(ros):
     ros.spin_until(lambda: est.counters["estimates"] == 2, DISCOVERY_TIMEOUT, "the next estimate")
     assert est.counters["resets"] == 2
     np.testing.assert_allclose(est.filter.x[:2], [0.5, 0.6], atol=1e-6)  # restarted from the measurement
+
+
+class ClockSource(Node):
+    """Plays the part of whatever publishes /clock (a simulator being reset, a bag
+    replayed in a loop), with the measurements stamped on its time."""
+
+    def __init__(self, **kwargs):
+        super().__init__("clock_source", **kwargs)
+        state = qos.state_qos(False)
+        self.clock = self.create_publisher(Clock, topics.CLOCK, qos.LOCKSTEP_QOS)
+        self.joints = self.create_publisher(JointState, topics.JOINT_STATES, state)
+        self.strain = self.create_publisher(JointState, topics.STRAIN, state)
+        self.warnings: list[str] = []
+        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics, qos.STATUS_QOS)
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        self.warnings += [s.message for s in msg.status if s.level == convert.WARN]
+
+
+def test_a_jump_of_clock_itself_resets_the_filter_and_drops_the_old_halves(ros):
+    """On sim time: /clock going back 4 s, or forward 995 s, resets the filter at the jump,
+    before any measurement of the new time, and forgets a strain half of the old time
+    (it would pair with the new joint message of that stamp); the estimates of the new
+    time are finite. A step of 50 ms (under the 100-period window) is no jump."""
+    src = ros.add(ClockSource)
+    est = ros.add(
+        EstimatorNode,
+        {"preset": "book", "mode": "realtime", "measurements": "joints+strain", "use_sim_time": True},
+    )
+    for pub in (src.clock, src.joints, src.strain):
+        ros.spin_until(lambda p=pub: p.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: est.diag_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+
+    def now(t_ns: int) -> None:
+        src.clock.publish(convert.clock(t_ns))
+        ros.spin_until(lambda: est.get_clock().now().nanoseconds == t_ns, DISCOVERY_TIMEOUT, "the clock")
+
+    def measure(t_ns: int, strain: bool = True) -> None:
+        src.joints.publish(joint_state(t_ns, [0.1, 0.2]))
+        if strain:
+            n = len(est.gauge_names)
+            src.strain.publish(convert.joint_state(t_ns, est.gauge_names, np.zeros(n), np.zeros(n)))
+
+    ms, s = 1_000_000, 1_000_000_000
+    for k in range(5):
+        now(5 * s + k * ms)
+        measure(5 * s + k * ms)
+        ros.spin_until(lambda k=k: est.last_stamp == 5 * s + k * ms, DISCOVERY_TIMEOUT, "a step")
+    stale = 5 * s + 5 * ms
+    src.strain.publish(convert.joint_state(stale, est.gauge_names, np.ones(2), np.ones(2)))
+    ros.spin_until(lambda: stale in est.strain_buffer, DISCOVERY_TIMEOUT, "the lone strain half")
+    assert est.counters["time_jumps"] == 0
+
+    now(1 * s)  # back by 4.004 s
+    assert est.counters["time_jumps"] == 1
+    assert est.last_stamp is None
+    assert stale not in est.strain_buffer
+    for k in range(3):
+        measure(1 * s + k * ms)
+        ros.spin_until(lambda k=k: est.last_stamp == 1 * s + k * ms, DISCOVERY_TIMEOUT, "a step")
+    now(1 * s + 50 * ms)  # within the window: bridged, no jump
+    assert est.counters["time_jumps"] == 1
+    now(1000 * s)  # forward by 999 s
+    assert est.counters["time_jumps"] == 2
+    assert est.last_stamp is None
+    measure(1000 * s)
+    ros.spin_until(lambda: est.last_stamp == 1000 * s, DISCOVERY_TIMEOUT, "a step")
+    assert est.counters["time_jumps"] == 2  # the gap in stamps is not counted twice
+    assert est.counters["estimates"] == 9
+    assert est.counters["resets"] == 3
+    assert np.all(np.isfinite(est.filter.x))
+    ros.spin_until(lambda: len(src.warnings) >= 2, DISCOVERY_TIMEOUT, "the warnings")
+    assert src.warnings[:2] == [
+        "/clock jumped back by 4.004 s: filter reset",
+        "/clock jumped forward by 998.95 s: filter reset",
+    ]
+
+
+def test_joint_messages_whose_strain_never_comes_are_dropped_not_hoarded(ros):
+    src = ros.add(ClockSource)
+    est = ros.add(EstimatorNode, {"preset": "book", "mode": "realtime", "measurements": "joints+strain"})
+    ros.spin_until(lambda: src.joints.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    for k in range(130):  # one at a time: the real-time QoS keeps only the newest samples
+        src.joints.publish(joint_state(k * 1_000_000, [0.1, 0.2]))
+        ros.spin_until(lambda k=k: k * 1_000_000 in est.joint_buffer, DISCOVERY_TIMEOUT, "the message")
+    assert est.counters["unpaired_dropped"] == 30
+    assert sorted(est.joint_buffer) == [k * 1_000_000 for k in range(30, 130)]
+    assert est.counters["estimates"] == 0

@@ -10,7 +10,11 @@ the joint and strain messages of one stamp are paired before the step.
 
 A measurement that is not finite, mis-sized or misnamed is rejected and counted; a
 repeated stamp is ignored; a stamp going backwards resets the filter (so does
-``~/reset``); a stamp gap of several periods is bridged by as many predictions.
+``~/reset``); a stamp gap of up to 100 periods is bridged by as many predictions, a
+longer one resets. On sim time, a jump of ``/clock`` itself (backwards, or forwards by
+more than 100 periods) resets the filter at once and drops the half-paired measurements
+of the old time. A joint or strain message whose other half never comes is dropped once
+100 newer ones wait (``unpaired_dropped``).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py.clock_jumps import watch_clock_jumps
 from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
@@ -188,7 +193,10 @@ class EstimatorNode(Node):
             "resets": 0,
             "filter_failures": 0,
             "duplicates": 0,
+            "unpaired_dropped": 0,
         }
+        self.dt_ns = round(self.config.dt * 1e9)
+        self.clock_jumps = watch_clock_jumps(self, self.on_clock_jump, _MAX_BRIDGED_PERIODS * self.config.dt)
         self.create_timer(1.0, self.on_status_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # -- inputs ---------------------------------------------------------------------
@@ -198,8 +206,7 @@ class EstimatorNode(Node):
         except convert.ConversionError as exc:
             self.reject(f"joint_states: {exc}")
             return
-        self.joint_buffer[sample.stamp_ns] = sample
-        self.try_step(sample.stamp_ns)
+        self.buffer(self.joint_buffer, sample)
 
     def on_strain(self, msg: JointState) -> None:
         try:
@@ -207,12 +214,30 @@ class EstimatorNode(Node):
         except convert.ConversionError as exc:
             self.reject(f"strain: {exc}")
             return
-        self.strain_buffer[sample.stamp_ns] = sample
-        self.try_step(sample.stamp_ns)
+        self.buffer(self.strain_buffer, sample)
 
     def reject(self, reason: str) -> None:
         self.counters["rejected_measurements"] += 1
         self.publish_diagnostics(convert.WARN, f"rejected measurement: {reason}")
+
+    def buffer(self, into: dict[int, convert.JointSample], sample: convert.JointSample) -> None:
+        into[sample.stamp_ns] = sample
+        if len(into) > _MAX_BRIDGED_PERIODS:  # the other half of the oldest never came
+            del into[min(into)]
+            self.counters["unpaired_dropped"] += 1
+        self.try_step(sample.stamp_ns)
+
+    def drop_buffered_far_from(self, stamp: int) -> int:
+        """Forget halves more than the bridged window away from ``stamp``: after time
+        jumped, they belong to the old timeline and would pair with a new half."""
+        window = _MAX_BRIDGED_PERIODS * self.dt_ns
+        dropped = 0
+        for buffered in (self.joint_buffer, self.strain_buffer):
+            for s in [s for s in buffered if abs(s - stamp) > window]:
+                del buffered[s]
+                dropped += 1
+        self.counters["unpaired_dropped"] += dropped
+        return dropped
 
     def try_step(self, stamp: int) -> None:
         joint = self.joint_buffer.get(stamp)
@@ -225,12 +250,13 @@ class EstimatorNode(Node):
 
     # -- the filter step ----------------------------------------------------------------
     def step(self, joint: convert.JointSample, strain: convert.JointSample | None) -> None:
-        stamp, dt_ns = joint.stamp_ns, round(self.config.dt * 1e9)
+        stamp, dt_ns = joint.stamp_ns, self.dt_ns
         if self.last_stamp is not None and stamp == self.last_stamp:
             self.counters["duplicates"] += 1
             return
         if self.last_stamp is not None and stamp < self.last_stamp:
             self.counters["time_jumps"] += 1
+            self.drop_buffered_far_from(stamp)
             self.publish_diagnostics(convert.WARN, "time went backwards: filter reset")
             self.last_stamp = None
         periods = 0
@@ -265,6 +291,17 @@ class EstimatorNode(Node):
             self.restart(joint)
         self.last_stamp = stamp
         self.publish(stamp)
+
+    def on_clock_jump(self, delta_s: float) -> None:
+        """Sim time jumped (backwards, or forwards past the bridged window): restart the
+        filter from the next measurement rather than predict across the jump."""
+        dropped = self.drop_buffered_far_from(self.get_clock().now().nanoseconds)
+        if self.last_stamp is None and not dropped:
+            return  # nothing was built on the old time (e.g. a replay that starts late)
+        self.last_stamp = None
+        self.counters["time_jumps"] += 1
+        way = "back" if delta_s < 0 else "forward"
+        self.publish_diagnostics(convert.WARN, f"/clock jumped {way} by {abs(delta_s):.6g} s: filter reset")
 
     def restart(self, joint: convert.JointSample) -> None:
         x0 = np.zeros(self.filter.n_state)
