@@ -271,3 +271,69 @@ def test_a_controller_activated_beside_an_active_one_waits_then_takes_over_with_
     assert any("took over" in m for m in warnings)
     ros.spin_for(0.2)
     assert len(probe.got[topics.EFFORT_COMMANDS]) > len(probe.got[topics.JOINT_STATES])
+
+
+@pytest.mark.parametrize("name", ["inverse_dynamics", "energy"])
+def test_a_jump_of_clock_starts_the_controller_over_on_the_new_time(ros, name):
+    """On sim time, /clock going back 4 s: the controller answers the new time's stamps at
+    once (it would otherwise ignore every stamp older than the newest it had seen), with
+    its law reset (the energy law's strain integral runs on sample times), and says so."""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    preset, _, ctrl_params = CASES[name]
+    probe = ros.add(Probe, lockstep=False)
+    ctrl = add_controller(ros, name, preset, {**ctrl_params, "mode": "realtime", "use_sim_time": True})
+    clock = probe.create_publisher(Clock, topics.CLOCK, qos.LOCKSTEP_QOS)
+    inputs = {
+        "state": (topics.TRUE_STATE, ctrl.coordinate_names),
+        "joints": (topics.JOINT_STATES, ctrl.joint_names),
+        "strain": (topics.STRAIN, ctrl.strain_gauges()),
+    }
+    pubs = {
+        kind: (probe.create_publisher(JointState, topic, qos.state_qos(False)), wanted)
+        for kind, (topic, wanted) in inputs.items()
+        if kind in ctrl.law.inputs
+    }
+    for pub in [clock, *[p for p, _ in pubs.values()]]:
+        ros.spin_until(lambda p=pub: p.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: ctrl.command_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+
+    def step(t_ns: int) -> None:
+        clock.publish(convert.clock(t_ns))
+        ros.spin_until(lambda: ctrl.get_clock().now().nanoseconds == t_ns, DISCOVERY_TIMEOUT, "the clock")
+        before = ctrl.counters["commands"]
+        for pub, wanted in pubs.values():
+            n = len(wanted)
+            pub.publish(convert.joint_state(t_ns, wanted, np.full(n, 0.05), np.full(n, 0.01)))
+        ros.spin_until(lambda: ctrl.counters["commands"] == before + 1, DISCOVERY_TIMEOUT, "the command")
+
+    ms, s = 1_000_000, 1_000_000_000
+    for k in range(5):
+        step(5 * s + k * ms)
+    assert ctrl.last_answered == 5 * s + 4 * ms
+    step(1 * s)  # back by 4.004 s
+    assert ctrl.counters["time_jumps"] == 1
+    assert ctrl.last_answered == 1 * s
+    step(1 * s + ms)
+    assert ctrl.counters["time_jumps"] == 1
+    ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) == 7, DISCOVERY_TIMEOUT, "the commands")
+    sent = commands(probe)
+    assert np.all(np.isfinite(sent))
+    # from the jump on, the law starts fresh: its answers equal a new law's on the new time
+    fresh = law_commands(ctrl, [_sample(ctrl, t) for t in (1 * s, 1 * s + ms)])
+    np.testing.assert_allclose(sent[5:], fresh, rtol=1e-12, atol=1e-12)
+    warnings = [
+        st.message for st in probe.statuses(ctrl.get_fully_qualified_name()) if st.level == convert.WARN
+    ]
+    assert "/clock jumped back by 4.004 s: answering the new time afresh" in warnings
+
+
+def _sample(ctrl, t_ns: int) -> Sample:
+    """What the clock-jump test sends at t_ns, as the controller joins it."""
+    n, N = ctrl.model.n_links, len(ctrl.coordinate_names)
+    strain = np.full(len(ctrl.strain_gauges()), 0.05) if "strain" in ctrl.law.inputs else None
+    if "state" in ctrl.law.inputs:
+        q, qd = np.full(N, 0.05), np.full(N, 0.01)
+        return Sample(t_ns * 1e-9, q[:n], qd[:n], q=q, qd=qd, strain=strain)
+    return Sample(t_ns * 1e-9, np.full(n, 0.05), np.full(n, 0.01), strain=strain)

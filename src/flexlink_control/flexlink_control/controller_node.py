@@ -24,6 +24,11 @@ to its step, so the switch costs no step and no step gets two answers; in real t
 simulator holds the last command (zero-order hold) while the switch happens.
 
 Inputs with the same stamp are joined (an exact-time synchroniser) before the law runs.
+On sim time, a jump of ``/clock`` (backwards, or forwards by more than 0.1 s) makes the
+old stamps meaningless: the controller forgets what it and its peers answered and its
+pending inputs, resets the law's internal states, and answers the new time from its
+first stamp (without this it would wait, commanding nothing, until the new time passed
+the old one).
 Invalid messages are rejected with a diagnostic; gains and limits can be set at run
 time and are refused with a reason when invalid. If the law fails or returns a
 non-finite torque, the node commands zero torque and reports it.
@@ -31,6 +36,7 @@ non-finite torque, the node commands zero torque and reports it.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -45,6 +51,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py.clock_jumps import watch_clock_jumps
 from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
@@ -64,6 +71,7 @@ __all__ = ["INITIAL_STATES", "STATE_TOPICS", "ControllerNode"]
 STATE_TOPICS = topics.STATE_SOURCES
 INITIAL_STATES = ("active", "inactive", "unconfigured")
 _MAX_PENDING = 64  # stamps waiting for their other inputs
+_CLOCK_JUMP_FORWARD_S = 0.1  # a forward jump of sim time larger than this resets, as one backwards
 
 
 class ControllerNode(LifecycleNode):
@@ -163,6 +171,7 @@ class ControllerNode(LifecycleNode):
             "law_errors": 0,
             "activations": 0,
             "double_answers": 0,
+            "time_jumps": 0,
         }
         self._pending: dict[int, dict[str, Any]] = {}
         self._entities: list[Any] = []
@@ -173,6 +182,7 @@ class ControllerNode(LifecycleNode):
         self._handoff_timer: Any = None
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
         self.create_timer(1.0, self.on_status_timer, clock=self._steady)
+        self.clock_jumps = watch_clock_jumps(self, self.on_clock_jump, _CLOCK_JUMP_FORWARD_S)
 
     @property
     def lifecycle_state(self) -> tuple[int, str]:
@@ -386,6 +396,26 @@ class ControllerNode(LifecycleNode):
 
     def _unanswered(self, stamp: int) -> bool:
         return stamp > self.floor()
+
+    def on_clock_jump(self, delta_s: float) -> None:
+        """Sim time jumped: start over on the new time (see the module docstring)."""
+        if self.latest is None and self.last_answered is None and not self._pending:
+            return  # nothing was built on the old time
+        self.latest = None
+        self._pending.clear()
+        self.last_answered = None
+        self.first_answer = None
+        self.peers = {n: dataclasses.replace(st, last_answered_ns=-1) for n, st in self.peers.items()}
+        if getattr(self, "gate", None) is not None:
+            self.gate.pending = None
+        if self.law is not None:
+            self.law.reset()
+            self.publish_status()
+        self.counters["time_jumps"] += 1
+        way = "back" if delta_s < 0 else "forward"
+        self.publish_diagnostics(
+            convert.WARN, f"/clock jumped {way} by {abs(delta_s):.6g} s: answering the new time afresh"
+        )
 
     def on_handoff(self, msg: DiagnosticStatus) -> None:
         try:
