@@ -10,7 +10,12 @@ The experiment's ``controller`` is loaded active; those under ``standby`` (and
 By default every node is its own process, over DDS (discovery limited to this host
 unless ``--network``); ``--in-process`` runs them in one process on one executor.
 ``--namespace /arm1`` puts every node and topic of the suite under ``/arm1``, ``/clock``
-and ``/diagnostics`` included, so suites in one domain do not hear each other. The
+and ``/diagnostics`` included, so suites in one domain do not hear each other.
+
+``--only`` starts part of the suite, for a suite split across hosts (the simulator and
+recorder on the robot computer, the estimator and controllers on a control PC, each
+side with ``--network`` and the same domain; docs/reliability.md). The part without the
+simulator runs until Ctrl-C or SIGTERM, which is then its normal end (exit 0). The
 run ends when the simulator has simulated ``duration`` seconds: the recorder gets a
 moment to drain, then every node is stopped with SIGINT, and the bag is closed. Ctrl-C
 (or SIGTERM) stops every child and closes the bag. If a node dies, the others are
@@ -179,7 +184,11 @@ def node_parameters(
 
     In lockstep, every publisher is told how many subscribers it must see matched
     before it starts (``lockstep_subscribers``, ``lockstep_*_subscribers``): a sample sent
-    before a subscriber matched would be lost to it."""
+    before a subscriber matched would be lost to it. And every consumer is told how many
+    publishers its subscriptions must see (``lockstep_inputs``) before it announces itself
+    ready, and the simulator how many announcements step 0 waits for
+    (``lockstep_ready_nodes``): matching on the writer's side alone is not enough
+    (flexlink_msgs_py.lockstep)."""
     mode = "lockstep" if lockstep else "realtime"
     recorder = int(bag is not None)
     subscribers = dict.fromkeys(topics.SIMULATOR_TOPICS, 0)
@@ -248,7 +257,42 @@ def node_parameters(
             "use_sim_time": lockstep,
             "experiment": yaml.safe_dump(described, sort_keys=False),
         }
+    if lockstep:  # each consumer announces itself once its subscriptions see their publishers
+        consumers = _lockstep_inputs(params, recorder, exp)
+        for node, inputs in consumers.items():
+            params[node]["lockstep_inputs"] = [f"{t}={c}" for t, c in inputs.items()]
+        sim["lockstep_ready_nodes"] = len(consumers)
     return params
+
+
+def _lockstep_inputs(
+    params: Mapping[str, Mapping[str, Any]], recorder: int, exp: Experiment
+) -> dict[str, dict[str, int]]:
+    """Per consumer node, the publishers its lockstep subscriptions must see (reader side)."""
+    controllers = [CONTROLLERS[c["name"]] for c in [exp.controller, *exp.standby]]
+    out: dict[str, dict[str, int]] = {}
+    for info in controllers:
+        inputs: dict[str, int] = {}
+        if "state" in info.inputs:
+            inputs[STATE_TOPICS[params[info.node]["state_source"]]] = 1
+        if "joints" in info.inputs:
+            inputs[topics.JOINT_STATES] = 1
+        if "strain" in info.inputs:
+            inputs[topics.STRAIN] = 1
+        out[info.node] = inputs
+    if "estimator" in params:
+        out["estimator"] = {topics.JOINT_STATES: 1}
+        if params["estimator"].get("measurements") == "joints+strain":
+            out["estimator"][topics.STRAIN] = 1
+    if recorder:
+        rec = {t: 1 for t in topics.SIMULATOR_TOPICS if t != topics.DIAGNOSTICS}
+        rec[topics.EFFORT_COMMANDS] = len(controllers)
+        if "estimator" in params:
+            rec.update(
+                dict.fromkeys((topics.STATE_ESTIMATE, topics.VIBRATION_MODES, topics.STATE_COVARIANCE), 1)
+            )
+        out["recorder"] = rec
+    return out
 
 
 #: Fast DDS over UDP only, unless the caller's environment says otherwise. With its
@@ -320,6 +364,31 @@ def check_scheduling(priority: int) -> str | None:
     return None
 
 
+#: what ``--only`` accepts: a node, or "controllers" for every controller the suite loads
+PARTS = ("simulator", "recorder", "estimator", "controllers", *CONTROLLERS)
+
+
+def select_nodes(params: Mapping[str, Any], only: list[str]) -> list[str]:
+    """The node names of the parts ``only`` names, in start order.
+
+    Raises:
+        ExperimentError: a part is not in this suite (e.g. the estimator when no controller
+            uses the estimate, the recorder without ``--bag``).
+    """
+    chosen: set[str] = set()
+    for part in only:
+        if part == "controllers":
+            nodes = [c.node for c in CONTROLLERS.values() if c.node in params]
+        else:
+            nodes = [CONTROLLERS[part].node if part in CONTROLLERS else part]
+        missing = [n for n in nodes if n not in params]
+        if missing or not nodes:
+            suite = ", ".join(n for n in NODE_ORDER if n in params)
+            raise ExperimentError(f"--only {part}: not part of this suite (it runs {suite})")
+        chosen.update(nodes)
+    return [n for n in NODE_ORDER if n in chosen]
+
+
 def run_processes(
     exp: Experiment,
     params: dict[str, dict[str, Any]],
@@ -337,7 +406,12 @@ def run_processes(
     order = [n for n in NODE_ORDER if n in params]
     children: dict[str, subprocess.Popen[bytes]] = {}
     stop = {"signal": 0}
-    signal.signal(signal.SIGTERM, lambda signum, _f: stop.update(signal=signum))
+    # SIGINT too (unless ignored, as a shell without job control starts background jobs): a
+    # flag, not KeyboardInterrupt, so a second Ctrl-C cannot break off stopping the children
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            signal.signal(sig, lambda signum, _f: stop.update(signal=signum))
+    partial = "simulator" not in params  # runs until a signal: its normal end
     with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
         try:
             for node in order:
@@ -361,7 +435,7 @@ def run_processes(
 
                 children[node] = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=prepare)
             while not stop["signal"]:
-                sim_rc = children["simulator"].poll()
+                sim_rc = children["simulator"].poll() if not partial else None
                 dead = {
                     n: p.returncode for n, p in children.items() if n != "simulator" and p.poll() is not None
                 }
@@ -379,10 +453,7 @@ def run_processes(
                     return _stop_all(children, expect_clean=True)
                 time.sleep(0.05)
             print(f"launch: signal {stop['signal']}, stopping", file=sys.stderr)
-            return 128 + stop["signal"]
-        except KeyboardInterrupt:
-            print("launch: interrupted, stopping", file=sys.stderr)
-            return 130
+            return _stop_all(children, expect_clean=True) if partial else 128 + stop["signal"]
         finally:
             _stop_all(children, expect_clean=False)
 
@@ -447,14 +518,14 @@ def run_in_process(
                 name, parameter_overrides=overrides, cli_args=["--ros-args", *remaps] if remaps else None
             )
             executor.add_node(nodes[name])
-        sim = nodes["simulator"]
+        sim = nodes.get("simulator")  # None: part of a suite, ended by a signal
         freeze_heap()
-        while not sim.done and not stop["signal"]:
+        while not (sim is not None and sim.done) and not stop["signal"]:
             executor.spin_once(timeout_sec=0.1)
         drain_until = time.monotonic() + 0.5
         while time.monotonic() < drain_until and not stop["signal"]:
             executor.spin_once(timeout_sec=0.05)
-        return 0 if sim.done else 128 + stop["signal"]
+        return 0 if sim is None or sim.done else 128 + stop["signal"]
     finally:
         if "recorder" in nodes:
             nodes["recorder"].close()
@@ -494,6 +565,14 @@ def main(argv: list[str] | None = None) -> int:
         default="/",
         help="ROS namespace of every node and topic of the suite, /clock and /diagnostics "
         "included (default /)",
+    )
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        choices=PARTS,
+        metavar="PART",
+        help="start only these parts of the suite, for a suite split across hosts: simulator, "
+        "recorder, estimator, controllers or a controller's name (with --network)",
     )
     parser.add_argument("--network", action="store_true", help="discover beyond localhost")
     parser.add_argument(
@@ -555,13 +634,20 @@ def main(argv: list[str] | None = None) -> int:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "FASTDDS_"))})
     params = node_parameters(exp, args.lockstep, args.bag, args.storage, args.namespace)
+    if args.only:
+        try:
+            params = {n: params[n] for n in select_nodes(params, args.only)}
+        except ExperimentError as exc:
+            print(f"launch: {exc}", file=sys.stderr)
+            return EXIT_USAGE
     mode = "lockstep" if args.lockstep else "real time"
     form = "in one process" if args.in_process else "as separate processes"
     print(
         f"launch: {exp.name} ({exp.preset}, {exp.controller['name']}"
         + "".join(f", {c['name']} standby" for c in exp.standby)
         + f", {mode}, {exp.duration:g} s) {form}"
-        + (f" in {args.namespace}" if args.namespace != "/" else ""),
+        + (f" in {args.namespace}" if args.namespace != "/" else "")
+        + (f"; only {', '.join(params)}" if args.only else ""),
         flush=True,
     )
     sched = Scheduling(args.sched_fifo)
@@ -572,8 +658,13 @@ def main(argv: list[str] | None = None) -> int:
         rc = run_processes(exp, params, env, sched, args.namespace)
     wall = time.monotonic() - start
     if rc == 0:
-        where = f"; bag: {args.bag}" if args.bag else ""
-        print(f"launch: done in {wall:.1f} s wall ({exp.duration / wall:.2f}× real time){where}", flush=True)
+        where = f"; bag: {args.bag}" if "recorder" in params else ""
+        if "simulator" in params:
+            print(
+                f"launch: done in {wall:.1f} s wall ({exp.duration / wall:.2f}× real time){where}", flush=True
+            )
+        else:
+            print(f"launch: stopped after {wall:.1f} s wall{where}", flush=True)
     return rc
 
 

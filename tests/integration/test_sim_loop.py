@@ -271,3 +271,41 @@ def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_dead
     late = ros.add(Probe, lockstep=True)
     ros.spin_until(lambda: sim.done, DISCOVERY_TIMEOUT, "the run after the late subscriber")
     ros.spin_until(lambda: len(late.got[topics.EFFORT_COMMANDS]) == 51, DISCOVERY_TIMEOUT, "every command")
+
+
+def test_step_0_waits_until_every_consumer_sees_its_publishers(ros):
+    """The reader's side of lockstep start-up: a consumer announces on lockstep_ready only
+    once each of its subscriptions sees the publishers it was told to expect, and the
+    simulator takes step 0 only after every announcement. A count nobody can meet (two
+    publishers of joint_states) holds step 0 back and names what is missing."""
+    ctrl = ros.add(
+        InverseDynamicsNode,
+        {
+            **BOOK_ID,
+            "initial_state": "inactive",  # it follows the state all the same
+            "lockstep_command_subscribers": 1,
+            "lockstep_inputs": ["sim/true_state=2"],
+        },
+    )
+    sim = ros.add(
+        SimulatorNode,
+        {"preset": "book", "mode": "lockstep", "duration": 0.05, "lockstep_ready_nodes": 1},
+    )
+    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: ctrl.ready.missing() == ["/sim/true_state (1/2)"], DISCOVERY_TIMEOUT, "matching")
+    ros.spin_for(1.0)  # no announcement can come: nothing may start
+    assert not sim.started
+    assert not ctrl.ready.announced
+    other = ros.add(
+        InverseDynamicsNode,
+        {**BOOK_ID, "lockstep_command_subscribers": 1, "lockstep_inputs": ["sim/true_state=1", "/clock=0"]},
+        name="other_controller",
+    )
+    ros.spin_until(lambda: other.ready.announced, DISCOVERY_TIMEOUT, "the second controller's announcement")
+    ros.spin_until(lambda: sim.started, DISCOVERY_TIMEOUT, "step 0")
+    assert sim.ready_nodes.ready == {"/other_controller"}
+
+
+def test_a_malformed_lockstep_inputs_parameter_is_a_clear_error(ros):
+    with pytest.raises(ParameterError, match="'lockstep_inputs': 'joint_states' is not 'topic=count'"):
+        ros.add(InverseDynamicsNode, {**BOOK_ID, "lockstep_inputs": ["joint_states"]})

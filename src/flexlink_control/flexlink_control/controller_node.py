@@ -52,7 +52,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import convert, names, qos, topics
 from flexlink_msgs_py.clock_jumps import watch_clock_jumps
-from flexlink_msgs_py.lockstep import MatchGate
+from flexlink_msgs_py.lockstep import MatchGate, declare_ready_announcer
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
     as_float,
@@ -183,6 +183,7 @@ class ControllerNode(LifecycleNode):
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
         self.create_timer(1.0, self.on_status_timer, clock=self._steady)
         self.clock_jumps = watch_clock_jumps(self, self.on_clock_jump, _CLOCK_JUMP_FORWARD_S)
+        self.ready = declare_ready_announcer(self, self.lockstep)  # its inputs come on configure
 
     @property
     def lifecycle_state(self) -> tuple[int, str]:
@@ -501,5 +502,14 @@ class ControllerNode(LifecycleNode):
         elif not self.active:
             text = "inactive"
         else:
-            text = "running" if self.counters["commands"] else "waiting for state"
+            text = "running" if self.counters["commands"] else f"waiting for state ({self._waiting_on()})"
         self.publish_diagnostics(convert.OK, text)
+
+    def _waiting_on(self) -> str:
+        """What an active controller that has not answered yet has seen, for its status."""
+        subs = [e for e in self._entities if hasattr(e, "get_publisher_count")][: len(self._kinds)]
+        seen = ", ".join(f"{s.topic_name}: {s.get_publisher_count()} publishers" for s in subs)
+        latest = "none" if self.latest is None else str(self.latest[0])
+        held = self.gate.pending is not None
+        pending = f"; answer held for {self.required_subscribers} command subscribers" if held else ""
+        return f"{seen}; newest stamp {latest}{pending}"

@@ -29,7 +29,7 @@ from std_srvs.srv import Trigger
 
 from flexlink_msgs_py import convert, names, qos, topics
 from flexlink_msgs_py.clock_jumps import watch_clock_jumps
-from flexlink_msgs_py.lockstep import MatchGate
+from flexlink_msgs_py.lockstep import MatchGate, declare_ready_announcer
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
     as_float,
@@ -182,6 +182,7 @@ class EstimatorNode(Node):
             self,
             [(self.estimate_pub, required), (self.modes_pub, required_aux), (self.cov_pub, required_aux)],
         )
+        self.ready = declare_ready_announcer(self, lockstep)
         self.last_stamp: int | None = None
         self.joint_buffer: dict[int, convert.JointSample] = {}
         self.strain_buffer: dict[int, convert.JointSample] = {}

@@ -19,6 +19,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from . import qos, topics
 from .bagread import EXPERIMENT_KEY
+from .lockstep import declare_ready_announcer
 from .ros_parameters import ParameterError, as_str, declare, declare_mode
 from .runner import run_node
 
@@ -44,6 +45,7 @@ class RecorderNode(Node):
             raise ParameterError("parameter 'bag' is required")
         storage = as_str("storage", declare(self, "storage", "mcap", "mcap | sqlite3"), ("mcap", "sqlite3"))
         mode = declare_mode(self, "realtime | lockstep (selects QoS)")
+        self.ready = declare_ready_announcer(self, mode == "lockstep")
         wanted = declare(self, "topics", list(topics.TOPIC_TYPES), "topics to record")
         experiment = as_str(
             "experiment",

@@ -36,6 +36,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
 from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py.lockstep import ReadyCollector, parse_counts
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
     as_float,
@@ -259,6 +260,23 @@ class SimulatorNode(Node):
                 "lockstep: 'topic=count' subscribers each published topic needs before step 0",
             )
         )
+        self.ready_nodes = ReadyCollector(
+            self,
+            as_int(
+                "lockstep_ready_nodes",
+                declare(
+                    self,
+                    "lockstep_ready_nodes",
+                    0,
+                    "lockstep: consumers that must announce on lockstep_ready before step 0",
+                    int_range=(0, 100),
+                ),
+                0,
+                100,
+            )
+            if self.lockstep
+            else 0,
+        )
 
         self.joint_names = names.joint_names(n)
         self.coordinate_names = names.coordinate_names(self.model.params.modes_per_link)
@@ -355,9 +373,12 @@ class SimulatorNode(Node):
             return
         if any(self.pub[t].get_subscription_count() < c for t, c in self.required_subscribers.items()):
             return
+        if not self.ready_nodes.complete:
+            return
         self.started = True
         self._start_timer.cancel()
-        self.get_logger().info("lockstep: controller matched, starting")
+        ready = f", {len(self.ready_nodes.ready)} nodes ready" if self.ready_nodes.expected else ""
+        self.get_logger().info(f"lockstep: controller matched{ready}, starting")
         self.publish_step()
 
     # -- real time ----------------------------------------------------------------
@@ -551,21 +572,10 @@ class SimulatorNode(Node):
 
 def _subscriber_counts(entries: object) -> dict[str, int]:
     """Parse ``["joint_states=2", "/clock=1"]``; only topics this node publishes."""
-    if not isinstance(entries, list):
-        raise ParameterError(f"parameter 'lockstep_subscribers' must be a list of strings, got {entries!r}")
-    published = set(topics.SIMULATOR_TOPICS)
-    counts: dict[str, int] = {}
-    for entry in entries:
-        if entry == "":
-            continue
-        topic, sep, count = str(entry).partition("=")
-        if not sep or topic not in published or not count.isdigit():
-            raise ParameterError(
-                f"parameter 'lockstep_subscribers': {entry!r} is not 'topic=count' for a published topic "
-                f"({', '.join(sorted(published))})"
-            )
-        counts[topic] = int(count)
-    return counts
+    try:
+        return parse_counts("lockstep_subscribers", entries, topics.SIMULATOR_TOPICS)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
 
 
 def main(args: list[str] | None = None) -> int:
