@@ -130,9 +130,10 @@ def run(args: argparse.Namespace) -> int:
         if args.duration is not None:
             common += ["--duration", str(args.duration)]
         sides = []
+        robot_parts = ROBOT_PARTS if args.bag else ROBOT_PARTS[:1]
         for host, peer, parts, extra in (
             (control, robot, CONTROL_PARTS, []),
-            (robot, control, ROBOT_PARTS, ["--bag", str(args.bag)] if args.bag else []),
+            (robot, control, robot_parts, ["--bag", str(args.bag)] if args.bag else []),
         ):
             env, options = side_env(args.discovery, peer)
             cmd = ["ip", "netns", "exec", host.name, sys.executable, str(LAUNCH), *common, *options]
@@ -156,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
                 proc.kill()
                 proc.wait()
         remove_link(robot, control)
-    print(f"split_hosts: robot {robot.address} ({robot.name}): {', '.join(ROBOT_PARTS)}")
+    print(f"split_hosts: robot {robot.address} ({robot.name}): {', '.join(robot_parts)}")
     print(f"split_hosts: control {control.address} ({control.name}): {', '.join(CONTROL_PARTS)}")
     print(f"split_hosts: discovery {args.discovery}, domain {args.domain_id}")
     for line in robot_out.splitlines():
