@@ -184,11 +184,7 @@ def node_parameters(
 
     In lockstep, every publisher is told how many subscribers it must see matched
     before it starts (``lockstep_subscribers``, ``lockstep_*_subscribers``): a sample sent
-    before a subscriber matched would be lost to it. And every consumer is told how many
-    publishers its subscriptions must see (``lockstep_inputs``) before it announces itself
-    ready, and the simulator how many announcements step 0 waits for
-    (``lockstep_ready_nodes``): matching on the writer's side alone is not enough
-    (flexlink_msgs_py.lockstep)."""
+    before a subscriber matched would be lost to it."""
     mode = "lockstep" if lockstep else "realtime"
     recorder = int(bag is not None)
     subscribers = dict.fromkeys(topics.SIMULATOR_TOPICS, 0)
@@ -257,42 +253,7 @@ def node_parameters(
             "use_sim_time": lockstep,
             "experiment": yaml.safe_dump(described, sort_keys=False),
         }
-    if lockstep:  # each consumer announces itself once its subscriptions see their publishers
-        consumers = _lockstep_inputs(params, recorder, exp)
-        for node, inputs in consumers.items():
-            params[node]["lockstep_inputs"] = [f"{t}={c}" for t, c in inputs.items()]
-        sim["lockstep_ready_nodes"] = len(consumers)
     return params
-
-
-def _lockstep_inputs(
-    params: Mapping[str, Mapping[str, Any]], recorder: int, exp: Experiment
-) -> dict[str, dict[str, int]]:
-    """Per consumer node, the publishers its lockstep subscriptions must see (reader side)."""
-    controllers = [CONTROLLERS[c["name"]] for c in [exp.controller, *exp.standby]]
-    out: dict[str, dict[str, int]] = {}
-    for info in controllers:
-        inputs: dict[str, int] = {}
-        if "state" in info.inputs:
-            inputs[STATE_TOPICS[params[info.node]["state_source"]]] = 1
-        if "joints" in info.inputs:
-            inputs[topics.JOINT_STATES] = 1
-        if "strain" in info.inputs:
-            inputs[topics.STRAIN] = 1
-        out[info.node] = inputs
-    if "estimator" in params:
-        out["estimator"] = {topics.JOINT_STATES: 1}
-        if params["estimator"].get("measurements") == "joints+strain":
-            out["estimator"][topics.STRAIN] = 1
-    if recorder:
-        rec = {t: 1 for t in topics.SIMULATOR_TOPICS if t != topics.DIAGNOSTICS}
-        rec[topics.EFFORT_COMMANDS] = len(controllers)
-        if "estimator" in params:
-            rec.update(
-                dict.fromkeys((topics.STATE_ESTIMATE, topics.VIBRATION_MODES, topics.STATE_COVARIANCE), 1)
-            )
-        out["recorder"] = rec
-    return out
 
 
 #: Fast DDS over UDP only, unless the caller's environment says otherwise. With its

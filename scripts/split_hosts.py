@@ -212,6 +212,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"split_hosts: --bag {args.bag} exists already; give a new directory", file=sys.stderr)
         return EXIT_USAGE
     start = time.monotonic()
+    # SIGTERM unwinds like an error, so the namespaces and the children still go
+    signal.signal(signal.SIGTERM, lambda signum, _frame: sys.exit(128 + signum))
     try:
         rc = run(args)
     except NamespaceError as exc:

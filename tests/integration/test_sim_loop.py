@@ -273,39 +273,49 @@ def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_dead
     ros.spin_until(lambda: len(late.got[topics.EFFORT_COMMANDS]) == 51, DISCOVERY_TIMEOUT, "every command")
 
 
-def test_step_0_waits_until_every_consumer_sees_its_publishers(ros):
-    """The reader's side of lockstep start-up: a consumer announces on lockstep_ready only
-    once each of its subscriptions sees the publishers it was told to expect, and the
-    simulator takes step 0 only after every announcement. A count nobody can meet (two
-    publishers of joint_states) holds step 0 back and names what is missing."""
-    ctrl = ros.add(
-        InverseDynamicsNode,
-        {
-            **BOOK_ID,
-            "initial_state": "inactive",  # it follows the state all the same
-            "lockstep_command_subscribers": 1,
-            "lockstep_inputs": ["sim/true_state=2"],
-        },
+def test_an_unanswered_lockstep_step_is_re_sent_and_recorded_once(ros, tmp_path):
+    """Lockstep, step 0 unanswered for lockstep_resend_s: the simulator sends step 0 again
+    (the same messages), the estimator answers the repeated stamp with its estimate again,
+    and the recorder keeps one copy of each. Then the answer comes and the run goes on, one
+    message per step on every topic of the bag."""
+    from flexlink_estimation.estimator_node import EstimatorNode
+    from flexlink_msgs_py.bagread import read_run
+    from flexlink_msgs_py.recorder_node import RecorderNode
+
+    probe = ros.add(Probe, lockstep=True)
+    got = probe.got
+    probe.create_subscription(
+        JointState, topics.STATE_ESTIMATE, got[topics.STATE_ESTIMATE].append, qos.state_qos(True)
     )
+    rec = ros.add(RecorderNode, {"bag": str(tmp_path / "bag"), "mode": "lockstep", "use_sim_time": True})
+    ros.add(EstimatorNode, {"preset": "book", "mode": "lockstep", "lockstep_output_subscribers": 2})
     sim = ros.add(
         SimulatorNode,
-        {"preset": "book", "mode": "lockstep", "duration": 0.05, "lockstep_ready_nodes": 1},
+        {
+            "preset": "book",
+            "mode": "lockstep",
+            "duration": 0.003,
+            "lockstep_resend_s": 0.3,
+            "lockstep_subscribers": [*all_sim_topics(2), "joint_states=3"],
+        },
     )
-    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
-    ros.spin_until(lambda: ctrl.ready.missing() == ["/sim/true_state (1/2)"], DISCOVERY_TIMEOUT, "matching")
-    ros.spin_for(1.0)  # no announcement can come: nothing may start
-    assert not sim.started
-    assert not ctrl.ready.announced
-    other = ros.add(
-        InverseDynamicsNode,
-        {**BOOK_ID, "lockstep_command_subscribers": 1, "lockstep_inputs": ["sim/true_state=1", "/clock=0"]},
-        name="other_controller",
-    )
-    ros.spin_until(lambda: other.ready.announced, DISCOVERY_TIMEOUT, "the second controller's announcement")
-    ros.spin_until(lambda: sim.started, DISCOVERY_TIMEOUT, "step 0")
-    assert sim.ready_nodes.ready == {"/other_controller"}
-
-
-def test_a_malformed_lockstep_inputs_parameter_is_a_clear_error(ros):
-    with pytest.raises(ParameterError, match="'lockstep_inputs': 'joint_states' is not 'topic=count'"):
-        ros.add(InverseDynamicsNode, {**BOOK_ID, "lockstep_inputs": ["joint_states"]})
+    ros.spin_until(lambda: len(got[topics.JOINT_STATES]) == 1, DISCOVERY_TIMEOUT, "step 0")
+    ros.spin_until(lambda: len(got[topics.JOINT_STATES]) == 2, DISCOVERY_TIMEOUT, "step 0 again")
+    ros.spin_until(lambda: len(got[topics.STATE_ESTIMATE]) == 2, DISCOVERY_TIMEOUT, "its estimate again")
+    assert got[topics.JOINT_STATES][1] == got[topics.JOINT_STATES][0]
+    assert got[topics.STATE_ESTIMATE][1] == got[topics.STATE_ESTIMATE][0]
+    assert sim.counters["lockstep_resends"] >= 1
+    assert sim.counters["steps"] == 0
+    for k in range(4):  # answer steps 0..3 (the last answer ends the run)
+        ros.spin_until(
+            lambda k=k: sim.awaiting_command and sim.sim.step_index == k, DISCOVERY_TIMEOUT, "a step"
+        )
+        probe.commands.publish(convert.effort_command(np.zeros(2)))
+    ros.spin_until(lambda: sim.done, DISCOVERY_TIMEOUT, "the end")
+    ros.spin_until(lambda: rec.counts.get(topics.STATE_ESTIMATE) == 4, DISCOVERY_TIMEOUT, "the last estimate")
+    rec.close()
+    assert rec.repeats_dropped >= 2  # step 0's joint_states and estimate at least
+    run = read_run(tmp_path / "bag")
+    for topic in (topics.JOINT_STATES, topics.TRUE_STATE, topics.STATE_ESTIMATE, topics.CLOCK):
+        assert run.topics[topic] == 4, (topic, run.topics)
+    assert run.topics[topics.EFFORT_COMMANDS] == 4

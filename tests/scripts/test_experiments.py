@@ -71,16 +71,6 @@ def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
     assert counts["/clock"] == 2 + 3 + 1  # recorder (records it, runs on it), three controllers, estimator
     for node in ("sliding_mode_controller", "inverse_dynamics_controller", "energy_controller"):
         assert params[node]["lockstep_command_subscribers"] == 2
-    # the reader's side: each consumer's inputs, and step 0 waits for all five
-    assert params["simulator"]["lockstep_ready_nodes"] == 5
-    assert params["sliding_mode_controller"]["lockstep_inputs"] == ["state_estimate=1"]
-    assert params["energy_controller"]["lockstep_inputs"] == ["joint_states=1", "strain=1"]
-    assert params["estimator"]["lockstep_inputs"] == ["joint_states=1"]
-    recorded = dict(e.split("=") for e in params["recorder"]["lockstep_inputs"])
-    assert recorded["effort_controller/commands"] == "3"  # every loaded controller publishes
-    assert recorded["state_estimate"] == recorded["/clock"] == "1"
-    real_time = launch.node_parameters(exp, lockstep=False, bag=tmp_path / "rt", storage="mcap")
-    assert not any("lockstep_inputs" in p or "lockstep_ready_nodes" in p for p in real_time.values())
 
 
 def test_force_experiment_gives_the_surface_to_simulator_and_controller(tmp_path):

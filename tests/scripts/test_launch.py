@@ -288,3 +288,44 @@ def test_two_suites_at_once_do_not_cross_talk(multi_process_bag, tmp_path, apart
         assert len(run.command_t) == 1001
         assert {"/clock", "/diagnostics"} <= set(run.topics)
         assert run.diagnostics
+
+
+def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
+    """The two-machine recipe on one host: one launcher with the simulator and the
+    recorder, another with the estimator and the controllers (in one process, to cover that
+    form too), in one domain. Lockstep closes the loop through both: every step is on the
+    bag. Before the simulator re-sent unanswered steps, 3 of 6 such runs stalled at step 0.
+    The control side ends on SIGINT with exit 0."""
+    chain = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
+    domain = str(fresh_domain_id())
+    base = [sys.executable, str(LAUNCH), str(chain), "--lockstep", "--duration", "0.5", "--domain-id", domain]
+    control = subprocess.Popen(
+        [*base, "--only", "estimator", "controllers", "--in-process"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        robot = subprocess.run(
+            [*base, "--only", "simulator", "recorder", "--bag", str(tmp_path / "bag")],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+    finally:
+        control.send_signal(signal.SIGINT)
+        control_out, _ = control.communicate(timeout=60)
+    assert robot.returncode == 0, robot.stdout + robot.stderr
+    assert control.returncode == 0, control_out
+    assert "stopped after" in control_out
+    data = bag_data(tmp_path / "bag")
+    for topic in ("/sim/true_state", "/joint_states", "/state_estimate", "/effort_controller/commands"):
+        assert len(data[topic]) == 501, (topic, len(data[topic]))
+
+
+def test_only_refuses_a_part_the_suite_does_not_have():
+    out = launch(str(SEED), "--only", "estimator", "--duration", "0.1")
+    assert out.returncode == 2
+    assert "--only estimator: not part of this suite" in out.stderr
+    assert "Traceback" not in out.stderr

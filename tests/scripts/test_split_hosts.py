@@ -75,11 +75,12 @@ def test_the_loop_closes_across_two_hosts_and_records_what_one_host_records(
     tag = 5000 + os.getpid() % 1000
     cmd = [sys.executable, str(SPLIT), str(CHAIN), "--lockstep", "--duration", "1", "--bag", str(bag)]
     cmd += ["--discovery", discovery, "--domain-id", str(fresh_domain_id()), "--tag", str(tag)]
+    cmd += ["--timeout", "120"]  # under this test's own, so the script still removes the namespaces
     out = subprocess.run(
         [*cmd, "--json", str(tmp_path / "link.json")],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=240,
         check=False,
     )
     assert out.returncode == 0, out.stdout + out.stderr

@@ -52,7 +52,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import convert, names, qos, topics
 from flexlink_msgs_py.clock_jumps import watch_clock_jumps
-from flexlink_msgs_py.lockstep import MatchGate, declare_ready_announcer
+from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
     as_float,
@@ -183,7 +183,6 @@ class ControllerNode(LifecycleNode):
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
         self.create_timer(1.0, self.on_status_timer, clock=self._steady)
         self.clock_jumps = watch_clock_jumps(self, self.on_clock_jump, _CLOCK_JUMP_FORWARD_S)
-        self.ready = declare_ready_announcer(self, self.lockstep)  # its inputs come on configure
 
     @property
     def lifecycle_state(self) -> tuple[int, str]:

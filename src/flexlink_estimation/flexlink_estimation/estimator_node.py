@@ -19,6 +19,8 @@ of the old time. A joint or strain message whose other half never comes is dropp
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
@@ -29,7 +31,7 @@ from std_srvs.srv import Trigger
 
 from flexlink_msgs_py import convert, names, qos, topics
 from flexlink_msgs_py.clock_jumps import watch_clock_jumps
-from flexlink_msgs_py.lockstep import MatchGate, declare_ready_announcer
+from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
     as_float,
@@ -182,8 +184,9 @@ class EstimatorNode(Node):
             self,
             [(self.estimate_pub, required), (self.modes_pub, required_aux), (self.cov_pub, required_aux)],
         )
-        self.ready = declare_ready_announcer(self, lockstep)
         self.last_stamp: int | None = None
+        self.lockstep = lockstep
+        self.last_output: list[tuple[Any, Any]] = []  # lockstep: the last step's messages
         self.joint_buffer: dict[int, convert.JointSample] = {}
         self.strain_buffer: dict[int, convert.JointSample] = {}
         self.counters = {
@@ -254,6 +257,9 @@ class EstimatorNode(Node):
         stamp, dt_ns = joint.stamp_ns, self.dt_ns
         if self.last_stamp is not None and stamp == self.last_stamp:
             self.counters["duplicates"] += 1
+            if self.lockstep:  # the simulator re-sent a step nobody answered: so do we
+                for pub, msg in self.last_output:
+                    pub.publish(msg)
             return
         if self.last_stamp is not None and stamp < self.last_stamp:
             self.counters["time_jumps"] += 1
@@ -314,12 +320,17 @@ class EstimatorNode(Node):
     def publish(self, stamp: int) -> None:
         idx = self.model.index
         x = self.filter.x
+        out: list[tuple[Any, Any]] = []
         # only to subscribers: the covariance alone is 4N² doubles per step
         if self.cov_pub.get_subscription_count():
-            self.cov_pub.publish(convert.covariance_array(self.filter.P, self.labels))
+            out.append((self.cov_pub, convert.covariance_array(self.filter.P, self.labels)))
         if self.modes_pub.get_subscription_count():
-            self.modes_pub.publish(convert.joint_state(stamp, self.modes, x[idx.v], x[idx.v_dot]))
-        self.estimate_pub.publish(convert.joint_state(stamp, self.coordinates, x[idx.q], x[idx.qd]))
+            out.append((self.modes_pub, convert.joint_state(stamp, self.modes, x[idx.v], x[idx.v_dot])))
+        out.append((self.estimate_pub, convert.joint_state(stamp, self.coordinates, x[idx.q], x[idx.qd])))
+        for pub, msg in out:
+            pub.publish(msg)
+        if self.lockstep:
+            self.last_output = out
         self.counters["estimates"] += 1
 
     # -- status -----------------------------------------------------------------------

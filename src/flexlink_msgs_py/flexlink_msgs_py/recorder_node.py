@@ -19,7 +19,6 @@ from rosbags.typesys import Stores, get_typestore
 
 from . import qos, topics
 from .bagread import EXPERIMENT_KEY
-from .lockstep import declare_ready_announcer
 from .ros_parameters import ParameterError, as_str, declare, declare_mode
 from .runner import run_node
 
@@ -37,6 +36,12 @@ _STATE_TOPICS = {
 }
 
 
+#: what the simulator and the estimator send again, the same bytes, when a lockstep step
+#: goes unanswered (the simulator's ``lockstep_resend_s``): in lockstep the recorder keeps
+#: one copy
+_RESENT_TOPICS = _STATE_TOPICS | {topics.CLOCK, topics.ARM_MARKER}
+
+
 class RecorderNode(Node):
     def __init__(self, name: str = "recorder", **kwargs: object):
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
@@ -45,7 +50,6 @@ class RecorderNode(Node):
             raise ParameterError("parameter 'bag' is required")
         storage = as_str("storage", declare(self, "storage", "mcap", "mcap | sqlite3"), ("mcap", "sqlite3"))
         mode = declare_mode(self, "realtime | lockstep (selects QoS)")
-        self.ready = declare_ready_announcer(self, mode == "lockstep")
         wanted = declare(self, "topics", list(topics.TOPIC_TYPES), "topics to record")
         experiment = as_str(
             "experiment",
@@ -72,6 +76,9 @@ class RecorderNode(Node):
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
         lockstep = mode == "lockstep"
+        self._last: dict[str, bytes] = {}  # lockstep: the last message of each re-sent topic
+        self._dedupe = _RESENT_TOPICS if lockstep else set()
+        self.repeats_dropped = 0
         for topic in wanted:
             profile = qos.STATUS_QOS
             if topic in _STATE_TOPICS:
@@ -92,9 +99,16 @@ class RecorderNode(Node):
         resolved = self.resolve_topic_name(topic)
         type_name = topics.TOPIC_TYPES[topic]
 
+        dedupe = topic in self._dedupe
+
         def on_message(data: bytes) -> None:
             if self.closed:
                 return
+            if dedupe:
+                if self._last.get(topic) == data:
+                    self.repeats_dropped += 1
+                    return
+                self._last[topic] = data
             conn = self.connections.get(topic)
             if conn is None:
                 conn = self.writer.add_connection(resolved, type_name, typestore=self.typestore)
@@ -111,7 +125,10 @@ class RecorderNode(Node):
             self.closed = True
             self.writer.close()
             total = sum(self.counts.values())
-            self.get_logger().info(f"closed {self.path}: {total} messages on {len(self.counts)} topics")
+            repeats = f" ({self.repeats_dropped} re-sent repeats left out)" if self.repeats_dropped else ""
+            self.get_logger().info(
+                f"closed {self.path}: {total} messages on {len(self.counts)} topics{repeats}"
+            )
 
 
 def main(args: list[str] | None = None) -> int:

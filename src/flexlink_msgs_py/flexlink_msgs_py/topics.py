@@ -15,7 +15,6 @@ __all__ = [
     "FORCE_REFERENCE",
     "JOINT_REFERENCE",
     "JOINT_STATES",
-    "LOCKSTEP_READY",
     "SIMULATOR_TOPICS",
     "STATE_COVARIANCE",
     "STATE_ESTIMATE",
@@ -44,11 +43,6 @@ DIAGNOSTICS = "/diagnostics"
 #: latched status of each controller (name, active or not, the last state stamp it
 #: answered): a controller activated next answers the stamps after that one
 CONTROLLER_HANDOFF = "controller_handoff"
-
-#: lockstep start-up (diagnostic_msgs/msg/DiagnosticStatus, latched): each consumer says
-#: here, once, that its subscriptions see their publishers; the simulator's step 0 waits
-#: for them (flexlink_msgs_py.lockstep). Start-up plumbing, not recorded.
-LOCKSTEP_READY = "lockstep_ready"
 
 #: where a controller's full state comes from, by its ``state_source`` parameter
 STATE_SOURCES = {"estimate": STATE_ESTIMATE, "truth": TRUE_STATE}

@@ -36,7 +36,6 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
 from flexlink_msgs_py import convert, names, qos, topics
-from flexlink_msgs_py.lockstep import ReadyCollector, parse_counts
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
     as_float,
@@ -214,6 +213,20 @@ class SimulatorNode(Node):
             1e-4,
             60.0,
         )
+        self.resend_after = as_float(
+            "lockstep_resend_s",
+            declare(
+                self,
+                "lockstep_resend_s",
+                1.0,
+                "lockstep: re-send step k's messages while its answer has not come for this long "
+                "(a sample can be lost to a subscriber while discovery settles); 0: never",
+                units="s",
+                float_range=(0.0, 60.0),
+            ),
+            0.0,
+            60.0,
+        )
         self.config = SimConfig(
             dt=1.0 / rate,
             substeps=substeps,
@@ -260,23 +273,6 @@ class SimulatorNode(Node):
                 "lockstep: 'topic=count' subscribers each published topic needs before step 0",
             )
         )
-        self.ready_nodes = ReadyCollector(
-            self,
-            as_int(
-                "lockstep_ready_nodes",
-                declare(
-                    self,
-                    "lockstep_ready_nodes",
-                    0,
-                    "lockstep: consumers that must announce on lockstep_ready before step 0",
-                    int_range=(0, 100),
-                ),
-                0,
-                100,
-            )
-            if self.lockstep
-            else 0,
-        )
 
         self.joint_names = names.joint_names(n)
         self.coordinate_names = names.coordinate_names(self.model.params.modes_per_link)
@@ -312,6 +308,7 @@ class SimulatorNode(Node):
             "late_commands": 0,
             "commanded_steps": 0,
             "unexpected_commands": 0,
+            "lockstep_resends": 0,
         }
         # real time: a step is late when no command arrived between the previous step's
         # publication and its tick; the latency of a command is its arrival minus the
@@ -330,8 +327,12 @@ class SimulatorNode(Node):
         self._last_tick: float | None = None
         self._wall_start = time.monotonic()
         self.create_timer(1.0, self.on_status_timer)
+        self._last_step: list[tuple[str, object]] = []  # lockstep: what step k sent, to re-send
+        self._last_sent = 0.0
         if self.lockstep:
             self._start_timer = self.create_timer(0.01, self.on_lockstep_start)
+            if self.resend_after > 0:
+                self.create_timer(min(0.1, self.resend_after), self.on_lockstep_resend_timer)
         else:
             self.create_timer(self.config.dt, self.on_realtime_tick)
         self.get_logger().info(
@@ -373,12 +374,9 @@ class SimulatorNode(Node):
             return
         if any(self.pub[t].get_subscription_count() < c for t, c in self.required_subscribers.items()):
             return
-        if not self.ready_nodes.complete:
-            return
         self.started = True
         self._start_timer.cancel()
-        ready = f", {len(self.ready_nodes.ready)} nodes ready" if self.ready_nodes.expected else ""
-        self.get_logger().info(f"lockstep: controller matched{ready}, starting")
+        self.get_logger().info("lockstep: controller matched, starting")
         self.publish_step()
 
     # -- real time ----------------------------------------------------------------
@@ -439,6 +437,8 @@ class SimulatorNode(Node):
                 f"command latency p50 {lat['p50_us']} µs "
                 f"p99 {lat['p99_us']} µs max {lat['max_us']} µs ({lat['count']} commands)"
             )
+        elif c["lockstep_resends"]:
+            timing = f", lockstep re-sends {c['lockstep_resends']}"
         self.get_logger().info(
             f"done: {self.sim.time:g} s simulated in {wall:.2f} s wall "
             f"({self.sim.time / wall:.2f}× real time); steps {c['steps']}, "
@@ -457,38 +457,70 @@ class SimulatorNode(Node):
         meas = self.sim.measure()
         q, qd = self.sim.x[idx.q], self.sim.x[idx.qd]
         pub = self.pub
+        sent: list[tuple[str, object]] = []
+
+        def send(topic: str, msg: object) -> None:
+            pub[topic].publish(msg)
+            sent.append((topic, msg))
+
         if pub[topics.CLOCK].get_subscription_count() or self.lockstep:
-            pub[topics.CLOCK].publish(convert.clock(sim_ns))
+            send(topics.CLOCK, convert.clock(sim_ns))
         if pub[topics.TRUE_STATE].get_subscription_count():
-            pub[topics.TRUE_STATE].publish(convert.joint_state(stamp, self.coordinate_names, q, qd))
-        pub[topics.STRAIN].publish(
+            send(topics.TRUE_STATE, convert.joint_state(stamp, self.coordinate_names, q, qd))
+        send(
+            topics.STRAIN,
             convert.joint_state(
                 stamp, self.gauge_names, meas.strain, meas.strain_rate, frame_id=self.frame_id
-            )
+            ),
         )
         tip_wanted = pub[topics.END_EFFECTOR].get_subscription_count() > 0
         force_wanted = pub[topics.CONTACT_WRENCH].get_subscription_count() > 0
         if tip_wanted or force_wanted:
             p, force = self.sim.tip()
             if tip_wanted:
-                pub[topics.END_EFFECTOR].publish(convert.point_stamped(stamp, self.frame_id, p))
+                send(topics.END_EFFECTOR, convert.point_stamped(stamp, self.frame_id, p))
             if force_wanted:
-                pub[topics.CONTACT_WRENCH].publish(convert.wrench_stamped(stamp, self.frame_id, force))
+                send(topics.CONTACT_WRENCH, convert.wrench_stamped(stamp, self.frame_id, force))
         if (
             self.sim.step_index % self.marker_decimation == 0
             and pub[topics.ARM_MARKER].get_subscription_count()
         ):
             points = self.model.kinematics.link_points(q, 16)
-            pub[topics.ARM_MARKER].publish(convert.arm_marker(stamp, self.frame_id, points))
+            send(topics.ARM_MARKER, convert.arm_marker(stamp, self.frame_id, points))
         if self.lockstep:
             self.awaiting_command = True
         # joint_states last: in lockstep it is what a controller answers
-        self.pub[topics.JOINT_STATES].publish(
+        send(
+            topics.JOINT_STATES,
             convert.joint_state(
                 stamp, self.joint_names, meas.position, meas.velocity, self.sim.applied_effort
-            )
+            ),
         )
-        self._published_wall = time.monotonic()
+        self._published_wall = self._last_sent = time.monotonic()
+        if self.lockstep:
+            self._last_step = sent
+
+    def on_lockstep_resend_timer(self) -> None:
+        """Lockstep, no answer to step k for ``lockstep_resend_s``: send step k again, the
+        same messages. Measured: a suite split over two launchers stalled at step 0 in 3 of
+        6 runs, because one controller never got the first estimate, though its subscription
+        saw the estimator's publisher; neither a reader-side start barrier nor another
+        executor stopped it. The nodes downstream take each stamp once (the estimator
+        re-sends its estimate for a repeated stamp, a controller answers a stamp once), and
+        the recorder drops the repeats, so a re-send changes no data."""
+        if not self.started or not self.awaiting_command or self.done or not self._last_step:
+            return
+        now = time.monotonic()
+        if now - self._last_sent < self.resend_after:
+            return
+        for topic, msg in self._last_step:
+            self.pub[topic].publish(msg)
+        self._last_sent = now
+        self.counters["lockstep_resends"] += 1
+        self.publish_diagnostics(
+            convert.WARN,
+            f"lockstep: no answer to step {self.sim.step_index} for {self.resend_after:g} s, re-sent it",
+        )
         self._command_since_publish = False
 
     # -- status, reset, parameters --------------------------------------------------
@@ -572,10 +604,21 @@ class SimulatorNode(Node):
 
 def _subscriber_counts(entries: object) -> dict[str, int]:
     """Parse ``["joint_states=2", "/clock=1"]``; only topics this node publishes."""
-    try:
-        return parse_counts("lockstep_subscribers", entries, topics.SIMULATOR_TOPICS)
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
+    if not isinstance(entries, list):
+        raise ParameterError(f"parameter 'lockstep_subscribers' must be a list of strings, got {entries!r}")
+    published = set(topics.SIMULATOR_TOPICS)
+    counts: dict[str, int] = {}
+    for entry in entries:
+        if entry == "":
+            continue
+        topic, sep, count = str(entry).partition("=")
+        if not sep or topic not in published or not count.isdigit():
+            raise ParameterError(
+                f"parameter 'lockstep_subscribers': {entry!r} is not 'topic=count' for a published topic "
+                f"({', '.join(sorted(published))})"
+            )
+        counts[topic] = int(count)
+    return counts
 
 
 def main(args: list[str] | None = None) -> int:
