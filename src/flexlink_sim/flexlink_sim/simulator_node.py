@@ -497,6 +497,7 @@ class SimulatorNode(Node):
             ),
         )
         self._published_wall = self._last_sent = time.monotonic()
+        self._command_since_publish = False
         if self.lockstep:
             self._last_step = sent
 
@@ -521,7 +522,6 @@ class SimulatorNode(Node):
             convert.WARN,
             f"lockstep: no answer to step {self.sim.step_index} for {self.resend_after:g} s, re-sent it",
         )
-        self._command_since_publish = False
 
     # -- status, reset, parameters --------------------------------------------------
     def status_values(self) -> dict[str, object]:
