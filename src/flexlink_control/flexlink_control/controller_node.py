@@ -51,7 +51,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import convert, names, qos, topics
-from flexlink_msgs_py.clock_jumps import watch_clock_jumps
+from flexlink_msgs_py.clock_jumps import describe_jump, watch_clock_jumps
 from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
@@ -412,10 +412,7 @@ class ControllerNode(LifecycleNode):
             self.law.reset()
             self.publish_status()
         self.counters["time_jumps"] += 1
-        way = "back" if delta_s < 0 else "forward"
-        self.publish_diagnostics(
-            convert.WARN, f"/clock jumped {way} by {abs(delta_s):.6g} s: answering the new time afresh"
-        )
+        self.publish_diagnostics(convert.WARN, f"{describe_jump(delta_s)}: answering the new time afresh")
 
     def on_handoff(self, msg: DiagnosticStatus) -> None:
         try:

@@ -30,7 +30,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from flexlink_msgs_py import convert, names, qos, topics
-from flexlink_msgs_py.clock_jumps import watch_clock_jumps
+from flexlink_msgs_py.clock_jumps import describe_jump, watch_clock_jumps
 from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import (
     ParameterError,
@@ -307,8 +307,7 @@ class EstimatorNode(Node):
             return  # nothing was built on the old time (e.g. a replay that starts late)
         self.last_stamp = None
         self.counters["time_jumps"] += 1
-        way = "back" if delta_s < 0 else "forward"
-        self.publish_diagnostics(convert.WARN, f"/clock jumped {way} by {abs(delta_s):.6g} s: filter reset")
+        self.publish_diagnostics(convert.WARN, f"{describe_jump(delta_s)}: filter reset")
 
     def restart(self, joint: convert.JointSample) -> None:
         x0 = np.zeros(self.filter.n_state)

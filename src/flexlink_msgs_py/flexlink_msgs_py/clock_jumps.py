@@ -17,7 +17,7 @@ from rclpy.clock import ClockChange, JumpHandle, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-__all__ = ["watch_clock_jumps"]
+__all__ = ["describe_jump", "watch_clock_jumps"]
 
 
 def watch_clock_jumps(node: Node, on_jump: Callable[[float], None], min_forward_s: float) -> JumpHandle:
@@ -40,3 +40,8 @@ def watch_clock_jumps(node: Node, on_jump: Callable[[float], None], min_forward_
         on_clock_change=False,
     )
     return node.get_clock().create_jump_callback(threshold, post_callback=after_jump)
+
+
+def describe_jump(delta_s: float) -> str:
+    """``/clock jumped back by 4.004 s`` (or ``forward``), for a node's diagnostic."""
+    return f"/clock jumped {'back' if delta_s < 0 else 'forward'} by {abs(delta_s):.6g} s"

@@ -457,11 +457,13 @@ class SimulatorNode(Node):
         meas = self.sim.measure()
         q, qd = self.sim.x[idx.q], self.sim.x[idx.qd]
         pub = self.pub
-        sent: list[tuple[str, object]] = []
+        sent: list[tuple[str, object]] = []  # lockstep: kept for a re-send
+        keep = self.lockstep
 
         def send(topic: str, msg: object) -> None:
             pub[topic].publish(msg)
-            sent.append((topic, msg))
+            if keep:
+                sent.append((topic, msg))
 
         if pub[topics.CLOCK].get_subscription_count() or self.lockstep:
             send(topics.CLOCK, convert.clock(sim_ns))
