@@ -25,6 +25,7 @@ from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
 from . import topics
+from .errors import InputError
 
 __all__ = [
     "EXPERIMENT_KEY",
@@ -46,7 +47,7 @@ REQUIRED_TOPICS = (topics.TRUE_STATE, topics.EFFORT_COMMANDS)
 _NS = 1e-9
 
 
-class BagError(ValueError):
+class BagError(InputError):
     """The bag cannot be read: missing, empty, corrupt, or not a flexlink run."""
 
 

@@ -22,6 +22,9 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker
 
+from .errors import InputError
+from .status import ControllerStatus
+
 __all__ = [
     "ERROR",
     "OK",
@@ -64,7 +67,7 @@ OK, WARN, ERROR, STALE = (
 )
 
 
-class ConversionError(ValueError):
+class ConversionError(InputError):
     """A message cannot be read into the expected arrays (wrong size, names or non-finite)."""
 
 
@@ -317,16 +320,6 @@ def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> Dia
 
 
 # -- diagnostic_msgs/DiagnosticStatus: controller_handoff
-
-
-@dataclass(frozen=True)
-class ControllerStatus:
-    """A controller's latched status: its node name, whether it is active, and the last
-    state stamp it answered [ns] (−1: none yet)."""
-
-    name: str
-    active: bool
-    last_answered_ns: int
 
 
 def controller_status(status: ControllerStatus) -> DiagnosticStatus:

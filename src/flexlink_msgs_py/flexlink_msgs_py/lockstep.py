@@ -12,9 +12,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+from rclpy.timer import Timer
 
 __all__ = ["MatchGate"]
 
@@ -30,7 +32,7 @@ class MatchGate:
         self._node = node
         self._needs = [(pub, n) for pub, n in needs if n > 0]
         self.pending: tuple[Callable[..., None], tuple[Any, ...]] | None = None
-        self._timer = None
+        self._timer: Timer | None = None
         self._clock = Clock(clock_type=ClockType.STEADY_TIME)
 
     @property

@@ -11,15 +11,18 @@ of an MCAP bag up to the kill remain readable with the ``mcap`` package (see REA
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from . import qos, topics
+from . import qos, recorder_spec, topics
 from .bagread import EXPERIMENT_KEY
-from .ros_parameters import ParameterError, as_str, declare, declare_mode
+from .param_table import ParameterError
+from .ros_parameters import declare_table
 from .runner import run_node
 
 __all__ = ["RecorderNode", "main"]
@@ -43,27 +46,18 @@ _RESENT_TOPICS = _STATE_TOPICS | {topics.CLOCK, topics.ARM_MARKER}
 
 
 class RecorderNode(Node):
-    def __init__(self, name: str = "recorder", **kwargs: object):
-        super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        bag = as_str("bag", declare(self, "bag", "", "output directory of the rosbag2 (must not exist)"))
-        if not bag:
+    def __init__(self, name: str = "recorder", **kwargs: Any):
+        super().__init__(name, **kwargs)
+        values = declare_table(self, recorder_spec.PARAMETERS, {})
+        if not values["bag"]:
             raise ParameterError("parameter 'bag' is required")
-        storage = as_str("storage", declare(self, "storage", "mcap", "mcap | sqlite3"), ("mcap", "sqlite3"))
-        mode = declare_mode(self, "realtime | lockstep (selects QoS)")
-        wanted = declare(self, "topics", list(topics.TOPIC_TYPES), "topics to record")
-        experiment = as_str(
-            "experiment",
-            declare(
-                self,
-                "experiment",
-                "",
-                "YAML description of the run, stored in the bag's metadata (custom_data "
-                f"'{EXPERIMENT_KEY}') for scripts/report.py",
-            ),
+        bag, storage, mode, experiment = (
+            values["bag"],
+            values["storage"],
+            values["mode"],
+            values["experiment"],
         )
-        unknown = [t for t in wanted if t not in topics.TOPIC_TYPES]
-        if unknown:
-            raise ParameterError(f"parameter 'topics': unknown topics {unknown}")
+        wanted = recorder_spec.topology(values, self.get_parameter("use_sim_time").value).subscribes
         self.path = Path(bag)
         if self.path.exists():
             raise ParameterError(f"parameter 'bag': {self.path} exists already")
@@ -95,7 +89,7 @@ class RecorderNode(Node):
             self.create_subscription(msg_type, topic, self._make_callback(topic), profile, raw=True)
         self.closed = False
 
-    def _make_callback(self, topic: str):  # type: ignore[no-untyped-def]
+    def _make_callback(self, topic: str) -> Callable[[bytes], None]:
         resolved = self.resolve_topic_name(topic)
         type_name = topics.TOPIC_TYPES[topic]
 
@@ -132,7 +126,7 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(RecorderNode, "recorder", (ParameterError,), args=args, before_destroy=RecorderNode.close)
+    return run_node(RecorderNode, "recorder", args=args, before_destroy=RecorderNode.close)
 
 
 if __name__ == "__main__":

@@ -1,108 +1,96 @@
-"""Declaring node parameters once: type, description, units and valid range.
+"""A :class:`~flexlink_msgs_py.param_table.ParamTable` on an rclpy node.
 
-Shared by every flexlink node (ros2_controllers' style: each parameter is declared
-once with a descriptor and validated when read or set). Parameters are declared with
-dynamic typing so that YAML integers given for a float (``[1, 1.4]``) are accepted and
-coerced; the validators below enforce the real type.
+:func:`declare_table` declares every row once, with a descriptor built from the row
+(description with units, read-only unless the row is ``dynamic``, the range where ROS can
+express it, and the constraint in words), then validates the values the node was given.
+:class:`NodeParameters` holds the validated values and judges every later set request
+with the same table: an invalid value is refused with the reason and never applied.
+
+Parameters are declared with dynamic typing, so YAML integers given for a float
+(``[1, 1.4]``) are accepted and coerced; the table enforces the real type.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
-__all__ = [
-    "MODES",
-    "ParameterError",
-    "as_float",
-    "as_float_list",
-    "as_int",
-    "as_int_list",
-    "as_str",
-    "declare",
-    "declare_mode",
-]
+from .errors import ConfigurationError
+from .param_table import Param, ParameterError, ParamTable, Sizes
+
+__all__ = ["NodeParameters", "ParameterError", "declare_table", "descriptor"]
 
 
-class ParameterError(ValueError):
-    """A node parameter is missing, of the wrong type, or out of its range."""
+def descriptor(param: Param) -> ParameterDescriptor:
+    """The ROS descriptor of one table row."""
+    text = f"{param.description} [{param.units}]" if param.units else param.description
+    d = ParameterDescriptor(
+        name=param.name,
+        description=text,
+        read_only=not param.dynamic,
+        dynamic_typing=True,
+        additional_constraints=param.constraint,
+    )
+    closed = param.bound.closed_finite
+    if closed is not None and param.kind == "float":
+        d.floating_point_range = [FloatingPointRange(from_value=closed[0], to_value=closed[1])]
+    if closed is not None and param.kind == "int":
+        d.integer_range = [IntegerRange(from_value=int(closed[0]), to_value=int(closed[1]), step=1)]
+    return d
 
 
-def declare(
-    node: Node,
-    name: str,
-    default: Any,
-    description: str,
-    *,
-    units: str = "",
-    read_only: bool = True,
-    float_range: tuple[float, float] | None = None,
-    int_range: tuple[int, int] | None = None,
-) -> Any:
-    """Declare ``name`` with a descriptor and return its value (override or default)."""
-    text = f"{description} [{units}]" if units else description
-    descriptor = ParameterDescriptor(name=name, description=text, read_only=read_only, dynamic_typing=True)
-    if float_range is not None:
-        descriptor.floating_point_range = [
-            FloatingPointRange(from_value=float_range[0], to_value=float_range[1])
-        ]
-        descriptor.additional_constraints = f"in [{float_range[0]:g}, {float_range[1]:g}]"
-    if int_range is not None:
-        descriptor.integer_range = [IntegerRange(from_value=int_range[0], to_value=int_range[1], step=1)]
-        descriptor.additional_constraints = f"in [{int_range[0]}, {int_range[1]}]"
-    return node.declare_parameter(name, default, descriptor).value
+def declare_table(node: Node, table: ParamTable, sizes: Sizes) -> dict[str, Any]:
+    """Declare every row of ``table`` on ``node`` and return the validated values.
+
+    Raises:
+        ParameterError: a value given to the node (override, parameter file) is invalid.
+    """
+    given = {
+        p.name: node.declare_parameter(p.name, p.default_value(sizes), descriptor(p)).value for p in table
+    }
+    return table.validate(given, sizes)
 
 
-def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ParameterError(f"parameter '{name}' must be a number, got {value!r}")
-    return float(value)
+class NodeParameters:
+    """The validated values of a node's table, kept valid on every set request.
 
+    Args:
+        on_change: called with the validated changes before they are accepted; it may
+            raise :class:`ParameterError` (or another ``ConfigurationError``) to refuse them.
+    """
 
-def as_float(name: str, value: Any, lo: float = -math.inf, hi: float = math.inf) -> float:
-    x = _number(name, value)
-    if not (math.isfinite(x) and lo <= x <= hi):
-        raise ParameterError(f"parameter '{name}' must be finite and in [{lo:g}, {hi:g}], got {value!r}")
-    return x
+    def __init__(
+        self,
+        node: Node,
+        table: ParamTable,
+        sizes: Sizes,
+        on_change: Callable[[dict[str, Any]], None] | None = None,
+    ):
+        self.table = table
+        self.sizes = dict(sizes)
+        self.values = declare_table(node, table, sizes)
+        self._on_change = on_change
+        node.add_on_set_parameters_callback(self.on_set_parameters)
 
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
 
-def as_float_list(
-    name: str, value: Any, length: int | None = None, lo: float = -math.inf, hi: float = math.inf
-) -> list[float]:
-    if isinstance(value, str) or not isinstance(value, Sequence):
-        raise ParameterError(f"parameter '{name}' must be a list of numbers, got {value!r}")
-    if length is not None and len(value) != length:
-        raise ParameterError(f"parameter '{name}' must have {length} entries, got {len(value)}")
-    return [as_float(f"{name}[{i}]", v, lo, hi) for i, v in enumerate(value)]
+    def on_set_parameters(self, params: list[Parameter[Any]]) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in self.table}
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            validated = self.table.validate_update(changes, self.values, self.sizes)
+            if self._on_change is not None:
+                self._on_change(validated)
+        except ConfigurationError as exc:  # the table's verdict, or the core's on the new values
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.values.update(validated)
+        return SetParametersResult(successful=True)
 
-
-def as_int(name: str, value: Any, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise ParameterError(f"parameter '{name}' must be an integer in [{lo}, {hi}], got {value!r}")
-    return int(value)
-
-
-def as_int_list(name: str, value: Any, lo: int, hi: int) -> list[int]:
-    if isinstance(value, str) or not isinstance(value, Sequence):
-        raise ParameterError(f"parameter '{name}' must be a list of integers, got {value!r}")
-    return [as_int(f"{name}[{i}]", v, lo, hi) for i, v in enumerate(value)]
-
-
-def as_str(name: str, value: Any, choices: Sequence[str] | None = None) -> str:
-    if not isinstance(value, str):
-        raise ParameterError(f"parameter '{name}' must be a string, got {value!r}")
-    if choices is not None and value not in choices:
-        raise ParameterError(f"parameter '{name}' must be one of {', '.join(choices)}, got {value!r}")
-    return value
-
-
-MODES = ("realtime", "lockstep")
-
-
-def declare_mode(node: Node, description: str = "timing mode: realtime | lockstep") -> str:
-    """The ``mode`` parameter every flexlink node has (it selects timing and QoS)."""
-    return as_str("mode", declare(node, "mode", "realtime", description), MODES)
+    def as_mapping(self) -> Mapping[str, Any]:
+        return dict(self.values)

@@ -2,30 +2,36 @@
 
 SIGINT and SIGTERM both end the spin loop, so every node closes what it holds (the
 recorder its bag, the simulator its reliable streams) whether it is stopped from a
-terminal or by a launcher. A configuration error (``errors``) is printed as one line and
-exits 2; anything else is a real error and propagates (non-zero exit, traceback).
+terminal or by a launcher. A configuration error
+(:class:`~flexlink_msgs_py.errors.ConfigurationError`: a parameter, a preset) is printed
+as one line and exits 2; anything else is a real error and propagates (non-zero exit,
+traceback).
 """
 
 from __future__ import annotations
 
 import gc
+import importlib
 import signal
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from types import FrameType
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
+from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ["freeze_heap", "run_node"]
+from .errors import EXIT_CONFIG, ConfigurationError
+
+__all__ = ["NodeLaunch", "freeze_heap", "run_in_process", "run_node"]
 
 N = TypeVar("N", bound=Node)
-
-EXIT_CONFIG = 2
 
 
 def freeze_heap() -> None:
@@ -39,7 +45,6 @@ def freeze_heap() -> None:
 def run_node(
     make: Callable[[], N],
     program: str,
-    errors: tuple[type[Exception], ...],
     *,
     args: list[str] | None = None,
     until: Callable[[N], bool] = lambda _node: False,
@@ -57,7 +62,7 @@ def run_node(
     signal.signal(signal.SIGTERM, request_stop)
     try:
         node = make()
-    except errors as exc:
+    except ConfigurationError as exc:
         print(f"{program}: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_CONFIG
@@ -75,3 +80,61 @@ def run_node(
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+@dataclass(frozen=True)
+class NodeLaunch:
+    """One node of an in-process suite: its class (``module``, ``cls``), node name,
+    parameter overrides and remap rules."""
+
+    name: str
+    module: str
+    cls: str
+    parameters: Mapping[str, Any]
+    remaps: tuple[str, ...] = ()
+
+
+def run_in_process(
+    nodes: Sequence[NodeLaunch],
+    done: Callable[[dict[str, Node]], bool],
+    before_start: Callable[[], None] = lambda: None,
+    drain_s: float = 0.5,
+) -> int:
+    """Run ``nodes`` in this process on one EventsExecutor (always spun with a timeout),
+    created in the order given, until ``done(nodes by name)`` or SIGINT/SIGTERM; then spin
+    ``drain_s`` more so what is in flight arrives, and destroy them (a node with a
+    ``close()`` is closed first: the recorder's bag). Returns 0, or 128 + the signal.
+
+    ``before_start`` runs before rclpy starts its threads (they inherit, e.g., its
+    scheduling policy)."""
+    before_start()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"signal": 0}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _f: stop.update(signal=signum))
+    executor = EventsExecutor()
+    made: dict[str, Node] = {}
+    try:
+        for launch in nodes:
+            factory = getattr(importlib.import_module(launch.module), launch.cls)
+            overrides = [Parameter(k, value=v) for k, v in launch.parameters.items()]
+            remaps = [arg for rule in launch.remaps for arg in ("-r", rule)]
+            cli = ["--ros-args", *remaps] if remaps else None
+            made[launch.name] = factory(launch.name, parameter_overrides=overrides, cli_args=cli)
+            executor.add_node(made[launch.name])
+        freeze_heap()
+        while not done(made) and not stop["signal"]:
+            executor.spin_once(timeout_sec=0.1)
+        drain_until = time.monotonic() + drain_s
+        while time.monotonic() < drain_until and not stop["signal"]:
+            executor.spin_once(timeout_sec=0.05)
+        return 0 if done(made) or not stop["signal"] else 128 + stop["signal"]
+    finally:
+        for node in made.values():
+            close = getattr(node, "close", None)
+            if callable(close):
+                close()
+        executor.shutdown()
+        for node in made.values():
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,21 @@
+"""A controller's latched status on ``controller_handoff``, as data (pure: no ROS import).
+
+:mod:`flexlink_msgs_py.convert` turns it into a ``diagnostic_msgs/DiagnosticStatus`` and
+back; :class:`flexlink_control.handover.HandoverLedger` reasons on it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["ControllerStatus"]
+
+
+@dataclass(frozen=True)
+class ControllerStatus:
+    """A controller's latched status: its node name, whether it is active, and the last
+    state stamp it answered [ns] (−1: none yet)."""
+
+    name: str
+    active: bool
+    last_answered_ns: int
