@@ -7,9 +7,15 @@ from collections.abc import Collection, Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["finite_vector", "gain_vectors"]
+from flexlink_msgs_py.errors import ConfigurationError
+
+__all__ = ["InvalidValueError", "finite_vector", "gain_vectors"]
 
 FloatArray = NDArray[np.float64]
+
+
+class InvalidValueError(ConfigurationError):
+    """A value given to the core (a gain, a limit, a vector) is not of its valid form."""
 
 
 def finite_vector(
@@ -19,32 +25,32 @@ def finite_vector(
     minimum: float | None = None,
 ) -> FloatArray:
     """``value`` as a finite 1-D float array (of ``n`` entries when given, each ≥ ``minimum``
-    when given); ``ValueError`` naming ``name`` otherwise."""
+    when given); :class:`InvalidValueError` naming ``name`` otherwise."""
     v = np.asarray(value, dtype=float)
     if v.ndim != 1 or (n is not None and v.shape != (n,)):
         expected = f"{n} entries" if n is not None else "a 1-D array"
-        raise ValueError(f"{name} must have {expected}, got shape {v.shape}")
+        raise InvalidValueError(f"{name} must have {expected}, got shape {v.shape}")
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite")
+        raise InvalidValueError(f"{name} must be finite")
     if minimum is not None and np.any(v < minimum):
-        raise ValueError(f"{name} must be >= {minimum:g}")
+        raise InvalidValueError(f"{name} must be >= {minimum:g}")
     return v
 
 
 def gain_vectors(gains: Mapping[str, object], nonnegative: Collection[str] = ()) -> dict[str, FloatArray]:
     """Per-joint gains by name, as float arrays: all 1-D of one length, finite, and > 0
-    (≥ 0 for the names in ``nonnegative``); ``ValueError`` naming the gain otherwise."""
+    (≥ 0 for the names in ``nonnegative``); :class:`InvalidValueError` naming the gain otherwise."""
     arrays = {name: np.asarray(value, dtype=float) for name, value in gains.items()}
     first = next(iter(arrays.values()))
     if first.ndim != 1 or any(a.shape != first.shape for a in arrays.values()):
         shapes = ", ".join(f"{name} {a.shape}" for name, a in arrays.items())
-        raise ValueError(f"gains {', '.join(arrays)} must be 1-D of equal length, got {shapes}")
+        raise InvalidValueError(f"gains {', '.join(arrays)} must be 1-D of equal length, got {shapes}")
     for name, a in arrays.items():
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"gains {name} must be finite")
+            raise InvalidValueError(f"gains {name} must be finite")
         if name in nonnegative:
             if np.any(a < 0.0):
-                raise ValueError(f"gains {name} must be >= 0")
+                raise InvalidValueError(f"gains {name} must be >= 0")
         elif np.any(a <= 0.0):
-            raise ValueError(f"gains {name} must be > 0")
+            raise InvalidValueError(f"gains {name} must be > 0")
     return arrays

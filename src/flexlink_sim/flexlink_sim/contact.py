@@ -10,9 +10,14 @@ clipped at zero when the optional damping term would make it pull.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
+
+from flexlink_msgs_py.param_table import NONNEGATIVE, POSITIVE, Bound
+
+from .checks import InvalidValueError
 
 __all__ = ["ContactSurface"]
 
@@ -35,19 +40,22 @@ class ContactSurface:
     stiffness: float
     damping: float = 0.0
     _eta: FloatArray = field(init=False, repr=False, compare=False)
+    #: valid K_e and B_e (the nodes' parameter tables use these too)
+    STIFFNESS: ClassVar[Bound] = POSITIVE
+    DAMPING: ClassVar[Bound] = NONNEGATIVE
 
     def __post_init__(self) -> None:
         p = np.asarray(self.point, dtype=float)
         eta = np.asarray(self.normal, dtype=float)
         if p.shape != (2,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"contact point must be 2 finite numbers, got {self.point!r}")
+            raise InvalidValueError(f"contact point must be 2 finite numbers, got {self.point!r}")
         norm = float(np.linalg.norm(eta)) if eta.shape == (2,) else 0.0
         if not np.isfinite(norm) or norm < 1e-12:
-            raise ValueError(f"contact normal must be a finite non-zero 2-vector, got {self.normal!r}")
-        if not (np.isfinite(self.stiffness) and self.stiffness > 0.0):
-            raise ValueError(f"contact stiffness must be > 0, got {self.stiffness}")
-        if not (np.isfinite(self.damping) and self.damping >= 0.0):
-            raise ValueError(f"contact damping must be >= 0, got {self.damping}")
+            raise InvalidValueError(f"contact normal must be a finite non-zero 2-vector, got {self.normal!r}")
+        if not self.STIFFNESS.contains(self.stiffness):
+            raise InvalidValueError(f"contact stiffness must be {self.STIFFNESS.text}, got {self.stiffness}")
+        if not self.DAMPING.contains(self.damping):
+            raise InvalidValueError(f"contact damping must be {self.DAMPING.text}, got {self.damping}")
         object.__setattr__(self, "point", p)
         object.__setattr__(self, "_eta", eta / norm)
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .checks import InvalidValueError
 from .modes import ModeShapes
 
 __all__ = ["MAX_TIP_SLOPE", "Evaluation", "Kinematics", "PointSet"]
@@ -209,8 +210,10 @@ class Kinematics:
         C = np.zeros((len(gauges), self.n_coordinates))
         for g, (link, x) in enumerate(gauges):
             if not 0 <= link < self.n_links:
-                raise ValueError(f"gauge {g}: link index {link} out of range")
+                raise InvalidValueError(f"gauge {g}: link index {link} out of range")
             if not 0.0 <= x <= self.lengths[link]:
-                raise ValueError(f"gauge {g}: x = {x} outside link {link + 1} [0, {self.lengths[link]}]")
+                raise InvalidValueError(
+                    f"gauge {g}: x = {x} outside link {link + 1} [0, {self.lengths[link]}]"
+                )
             C[g, self.v_slices[link]] = self.shapes[link].at(x, 2)
         return C

@@ -51,6 +51,7 @@ __all__ = [
     "StateIndex",
     "build_model",
     "dynamics",
+    "joint_dynamics",
     "link_mode_shapes",
 ]
 
@@ -406,9 +407,9 @@ class AssumedModesModel(ArmModel):
 
 def build_model(params: RobotParams) -> ArmModel:
     """The model a preset asks for."""
-    if params.model == "constant_inertia":
-        return ConstantInertiaModel(params)
-    return AssumedModesModel(params)
+    if params.physical:
+        return AssumedModesModel(params)
+    return ConstantInertiaModel(params)
 
 
 def dynamics(
@@ -440,3 +441,25 @@ def dynamics(
         return np.concatenate([qd, model.accelerations(q, qd, tau)])
     _, J, force = model.tip_contact(q, qd, contact)
     return np.concatenate([qd, model.accelerations(q, qd, tau, force, J)])
+
+
+def joint_dynamics(model: ArmModel, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The joint rows of the dynamics solved for θ̈: θ̈ = f + g τ with g = N11, the joint
+    block of M⁻¹ (the seed's N, 5.64), at (q, q̇); f (n,) and g (n×n). For a batch of B arms,
+    q, q̇ ``(N, B)`` give f ``(n, B)`` and g ``(n, n, B)`` (``(n, n)`` if M is constant)."""
+    n = model.n_links
+    M, h = model.mass_matrix_and_bias(q, qd)
+    rhs = -h - model.damping @ qd - model.stiffness @ q
+    if M.ndim == 2:
+        N_joint = np.linalg.solve(M, np.eye(model.n_coordinates))[:n]
+        return np.asarray(N_joint @ rhs), np.asarray(N_joint[:, :n])
+    # a batch: M X = [B_in | rhs] gives N11 = X[:n, :n] and f = X[:n, n]
+    columns = np.concatenate(
+        [
+            np.broadcast_to(model.input_matrix[..., None], (*model.input_matrix.shape, q.shape[-1])),
+            rhs[:, None],
+        ],
+        axis=1,
+    )
+    X = cholesky_solve(M, columns)
+    return X[:n, n], X[:n, :n]

@@ -32,6 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
+from flexlink_msgs_py.errors import ConfigurationError
+
 __all__ = [
     "ModeShapeError",
     "ModeShapes",
@@ -48,7 +50,7 @@ _SCAN_STEP = 1e-2
 _SCAN_LIMIT = 1e4
 
 
-class ModeShapeError(ValueError):
+class ModeShapeError(ConfigurationError):
     """The mode-shape problem is ill-posed or its roots could not be found."""
 
 

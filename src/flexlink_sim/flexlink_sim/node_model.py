@@ -9,25 +9,32 @@ from __future__ import annotations
 import warnings
 from typing import Any
 
-from flexlink_msgs_py.ros_parameters import as_str, declare
+from flexlink_msgs_py.param_table import ParamTable
+from flexlink_msgs_py.ros_parameters import declare_table
 
 from .model import ArmModel, NonPhysicalModelWarning, build_model
 from .params import load_preset
 
-__all__ = ["declare_model"]
+__all__ = ["FIRST", "declare_model"]
 
 
-def declare_model(node: Any, description: str, report_warnings: bool = False) -> ArmModel:
-    """Declare ``preset`` on ``node`` (an rclpy Node) and build its model.
+#: declared first, before the rest of a node's table: the arm's sizes come from the preset
+FIRST = ("preset", "mode")
+
+
+def declare_model(node: Any, table: ParamTable, report_warnings: bool = False) -> tuple[ArmModel, str]:
+    """Declare ``preset`` and ``mode`` of a node's ``table`` on ``node`` (an rclpy Node);
+    return the model of the preset and the timing mode. The rest of the table is
+    declared with the model's sizes (:class:`~flexlink_msgs_py.ros_parameters.NodeParameters`).
 
     A non-physical model (the book's M) is logged as a warning when ``report_warnings``
     (the simulator does it); other nodes load it silently, the simulator having said so.
     """
-    preset = as_str("preset", declare(node, "preset", "deluca", description))
+    first = declare_table(node, table.select(*FIRST), {})
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonPhysicalModelWarning)
-        model = build_model(load_preset(preset))
+        model = build_model(load_preset(first["preset"]))
     if report_warnings:
         for w in caught:
             node.get_logger().warning(str(w.message))
-    return model
+    return model, first["mode"]

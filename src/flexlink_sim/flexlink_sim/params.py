@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from enum import StrEnum
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -29,10 +30,13 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from flexlink_msgs_py.errors import ConfigurationError
+
 __all__ = [
     "PRESETS",
     "ConstantInertia",
     "LinkParams",
+    "ModelKind",
     "PresetError",
     "RobotParams",
     "load_preset",
@@ -43,11 +47,22 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 PRESETS = ("book", "deluca", "single")
-MODELS = ("assumed_modes", "constant_inertia")
+
+
+class ModelKind(StrEnum):
+    """Which model a preset asks for (a ``str``, so it compares equal to its YAML value)."""
+
+    #: M(q) from the kinetic energy of the assumed-modes expansion (5.3, 5.4)
+    ASSUMED_MODES = "assumed_modes"
+    #: the published constant M, D, K of a case study (5.86); not derived from physics
+    CONSTANT_INERTIA = "constant_inertia"
+
+
+MODELS = tuple(kind.value for kind in ModelKind)
 MODE_SHAPES = ("clamped_free", "clamped_mass")
 
 
-class PresetError(ValueError):
+class PresetError(ConfigurationError):
     """A preset or parameter file is missing, malformed or non-physical.
 
     Attributes:
@@ -103,7 +118,8 @@ class RobotParams:
 
     Attributes:
         name: preset name.
-        model: ``assumed_modes`` (M(q) from the kinetic energy) or ``constant_inertia``.
+        model: :class:`ModelKind`: ``assumed_modes`` (M(q) from the kinetic energy) or
+            ``constant_inertia``; ask :attr:`physical` rather than compare strings.
         mode_shapes: ``clamped_free`` or ``clamped_mass`` (tip load = all beyond the link).
         links: one entry per link, base first.
         hub_inertia: rotor/hub inertia of each joint about its axis [kg·m²], ``(n,)``.
@@ -112,12 +128,12 @@ class RobotParams:
         payload_inertia: tip payload inertia about its centre [kg·m²].
         gravity: gravitational acceleration along −y of the base frame [m/s²]
             (0 for an arm moving in a horizontal plane).
-        constant: the published matrices when ``model == 'constant_inertia'``.
+        constant: the published matrices of a constant-inertia model.
         description: free text from the file.
     """
 
     name: str
-    model: str
+    model: ModelKind
     mode_shapes: str
     links: tuple[LinkParams, ...]
     hub_inertia: tuple[float, ...]
@@ -127,6 +143,12 @@ class RobotParams:
     gravity: float = 0.0
     constant: ConstantInertia | None = None
     description: str = ""
+
+    @property
+    def physical(self) -> bool:
+        """True when M(q), F and K come from the arm's physics (the assumed-modes model);
+        False for published constant matrices such as the book's (5.86)."""
+        return self.model is ModelKind.ASSUMED_MODES
 
     @property
     def n_links(self) -> int:
@@ -311,7 +333,7 @@ class _Reader:
 def params_from_mapping(values: Mapping[str, Any], source: str | None = None) -> RobotParams:
     """Build validated :class:`RobotParams` from the ``robot.*`` keys (without the prefix)."""
     r = _Reader(values, source)
-    model = r.string("model", MODELS)
+    model = ModelKind(r.string("model", MODELS))
     mode_shapes = r.string("mode_shapes", MODE_SHAPES)
     lengths = r.numbers("link_length", None, minimum=0.0, strict=True)
     n = len(lengths)
@@ -320,7 +342,7 @@ def params_from_mapping(values: Mapping[str, Any], source: str | None = None) ->
     modes = r.integers("modes_per_link")
     if len(modes) != n:
         raise r.error("modes_per_link", f"must have {n} entries (one per link), got {len(modes)}")
-    physical = model == "assumed_modes"
+    physical = model is ModelKind.ASSUMED_MODES
     if physical or r.has("link_density"):
         density: list[float | None] = list(r.numbers("link_density", n, minimum=0.0, strict=True))
     else:
@@ -348,7 +370,7 @@ def params_from_mapping(values: Mapping[str, Any], source: str | None = None) ->
     n_coord = n + sum(modes)
     n_modes = sum(modes)
     constant = None
-    if model == "constant_inertia":
+    if not physical:
         flat = r.numbers("inertia_matrix", n_coord * n_coord)
         inertia = np.asarray(flat).reshape(n_coord, n_coord)
         if not np.allclose(inertia, inertia.T, rtol=0.0, atol=1e-12):

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .checks import finite_vector
+from .checks import InvalidValueError, finite_vector
 from .contact import ContactSurface
 from .integrators import rk4_step
-from .model import ArmModel, dynamics
+from .model import ArmModel, StateIndex, dynamics
 
-__all__ = ["Disturbance", "Measurement", "MeasurementNoise", "SimConfig", "Simulator"]
+__all__ = ["Disturbance", "Measurement", "MeasurementNoise", "SimConfig", "Simulator", "diverged"]
 
 FloatArray = NDArray[np.float64]
 
@@ -99,19 +99,32 @@ class Measurement:
     strain_rate: FloatArray
 
 
+def diverged(
+    x: FloatArray, index: StateIndex, max_abs_coordinate: float, max_abs_rate: float
+) -> NDArray[np.bool_]:
+    """Which of the states ``x`` (``(2N, B)``) have left the simulation: not finite, a modal
+    coordinate beyond ``max_abs_coordinate`` or a rate beyond ``max_abs_rate``; ``(B,)``.
+    The batched form of :meth:`Simulator.step`'s check (tests hold the two equal)."""
+    bad = ~np.all(np.isfinite(x), axis=0)
+    with np.errstate(invalid="ignore"):
+        bad |= np.max(np.abs(x[index.q][index.v]), axis=0, initial=0.0) > max_abs_coordinate
+        bad |= np.max(np.abs(x[index.qd]), axis=0) > max_abs_rate
+    return np.asarray(bad)
+
+
 class Simulator:
     """Steps an :class:`ArmModel` one control period at a time."""
 
     def __init__(self, model: ArmModel, config: SimConfig):
         n, N = model.n_links, model.n_coordinates
         if not (np.isfinite(config.dt) and config.dt > 0.0):
-            raise ValueError(f"dt must be > 0, got {config.dt}")
+            raise InvalidValueError(f"dt must be > 0, got {config.dt}")
         if config.substeps < 1:
-            raise ValueError(f"substeps must be >= 1, got {config.substeps}")
+            raise InvalidValueError(f"substeps must be >= 1, got {config.substeps}")
         finite_vector("initial state", config.x0, 2 * N)
         finite_vector("max_effort", config.max_effort, n, minimum=0.0)
         if np.any(config.max_effort <= 0.0):
-            raise ValueError("max_effort must be > 0")
+            raise InvalidValueError("max_effort must be > 0")
         config.disturbance.validate(n)
         G = len(config.gauges)
         finite_vector("noise position", config.noise.position, n, minimum=0.0)

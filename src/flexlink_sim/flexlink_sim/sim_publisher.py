@@ -1,0 +1,127 @@
+"""The simulator node's outputs: one step's messages, built and sent (node glue).
+
+Part of :mod:`flexlink_sim.simulator_node`, kept apart so the node file stays the
+protocol's wiring. ``joint_states`` and ``strain`` (the sensors) always go out; the other
+topics only while someone subscribes, since each message costs ~10–30 µs to build and
+send of a 1 ms period. In lockstep the step's messages are kept for a re-send.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker
+
+from flexlink_msgs_py import convert, names, qos, topics
+
+from .model import ArmModel
+from .simulator import Simulator
+
+__all__ = ["SimPublisher"]
+
+_NS = 1_000_000_000
+
+
+class SimPublisher:
+    """The simulator's publishers (DESIGN.md §3) and the messages of one step.
+
+    Args:
+        node: the simulator node (an rclpy ``Node``).
+        values: its validated parameters (``gauge_links``, ``frame_id``,
+            ``marker_decimation``, ``rate_hz``).
+    """
+
+    def __init__(self, node: Any, model: ArmModel, lockstep: bool, values: Mapping[str, Any]):
+        state = qos.state_qos(lockstep)
+        types = {
+            topics.JOINT_STATES: JointState,
+            topics.STRAIN: JointState,
+            topics.TRUE_STATE: JointState,
+            topics.END_EFFECTOR: PointStamped,
+            topics.CONTACT_WRENCH: WrenchStamped,
+        }
+        self.pub = {topic: node.create_publisher(cls, topic, state) for topic, cls in types.items()}
+        self.pub[topics.ARM_MARKER] = node.create_publisher(
+            Marker, topics.ARM_MARKER, qos.marker_qos(lockstep)
+        )
+        self.pub[topics.CLOCK] = node.create_publisher(Clock, topics.CLOCK, qos.LOCKSTEP_QOS)
+        self.pub[topics.DIAGNOSTICS] = node.create_publisher(
+            DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS
+        )
+        self.model = model
+        self.lockstep = lockstep
+        self.frame_id: str = values["frame_id"]
+        # 0: about 30 Hz (a view needs no more, and each marker costs ~0.2 ms of the step)
+        self.marker_decimation: int = values["marker_decimation"] or max(1, round(values["rate_hz"] / 30.0))
+        self.joint_names = names.joint_names(model.n_links)
+        self.coordinate_names = names.coordinate_names(model.params.modes_per_link)
+        self.gauge_names = names.gauge_names(values["gauge_links"])
+        self._last_step: list[tuple[str, object]] = []  # lockstep: what the step out sent
+
+    def subscribers_matched(self, required: Mapping[str, int]) -> bool:
+        return all(self.pub[t].get_subscription_count() >= c for t, c in required.items())
+
+    def publish(self, sim: Simulator, wall_stamp_ns: int | None) -> None:
+        """Step k's topics; stamps are sim time in lockstep (``wall_stamp_ns`` None), the
+        node's clock otherwise. joint_states goes last: in lockstep it is what a
+        controller answers."""
+        sim_ns = round(sim.time * _NS)
+        stamp = sim_ns if wall_stamp_ns is None else wall_stamp_ns
+        idx = self.model.index
+        meas = sim.measure()
+        q, qd = sim.x[idx.q], sim.x[idx.qd]
+        pub = self.pub
+        sent: list[tuple[str, object]] = []
+
+        def send(topic: str, msg: object) -> None:
+            pub[topic].publish(msg)
+            if self.lockstep:
+                sent.append((topic, msg))
+
+        if self.lockstep or pub[topics.CLOCK].get_subscription_count():
+            send(topics.CLOCK, convert.clock(sim_ns))
+        if pub[topics.TRUE_STATE].get_subscription_count():
+            send(topics.TRUE_STATE, convert.joint_state(stamp, self.coordinate_names, q, qd))
+        send(
+            topics.STRAIN,
+            convert.joint_state(
+                stamp, self.gauge_names, meas.strain, meas.strain_rate, frame_id=self.frame_id
+            ),
+        )
+        tip_wanted = pub[topics.END_EFFECTOR].get_subscription_count() > 0
+        force_wanted = pub[topics.CONTACT_WRENCH].get_subscription_count() > 0
+        if tip_wanted or force_wanted:
+            p, force = sim.tip()
+            if tip_wanted:
+                send(topics.END_EFFECTOR, convert.point_stamped(stamp, self.frame_id, p))
+            if force_wanted:
+                send(topics.CONTACT_WRENCH, convert.wrench_stamped(stamp, self.frame_id, force))
+        if sim.step_index % self.marker_decimation == 0 and pub[topics.ARM_MARKER].get_subscription_count():
+            points = self.model.kinematics.link_points(q, 16)
+            send(topics.ARM_MARKER, convert.arm_marker(stamp, self.frame_id, points))
+        send(
+            topics.JOINT_STATES,
+            convert.joint_state(stamp, self.joint_names, meas.position, meas.velocity, sim.applied_effort),
+        )
+        if self.lockstep:
+            self._last_step = sent
+
+    def resend(self) -> None:
+        """Lockstep: the step out, again, the same messages (its subscribers take each
+        stamp once: see DESIGN.md §4)."""
+        for topic, msg in self._last_step:
+            self.pub[topic].publish(msg)
+
+    def diagnostics(self, name: str, level: bytes, message: str, values: dict[str, Any], clock: Any) -> None:
+        status = convert.diagnostic_status(name, level, message, values, hardware_id=self.model.params.name)
+        self.pub[topics.DIAGNOSTICS].publish(convert.diagnostic_array(clock.now().nanoseconds, [status]))
+
+    def flush(self, timeout: Any) -> None:
+        """Wait until reliable subscribers have acknowledged everything published."""
+        for pub in self.pub.values():
+            pub.wait_for_all_acked(timeout)

@@ -1,0 +1,317 @@
+"""The simulator node's parameters and topology, as data (pure: no ROS import).
+
+:data:`PARAMETERS` is the node's one parameter table; :func:`sim_config` turns its
+validated values into the core's :class:`~flexlink_sim.simulator.SimConfig`;
+:func:`topology` says what the node subscribes and publishes. The node
+(:mod:`flexlink_sim.simulator_node`), the launcher and ``docs/parameters.md`` all read
+them from here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from flexlink_msgs_py import topics
+from flexlink_msgs_py.param_table import MODE, NONNEGATIVE, POSITIVE, Bound, Param, ParameterError, ParamTable
+from flexlink_msgs_py.topology import Topology
+
+from .contact import ContactSurface
+from .model import ArmModel
+from .simulator import Disturbance, MeasurementNoise, SimConfig
+
+__all__ = [
+    "GAUGE_LINKS",
+    "GAUGE_POSITIONS",
+    "PARAMETERS",
+    "PRESET",
+    "lockstep_requirements",
+    "sim_config",
+    "sizes",
+    "topology",
+    "with_max_effort",
+]
+
+
+def _zeros(key: str) -> Any:
+    return lambda s: [0.0] * s[key]
+
+
+#: the ``preset`` parameter of every node that holds a model
+PRESET = Param("preset", "str", "deluca", "robot preset name or parameter file path")
+
+_DISTURBANCE = (
+    ("constant", "constant part c", "N m", Bound()),
+    ("amplitude", "cosine amplitude a", "N m", Bound()),
+    ("frequency", "cosine frequency ω", "rad/s", Bound()),
+    ("phase", "cosine phase φ", "rad", Bound()),
+    ("noise_std", "Gaussian noise std, held per period", "N m", NONNEGATIVE),
+)
+
+#: where the strain gauges are: the simulator's and the estimator's (they must agree)
+GAUGE_LINKS = Param(
+    "gauge_links",
+    "int_list",
+    lambda s: list(range(s["n"])),
+    "link (0-based) of each strain gauge (the estimator's must be the simulator's)",
+    index_of="n",
+    default_text="[0, 1, …, n−1]",
+)
+GAUGE_POSITIONS = Param(
+    "gauge_positions",
+    "float_list",
+    _zeros("n"),
+    "abscissa of each gauge along its link (0 = base)",
+    "m",
+    NONNEGATIVE,
+    length="gauge_links",
+    default_text="[0.0] × n",
+)
+
+PARAMETERS = ParamTable(
+    "simulator",
+    (
+        PRESET,
+        MODE,
+        Param("rate_hz", "float", 1000.0, "control/step rate", "Hz", Bound(1.0, 20000.0)),
+        Param(
+            "integration_substeps",
+            "int",
+            SimConfig.substeps,
+            "RK4 steps per control period",
+            bound=Bound(1, 1000),
+        ),
+        Param(
+            "duration",
+            "float",
+            0.0,
+            "stop after this simulated time (0: run until shut down)",
+            "s",
+            NONNEGATIVE,
+        ),
+        Param(
+            "initial_positions",
+            "float_list",
+            _zeros("n"),
+            "initial joint angles θ(0)",
+            "rad",
+            length="n",
+            default_text="[0.0] × n",
+        ),
+        Param(
+            "initial_modes",
+            "float_list",
+            _zeros("modes"),
+            "initial modal coordinates v(0)",
+            "m",
+            length="modes",
+            default_text="[0.0] × modes",
+        ),
+        Param(
+            "initial_velocities",
+            "float_list",
+            _zeros("n"),
+            "initial joint rates",
+            "rad/s",
+            length="n",
+            default_text="[0.0] × n",
+        ),
+        *(
+            Param(
+                f"disturbance_{key}",
+                "float_list",
+                _zeros("n"),
+                f"joint disturbance {text}",
+                units,
+                bound,
+                length="n",
+                default_text="[0.0] × n",
+            )
+            for key, text, units, bound in _DISTURBANCE
+        ),
+        GAUGE_LINKS,
+        GAUGE_POSITIONS,
+        Param(
+            "noise_position_std",
+            "float_list",
+            _zeros("n"),
+            "measurement noise std of θ",
+            "rad",
+            NONNEGATIVE,
+            length="n",
+            default_text="[0.0] × n",
+        ),
+        Param(
+            "noise_velocity_std",
+            "float_list",
+            _zeros("n"),
+            "measurement noise std of θ̇",
+            "rad/s",
+            NONNEGATIVE,
+            length="n",
+            default_text="[0.0] × n",
+        ),
+        Param(
+            "noise_strain_std",
+            "float_list",
+            _zeros("n"),
+            "measurement noise std of each gauge's strain",
+            "1/m",
+            NONNEGATIVE,
+            length="gauge_links",
+            default_text="[0.0] × gauges",
+        ),
+        Param(
+            "noise_strain_rate_std",
+            "float_list",
+            _zeros("n"),
+            "measurement noise std of each gauge's strain rate",
+            "1/(m s)",
+            NONNEGATIVE,
+            length="gauge_links",
+            default_text="[0.0] × gauges",
+        ),
+        Param("contact_enabled", "bool", False, "compliant surface (5.47) on or off"),
+        Param("contact_point", "float_list", (0.6, 0.0), "a point p_e of the surface", "m", length=2),
+        Param(
+            "contact_normal",
+            "float_list",
+            (1.0, 0.0),
+            "inward normal η of the surface (normalised)",
+            length=2,
+        ),
+        Param("contact_stiffness", "float", 1000.0, "surface stiffness K_e", "N/m", ContactSurface.STIFFNESS),
+        Param("contact_damping", "float", 0.0, "surface damping B_e", "N s/m", ContactSurface.DAMPING),
+        Param(
+            "max_effort",
+            "float_list",
+            lambda s: [100.0] * s["n"],
+            "actuator saturation per joint",
+            "N m",
+            POSITIVE,
+            length="n",
+            dynamic=True,
+            default_text="[100.0] × n",
+        ),
+        Param(
+            "command_timeout",
+            "float",
+            0.05,
+            "watchdog: zero torque after this command age (realtime)",
+            "s",
+            Bound(1e-4, 60.0),
+            dynamic=True,
+        ),
+        Param(
+            "lockstep_resend_s",
+            "float",
+            1.0,
+            "lockstep: re-send step k's messages while its answer has not come for this long "
+            "(a sample can be lost to a subscriber while discovery settles); 0: never",
+            "s",
+            Bound(0.0, 60.0),
+        ),
+        Param(
+            "max_abs_coordinate",
+            "float",
+            SimConfig.max_abs_coordinate,
+            "divergence bound on |q_k|",
+            bound=POSITIVE,
+        ),
+        Param("max_abs_rate", "float", SimConfig.max_abs_rate, "divergence bound on |q̇_k|", bound=POSITIVE),
+        Param("seed", "int", SimConfig.seed, "seed of every noise source", bound=Bound(0, 2**63 - 1)),
+        Param("frame_id", "str", "base_link", "frame of the arm's base"),
+        Param(
+            "marker_decimation",
+            "int",
+            0,
+            "publish arm_marker every k steps; 0: about 30 Hz (a view needs no more, and each "
+            "marker costs ~0.2 ms of the step)",
+            bound=Bound(0, 100000),
+        ),
+        Param(
+            "lockstep_subscribers",
+            "str_list",
+            ("",),
+            "lockstep: 'topic=count' subscribers each published topic needs before step 0 "
+            "(scripts/launch.py derives them from the suite's topology)",
+        ),
+        Param(
+            "progress_json",
+            "bool",
+            False,
+            "print a JSON line to stdout with the progress every second and the totals at the end "
+            "(flexlink_msgs_py.progress reads them)",
+        ),
+    ),
+)
+
+
+def sizes(model: ArmModel) -> dict[str, int]:
+    """The sizes the table's lengths and defaults refer to."""
+    return {"n": model.n_links, "modes": model.n_coordinates - model.n_links}
+
+
+def sim_config(values: Mapping[str, Any], model: ArmModel) -> SimConfig:
+    """The core's configuration from the validated parameter values."""
+    gauges = tuple(zip(values["gauge_links"], values["gauge_positions"], strict=True))
+    contact = None
+    if values["contact_enabled"]:
+        contact = ContactSurface(
+            np.array(values["contact_point"]),
+            np.array(values["contact_normal"]),
+            values["contact_stiffness"],
+            values["contact_damping"],
+        )
+    q0 = np.concatenate([values["initial_positions"], values["initial_modes"]])
+    qd0 = np.concatenate([values["initial_velocities"], np.zeros(model.n_coordinates - model.n_links)])
+    return SimConfig(
+        dt=1.0 / values["rate_hz"],
+        substeps=values["integration_substeps"],
+        x0=np.concatenate([q0, qd0]),
+        max_effort=np.array(values["max_effort"]),
+        gauges=gauges,
+        disturbance=Disturbance(**{key: np.array(values[f"disturbance_{key}"]) for key, *_ in _DISTURBANCE}),
+        noise=MeasurementNoise(
+            position=np.array(values["noise_position_std"]),
+            velocity=np.array(values["noise_velocity_std"]),
+            strain=np.array(values["noise_strain_std"]),
+            strain_rate=np.array(values["noise_strain_rate_std"]),
+        ),
+        contact=contact,
+        max_abs_coordinate=values["max_abs_coordinate"],
+        max_abs_rate=values["max_abs_rate"],
+        seed=values["seed"],
+    )
+
+
+def with_max_effort(config: SimConfig, max_effort: list[float]) -> SimConfig:
+    """``config`` with new actuator limits (a run-time parameter change)."""
+    return dataclasses.replace(config, max_effort=np.array(max_effort))
+
+
+def lockstep_requirements(entries: list[str]) -> dict[str, int]:
+    """Parse ``["joint_states=2", "/clock=1"]`` (``lockstep_subscribers``); only topics this
+    node publishes."""
+    published = set(topology({}).publishes)
+    counts: dict[str, int] = {}
+    for entry in entries:
+        if entry == "":
+            continue
+        topic, sep, count = entry.partition("=")
+        if not sep or topic not in published or not count.isdigit():
+            raise ParameterError(
+                f"parameter 'lockstep_subscribers': {entry!r} is not 'topic=count' for a published topic "
+                f"({', '.join(sorted(published))})"
+            )
+        counts[topic] = int(count)
+    return counts
+
+
+def topology(values: Mapping[str, Any]) -> Topology:
+    """What the simulator subscribes and publishes (the same in every configuration)."""
+    del values
+    return Topology(subscribes=(topics.EFFORT_COMMANDS,), publishes=topics.SIMULATOR_TOPICS)

@@ -1,0 +1,175 @@
+"""When the simulator steps, in each timing mode (DESIGN.md §4): pure protocol classes.
+
+Times are float seconds of a monotonic clock, passed in by the caller, so every rule here
+is tested without ROS or a wall clock (``tests/flexlink_sim/test_stepping.py``).
+
+* :class:`RealTimeStepping`: a wall-clock tick at ``dt`` with the newest valid command
+  held (zero-order hold). A command older than ``command_timeout`` trips the watchdog:
+  zero torque until commands return. It also keeps the timing figures: periods the tick
+  missed, steps whose answer came late (no command between the step's publication and the
+  next tick), and the command latency (arrival minus the publication of the newest
+  state: a lower bound while commands carry no stamp).
+* :class:`LockstepStepping`: step k waits for the command that answers it; a step left
+  unanswered for ``resend_after`` seconds is sent again (the same messages), since a
+  sample can be lost to a subscriber while discovery settles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .latency import LatencyHistogram
+
+__all__ = ["LockstepAction", "LockstepStepping", "RealTimeStepping", "Tick", "WatchdogEvent"]
+
+FloatArray = NDArray[np.float64]
+
+
+class WatchdogEvent(Enum):
+    TRIPPED = "tripped"
+    RECOVERED = "recovered"
+
+
+@dataclass(frozen=True)
+class Tick:
+    """What one real-time tick asks for.
+
+    Attributes:
+        tau: the torque to step with [N·m], ``(n,)``; None on the first tick, which only
+            publishes the initial state.
+        event: the watchdog's transition at this tick, if any.
+    """
+
+    tau: FloatArray | None
+    event: WatchdogEvent | None = None
+
+
+class RealTimeStepping:
+    """The zero-order hold, the watchdog and the timing figures of real-time stepping."""
+
+    def __init__(self, n_joints: int, dt: float, command_timeout: float):
+        self.dt = dt
+        self.command_timeout = command_timeout
+        self.command = np.zeros(n_joints)
+        self.last_command_s: float | None = None
+        self.watchdog_tripped = False
+        self.watchdog_trips = 0
+        self.missed_periods = 0
+        self.late_commands = 0
+        self.commanded_steps = 0
+        self.latency = LatencyHistogram()
+        self.window_latency = LatencyHistogram()  # since the last take_window()
+        self._window_late = 0
+        self._published_s: float | None = None
+        self._command_since_publish = False
+        self._last_tick: float | None = None
+        self._zero = np.zeros(n_joints)
+
+    @property
+    def started(self) -> bool:
+        """The first tick has come (it publishes the initial state)."""
+        return self._last_tick is not None
+
+    def on_command(self, tau: FloatArray, now: float) -> None:
+        """A valid command arrived at ``now``: hold it, time it against the newest state."""
+        self.command = tau
+        self.last_command_s = now
+        if self._published_s is not None:
+            self.latency.add(now - self._published_s)
+            self.window_latency.add(now - self._published_s)
+            self._command_since_publish = True
+
+    def on_published(self, now: float) -> None:
+        """A step's state went out at ``now``."""
+        self._published_s = now
+        self._command_since_publish = False
+
+    def on_tick(self, now: float) -> Tick:
+        if self._last_tick is not None and now - self._last_tick > 1.5 * self.dt:
+            self.missed_periods += int((now - self._last_tick) / self.dt - 0.5)
+        first = self._last_tick is None
+        self._last_tick = now
+        if first:
+            return Tick(None)
+        if self.last_command_s is None:  # no controller yet: zero torque, not a watchdog trip
+            return Tick(self._zero)
+        self.commanded_steps += 1  # steps since the first command: what can be late
+        if not self._command_since_publish:
+            self.late_commands += 1
+        fresh = now - self.last_command_s <= self.command_timeout
+        event = None
+        if not fresh and not self.watchdog_tripped:
+            self.watchdog_tripped = True
+            self.watchdog_trips += 1
+            event = WatchdogEvent.TRIPPED
+        elif fresh and self.watchdog_tripped:
+            self.watchdog_tripped = False
+            event = WatchdogEvent.RECOVERED
+        return Tick(self.command if fresh else self._zero, event)
+
+    def reset_command(self) -> None:
+        self.command = np.zeros_like(self.command)
+
+    def take_window(self) -> tuple[int, float | None]:
+        """Late steps and the latency p99 [s] since the last call (a trend), then restart."""
+        late = self.late_commands - self._window_late
+        p99 = self.window_latency.percentile(99)
+        self._window_late = self.late_commands
+        self.window_latency = LatencyHistogram()
+        return late, p99
+
+
+class LockstepAction(Enum):
+    IGNORE = "ignore"  # nobody waits for a command: counted as unexpected
+    ADVANCE = "advance"  # the answer to step k: step the arm, publish step k + 1
+    FINISH = "finish"  # the answer to the last step: the run is complete
+
+
+class LockstepStepping:
+    """Step k waits for its answer; an unanswered step is re-sent after ``resend_after``
+    seconds (0: never)."""
+
+    def __init__(self, resend_after: float):
+        self.resend_after = resend_after
+        self.started = False
+        self.awaiting = False
+        self.last_step = False  # the step now out is the run's last
+        self.unexpected_commands = 0
+        self.resends = 0
+        self._sent_s = 0.0
+
+    def try_start(self, commanders: int, subscribers_matched: bool) -> bool:
+        """True once, when a command publisher and every needed subscriber are matched."""
+        if self.started or commanders < 1 or not subscribers_matched:
+            return False
+        self.started = True
+        return True
+
+    def on_published(self, now: float, last: bool = False) -> None:
+        self.awaiting = True
+        self.last_step = last
+        self._sent_s = now
+
+    def on_command(self) -> LockstepAction:
+        """A command arrived (valid or not: a rejected answer still answers, with the last
+        valid command held)."""
+        if not self.awaiting:
+            self.unexpected_commands += 1
+            return LockstepAction.IGNORE
+        self.awaiting = False
+        return LockstepAction.FINISH if self.last_step else LockstepAction.ADVANCE
+
+    def resend_due(self, now: float) -> bool:
+        """True when the step out has waited ``resend_after`` s since it was (re-)sent;
+        the caller sends it again."""
+        if not (self.started and self.awaiting and self.resend_after > 0):
+            return False
+        if now - self._sent_s < self.resend_after:
+            return False
+        self._sent_s = now
+        self.resends += 1
+        return True

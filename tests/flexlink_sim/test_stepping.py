@@ -1,0 +1,103 @@
+"""When the simulator steps: the real-time hold, watchdog and timing figures, and the
+lockstep protocol with its re-send, on explicit times (no ROS, no wall clock)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flexlink_sim.stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
+
+DT = 1e-3
+
+
+def test_the_first_tick_only_publishes_and_no_controller_means_zero_torque_without_a_trip():
+    rt = RealTimeStepping(2, DT, command_timeout=0.05)
+    assert not rt.started
+    assert rt.on_tick(0.0).tau is None
+    assert rt.started
+    tick = rt.on_tick(DT)
+    assert list(tick.tau) == [0.0, 0.0]
+    assert tick.event is None
+    assert rt.commanded_steps == 0  # nothing to be late for yet
+
+
+def test_the_newest_command_is_held_and_the_watchdog_trips_then_recovers():
+    rt = RealTimeStepping(2, DT, command_timeout=0.05)
+    rt.on_tick(0.0)
+    rt.on_command(np.array([1.0, 2.0]), 0.0005)
+    assert list(rt.on_tick(DT).tau) == [1.0, 2.0]
+    assert list(rt.on_tick(0.0505).tau) == [1.0, 2.0]  # 50 ms old: still fresh
+    tripped = rt.on_tick(0.0506)
+    assert tripped.event is WatchdogEvent.TRIPPED
+    assert list(tripped.tau) == [0.0, 0.0]
+    assert rt.on_tick(0.0516).event is None  # tripped once, not every tick
+    assert rt.watchdog_trips == 1
+    rt.on_command(np.array([3.0, 4.0]), 0.052)
+    back = rt.on_tick(0.0526)
+    assert back.event is WatchdogEvent.RECOVERED
+    assert list(back.tau) == [3.0, 4.0]
+    assert not rt.watchdog_tripped
+
+
+def test_a_step_is_late_when_no_command_came_since_its_state_went_out():
+    rt = RealTimeStepping(1, DT, command_timeout=1.0)
+    rt.on_tick(0.0)
+    rt.on_published(0.0)
+    rt.on_command(np.array([1.0]), 0.0002)  # answers step 0 after 200 µs
+    rt.on_tick(DT)
+    rt.on_published(DT)
+    rt.on_tick(2 * DT)  # step 1 had no answer
+    rt.on_published(2 * DT)
+    assert (rt.late_commands, rt.commanded_steps) == (1, 2)
+    assert rt.latency.count == 1
+    assert rt.latency.max_s == pytest.approx(0.0002)
+    late, p99 = rt.take_window()
+    assert late == 1
+    assert p99 == pytest.approx(0.0002)
+    assert rt.take_window() == (0, None)  # a new window
+
+
+def test_missed_periods_count_the_ticks_that_never_came():
+    rt = RealTimeStepping(1, DT, command_timeout=1.0)
+    rt.on_tick(0.0)
+    rt.on_tick(0.0012)  # late but within 1.5 periods: not a miss
+    rt.on_tick(0.0052)  # 4 ms after the last: 3 periods missed
+    assert rt.missed_periods == 3
+
+
+def test_lockstep_starts_once_a_commander_and_the_subscribers_are_matched():
+    ls = LockstepStepping(resend_after=1.0)
+    assert not ls.try_start(commanders=0, subscribers_matched=True)
+    assert not ls.try_start(commanders=1, subscribers_matched=False)
+    assert ls.try_start(commanders=1, subscribers_matched=True)
+    assert not ls.try_start(commanders=1, subscribers_matched=True)  # once
+
+
+def test_each_step_takes_one_answer_and_the_last_answer_finishes():
+    ls = LockstepStepping(resend_after=0.0)
+    ls.try_start(1, True)
+    assert ls.on_command() is LockstepAction.IGNORE  # nothing out yet
+    ls.on_published(0.0)
+    assert ls.on_command() is LockstepAction.ADVANCE
+    assert ls.on_command() is LockstepAction.IGNORE  # a second answer to the same step
+    ls.on_published(0.001, last=True)
+    assert ls.on_command() is LockstepAction.FINISH
+    assert ls.unexpected_commands == 2
+
+
+def test_an_unanswered_step_is_re_sent_every_resend_after_seconds_and_never_when_off():
+    ls = LockstepStepping(resend_after=1.0)
+    ls.try_start(1, True)
+    ls.on_published(10.0)
+    assert not ls.resend_due(10.9)
+    assert ls.resend_due(11.0)
+    assert not ls.resend_due(11.5)  # the clock restarts at a re-send
+    assert ls.resend_due(12.0)
+    ls.on_command()
+    assert not ls.resend_due(20.0)  # answered
+    assert ls.resends == 2
+    off = LockstepStepping(resend_after=0.0)
+    off.try_start(1, True)
+    off.on_published(0.0)
+    assert not off.resend_due(100.0)
