@@ -29,12 +29,15 @@ re-symmetrised and checked positive definite.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
 from scipy.signal import cont2discrete
 
+from flexlink_msgs_py.errors import ConfigurationError, FlexlinkError
+from flexlink_msgs_py.param_table import NONNEGATIVE, POSITIVE, Bound
 from flexlink_sim.model import ArmModel
 
 __all__ = [
@@ -42,6 +45,7 @@ __all__ = [
     "MEASUREMENT_SETS",
     "ArmKalmanFilter",
     "FilterConfig",
+    "FilterConfigError",
     "FilterError",
     "continuous_model",
     "tustin",
@@ -52,8 +56,13 @@ DISCRETISATIONS = ("tustin", "zoh")
 MEASUREMENT_SETS = ("joints", "joints+strain")
 
 
-class FilterError(ValueError):
-    """A filter is mis-configured (dimensions, covariances) or its covariance broke down."""
+class FilterError(FlexlinkError):
+    """The filter's numbers broke down (a prediction or update not finite, the covariance
+    no longer positive definite); the node restarts the filter and says so."""
+
+
+class FilterConfigError(FilterError, ConfigurationError):
+    """A filter is mis-configured (rates, dimensions, covariances)."""
 
 
 def tustin(A: FloatArray, B: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
@@ -122,32 +131,42 @@ class FilterConfig:
     gate: float = 0.0
     relinearise: bool = True
 
+    #: the valid range of each noise and gate setting (the estimator's parameter table
+    #: uses the same bounds)
+    BOUNDS: ClassVar[dict[str, Bound]] = {
+        **dict.fromkeys(("q_theta", "q_v", "q_disturbance", "gate"), NONNEGATIVE),
+        **dict.fromkeys(
+            (
+                "r_position",
+                "r_velocity",
+                "r_strain",
+                "r_strain_rate",
+                "p0_theta",
+                "p0_v",
+                "p0_rate",
+                "p0_disturbance",
+            ),
+            POSITIVE,
+        ),
+    }
+
     def validate(self) -> None:
-        if not (np.isfinite(self.dt) and self.dt > 0.0):
-            raise FilterError(f"dt must be > 0, got {self.dt}")
+        if not POSITIVE.contains(self.dt):
+            raise FilterConfigError(f"dt must be > 0, got {self.dt}")
         if self.discretisation not in DISCRETISATIONS:
-            raise FilterError(f"discretisation must be one of {DISCRETISATIONS}, got {self.discretisation!r}")
+            raise FilterConfigError(
+                f"discretisation must be one of {DISCRETISATIONS}, got {self.discretisation!r}"
+            )
         if self.measurements not in MEASUREMENT_SETS:
-            raise FilterError(f"measurements must be one of {MEASUREMENT_SETS}, got {self.measurements!r}")
+            raise FilterConfigError(
+                f"measurements must be one of {MEASUREMENT_SETS}, got {self.measurements!r}"
+            )
         if self.measurements == "joints+strain" and not self.gauges:
-            raise FilterError("measurements 'joints+strain' needs gauges")
-        for name in ("q_theta", "q_v", "q_disturbance", "gate"):
+            raise FilterConfigError("measurements 'joints+strain' needs gauges")
+        for name, bound in self.BOUNDS.items():
             value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise FilterError(f"{name} must be finite and >= 0, got {value}")
-        for name in (
-            "r_position",
-            "r_velocity",
-            "r_strain",
-            "r_strain_rate",
-            "p0_theta",
-            "p0_v",
-            "p0_rate",
-            "p0_disturbance",
-        ):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise FilterError(f"{name} must be finite and > 0, got {value}")
+            if not bound.contains(value):
+                raise FilterConfigError(f"{name} must be finite and {bound.text}, got {value}")
 
 
 class ArmKalmanFilter:
@@ -181,7 +200,7 @@ class ArmKalmanFilter:
         self.kf = KalmanFilter(dim_x=dim_x, dim_z=self.H.shape[0], dim_u=N)
         self.kf.H = self.H
         self.kf.R = np.diag(np.square(r))
-        self.frozen = model.params.model == "constant_inertia" or not config.relinearise
+        self.frozen = not model.params.physical or not config.relinearise
         self._discrete_cache: tuple[FloatArray, FloatArray, FloatArray] | None = None
         self.nis = float("nan")
         self.rejected = 0
@@ -201,6 +220,15 @@ class ArmKalmanFilter:
         p = [c.p0_theta] * n + [c.p0_v] * (N - n) + [c.p0_rate] * N + [c.p0_disturbance] * self.n_dist
         self.kf.P = np.diag(np.square(p))
         self.nis = float("nan")
+
+    def reset_to_joints(self, theta: FloatArray, theta_dot: FloatArray) -> None:
+        """Restart from measured joints: θ and θ̇ as given, the modes and their rates at
+        zero (and no disturbance), with the initial covariance."""
+        idx = self.model.index
+        x0 = np.zeros(self.n_state)
+        x0[idx.theta] = theta
+        x0[idx.theta_dot] = theta_dot
+        self.reset(x0)
 
     @property
     def x(self) -> FloatArray:
