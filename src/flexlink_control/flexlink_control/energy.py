@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from flexlink_sim.checks import gain_vectors
 
-from .interface import ControlOutput, Reference, Sample
+from .interface import ControlOutput, LawError, Reference, Sample
 
 __all__ = ["EnergyController", "EnergyGains"]
 
@@ -68,7 +68,7 @@ class EnergyController:
         if self._last is not None:
             t0, p0 = self._last
             if t < t0:
-                raise ValueError(f"time went backwards ({t} < {t0}); reset the controller")
+                raise LawError(f"time went backwards ({t} < {t0}); reset the controller")
             self.integral = self.integral + 0.5 * (t - t0) * (p0 + product)
         self._last = (t, product)
         g = self.gains
@@ -77,6 +77,6 @@ class EnergyController:
     def compute(self, sample: Sample, reference: Reference) -> ControlOutput:
         """The common interface: uses θ, θ̇, the strain and θ_d only (a set-point law)."""
         if sample.strain is None:
-            raise ValueError("the energy-based law needs the measured strain")
+            raise LawError("the energy-based law needs the measured strain")
         tau = self.torque(sample.t, sample.theta, sample.theta_dot, sample.strain, reference.theta)
         return ControlOutput(tau, {"strain_integral": self.integral.copy()})

@@ -37,11 +37,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from flexlink_sim.checks import gain_vectors
+from flexlink_sim.checks import InvalidValueError, gain_vectors
 from flexlink_sim.contact import ContactSurface
 from flexlink_sim.model import ArmModel
 
-from .interface import ControlOutput, Reference, Sample
+from .interface import ControlOutput, LawError, Reference, Sample
 
 __all__ = ["APPROACH", "CONTACT", "ForceController", "ForceGains"]
 
@@ -76,13 +76,13 @@ class ForceGains:
         for name in ("ik_gain", "approach_speed"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be > 0, got {value}")
+                raise InvalidValueError(f"{name} must be > 0, got {value}")
         if not (np.isfinite(self.contact_tolerance) and self.contact_tolerance >= 0.0):
-            raise ValueError(f"contact_tolerance must be >= 0, got {self.contact_tolerance}")
+            raise InvalidValueError(f"contact_tolerance must be >= 0, got {self.contact_tolerance}")
         if isinstance(self.ik_iterations, bool) or not isinstance(self.ik_iterations, int):
-            raise ValueError(f"ik_iterations must be an integer, got {self.ik_iterations!r}")
+            raise InvalidValueError(f"ik_iterations must be an integer, got {self.ik_iterations!r}")
         if not 1 <= self.ik_iterations <= 1000:
-            raise ValueError(f"ik_iterations must be in [1, 1000], got {self.ik_iterations}")
+            raise InvalidValueError(f"ik_iterations must be in [1, 1000], got {self.ik_iterations}")
 
 
 class ForceController:
@@ -110,9 +110,11 @@ class ForceController:
         target: FloatArray | None = None,
     ):
         if gains.k1.shape != (model.n_links,):
-            raise ValueError(f"gains are for {gains.k1.shape[0]} joints, the model has {model.n_links}")
+            raise InvalidValueError(
+                f"gains are for {gains.k1.shape[0]} joints, the model has {model.n_links}"
+            )
         if not (np.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be > 0, got {dt}")
+            raise InvalidValueError(f"dt must be > 0, got {dt}")
         self.model = model
         self.surface = surface
         self.gains = gains
@@ -127,7 +129,7 @@ class ForceController:
     def set_force(self, force: float) -> None:
         """Change F_d [N]; the surface cannot pull, so F_d ≥ 0."""
         if not (np.isfinite(force) and force >= 0.0):
-            raise ValueError(f"the desired force must be finite and >= 0, got {force}")
+            raise InvalidValueError(f"the desired force must be finite and >= 0, got {force}")
         self.force = float(force)
 
     def reset(self) -> None:
@@ -158,7 +160,7 @@ class ForceController:
     def compute(self, sample: Sample, reference: Reference) -> ControlOutput:
         """Torques from the measured/estimated state; ``reference`` is not used (F_d is)."""
         if sample.q is None:
-            raise ValueError("force control needs the full state q")
+            raise LawError("force control needs the full state q")
         n, g = self._n, self.gains
         kin = self.model.kinematics
         p_tip = kin.tip_position(sample.q)

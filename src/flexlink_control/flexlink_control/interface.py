@@ -16,17 +16,23 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
+from flexlink_msgs_py.errors import FlexlinkError
 from flexlink_sim.checks import finite_vector
 
-__all__ = ["INPUTS", "ControlOutput", "Controller", "Reference", "Sample"]
+__all__ = ["INPUTS", "ControlOutput", "Controller", "LawError", "Reference", "Sample"]
 
 FloatArray = NDArray[np.float64]
 INPUTS = ("state", "joints", "strain")
+
+
+class LawError(FlexlinkError):
+    """A law cannot compute a torque from this sample (an input it needs is missing, time
+    went backwards); the node commands zero torque and reports it."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,18 @@ class Sample:
     @classmethod
     def from_state(cls, t: float, q: FloatArray, qd: FloatArray, n: int) -> Sample:
         return cls(t, np.asarray(q[:n]), np.asarray(qd[:n]), q=np.asarray(q), qd=np.asarray(qd))
+
+    @classmethod
+    def from_inputs(cls, t: float, inputs: Mapping[str, Any], n: int) -> Sample:
+        """The sample of joined inputs by kind (:data:`INPUTS`), each with ``position`` and
+        ``velocity`` arrays: the full state (``"state"``: q, q̇ in the coordinate order)
+        or the joints (``"joints"``: θ, θ̇), and the strain (``"strain"``: w″ per gauge)."""
+        strain = inputs["strain"].position if "strain" in inputs else None
+        if "state" in inputs:
+            q, qd = inputs["state"].position, inputs["state"].velocity
+            return cls(t, q[:n], qd[:n], q=q, qd=qd, strain=strain)
+        joints = inputs["joints"]
+        return cls(t, joints.position, joints.velocity, strain=strain)
 
 
 @dataclass(frozen=True)

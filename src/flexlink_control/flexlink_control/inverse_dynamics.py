@@ -28,10 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from flexlink_sim.checks import gain_vectors
+from flexlink_sim.checks import InvalidValueError, gain_vectors
 from flexlink_sim.model import ArmModel
 
-from .interface import ControlOutput, Reference, Sample
+from .interface import ControlOutput, LawError, Reference, Sample
 
 __all__ = ["InverseDynamicsController", "InverseDynamicsGains", "inverse_dynamics_torque"]
 
@@ -75,7 +75,7 @@ def inverse_dynamics_torque(
     """
     n = model.n_links
     if gains.kp.shape != (n,):
-        raise ValueError(f"gains are for {gains.kp.shape[0]} joints, the model has {n}")
+        raise InvalidValueError(f"gains are for {gains.kp.shape[0]} joints, the model has {n}")
     M, h = model.mass_matrix_and_bias(q, qd)
     j, m = slice(0, n), slice(n, model.n_coordinates)
     elastic = h[m] + model.damping[m, m] @ qd[m] + model.stiffness[m, m] @ q[m]
@@ -100,7 +100,7 @@ class InverseDynamicsController:
 
     def compute(self, sample: Sample, reference: Reference) -> ControlOutput:
         if sample.q is None or sample.qd is None:
-            raise ValueError("inverse dynamics needs the full state q, q̇")
+            raise LawError("inverse dynamics needs the full state q, q̇")
         r = reference
         tau = inverse_dynamics_torque(
             self.model, sample.q, sample.qd, r.theta, r.theta_dot, r.theta_ddot, self.gains

@@ -1,44 +1,96 @@
-"""The controllers a suite can load: name → node module, class, node name and inputs.
+"""Every node a suite can run: its default name, its class, its table and its topology.
 
-Plain data (no ROS import), shared by ``scripts/launch.py`` and
-``scripts/switch_controller.py``.
+Plain data (no ROS import): the one map from a node to its class, used by the suite
+wiring (:mod:`flexlink_control.suite`), ``scripts/switch_controller.py``, the docs
+generator and the tests.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import partial
+from typing import Any
 
-__all__ = ["CONTROLLERS", "ControllerInfo"]
+from flexlink_estimation import estimator_spec
+from flexlink_msgs_py import recorder_spec
+from flexlink_msgs_py.param_table import ParamTable
+from flexlink_msgs_py.topology import Topology
+from flexlink_sim import simulator_spec
+
+from . import controller_spec
+
+__all__ = ["CONTROLLERS", "NODES", "ControllerInfo", "NodeInfo"]
 
 
 @dataclass(frozen=True)
-class ControllerInfo:
-    """module/cls: the node; node: its default node name; inputs: as the law's
-    :attr:`~flexlink_control.interface.Controller.inputs`."""
+class NodeInfo:
+    """A node of the suite.
 
+    Attributes:
+        node: its default node name (the launcher's, and the key of :data:`NODES`).
+        module / cls: where its ``rclpy`` class lives (imported only to run it).
+        table: its parameter table.
+        topology: its topology from its parameter values and whether it runs on sim time.
+    """
+
+    node: str
     module: str
     cls: str
-    node: str
-    inputs: frozenset[str]
+    table: ParamTable
+    topology: Callable[[Mapping[str, Any], bool], Topology]
+
+
+@dataclass(frozen=True)
+class ControllerInfo(NodeInfo):
+    """A controller: ``name`` is what experiments and ``--controller`` call it."""
+
+    name: str = ""
+
+    @property
+    def inputs(self) -> frozenset[str]:
+        return controller_spec.LAWS[self.name].inputs
+
+
+def _controller(name: str, cls: str) -> ControllerInfo:
+    return ControllerInfo(
+        node=controller_spec.GAINS[name].node,
+        module=f"flexlink_control.{name}_node",
+        cls=cls,
+        table=controller_spec.table(name),
+        topology=partial(controller_spec.topology, name),
+        name=name,
+    )
 
 
 CONTROLLERS: dict[str, ControllerInfo] = {
-    "inverse_dynamics": ControllerInfo(
-        "flexlink_control.inverse_dynamics_node",
-        "InverseDynamicsNode",
-        "inverse_dynamics_controller",
-        frozenset({"state"}),
+    "inverse_dynamics": _controller("inverse_dynamics", "InverseDynamicsNode"),
+    "energy": _controller("energy", "EnergyNode"),
+    "sliding_mode": _controller("sliding_mode", "SlidingModeNode"),
+    "force": _controller("force", "ForceNode"),
+}
+
+NODES: dict[str, NodeInfo] = {
+    "recorder": NodeInfo(
+        "recorder",
+        "flexlink_msgs_py.recorder_node",
+        "RecorderNode",
+        recorder_spec.PARAMETERS,
+        recorder_spec.topology,
     ),
-    "energy": ControllerInfo(
-        "flexlink_control.energy_node", "EnergyNode", "energy_controller", frozenset({"joints", "strain"})
+    **{c.node: c for c in CONTROLLERS.values()},
+    "estimator": NodeInfo(
+        "estimator",
+        "flexlink_estimation.estimator_node",
+        "EstimatorNode",
+        estimator_spec.PARAMETERS,
+        estimator_spec.topology,
     ),
-    "sliding_mode": ControllerInfo(
-        "flexlink_control.sliding_mode_node",
-        "SlidingModeNode",
-        "sliding_mode_controller",
-        frozenset({"state"}),
-    ),
-    "force": ControllerInfo(
-        "flexlink_control.force_node", "ForceNode", "force_controller", frozenset({"state"})
+    "simulator": NodeInfo(
+        "simulator",
+        "flexlink_sim.simulator_node",
+        "SimulatorNode",
+        simulator_spec.PARAMETERS,
+        lambda values, sim_time: simulator_spec.topology(values),
     ),
 }

@@ -23,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from flexlink_sim.checks import gain_vectors
+from flexlink_sim.checks import InvalidValueError, gain_vectors
 from flexlink_sim.expansion import cholesky_solve
-from flexlink_sim.model import ArmModel
+from flexlink_sim.model import ArmModel, joint_dynamics
 
-from .interface import ControlOutput, Reference, Sample
+from .interface import ControlOutput, LawError, Reference, Sample
 
 __all__ = [
     "BOUNDARIES",
@@ -56,9 +56,9 @@ class SlidingModeGains:
         for name, value in gain_vectors(gains, nonnegative={"delta_f"}).items():
             object.__setattr__(self, name, value)
         if self.boundary not in BOUNDARIES:
-            raise ValueError(f"boundary must be one of {BOUNDARIES}, got {self.boundary!r}")
+            raise InvalidValueError(f"boundary must be one of {BOUNDARIES}, got {self.boundary!r}")
         if not (np.isfinite(self.phi) and self.phi > 0.0):
-            raise ValueError(f"phi must be > 0, got {self.phi}")
+            raise InvalidValueError(f"phi must be > 0, got {self.phi}")
 
     @property
     def k(self) -> FloatArray:
@@ -83,27 +83,6 @@ class SlidingModeOutput:
     g: FloatArray
 
 
-def joint_dynamics(model: ArmModel, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """f (n,) and g = N11 (n×n) of θ̈ = f + g τ at (q, q̇); for a batch of B arms,
-    q, q̇ ``(N, B)`` give f ``(n, B)`` and g ``(n, n, B)`` (``(n, n)`` if M is constant)."""
-    n = model.n_links
-    M, h = model.mass_matrix_and_bias(q, qd)
-    rhs = -h - model.damping @ qd - model.stiffness @ q
-    if M.ndim == 2:
-        N_joint = np.linalg.solve(M, np.eye(model.n_coordinates))[:n]
-        return np.asarray(N_joint @ rhs), np.asarray(N_joint[:, :n])
-    # a batch: M X = [B_in | rhs] gives N11 = X[:n, :n] and f = X[:n, n]
-    columns = np.concatenate(
-        [
-            np.broadcast_to(model.input_matrix[..., None], (*model.input_matrix.shape, q.shape[-1])),
-            rhs[:, None],
-        ],
-        axis=1,
-    )
-    X = cholesky_solve(M, columns)
-    return X[:n, n], X[:n, :n]
-
-
 def sliding_mode_torque(
     model: ArmModel,
     q: FloatArray,
@@ -118,7 +97,7 @@ def sliding_mode_torque(
     (the reference and gains are shared)."""
     n = model.n_links
     if gains.lam.shape != (n,):
-        raise ValueError(f"gains are for {gains.lam.shape[0]} joints, the model has {n}")
+        raise InvalidValueError(f"gains are for {gains.lam.shape[0]} joints, the model has {n}")
     f_hat, g = joint_dynamics(model, q, qd)
     column = (slice(None),) + (None,) * (q.ndim - 1)  # per-joint vectors against (n[, B])
     lam, k = gains.lam[column], gains.k[column]
@@ -143,7 +122,7 @@ class SlidingModeController:
 
     def compute(self, sample: Sample, reference: Reference) -> ControlOutput:
         if sample.q is None or sample.qd is None:
-            raise ValueError("sliding-mode control needs the full state q, q̇")
+            raise LawError("sliding-mode control needs the full state q, q̇")
         r = reference
         out = sliding_mode_torque(
             self.model, sample.q, sample.qd, r.theta, r.theta_dot, r.theta_ddot, self.gains

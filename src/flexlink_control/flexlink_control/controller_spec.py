@@ -1,0 +1,261 @@
+"""The controller nodes' parameters and topology, as data (pure: no ROS import).
+
+Every controller node has the :data:`COMMON` rows (preset, mode, state source, set-point,
+limits, the lockstep and hand-over settings) and its law's own rows: :data:`GAINS` by
+controller name. A row marked dynamic is re-validated on every set and, for a gain, the
+law's gains are rebuilt from the table (:func:`make_gains`). :func:`topology` says what a
+controller subscribes and publishes: the inputs its law declares
+(:attr:`~flexlink_control.interface.Controller.inputs`) and nothing else.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from flexlink_msgs_py import names, topics
+from flexlink_msgs_py.param_table import MODE, NONNEGATIVE, POSITIVE, Bound, Param, ParamTable, PerJoint
+from flexlink_msgs_py.topology import Topology
+from flexlink_sim.contact import ContactSurface
+from flexlink_sim.simulator_spec import PRESET
+
+from .energy import EnergyController, EnergyGains
+from .force import ForceController, ForceGains
+from .interface import Controller
+from .inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
+from .sliding_mode import BOUNDARIES, SlidingModeController, SlidingModeGains
+
+__all__ = ["COMMON", "GAINS", "INITIAL_STATES", "LAWS", "make_gains", "table", "topology"]
+
+INITIAL_STATES = ("active", "inactive", "unconfigured")
+
+COMMON = ParamTable(
+    "controller",
+    (
+        PRESET,
+        MODE,
+        Param(
+            "state_source",
+            "str",
+            "truth",
+            "where the full state comes from: estimate (state_estimate) or truth (sim/true_state)",
+            choices=tuple(topics.STATE_SOURCES),
+        ),
+        Param(
+            "setpoint",
+            "float_list",
+            PerJoint((0.0,)),
+            "θ_d when no joint_reference is received",
+            "rad",
+            length="n",
+            dynamic=True,
+        ),
+        Param(
+            "max_effort",
+            "float_list",
+            PerJoint((100.0,)),
+            "command saturation per joint",
+            "N m",
+            POSITIVE,
+            length="n",
+            dynamic=True,
+        ),
+        Param(
+            "lockstep_command_subscribers",
+            "int",
+            1,
+            "lockstep: matched subscribers the command topic needs before the first answer",
+            bound=Bound(0, 100),
+        ),
+        Param("initial_state", "str", "active", "lifecycle state reached at start", choices=INITIAL_STATES),
+        Param(
+            "handoff_timeout",
+            "float",
+            lambda s: 2.0 if s["lockstep"] else 0.005,
+            "on activation, how long to wait for an active controller to stop "
+            "(lockstep 2 s: no step may be answered twice; real time 5 ms: the commands must flow)",
+            "s",
+            Bound(0.0, 60.0),
+            default_text="2.0 (lockstep), 0.005 (real time)",
+        ),
+    ),
+)
+
+
+def _gain(name: str, default: PerJoint, text: str, units: str, bound: Bound = POSITIVE) -> Param:
+    return Param(name, "float_list", default, text, units, bound, length="n", dynamic=True)
+
+
+GAINS: dict[str, ParamTable] = {
+    "inverse_dynamics": ParamTable(
+        "inverse_dynamics_controller",
+        (
+            _gain("kp", PerJoint((10.5, 15.5), 10.0), "K_p of (5.10)", "1/s^2"),
+            _gain("kd", PerJoint((10.9, 15.0), 10.0), "K_d of (5.10)", "1/s"),
+        ),
+    ),
+    "energy": ParamTable(
+        "energy_controller",
+        (
+            _gain("kp", PerJoint((1.9, 5.6), 1.0), "K_p of (5.23)", "N m/rad"),
+            _gain("kd", PerJoint((7.2, 23.3), 1.0), "K_d of (5.23)", "N m s/rad"),
+            _gain("ki", PerJoint((0.1,)), "K_i of (5.23)", "N m^3 s"),
+            Param(
+                "strain_gauges",
+                "str_list",
+                lambda s: names.gauge_names(range(s["n"])),
+                "strain gauge used for each joint (names on the strain topic)",
+                length="n",
+                default_text="[link1_gauge0, link2_gauge0, …]",
+            ),
+        ),
+    ),
+    "sliding_mode": ParamTable(
+        "sliding_mode_controller",
+        (
+            _gain("lam", PerJoint((2.0,)), "Λ of the surfaces s = ė + Λ e (5.69)", "1/s"),
+            _gain("eta", PerJoint((1.0,)), "η of the reaching condition (5.70)", "rad/s^2"),
+            _gain("delta_f", PerJoint((0.0,)), "ΔF, bound on |f − f̂| (5.77)", "rad/s^2", NONNEGATIVE),
+            Param("boundary", "str", "sat", "switching function", choices=BOUNDARIES, dynamic=True),
+            Param(
+                "phi", "float", 0.05, "boundary-layer width φ (sat, tanh)", "rad/s", POSITIVE, dynamic=True
+            ),
+        ),
+    ),
+    "force": ParamTable(
+        "force_controller",
+        (
+            _gain("k1", PerJoint((2.0, 0.5), 1.0), "K_1 of (5.57)", "N m/rad"),
+            _gain("k2", PerJoint((0.5, 0.05), 0.1), "K_2 of (5.57), as −K_2 θ̇", "N m s/rad"),
+            Param(
+                "ik_gain",
+                "float",
+                ForceGains.ik_gain,
+                "K_P of the inverse kinematics (5.58)",
+                "1/(m^2 s)",
+                POSITIVE,
+                dynamic=True,
+            ),
+            Param(
+                "ik_iterations",
+                "int",
+                ForceGains.ik_iterations,
+                "inverse-kinematics iterations per sample",
+                bound=Bound(1, 1000),
+                dynamic=True,
+            ),
+            Param(
+                "approach_speed",
+                "float",
+                ForceGains.approach_speed,
+                "speed of the approach to the surface",
+                "m/s",
+                POSITIVE,
+                dynamic=True,
+            ),
+            Param(
+                "contact_tolerance",
+                "float",
+                ForceGains.contact_tolerance,
+                "distance that counts as contact",
+                "m",
+                NONNEGATIVE,
+                dynamic=True,
+            ),
+            Param(
+                "force_setpoint",
+                "float",
+                0.5,
+                "desired normal force F_d (force_reference overrides it)",
+                "N",
+                NONNEGATIVE,
+                dynamic=True,
+            ),
+            Param(
+                "contact_point",
+                "float_list",
+                (0.6, 0.0),
+                "a point p_e of the surface (the simulator's)",
+                "m",
+                length=2,
+            ),
+            Param("contact_normal", "float_list", (1.0, 0.0), "inward normal η of the surface", length=2),
+            Param(
+                "contact_stiffness", "float", 1000.0, "surface stiffness K_e", "N/m", ContactSurface.STIFFNESS
+            ),
+            Param(
+                "contact_target",
+                "float_list",
+                (),
+                "contact point on the surface; [] = the point nearest the tip at activation",
+                "m",
+            ),
+            Param("rate_hz", "float", 1000.0, "sampling rate T_s⁻¹ of (5.58)", "Hz", Bound(1.0, 1e5)),
+        ),
+    ),
+}
+
+#: the law class of each controller (its ``inputs`` say what the node subscribes)
+LAWS: dict[str, type[Controller]] = {
+    "inverse_dynamics": InverseDynamicsController,
+    "energy": EnergyController,
+    "sliding_mode": SlidingModeController,
+    "force": ForceController,
+}
+
+_GAIN_BUILDERS: dict[str, Callable[[Mapping[str, Any]], Any]] = {
+    "inverse_dynamics": lambda v: InverseDynamicsGains(np.array(v["kp"]), np.array(v["kd"])),
+    "energy": lambda v: EnergyGains(np.array(v["kp"]), np.array(v["kd"]), np.array(v["ki"])),
+    "sliding_mode": lambda v: SlidingModeGains(
+        np.array(v["lam"]), np.array(v["eta"]), np.array(v["delta_f"]), boundary=v["boundary"], phi=v["phi"]
+    ),
+    "force": lambda v: ForceGains(
+        np.array(v["k1"]),
+        np.array(v["k2"]),
+        ik_gain=v["ik_gain"],
+        ik_iterations=v["ik_iterations"],
+        approach_speed=v["approach_speed"],
+        contact_tolerance=v["contact_tolerance"],
+    ),
+}
+
+#: the rows of each law's table that its gains object is built from
+GAIN_NAMES: dict[str, frozenset[str]] = {
+    "inverse_dynamics": frozenset({"kp", "kd"}),
+    "energy": frozenset({"kp", "kd", "ki"}),
+    "sliding_mode": frozenset({"lam", "eta", "delta_f", "boundary", "phi"}),
+    "force": frozenset({"k1", "k2", "ik_gain", "ik_iterations", "approach_speed", "contact_tolerance"}),
+}
+
+
+def table(controller: str) -> ParamTable:
+    """The whole table of one controller node: its law's rows, then the common ones."""
+    gains = GAINS[controller]
+    return ParamTable(gains.node, COMMON.params + gains.params)
+
+
+def make_gains(controller: str, values: Mapping[str, Any]) -> Any:
+    """The law's gains object from validated values (the core checks its own invariants
+    and raises a ConfigurationError)."""
+    return _GAIN_BUILDERS[controller](values)
+
+
+def topology(controller: str, values: Mapping[str, Any], sim_time: bool = False) -> Topology:
+    """What a controller node subscribes and publishes: its law's inputs (the state from
+    ``state_source``), the references, and the hand-over ledger of its peers."""
+    inputs = LAWS[controller].inputs
+    source = values.get("state_source", COMMON["state_source"].default)
+    subscribes = []
+    if "state" in inputs:
+        subscribes.append(topics.STATE_SOURCES[source])
+    if "joints" in inputs:
+        subscribes.append(topics.JOINT_STATES)
+    if "strain" in inputs:
+        subscribes.append(topics.STRAIN)
+    subscribes += [topics.JOINT_REFERENCE, topics.CONTROLLER_HANDOFF]
+    if controller == "force":
+        subscribes.append(topics.FORCE_REFERENCE)
+    publishes = (topics.EFFORT_COMMANDS, topics.CONTROLLER_HANDOFF, topics.DIAGNOSTICS)
+    return Topology(tuple(subscribes), publishes, sim_time)
