@@ -31,7 +31,6 @@ import argparse
 import json
 import os
 import platform
-import re
 import subprocess
 import sys
 import tempfile
@@ -49,39 +48,27 @@ import yaml
 
 from flexlink_control.energy import EnergyController, EnergyGains
 from flexlink_control.force import ForceController, ForceGains
-from flexlink_control.interface import Reference, Sample
+from flexlink_control.interface import Controller, Reference, Sample
 from flexlink_control.inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
 from flexlink_control.sliding_mode import SlidingModeController, SlidingModeGains
+from flexlink_control.suite import check_scheduling
 from flexlink_estimation.filter import ArmKalmanFilter, FilterConfig
+from flexlink_msgs_py import proc_stats, progress
 from flexlink_sim.contact import ContactSurface
 from flexlink_sim.integrators import rk4_step
 from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, dynamics
 from flexlink_sim.params import load_preset
 from flexlink_sim.population import ArmPopulation
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import proc_stats
-from launch import check_scheduling
-
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3
 PERCENTILES = (50, 90, 99)
-#: the simulator's periodic log line, with its rcutils wall-clock stamp
-PROGRESS = re.compile(r"\[(?P<wall>[0-9]+\.[0-9]+)\] \[simulator\]: t = (?P<t>[0-9.]+) s")
-#: the simulator's last line in real time
-DONE = re.compile(
-    r"\[simulator\]: done: .*steps (?P<steps>[0-9]+), missed periods (?P<missed>[0-9]+), "
-    r"watchdog trips (?P<trips>[0-9]+), .*late commands (?P<late>[0-9]+) of (?P<commanded>[0-9]+) steps "
-    r"since the first, command latency "
-    r"p50 (?P<p50>[0-9.]+|None) µs p99 (?P<p99>[0-9.]+|None) µs max (?P<max>[0-9.]+|None) µs "
-    r"\((?P<commands>[0-9]+) commands\)"
-)
 FIFO_PRIORITY = 50
 VERSIONS = ("numpy", "scipy", "filterpy", "rosbags", "ros-rclpy", "ros-rmw-fastrtps-cpp")
 
 
 def machine() -> dict[str, Any]:
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in VERSIONS:
         try:
             versions[name] = metadata.version(name)
@@ -144,7 +131,7 @@ def core_cases(calls: int, blocks: int) -> dict[str, dict[str, float]]:
         sample = Sample(0.0, q[:n], qd[:n], q=q, qd=qd, strain=np.full(n, 1e-3))
         reference = Reference.setpoint(np.array([1.0, 1.4]))
         ones = np.ones(n)
-        laws = {
+        laws: dict[str, Controller] = {
             "inverse_dynamics": InverseDynamicsController(model, InverseDynamicsGains(10 * ones, 10 * ones)),
             "sliding_mode": SlidingModeController(model, SlidingModeGains(3 * ones, ones, ones, "sat", 0.05)),
             "energy": EnergyController(EnergyGains(ones, ones, ones)),
@@ -166,6 +153,7 @@ def core_cases(calls: int, blocks: int) -> dict[str, dict[str, float]]:
 def lockstep_speed(experiment: Path, duration: float, processes: bool, domain_id: int) -> dict[str, Any]:
     """Steady-state lockstep speed of one experiment through launch.py (no recorder)."""
     cmd = [sys.executable, str(ROOT / "scripts" / "launch.py"), str(experiment), "--lockstep"]
+    cmd.append("--progress-json")
     cmd += ["--duration", f"{duration:g}", "--domain-id", str(domain_id)]
     if not processes:
         cmd.append("--in-process")
@@ -174,7 +162,7 @@ def lockstep_speed(experiment: Path, duration: float, processes: bool, domain_id
     wall = time.monotonic() - start
     if out.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stderr[-2000:]}")
-    points = [(float(m["wall"]), float(m["t"])) for m in PROGRESS.finditer(out.stdout + out.stderr)]
+    points = [(r["wall_time"], r["sim_time_s"]) for r in progress.parse_lines(out.stdout, progress.PROGRESS)]
     steady = None
     if len(points) >= 2 and points[-1][0] > points[0][0]:
         steady = (points[-1][1] - points[0][1]) / (points[-1][0] - points[0][0])
@@ -211,6 +199,7 @@ def realtime_loop(
         exp.write_text(yaml.safe_dump(doc))
         log = Path(tmp) / "log.txt"
         cmd = [sys.executable, str(ROOT / "scripts" / "launch.py"), str(exp), "--duration", f"{duration:g}"]
+        cmd.append("--progress-json")
         cmd += ["--domain-id", str(domain_id), *tuning] + ([] if processes else ["--in-process"])
         samples: dict[str, list[tuple[float, float]]] = {}
         with log.open("w") as sink:
@@ -230,10 +219,11 @@ def realtime_loop(
         text = log.read_text()
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{text[-2000:]}")
-    done = DONE.search(text)
-    if done is None:
-        raise RuntimeError(f"no 'done' line from the simulator:\n{text[-2000:]}")
-    points = [float(m["wall"]) for m in PROGRESS.finditer(text)]
+    finished = progress.parse_lines(text, progress.DONE)
+    if not finished:
+        raise RuntimeError(f"no 'done' record from the simulator:\n{text[-2000:]}")
+    done = finished[-1]
+    points = [r["wall_time"] for r in progress.parse_lines(text, progress.PROGRESS)]
     start, end = (points[0], points[-1]) if len(points) >= 2 else (0.0, float("inf"))
     cpu = {}
     for name, series in samples.items():
@@ -242,24 +232,20 @@ def realtime_loop(
             continue  # in one process, launch.py holds every node
         if len(inside) >= 2 and inside[-1][0] > inside[0][0]:
             cpu[name] = round(100.0 * (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0]), 1)
-    steps, commanded = int(done["steps"]), int(done["commanded"])
-
-    def number(key: str) -> float | None:
-        return None if done[key] == "None" else float(done[key])
-
+    commanded = int(done["commanded_steps"])
     return {
         "rate_hz": rate_hz,
         "simulated_s": duration,
-        "steps": steps,
+        "steps": int(done["steps"]),
         "commanded_steps": commanded,
-        "late_steps": int(done["late"]),
-        "late_percent": 100.0 * int(done["late"]) / max(commanded, 1),
-        "timer_overruns": int(done["missed"]),
-        "watchdog_trips": int(done["trips"]),
-        "commands": int(done["commands"]),
-        "latency_p50_us": number("p50"),
-        "latency_p99_us": number("p99"),
-        "latency_max_us": number("max"),
+        "late_steps": int(done["late_commands"]),
+        "late_percent": 100.0 * int(done["late_commands"]) / max(commanded, 1),
+        "timer_overruns": int(done["missed_periods"]),
+        "watchdog_trips": int(done["watchdog_trips"]),
+        "commands": int(done["command_latency_count"]),
+        "latency_p50_us": done["command_latency_p50_us"],
+        "latency_p99_us": done["command_latency_p99_us"],
+        "latency_max_us": done["command_latency_max_us"],
         "cpu_percent": cpu,
     }
 

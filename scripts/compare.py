@@ -20,23 +20,20 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import yaml
+from flexlink_control.experiment import load_experiment
+from flexlink_control.report import outcome, report
+from flexlink_msgs_py import progress
+from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError, FlexlinkError
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-
-from flexlink_msgs_py.bagread import BagError  # noqa: E402
-from report import ReportError, outcome, report  # noqa: E402
-
-EXIT_FAILED, EXIT_USAGE = 1, 2
+EXIT_FAILED = 1
 
 STUDY = [
     "seed_5_2_5_1_inverse_dynamics",
@@ -49,16 +46,12 @@ STUDY = [
     "deluca_sliding_mode",
     "deluca_force_disturbed",
 ]
-PROGRESS = re.compile(r"t = (?P<t>[0-9.]+) s \((?P<rtf>[0-9.]+)× real time\)")
 
 
 def experiment_name(path: Path) -> tuple[str, float]:
-    """Name and duration of an experiment file (full validation is launch.py's)."""
-    try:
-        exp = yaml.safe_load(path.read_text(encoding="utf-8"))["experiment"]
-        return str(exp["name"]), float(exp["duration"])
-    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{path}: not an experiment file ({exc})") from exc
+    """Name and duration of an experiment file (validated: a bad one is refused up front)."""
+    exp = load_experiment(path)
+    return exp.name, exp.duration
 
 
 def _clear_bag(bag: Path) -> None:
@@ -66,7 +59,7 @@ def _clear_bag(bag: Path) -> None:
     if not bag.exists():
         return
     if not bag.is_dir() or (any(bag.iterdir()) and not (bag / "metadata.yaml").exists()):
-        raise ValueError(f"{bag} exists and is not a bag; move it away")
+        raise ConfigurationError(f"{bag} exists and is not a bag; move it away")
     shutil.rmtree(bag)
 
 
@@ -82,7 +75,15 @@ def run_one(
 ) -> bool:
     """One experiment through launch.py; True if it completed."""
     name, _ = experiment_name(path)
-    cmd = [sys.executable, str(HERE / "launch.py"), str(path), "--lockstep", "--bag", str(bag)]
+    cmd = [
+        sys.executable,
+        str(HERE / "launch.py"),
+        str(path),
+        "--lockstep",
+        "--bag",
+        str(bag),
+        "--progress-json",
+    ]
     cmd += ["--duration", f"{duration:g}"]
     if not processes:
         cmd.append("--in-process")
@@ -98,13 +99,14 @@ def run_one(
         assert proc.stdout is not None
         for line in proc.stdout:
             out.write(line)
-            match = PROGRESS.search(line)
+            records = progress.parse_lines(line, progress.PROGRESS)
             now = time.monotonic()
-            if match and (tty or now - last_print >= 10.0):
+            if records and (tty or now - last_print >= 10.0):
                 last_print = now
+                record = records[-1]
                 text = (
-                    f"[{index}/{total}] {name}: t = {float(match['t']):.1f} / {duration:g} s "
-                    f"({float(match['rtf']):.2f}× real time)"
+                    f"[{index}/{total}] {name}: t = {record['sim_time_s']:.1f} / {duration:g} s "
+                    f"({record['real_time_factor']:.2f}× real time)"
                 )
                 print("\r" + text.ljust(78) if tty else text, end="" if tty else "\n", flush=True)
         rc = proc.wait()
@@ -144,22 +146,22 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--duration must be > 0")
     try:
         plan = [(p, *experiment_name(p)) for p in paths]
-    except ValueError as exc:
+    except ConfigurationError as exc:
         print(f"compare: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return EXIT_CONFIG
     names = [name for _, name, _ in plan]
     if len(set(names)) != len(names):
         print(f"compare: experiment names must differ, got {names}", file=sys.stderr)
-        return EXIT_USAGE
+        return EXIT_CONFIG
     bags_dir, logs_dir = args.out / "bags", args.out / "logs"
     logs_dir.mkdir(parents=True, exist_ok=True)
     bags_dir.mkdir(parents=True, exist_ok=True)
     try:
         for _, name, _ in plan:
             _clear_bag(bags_dir / name)
-    except ValueError as exc:
+    except ConfigurationError as exc:  # a --out/bags/<name> that is not an earlier run's bag
         print(f"compare: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return EXIT_CONFIG
     total_sim = sum(args.duration or d for _, _, d in plan)
     form = "as separate processes" if args.processes else "in one process each"
     print(f"compare: {len(plan)} runs, {total_sim:g} s simulated in all, lockstep, {form}", flush=True)
@@ -191,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             animate=not args.no_animation,
             log=lambda text: print(text.replace("report:", "compare: report:"), flush=True),
         )
-    except (BagError, ReportError) as exc:
+    except FlexlinkError as exc:
         print(f"compare: {exc}", file=sys.stderr)
         return EXIT_FAILED
     wall = time.monotonic() - start

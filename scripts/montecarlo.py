@@ -35,9 +35,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
-import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,277 +44,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
+from flexlink_control.montecarlo import PERCENTILES, arm_metrics, sample, setup, simulate, summary
+from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
+from flexlink_sim.kinematics import MAX_TIP_SLOPE
 
-from flexlink_control import metrics  # noqa: E402
-from flexlink_control.energy import EnergyController, EnergyGains  # noqa: E402
-from flexlink_control.sliding_mode import SlidingModeGains, sliding_mode_torque  # noqa: E402
-from flexlink_sim.kinematics import MAX_TIP_SLOPE  # noqa: E402
-from flexlink_sim.model import ArmModel, AssumedModesModel, NonPhysicalModelWarning, build_model  # noqa: E402
-from flexlink_sim.params import PresetError, load_preset  # noqa: E402
-from flexlink_sim.population import ArmPopulation, SineDisturbance  # noqa: E402
-from launch import Experiment, ExperimentError, load_experiment  # noqa: E402
-
-EXIT_FAILED, EXIT_USAGE = 1, 2
+ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_EXPERIMENT = ROOT / "experiments" / "deluca_energy_disturbed.yaml"
-CONTROLLERS = ("energy", "sliding_mode")
-SIMULATOR_KEYS = {
-    "initial_positions",
-    "initial_modes",
-    "initial_velocities",
-    "disturbance_amplitude",
-    "disturbance_frequency",
-    "disturbance_phase",
-    "max_effort",
-    "integration_substeps",
-}
-GAINS = {"energy": ("kp", "kd", "ki"), "sliding_mode": ("lam", "eta", "delta_f", "boundary", "phi")}
-#: the simulator node's divergence bounds (max_abs_coordinate, max_abs_rate)
-MAX_ABS_COORDINATE, MAX_ABS_RATE = 1e3, 1e4
-LAST_WINDOW_S = 5.0
-PERCENTILES = (5, 50, 95)
-
-
-class MonteCarloError(ValueError):
-    """The experiment or the options ask for something the batched core cannot run."""
-
-
-@dataclass(frozen=True)
-class Setup:
-    experiment: Experiment
-    model: ArmModel
-    dt: float
-    substeps: int
-    x0: np.ndarray
-    max_effort: np.ndarray
-    amplitude: np.ndarray
-    frequency: np.ndarray
-    phase: np.ndarray
-
-
-def _vector(exp: Experiment, key: str, n: int, default: float) -> np.ndarray:
-    value = exp.simulator.get(key, [default] * n)
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise MonteCarloError(f"{exp.source}: experiment.simulator.{key}: expected {n} numbers") from None
-    if a.shape != (n,) or not np.all(np.isfinite(a)):
-        raise MonteCarloError(
-            f"{exp.source}: experiment.simulator.{key}: expected {n} finite numbers, got {value!r}"
-        )
-    return a
-
-
-def setup(path: Path) -> Setup:
-    """Load and check an experiment for the batched core."""
-    exp = load_experiment(path)
-    name = exp.controller["name"]
-    if name not in CONTROLLERS:
-        raise MonteCarloError(
-            f"{path}: controller {name!r} is not batched; montecarlo.py runs {', '.join(CONTROLLERS)}"
-        )
-    if exp.contact:
-        raise MonteCarloError(f"{path}: experiment.contact: the contact model is not batched")
-    if name != "energy" and exp.controller.get("state_source", exp.state_source) != "truth":
-        raise MonteCarloError(f"{path}: state_source: the Kalman filter is not batched; use truth")
-    if exp.standby:
-        raise MonteCarloError(f"{path}: experiment.standby: one controller per Monte Carlo run")
-    unknown = sorted(set(exp.simulator) - SIMULATOR_KEYS)
-    if unknown:
-        raise MonteCarloError(
-            f"{path}: experiment.simulator.{unknown[0]}: not modelled by the batched core "
-            f"(it takes {', '.join(sorted(SIMULATOR_KEYS))})"
-        )
-    missing = [k for k in GAINS[name] if k not in exp.controller]
-    if missing:
-        raise MonteCarloError(f"{path}: experiment.controller.{missing[0]}: missing (give every gain)")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", NonPhysicalModelWarning)
-        try:
-            model = build_model(load_preset(exp.preset))
-        except PresetError as exc:
-            raise MonteCarloError(f"{path}: experiment.preset: {exc}") from exc
-    n, N = model.n_links, model.n_coordinates
-    if len(exp.setpoint) != n:
-        raise MonteCarloError(f"{path}: experiment.setpoint: expected {n} angles, got {exp.setpoint}")
-    x0 = np.concatenate(
-        [
-            _vector(exp, "initial_positions", n, 0.0),
-            _vector(exp, "initial_modes", N - n, 0.0),
-            _vector(exp, "initial_velocities", n, 0.0),
-            np.zeros(N - n),
-        ]
-    )
-    substeps = exp.simulator.get("integration_substeps", 1)
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-        raise MonteCarloError(f"{path}: experiment.simulator.integration_substeps: expected an integer >= 1")
-    return Setup(
-        experiment=exp,
-        model=model,
-        dt=1.0 / exp.rate_hz,
-        substeps=substeps,
-        x0=x0,
-        max_effort=_vector(exp, "max_effort", n, 100.0),
-        amplitude=_vector(exp, "disturbance_amplitude", n, 0.0),
-        frequency=_vector(exp, "disturbance_frequency", n, 0.0),
-        phase=_vector(exp, "disturbance_phase", n, 0.0),
-    )
-
-
-@dataclass(frozen=True)
-class Sample:
-    """Per-arm parameters: scales ``(n, B)``, payload ``(B,)`` (None: not varied), disturbance."""
-
-    stiffness_scale: np.ndarray
-    damping_scale: np.ndarray
-    payload_mass: np.ndarray | None
-    disturbance: SineDisturbance
-
-
-def sample(s: Setup, arms: int, spread: float, seed: int) -> Sample:
-    """Arm 0 nominal; the others uniform within ±spread (see the module docstring)."""
-    rng = np.random.default_rng(seed)
-    n = s.model.n_links
-
-    def scale(shape: tuple[int, ...]) -> np.ndarray:
-        out = rng.uniform(1.0 - spread, 1.0 + spread, shape)
-        out[..., 0] = 1.0
-        return out
-
-    k, d = scale((n, arms)), scale((n, arms))
-    payload = None
-    if isinstance(s.model, AssumedModesModel):
-        payload = s.model.params.payload_mass * scale((arms,))
-    amplitude = s.amplitude[:, None] * scale((n, arms))
-    phase = np.where(np.arange(arms) == 0, s.phase[:, None], rng.uniform(0.0, 2 * np.pi, (n, arms)))
-    frequency = np.repeat(s.frequency[:, None], arms, axis=1)
-    return Sample(k, d, payload, SineDisturbance(amplitude, frequency, phase))
-
-
-def simulate(
-    s: Setup, p: Sample, duration: float, record_every: int, chunk: int = 512, progress: bool = False
-) -> dict[str, np.ndarray]:
-    """Run every arm; returns the recorded time series and per-arm accumulators."""
-    model, exp = s.model, s.experiment
-    n, N = model.n_links, model.n_coordinates
-    B = p.stiffness_scale.shape[1]
-    pop = ArmPopulation(model, B, p.stiffness_scale, p.damping_scale, p.payload_mass, chunk=chunk)
-    theta_d = np.asarray(exp.setpoint, dtype=float)
-    zero = np.zeros(n)
-    c = exp.controller
-    if c["name"] == "energy":
-        energy = EnergyController(EnergyGains(np.array(c["kp"]), np.array(c["kd"]), np.array(c["ki"])))
-        strain_matrix = model.kinematics.strain_matrix()
-    else:
-        gains = SlidingModeGains(
-            np.array(c["lam"]),
-            np.array(c["eta"]),
-            np.array(c["delta_f"]),
-            str(c["boundary"]),
-            float(c["phi"]),
-        )
-    steps = round(duration / s.dt)
-    x = np.repeat(s.x0[:, None], B, axis=1)
-    alive = np.ones(B, dtype=bool)
-    diverged_at = np.full(B, np.nan)
-    peak = np.zeros((n, B))
-    energy_integral = np.zeros((n, B))
-    kept = range(0, steps + 1, record_every)
-    record_t = np.array([k * s.dt for k in kept])
-    record_q = np.full((len(kept), N, B), np.nan)
-    h = s.dt / s.substeps
-    started = time.monotonic()
-    for k in range(steps + 1):
-        t = k * s.dt
-        if k % record_every == 0:
-            record_q[k // record_every] = np.where(alive, x[:N], np.nan)
-        if k == steps:
-            break
-        q, qd = x[:N], x[N:]
-        if c["name"] == "energy":
-            tau = energy.torque(t, q[:n].T, qd[:n].T, (strain_matrix @ q).T, theta_d).T
-        else:
-            tau = sliding_mode_torque(model, q, qd, theta_d, zero, zero, gains).tau
-        tau = np.clip(tau, -s.max_effort[:, None], s.max_effort[:, None])
-        tau[:, ~alive] = 0.0
-        peak = np.maximum(peak, np.abs(tau))
-        energy_integral += tau**2 * s.dt
-        for sub in range(s.substeps):
-            x = pop.step(t + sub * h, x, tau, h, p.disturbance)
-        bad = ~np.all(np.isfinite(x), axis=0)
-        with np.errstate(invalid="ignore"):
-            bad |= np.max(np.abs(x[n:N]), axis=0, initial=0.0) > MAX_ABS_COORDINATE
-            bad |= np.max(np.abs(x[N:]), axis=0) > MAX_ABS_RATE
-        newly = bad & alive
-        if newly.any():
-            diverged_at[newly] = t + s.dt
-            alive &= ~bad
-            x[:, newly] = np.repeat(s.x0[:, None], newly.sum(), axis=1)  # parked; never recorded again
-        if progress and k % max(1, steps // 10) == 0 and k:
-            rate = k * B / (time.monotonic() - started)
-            print(f"montecarlo: t = {t:.2f} s of {duration:g} s, {rate:,.0f} arm-steps/s", flush=True)
-    return {
-        "t": record_t,
-        "q": record_q,
-        "peak_torque": peak,
-        "control_energy": energy_integral,
-        "diverged_at": diverged_at,
-        "wall_s": np.array(time.monotonic() - started),
-        "arm_steps": np.array(steps * B),
-    }
-
-
-def arm_metrics(s: Setup, run: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Every metric of every arm, arrays ``(…, B)``; NaN where an arm diverged or never settled."""
-    model = s.model
-    n = model.n_links
-    t, q = run["t"], run["q"]
-    B = q.shape[2]
-    theta = q[:, :n, :]  # (T, n, B)
-    target = np.asarray(s.experiment.setpoint, dtype=float)
-    e = theta - target[None, :, None]
-    last = metrics.window(t, LAST_WINDOW_S)
-    first_modes = [vs.start for vs in model.kinematics.v_slices]
-    settle = metrics.settling_time(
-        t, theta.reshape(len(t), n * B), np.repeat(target, B), theta[0].reshape(n * B)
-    )
-    settling = np.array([np.nan if v is None else v for v in settle]).reshape(n, B)
-    slopes = np.abs(model.kinematics.tip_slopes(np.moveaxis(q, 2, 1)))  # (T, B, n)
-    diverged = np.isfinite(run["diverged_at"])
-    out = {
-        "final_error_rad": np.abs(e[-1]),
-        "error_rms_last_5s_rad": metrics.rms(e[last].reshape(int(last.sum()), n * B)).reshape(n, B),
-        "settling_time_s": settling,
-        "vibration_rms_last_5s_m": metrics.rms(
-            q[last][:, first_modes, :].reshape(int(last.sum()), -1)
-        ).reshape(len(first_modes), B),
-        "peak_torque_Nm": run["peak_torque"],
-        "control_energy_N2m2s": run["control_energy"],
-        "max_tip_slope_rad": np.nanmax(slopes, axis=0).T
-        if isinstance(model, AssumedModesModel)
-        else np.full((n, B), np.nan),
-    }
-    for key in out:
-        out[key] = np.where(diverged[None, :], np.nan, out[key])
-    return out
-
-
-def summary(values: np.ndarray) -> dict[str, Any]:
-    """Percentiles over the arms of each row (NaN arms left out), JSON-ready."""
-    rows = []
-    for row in np.atleast_2d(values):
-        finite = row[np.isfinite(row)]
-        entry: dict[str, Any] = {
-            "arms": int(finite.size),
-            "nominal": None if not np.isfinite(row[0]) else float(row[0]),
-        }
-        for p in PERCENTILES:
-            entry[f"p{p}"] = float(np.percentile(finite, p)) if finite.size else None
-        entry["max"] = float(finite.max()) if finite.size else None
-        rows.append(entry)
-    return {"per_joint_or_link": rows}
 
 
 def histograms(values: dict[str, np.ndarray], path: Path, svg: bool, title: str) -> list[Path]:
@@ -349,6 +81,13 @@ def histograms(values: dict[str, np.ndarray], path: Path, svg: bool, title: str)
         written.append(path.with_suffix(".svg"))
     plt.close(fig)
     return written
+
+
+def _json_array(values: np.ndarray) -> Any:
+    """``values`` as nested lists, NaN (an arm that diverged or never settled) as None."""
+    out = values.astype(object)
+    out[~np.isfinite(values)] = None
+    return out.tolist()
 
 
 def markdown(result: dict[str, Any]) -> str:
@@ -416,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
             "disturbance_amplitude_Nm": p.disturbance.amplitude.tolist(),
             "disturbance_phase_rad": p.disturbance.phase.tolist(),
             "diverged_at_s": [None if not np.isfinite(v) else float(v) for v in out["diverged_at"]],
-            **{key: np.where(np.isfinite(v), v, None).tolist() for key, v in values.items()},
+            **{key: _json_array(v) for key, v in values.items()},
         },
     }
     args.out.mkdir(parents=True, exist_ok=True)
@@ -457,12 +196,12 @@ def main(argv: list[str] | None = None) -> int:
     for problem in problems:
         if problem:
             print(f"montecarlo: {problem}", file=sys.stderr)
-            return EXIT_USAGE
+            return EXIT_CONFIG
     try:
         return run(args)
-    except (ExperimentError, MonteCarloError) as exc:
+    except ConfigurationError as exc:
         print(f"montecarlo: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return EXIT_CONFIG
 
 
 if __name__ == "__main__":

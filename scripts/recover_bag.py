@@ -25,10 +25,12 @@ from mcap.stream_reader import StreamReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from flexlink_msgs_py.errors import InputError
+
 EXIT_FAILED, EXIT_USAGE = 1, 2
 
 
-class RecoveryError(ValueError):
+class RecoveryError(InputError):
     """The directory holds no MCAP file, or nothing in it can be read."""
 
 

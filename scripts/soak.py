@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import statistics
 import subprocess
 import sys
@@ -35,21 +34,16 @@ from typing import Any
 
 import yaml
 
+from flexlink_msgs_py import proc_stats, progress
+from flexlink_msgs_py.bagread import read_run
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-
-import proc_stats  # noqa: E402
-from flexlink_msgs_py.bagread import read_run  # noqa: E402
 
 EXPERIMENT = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
 #: memory is compared from here on: a node process under load was still importing (its RSS
 #: rising from 114 to 162 MB) 4 s after launch in CI
 WARM_UP_S = 15.0
-WINDOW = re.compile(
-    r"\[simulator\]: t = (?P<t>[0-9.]+) s .*last period: (?P<late>[0-9]+) late steps, "
-    r"latency p99 (?P<p99>[0-9]+|—)"
-)
 
 
 def chain(tmp: Path, rate_hz: float = 1000.0) -> Path:
@@ -64,7 +58,7 @@ def chain(tmp: Path, rate_hz: float = 1000.0) -> Path:
 def real_time(experiment: Path, minutes: float, domain_id: int, log: Path) -> dict[str, Any]:
     seconds = 60.0 * minutes
     cmd = [sys.executable, str(HERE / "launch.py"), str(experiment), "--duration", f"{seconds:g}"]
-    cmd += ["--domain-id", str(domain_id)]
+    cmd += ["--domain-id", str(domain_id), "--progress-json"]
     rss: dict[str, list[tuple[float, float]]] = {}
     start = time.monotonic()
     with log.open("w") as sink:
@@ -86,8 +80,8 @@ def real_time(experiment: Path, minutes: float, domain_id: int, log: Path) -> di
     if proc.returncode != 0:
         raise RuntimeError(f"launch.py exited {proc.returncode}:\n{text[-2000:]}")
     windows = [
-        (float(m["t"]), int(m["late"]), None if m["p99"] == "—" else float(m["p99"]))
-        for m in WINDOW.finditer(text)
+        (r["sim_time_s"], r["window"]["late_steps"], r["window"]["latency_p99_us"])
+        for r in progress.parse_lines(text, progress.PROGRESS)
     ]
     growth = {}
     for name, series in rss.items():

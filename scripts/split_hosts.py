@@ -41,6 +41,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from flexlink_msgs_py.errors import FlexlinkError
+
 HERE = Path(__file__).resolve().parent
 LAUNCH = HERE / "launch.py"
 EXIT_FAILED, EXIT_USAGE, EXIT_UNSUPPORTED = 1, 2, 3
@@ -48,7 +50,7 @@ ROBOT_PARTS = ("simulator", "recorder")
 CONTROL_PARTS = ("estimator", "controllers")
 
 
-class NamespaceError(RuntimeError):
+class NamespaceError(FlexlinkError):
     """Network namespaces cannot be made here; the message says why."""
 
 

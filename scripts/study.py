@@ -28,138 +28,17 @@ import json
 import sys
 import time
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from flexlink_control.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
-from flexlink_sim.integrators import rk4_step
+from flexlink_control.model_study import CASES, THETA_D, RunResult, StudyCase, metrics, run
 from flexlink_sim.kinematics import MAX_TIP_SLOPE
-from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, dynamics
+from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model
 from flexlink_sim.params import load_preset
 
 
-@dataclass(frozen=True)
-class Experiment:
-    name: str
-    preset: str
-    kp: tuple[float, float]
-    kd: tuple[float, float]
-    disturbance: float  # amplitude a of d_i(t) = a cos t on every joint [N·m]
-    seed_ref: str
-    ramp: float = 0.0  # > 0: reach θ_d along a quintic in this time [s]; 0: step, as the seed
-
-
-EXPERIMENTS = [
-    Experiment("book_5_2_5_1", "book", (0.2, 0.2), (0.1, 0.1), 0.0, "§5.2.5.1, Fig. 5.3"),
-    Experiment("book_5_2_5_1_disturbed", "book", (0.2, 0.2), (0.1, 0.1), 0.3, "§5.2.5.1, Fig. 5.4"),
-    Experiment("book_5_3_4_1_disturbed", "book", (10.5, 15.5), (10.9, 15.0), 0.3, "§5.3.4.1, Fig. 5.7"),
-    Experiment("deluca_step", "deluca", (10.5, 15.5), (10.9, 15.0), 0.0, "§5.3.4.1 gains, step"),
-    Experiment(
-        "deluca_ramp", "deluca", (10.5, 15.5), (10.9, 15.0), 0.0, "§5.3.4.1 gains, 10 s quintic", 10.0
-    ),
-    Experiment(
-        "deluca_ramp_disturbed",
-        "deluca",
-        (10.5, 15.5),
-        (10.9, 15.0),
-        0.3,
-        "§5.3.4.1 gains, 10 s quintic",
-        10.0,
-    ),
-]
-THETA_D = np.array([1.0, 1.4])
-DT = 1e-3
-
-
-def tip_slopes(model: ArmModel, q: np.ndarray) -> np.ndarray:
-    return model.kinematics.tip_slopes(q)
-
-
-def reference(exp: Experiment, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """θ_d, θ̇_d, θ̈_d: a step to THETA_D, or a rest-to-rest quintic over ``exp.ramp``."""
-    if exp.ramp <= 0.0 or t >= exp.ramp:
-        return THETA_D, np.zeros(2), np.zeros(2)
-    s = t / exp.ramp
-    pos = 10 * s**3 - 15 * s**4 + 6 * s**5
-    vel = (30 * s**2 - 60 * s**3 + 30 * s**4) / exp.ramp
-    acc = (60 * s - 180 * s**2 + 120 * s**3) / exp.ramp**2
-    return THETA_D * pos, THETA_D * vel, THETA_D * acc
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """One run: times (K,) [s], states (K, 2N), torques (K, n) [N·m]; ``diverged`` if it
-    was stopped for leaving the model's range (then it ends there)."""
-
-    t: np.ndarray
-    x: np.ndarray
-    tau: np.ndarray
-    diverged: bool
-
-
-def run(exp: Experiment, model: ArmModel, duration: float) -> RunResult:
-    gains = InverseDynamicsGains(np.array(exp.kp), np.array(exp.kd))
-    n_steps = round(duration / DT)
-    x = np.zeros(model.index.size)
-    physical = model.params.model == "assumed_modes"
-    t = DT * np.arange(n_steps + 1)
-    xs = np.empty((n_steps + 1, x.size))
-    taus = np.empty((n_steps + 1, 2))
-    xs[0] = x
-    for k in range(n_steps + 1):
-        q, qd = x[model.index.q], x[model.index.qd]
-        tau = inverse_dynamics_torque(model, q, qd, *reference(exp, t[k]), gains)
-        taus[k] = tau
-        if k == n_steps:
-            break
-        if not np.all(np.isfinite(x)) or (physical and np.abs(tip_slopes(model, q)).max() > MAX_TIP_SLOPE):
-            return RunResult(t[: k + 1], xs[: k + 1], taus[: k + 1], diverged=True)
-        applied = tau + exp.disturbance * np.cos(t[k])
-        x = rk4_step(dynamics, t[k], x, DT, applied, model)
-        xs[k + 1] = x
-    return RunResult(t, xs, taus, diverged=False)
-
-
-def metrics(exp: Experiment, model: ArmModel, result: RunResult) -> dict[str, object]:
-    t, xs, tau = result.t, result.x, result.tau
-    if result.diverged:
-        return {
-            "experiment": exp.name,
-            "seed": exp.seed_ref,
-            "preset": exp.preset,
-            "disturbance_Nm": exp.disturbance,
-            "diverged_at_s": float(t[-1]),
-            "max_abs_tip_slope_rad": float(np.abs(tip_slopes(model, xs[-1, model.index.q])).max()),
-            "peak_torque_Nm": [float(np.abs(tau[:, j]).max()) for j in range(2)],
-        }
-    theta, v = xs[:, model.index.theta], xs[:, model.index.v]
-    err = theta - THETA_D
-    last = t >= t[-1] - 5.0
-    band = 0.02 * np.abs(THETA_D)
-    settled = []
-    for j in range(2):
-        outside = np.nonzero(np.abs(err[:, j]) > band[j])[0]
-        settled.append(
-            float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else float("nan")
-        )
-    return {
-        "experiment": exp.name,
-        "seed": exp.seed_ref,
-        "preset": exp.preset,
-        "disturbance_Nm": exp.disturbance,
-        "settling_time_2pct_s": settled,
-        "final_joint_error_rad": [float(e) for e in err[-1]],
-        "rms_joint_error_last5s_rad": [float(np.sqrt(np.mean(err[last, j] ** 2))) for j in range(2)],
-        "rms_vibration_last5s": float(np.sqrt(np.mean(np.sum(v[last] ** 2, axis=1)))),
-        "max_abs_tip_slope_rad": float(max(np.abs(tip_slopes(model, q)).max() for q in xs[:, model.index.q])),
-        "peak_torque_Nm": [float(np.abs(tau[:, j]).max()) for j in range(2)],
-        "diverged_at_s": None,
-    }
-
-
-def plot(exp: Experiment, model: ArmModel, result: RunResult, out: Path) -> Path:
+def plot(exp: StudyCase, model: ArmModel, result: RunResult, out: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -235,23 +114,23 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     start = time.perf_counter()
-    for i, exp in enumerate(EXPERIMENTS, 1):
+    for i, exp in enumerate(CASES, 1):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NonPhysicalModelWarning)  # the book's M, documented
             model = build_model(load_preset(exp.preset))
         t0 = time.perf_counter()
-        print(f"[{i}/{len(EXPERIMENTS)}] {exp.name}, {exp.preset}, {args.duration:g} s simulated", flush=True)
+        print(f"[{i}/{len(CASES)}] {exp.name}, {exp.preset}, {args.duration:g} s simulated", flush=True)
         result = run(exp, model, args.duration)
         wall = time.perf_counter() - t0
         row = metrics(exp, model, result)
         row["figure"] = str(plot(exp, model, result, args.out))
         row["wall_time_s"] = round(wall, 2)
         rows.append(row)
-        outcome = (
-            f"diverged at t = {row['diverged_at_s']:.2f} s"
-            if row["diverged_at_s"] is not None
-            else f"final error {np.round(row['final_joint_error_rad'], 5).tolist()} rad"
-        )
+        if row["diverged_at_s"] is not None:
+            outcome = f"diverged at t = {row['diverged_at_s']:.2f} s"
+        else:
+            final = np.round(np.asarray(row["final_joint_error_rad"], dtype=float), 5).tolist()
+            outcome = f"final error {final} rad"
         print(f"      {float(result.t[-1]) / wall:.1f}× real time, {outcome}", flush=True)
     (args.out / "metrics.json").write_text(json.dumps(rows, indent=2) + "\n")
     (args.out / "metrics.md").write_text(markdown(rows))

@@ -28,11 +28,13 @@ import sys
 import time
 from typing import Any
 
+from flexlink_msgs_py.errors import FlexlinkError
+
 EXIT_FAILED, EXIT_USAGE = 1, 2
 DISCOVERY_TIME = 3.0  # s: the slow discovery measured here takes ~2.7 s
 
 
-class SwitchError(RuntimeError):
+class SwitchError(FlexlinkError):
     """A controller is missing or a lifecycle transition failed."""
 
     def __init__(self, message: str, code: int = EXIT_FAILED):
@@ -50,7 +52,7 @@ def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = prin
     import rclpy
     from lifecycle_msgs.msg import State, Transition
     from lifecycle_msgs.srv import ChangeState, GetState
-    from rclpy.experimental import EventsExecutor
+    from rclpy.experimental.events_executor import EventsExecutor
 
     from flexlink_control.registry import CONTROLLERS
 
@@ -71,7 +73,7 @@ def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = prin
         return future.result()
 
     try:
-        clients = {
+        clients: dict[str, tuple[Any, Any]] = {
             name: (
                 node.create_client(GetState, _join(namespace, info.node) + "/get_state"),
                 node.create_client(ChangeState, _join(namespace, info.node) + "/change_state"),

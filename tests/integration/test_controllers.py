@@ -17,6 +17,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_harness import DISCOVERY_TIMEOUT
 
+from flexlink_control import controller_spec
 from flexlink_control.interface import Reference, Sample
 from flexlink_control.registry import CONTROLLERS
 from flexlink_msgs_py import convert, names, qos, topics
@@ -69,7 +70,7 @@ def samples(probe: Probe, node, inputs: frozenset[str]) -> list[Sample]:
     out = []
     if "state" in inputs:
         for msg in probe.got[topics.TRUE_STATE]:
-            s = convert.read_joint_state(msg, node.coordinate_names)
+            s = convert.read_joint_state(msg, names.coordinate_names(node.model.params.modes_per_link))
             out.append(Sample.from_state(s.stamp_ns * 1e-9, s.position, s.velocity, n))
         return out
     strain = {
@@ -77,16 +78,17 @@ def samples(probe: Probe, node, inputs: frozenset[str]) -> list[Sample]:
         for m in probe.got[topics.STRAIN]
     }
     for msg in probe.got[topics.JOINT_STATES]:
-        s = convert.read_joint_state(msg, node.joint_names)
+        s = convert.read_joint_state(msg, names.joint_names(n))
         out.append(Sample(s.stamp_ns * 1e-9, s.position, s.velocity, strain=strain[s.stamp_ns]))
     return out
 
 
 def law_commands(node, sample_list: list[Sample]) -> np.ndarray:
     """A fresh law with the node's gains, fed the samples in order, saturated as the node does."""
-    law = node.make_law(node.make_gains(node.gain_values()))
-    reference = Reference.setpoint(node.setpoint)
-    tau = [np.clip(law.compute(s, reference).tau, -node.max_effort, node.max_effort) for s in sample_list]
+    law = node.make_law(controller_spec.make_gains(node.controller, node.params.values))
+    reference = Reference.setpoint(np.array(node.params["setpoint"]))
+    limit = np.array(node.params["max_effort"])
+    tau = [np.clip(law.compute(s, reference).tau, -limit, limit) for s in sample_list]
     return np.array(tau)
 
 
@@ -116,7 +118,11 @@ def test_an_inactive_controller_commands_nothing_and_activation_answers_the_pend
     probe = ros.add(Probe, lockstep=True)
     ctrl = add_controller(ros, "inverse_dynamics", preset, ctrl_params, initial_state="inactive")
     sim = add_simulator(ros, preset, sim_params, 0.05)
-    ros.spin_until(lambda: ctrl.latest is not None, DISCOVERY_TIMEOUT, "the first state at the controller")
+    ros.spin_until(
+        lambda: ctrl.inputs is not None and ctrl.inputs.latest is not None,
+        DISCOVERY_TIMEOUT,
+        "the first state at the controller",
+    )
     # nothing can answer it: the simulator holds step 0
     ros.spin_for(0.3)
     assert sim.counters["steps"] == 0
@@ -155,7 +161,7 @@ def test_switch_mid_run_in_lockstep_loses_no_step_and_starts_the_new_law_fresh(
     else:  # what switch_controller.py does: the new one holds until the old one's status says stopped
         new.trigger_activate()
         old.trigger_deactivate()
-    switch = old.last_answered
+    switch = old.ledger.last_answered
     ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
     ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) > 600, DISCOVERY_TIMEOUT, "the last answer")
     assert sim.counters["unexpected_commands"] == 0
@@ -171,7 +177,7 @@ def test_switch_mid_run_in_lockstep_loses_no_step_and_starts_the_new_law_fresh(
     np.testing.assert_allclose(got[: k + 1], law_commands(old, before), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(got[k + 1 :], law_commands(new, after), rtol=1e-12, atol=1e-15)
     # the handoff is on the latched topic, so a controller started later knows it too
-    assert new.handoff_stamp == switch
+    assert new.ledger.handoff_stamp == switch
 
 
 @pytest.mark.parametrize(
@@ -260,7 +266,9 @@ def test_a_controller_activated_beside_an_active_one_waits_then_takes_over_with_
     new = add_controller(ros, "sliding_mode", "book", params, initial_state="inactive", handoff_timeout=0.3)
     sim = add_simulator(ros, "book", {}, 2.0)
     ros.spin_until(lambda: sim.counters["steps"] >= 100, 60.0, "100 steps")
-    ros.spin_until(lambda: "/inverse_dynamics_controller" in new.peers, DISCOVERY_TIMEOUT, "the status")
+    ros.spin_until(
+        lambda: "/inverse_dynamics_controller" in new.ledger.peers, DISCOVERY_TIMEOUT, "the status"
+    )
     new.trigger_activate()
     before = new.counters["commands"]
     ros.spin_for(0.15)
@@ -286,8 +294,8 @@ def test_a_jump_of_clock_starts_the_controller_over_on_the_new_time(ros, name):
     ctrl = add_controller(ros, name, preset, {**ctrl_params, "mode": "realtime", "use_sim_time": True})
     clock = probe.create_publisher(Clock, topics.CLOCK, qos.LOCKSTEP_QOS)
     inputs = {
-        "state": (topics.TRUE_STATE, ctrl.coordinate_names),
-        "joints": (topics.JOINT_STATES, ctrl.joint_names),
+        "state": (topics.TRUE_STATE, names.coordinate_names(ctrl.model.params.modes_per_link)),
+        "joints": (topics.JOINT_STATES, names.joint_names(ctrl.model.n_links)),
         "strain": (topics.STRAIN, ctrl.strain_gauges()),
     }
     pubs = {
@@ -297,7 +305,7 @@ def test_a_jump_of_clock_starts_the_controller_over_on_the_new_time(ros, name):
     }
     for pub in [clock, *[p for p, _ in pubs.values()]]:
         ros.spin_until(lambda p=pub: p.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
-    ros.spin_until(lambda: ctrl.command_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: ctrl.io.command_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
 
     def step(t_ns: int) -> None:
         clock.publish(convert.clock(t_ns))
@@ -311,10 +319,10 @@ def test_a_jump_of_clock_starts_the_controller_over_on_the_new_time(ros, name):
     ms, s = 1_000_000, 1_000_000_000
     for k in range(5):
         step(5 * s + k * ms)
-    assert ctrl.last_answered == 5 * s + 4 * ms
+    assert ctrl.ledger.last_answered == 5 * s + 4 * ms
     step(1 * s)  # back by 4.004 s
     assert ctrl.counters["time_jumps"] == 1
-    assert ctrl.last_answered == 1 * s
+    assert ctrl.ledger.last_answered == 1 * s
     step(1 * s + ms)
     assert ctrl.counters["time_jumps"] == 1
     ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) == 7, DISCOVERY_TIMEOUT, "the commands")
@@ -331,7 +339,7 @@ def test_a_jump_of_clock_starts_the_controller_over_on_the_new_time(ros, name):
 
 def _sample(ctrl, t_ns: int) -> Sample:
     """What the clock-jump test sends at t_ns, as the controller joins it."""
-    n, N = ctrl.model.n_links, len(ctrl.coordinate_names)
+    n, N = ctrl.model.n_links, ctrl.model.n_coordinates
     strain = np.full(len(ctrl.strain_gauges()), 0.05) if "strain" in ctrl.law.inputs else None
     if "state" in ctrl.law.inputs:
         q, qd = np.full(N, 0.05), np.full(N, 0.01)

@@ -114,7 +114,7 @@ def test_bad_measurements_are_rejected_and_time_jumps_reset(ros):
     ]  # no effort
     for k, msg in enumerate(good):
         pub.publish(msg)
-        ros.spin_until(lambda k=k: est.last_stamp == k * 1_000_000, DISCOVERY_TIMEOUT, "a step")
+        ros.spin_until(lambda k=k: est.stream.last_stamp == k * 1_000_000, DISCOVERY_TIMEOUT, "a step")
     for msg in bad:
         pub.publish(msg)
     ros.spin_until(lambda: est.counters["rejected_measurements"] == 3, DISCOVERY_TIMEOUT, "three rejections")
@@ -206,26 +206,26 @@ def test_a_jump_of_clock_itself_resets_the_filter_and_drops_the_old_halves(ros):
     for k in range(5):
         now(5 * s + k * ms)
         measure(5 * s + k * ms)
-        ros.spin_until(lambda k=k: est.last_stamp == 5 * s + k * ms, DISCOVERY_TIMEOUT, "a step")
+        ros.spin_until(lambda k=k: est.stream.last_stamp == 5 * s + k * ms, DISCOVERY_TIMEOUT, "a step")
     stale = 5 * s + 5 * ms
     src.strain.publish(convert.joint_state(stale, est.gauge_names, np.ones(2), np.ones(2)))
-    ros.spin_until(lambda: stale in est.strain_buffer, DISCOVERY_TIMEOUT, "the lone strain half")
+    ros.spin_until(lambda: est.join.pending("strain", stale), DISCOVERY_TIMEOUT, "the lone strain half")
     assert est.counters["time_jumps"] == 0
 
     now(1 * s)  # back by 4.004 s
     assert est.counters["time_jumps"] == 1
-    assert est.last_stamp is None
-    assert stale not in est.strain_buffer
+    assert est.stream.last_stamp is None
+    assert not est.join.pending("strain", stale)
     for k in range(3):
         measure(1 * s + k * ms)
-        ros.spin_until(lambda k=k: est.last_stamp == 1 * s + k * ms, DISCOVERY_TIMEOUT, "a step")
+        ros.spin_until(lambda k=k: est.stream.last_stamp == 1 * s + k * ms, DISCOVERY_TIMEOUT, "a step")
     now(1 * s + 50 * ms)  # within the window: bridged, no jump
     assert est.counters["time_jumps"] == 1
     now(1000 * s)  # forward by 999 s
     assert est.counters["time_jumps"] == 2
-    assert est.last_stamp is None
+    assert est.stream.last_stamp is None
     measure(1000 * s)
-    ros.spin_until(lambda: est.last_stamp == 1000 * s, DISCOVERY_TIMEOUT, "a step")
+    ros.spin_until(lambda: est.stream.last_stamp == 1000 * s, DISCOVERY_TIMEOUT, "a step")
     assert est.counters["time_jumps"] == 2  # the gap in stamps is not counted twice
     assert est.counters["estimates"] == 9
     assert est.counters["resets"] == 3
@@ -243,7 +243,9 @@ def test_joint_messages_whose_strain_never_comes_are_dropped_not_hoarded(ros):
     ros.spin_until(lambda: src.joints.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
     for k in range(130):  # one at a time: the real-time QoS keeps only the newest samples
         src.joints.publish(joint_state(k * 1_000_000, [0.1, 0.2]))
-        ros.spin_until(lambda k=k: k * 1_000_000 in est.joint_buffer, DISCOVERY_TIMEOUT, "the message")
+        ros.spin_until(
+            lambda k=k: est.join.pending("joints", k * 1_000_000), DISCOVERY_TIMEOUT, "the message"
+        )
     assert est.counters["unpaired_dropped"] == 30
-    assert sorted(est.joint_buffer) == [k * 1_000_000 for k in range(30, 130)]
+    assert est.join.pending_stamps("joints") == [k * 1_000_000 for k in range(30, 130)]
     assert est.counters["estimates"] == 0

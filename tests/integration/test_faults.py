@@ -20,19 +20,15 @@ import pytest
 import yaml
 from probe import Probe
 from ros_harness import DISCOVERY_TIMEOUT, RosHarness
-from script_module import load_script
 from sensor_msgs.msg import JointState
 
-from flexlink_control.registry import CONTROLLERS
+from flexlink_control import suite
+from flexlink_control.experiment import load_experiment
+from flexlink_control.registry import NODES
 from flexlink_msgs_py import qos, topics
 
 ROOT = Path(__file__).resolve().parents[2]
-launch = load_script("launch")
-MODULES = {
-    "simulator": "flexlink_sim.simulator_node",
-    "estimator": "flexlink_estimation.estimator_node",
-    **{info.node: info.module for info in CONTROLLERS.values()},
-}
+
 START_TIMEOUT = 30.0  # a node process imports numpy, scipy and rclpy, then discovers
 
 
@@ -41,8 +37,8 @@ class Suite:
     startable and killable on its own: launch.py itself stops the suite when a child dies."""
 
     def __init__(self, ros: RosHarness, experiment: str, tmp: Path):
-        exp = launch.load_experiment(ROOT / "experiments" / f"{experiment}.yaml")
-        self.params = launch.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
+        exp = load_experiment(ROOT / "experiments" / f"{experiment}.yaml")
+        self.params = suite.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
         self.params["simulator"]["duration"] = 0.0  # run until stopped
         self.env = dict(
             os.environ, ROS_DOMAIN_ID=str(ros.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
@@ -58,7 +54,7 @@ class Suite:
         cmd = [
             sys.executable,
             "-m",
-            MODULES[node],
+            NODES[node].module,
             "--ros-args",
             "-r",
             f"__node:={node}",
@@ -156,7 +152,7 @@ def test_a_killed_controller_zeroes_the_torque_within_the_watchdog_and_a_new_one
     zero_at = arm.wait_for_torque(nonzero=False, timeout=5.0, after=killed_at)
     # the watchdog period, on the simulator's own clock, plus up to 25 ms of timer jitter on
     # 2 busy vCPUs (ticks 16 ms apart were seen). Over shared memory this failed 2 times
-    # in 6: the simulator froze for 1.0 s when the controller died (see launch.TRANSPORT_ENV)
+    # in 6: the simulator froze for 1.0 s when the controller died (see flexlink_control.suite.TRANSPORT_ENV)
     assert zero_at - killed_at < timeout + 0.025, zero_at - killed_at
     ros.spin_until(lambda: arm.warnings("watchdog: no command"), DISCOVERY_TIMEOUT, "the watchdog's WARN")
     # with zero torque the arm coasts and its structural damping acts: it stays bounded

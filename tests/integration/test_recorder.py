@@ -92,7 +92,7 @@ def test_recorded_bag_reads_back(ros, tmp_path, storage):
 def test_recorder_refuses_an_existing_directory(ros, tmp_path):
     with pytest.raises(ParameterError, match="exists"):
         ros.add(RecorderNode, {"bag": str(tmp_path)})
-    with pytest.raises(ParameterError, match="unknown topics"):
+    with pytest.raises(ParameterError, match=r"'topics\[0\]' must be one of"):
         ros.add(RecorderNode, {"bag": str(tmp_path / "new"), "topics": ["not_a_topic"]})
 
 

@@ -151,12 +151,12 @@ def test_5_2_5_1_through_ros_equals_the_pure_loop_and_the_closed_form(ros):
 def test_watchdog_trips_without_commands_and_recovers(ros):
     probe, sim = realtime(ros, command_timeout=5.0)
     probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
-    ros.spin_until(lambda: list(sim.command) == [0.1, 0.2], DISCOVERY_TIMEOUT, "the good command")
+    ros.spin_until(lambda: list(sim.realtime.command) == [0.1, 0.2], DISCOVERY_TIMEOUT, "the good command")
     for data in ([np.nan, 0.0], [1.0], [], [0.0, np.inf], [1.0, 2.0, 3.0]):
         probe.commands.publish(Float64MultiArray(data=data))
     ros.spin_until(lambda: sim.counters["rejected_commands"] == 5, DISCOVERY_TIMEOUT, "five rejections")
     ros.spin_for(0.1)
-    assert list(sim.command) == [0.1, 0.2]
+    assert list(sim.realtime.command) == [0.1, 0.2]
     assert probe.last_effort() == [0.1, 0.2]
     ros.spin_until(
         lambda: any(s.message.startswith("rejected command") for s in probe.statuses()), 2.0, "a WARN"
@@ -174,8 +174,8 @@ def test_real_time_counts_late_commands_and_times_the_answers(ros):
             probe.commands.publish(convert.effort_command(np.zeros(2)))
 
     probe.create_subscription(JointState, topics.JOINT_STATES, answer, qos.state_qos(False))
-    ros.spin_until(lambda: sim.latency.count >= 100, 10.0, "100 timed answers")
-    lat = sim.latency.summary_us()
+    ros.spin_until(lambda: sim.realtime.latency.count >= 100, 10.0, "100 timed answers")
+    lat = sim.realtime.latency.summary_us()
     assert 0.0 < lat["p50_us"] <= lat["p99_us"] <= lat["max_us"] < 5000.0  # within the 5 ms period
     assert sim.counters["late_commands"] <= 0.1 * sim.counters["steps"]
     assert sim.status_values()["command_latency_p99_us"] == lat["p99_us"]
@@ -266,7 +266,7 @@ def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_dead
     subscriber matches; the wait must not depend on /clock, which waits for the answer."""
     ctrl = ros.add(InverseDynamicsNode, {**BOOK_ID, "use_sim_time": True})
     sim = ros.add(SimulatorNode, {"preset": "book", "mode": "lockstep", "duration": 0.05})
-    ros.spin_until(lambda: ctrl.gate.pending is not None, DISCOVERY_TIMEOUT, "the held answer")
+    ros.spin_until(lambda: ctrl.io.gate.pending is not None, DISCOVERY_TIMEOUT, "the held answer")
     assert sim.counters["steps"] == 0
     late = ros.add(Probe, lockstep=True)
     ros.spin_until(lambda: sim.done, DISCOVERY_TIMEOUT, "the run after the late subscriber")
@@ -308,7 +308,9 @@ def test_an_unanswered_lockstep_step_is_re_sent_and_recorded_once(ros, tmp_path)
     assert sim.counters["steps"] == 0
     for k in range(4):  # answer steps 0..3 (the last answer ends the run)
         ros.spin_until(
-            lambda k=k: sim.awaiting_command and sim.sim.step_index == k, DISCOVERY_TIMEOUT, "a step"
+            lambda k=k: sim.lockstep_stepping.awaiting and sim.sim.step_index == k,
+            DISCOVERY_TIMEOUT,
+            "a step",
         )
         probe.commands.publish(convert.effort_command(np.zeros(2)))
     ros.spin_until(lambda: sim.done, DISCOVERY_TIMEOUT, "the end")

@@ -9,18 +9,18 @@ from pathlib import Path
 
 import pytest
 from ros_harness import fresh_domain_id
-from script_module import load_script
+
+from flexlink_control import suite
+from flexlink_control.experiment import ExperimentError, load_experiment
+from flexlink_control.registry import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
-launch = load_script("launch")
 
 
 def test_every_controller_has_an_experiment_on_book_or_deluca():
-    used = {
-        (launch.load_experiment(p).controller["name"], launch.load_experiment(p).preset) for p in EXPERIMENTS
-    }
-    for name in launch.CONTROLLERS:
+    used = {(load_experiment(p).controller["name"], load_experiment(p).preset) for p in EXPERIMENTS}
+    for name in CONTROLLERS:
         assert (name, "deluca") in used, name
     for name in ("inverse_dynamics", "sliding_mode", "energy"):
         assert (name, "book") in used, name
@@ -56,9 +56,9 @@ def subscribers(params: dict) -> dict[str, int]:
 def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
     """SMC on the estimate, inverse dynamics on the estimate too, energy on joint_states
     and strain, with a recorder: every publisher waits for all of them."""
-    exp = launch.load_experiment(ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml")
+    exp = load_experiment(ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml")
     exp = dataclasses.replace(exp, standby=[*exp.standby, {"name": "energy"}])
-    params = launch.node_parameters(exp, lockstep=True, bag=tmp_path / "bag", storage="mcap")
+    params = suite.node_parameters(exp, lockstep=True, bag=tmp_path / "bag", storage="mcap")
     assert params["sliding_mode_controller"]["initial_state"] == "active"
     assert params["inverse_dynamics_controller"]["initial_state"] == "inactive"
     assert params["energy_controller"]["initial_state"] == "inactive"
@@ -74,8 +74,8 @@ def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
 
 
 def test_force_experiment_gives_the_surface_to_simulator_and_controller(tmp_path):
-    exp = launch.load_experiment(ROOT / "experiments" / "deluca_force.yaml")
-    params = launch.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
+    exp = load_experiment(ROOT / "experiments" / "deluca_force.yaml")
+    params = suite.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
     sim, ctrl = params["simulator"], params["force_controller"]
     assert sim["contact_enabled"] is True
     for key in ("contact_point", "contact_normal", "contact_stiffness"):
@@ -97,5 +97,5 @@ def test_bad_standby_and_contact_sections_are_clear_errors(tmp_path, change, mes
     text = (ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml").read_text()
     bad = tmp_path / "bad.yaml"
     bad.write_text(text.rstrip("\n") + "\n" + change)
-    with pytest.raises(launch.ExperimentError, match=message.replace("[", r"\[").replace("]", r"\]")):
-        launch.load_experiment(bad)
+    with pytest.raises(ExperimentError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        load_experiment(bad)

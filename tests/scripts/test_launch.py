@@ -13,8 +13,8 @@ import pytest
 from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
-from script_module import load_script
 
+from flexlink_msgs_py import proc_stats
 from flexlink_msgs_py.bagread import read_run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -22,7 +22,6 @@ LAUNCH = ROOT / "scripts" / "launch.py"
 SEED = ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml"
 REQUIRED = ["/joint_states", "/strain", "/sim/true_state", "/effort_controller/commands", "/clock"]
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
-proc_stats = load_script("proc_stats")
 
 
 def launch(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:

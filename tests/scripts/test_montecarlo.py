@@ -1,5 +1,6 @@
-"""scripts/montecarlo.py: the nominal arm is the single-arm closed loop, the study is
-reproducible, and bad experiments or options are refused with one line."""
+"""flexlink_control.montecarlo and scripts/montecarlo.py: the nominal arm is the single-arm
+closed loop, the study is reproducible, and bad experiments or options are refused with one
+line."""
 
 from __future__ import annotations
 
@@ -8,15 +9,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from script_module import load_script, run_script
+from script_module import run_script
 
+from flexlink_control import montecarlo as mc
 from flexlink_control.energy import EnergyController, EnergyGains
 from flexlink_control.sliding_mode import SlidingModeGains, sliding_mode_torque
 from flexlink_sim.integrators import rk4_step
 from flexlink_sim.model import dynamics
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
-mc = load_script("montecarlo")
 
 
 def single_arm_loop(s, steps):

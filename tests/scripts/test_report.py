@@ -20,10 +20,9 @@ from ros_harness import fresh_domain_id
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
-from script_module import load_script, run_script
+from script_module import run_script
 
 ROOT = Path(__file__).resolve().parents[2]
-report = load_script("report")
 
 TS = get_typestore(Stores.ROS2_KILTED)
 T_ = TS.types

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 import subprocess
 import sys
 import threading
@@ -18,7 +17,7 @@ from rosbags.typesys import Stores, get_typestore
 from flexlink_control.interface import Reference, Sample
 from flexlink_control.inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
 from flexlink_control.sliding_mode import SlidingModeController, SlidingModeGains
-from flexlink_msgs_py import convert
+from flexlink_msgs_py import convert, progress
 from flexlink_sim.model import build_model
 from flexlink_sim.params import load_preset
 
@@ -58,7 +57,8 @@ def run_with_switch(
     exp = tmp_path / "switch.yaml"
     exp.write_text(EXPERIMENT.format(duration=duration, rate_hz=rate_hz))
     bag, domain = tmp_path / "bag", str(fresh_domain_id())
-    args = [str(exp), "--bag", str(bag), "--domain-id", domain] + (["--lockstep"] if lockstep else [])
+    args = [str(exp), "--bag", str(bag), "--domain-id", domain, "--progress-json"]
+    args += ["--lockstep"] if lockstep else []
     args += ["--in-process"] if in_process else []
     suite = subprocess.Popen(
         [sys.executable, str(LAUNCH), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
@@ -70,7 +70,9 @@ def run_with_switch(
         deadline = time.monotonic() + 60
         # the suite is stepping: a progress line past t = 0 (at t = 0 the controller may still
         # be waiting for its command subscribers, and would hand over having answered nothing)
-        while not any(m and float(m[1]) > 0.05 for m in map(PROGRESS.search, list(lines))):
+        while not any(
+            r["sim_time_s"] > 0.05 for r in progress.parse_lines("".join(lines), progress.PROGRESS)
+        ):
             assert time.monotonic() < deadline, "".join(lines)
             assert suite.poll() is None, "".join(lines)
             time.sleep(0.05)
@@ -91,9 +93,6 @@ def run_with_switch(
     assert switched.returncode == 0, switched.stdout + switched.stderr
     assert suite.returncode == 0, out
     return read_bag(bag), switched.stdout
-
-
-PROGRESS = re.compile(r"\[simulator\]: t = ([0-9.]+) s")
 
 
 def handoff(data: dict) -> int:

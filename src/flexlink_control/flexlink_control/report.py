@@ -34,12 +34,10 @@ small-deflection model, and the table says so.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import datetime as _dt
 import json
 import math
-import sys
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -53,14 +51,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 from PIL import Image
 
-from flexlink_control import metrics
-from flexlink_control.sliding_mode import joint_dynamics
-from flexlink_msgs_py.bagread import BagError, RunData, read_run
+from flexlink_msgs_py.bagread import RunData, read_run
+from flexlink_msgs_py.errors import InputError
 from flexlink_sim.kinematics import MAX_TIP_SLOPE
-from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model
+from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, joint_dynamics
 from flexlink_sim.params import PresetError, load_preset
 
-EXIT_USAGE = 2
+from . import metrics
+
 LAST_WINDOW_S = 5.0  # steady-state and residual-vibration window
 FORCE_WINDOW_S = 2.0
 ESTIMATE_FROM_S = 5.0  # the filter's start-up is excluded from its error
@@ -69,7 +67,7 @@ LINE_STYLES = {"inverse_dynamics": "-", "sliding_mode": "--", "energy": "-.", "f
 MODEL_BASED = ("inverse_dynamics", "sliding_mode")
 
 
-class ReportError(ValueError):
+class ReportError(InputError):
     """A run cannot be reported: what is missing is in the message."""
 
 
@@ -254,6 +252,7 @@ def compute_metrics(run: Run) -> dict[str, Any]:
     out["vibration"] = {"names": run.mode_names(), "rms_last_5s": _floats(metrics.rms(modes[last]))}
     out["model_validity"] = None
     if _physical(run):  # the book's (5.86) coordinates are not deflections: no slope bound
+        assert run.model is not None
         slopes = np.abs(run.model.kinematics.tip_slopes(run.data.true_state.position))
         outside = np.flatnonzero(np.max(slopes, axis=1) > MAX_TIP_SLOPE)
         out["model_validity"] = {
@@ -299,7 +298,9 @@ def compute_metrics(run: Run) -> dict[str, Any]:
             "first_contact_s": float(run.data.contact_t[touching[0]]) if touching.size else None,
         }
     nodes = _last_status(run)
-    sim = next((v["values"] for k, v in nodes.items() if k.rsplit("/", 1)[-1] == "simulator"), {})
+    sim: dict[str, Any] = next(
+        (v["values"] for k, v in nodes.items() if k.rsplit("/", 1)[-1] == "simulator"), {}
+    )
     rtf = sim.get("real_time_factor")
     out["diagnostics"] = {
         "missed_periods": _int(sim, "missed_periods"),
@@ -542,7 +543,7 @@ def arm_shapes(run: Run, indices: np.ndarray, scale: float) -> list[np.ndarray]:
 
 def _physical(run: Run) -> bool:
     """Whether the modal coordinates are deflections (not the book's (5.86) coordinates)."""
-    return run.model is not None and run.model.params.model == "assumed_modes"
+    return run.model is not None and run.model.params.physical
 
 
 def deflection_scale(run: Run, indices: np.ndarray) -> float:
@@ -909,30 +910,3 @@ def report(
     (out / "metrics.json").write_text(json.dumps(doc, indent=2), encoding="utf-8")
     write_index(runs, all_metrics, figures, out)
     return doc
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("bags", nargs="+", type=Path, help="rosbag2 directories")
-    parser.add_argument("--out", type=Path, default=Path("report"), help="output directory (default: report)")
-    parser.add_argument("--svg", action="store_true", help="write SVG beside every PNG")
-    parser.add_argument("--no-animation", action="store_true", help="skip the arm GIFs")
-    parser.add_argument("--preset", help="the robot, for bags without experiment metadata")
-    parser.add_argument("--setpoint", type=float, nargs="+", help="θ_d [rad], for bags without metadata")
-    parser.add_argument("--instants", type=float, nargs="+", help="times [s] of the deformed-arm picture")
-    args = parser.parse_args(argv)
-    try:
-        report(
-            args.bags, args.out, args.svg, not args.no_animation, args.preset, args.setpoint, args.instants
-        )
-    except (BagError, ReportError) as exc:
-        print(f"report: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    print(f"report: {args.out / 'index.md'}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

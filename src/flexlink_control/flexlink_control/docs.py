@@ -1,0 +1,31 @@
+"""``docs/parameters.md``, generated from every node's parameter table (pure).
+
+``scripts/docs.py`` writes it; ``tests/test_docs.py`` fails when the file and the tables
+disagree, so the documented parameters are the declared ones.
+"""
+
+from __future__ import annotations
+
+from flexlink_msgs_py.param_table import markdown
+
+from .registry import NODES
+
+__all__ = ["parameters_markdown"]
+
+_HEADER = """# Parameters of every node
+
+Generated from each node's parameter table by `scripts/docs.py`; do not edit by hand.
+Each row is declared once, with this type, default, units and constraint; the node
+validates every value with it at start (a bad one is a one-line error, exit 2) and on
+every `ros2 param set` (refused with the reason, never applied). "at run time" marks the
+parameters that may be set while the node runs; the others are read-only. `n` is the
+arm's number of joints, `modes` its number of modal coordinates (from the preset).
+Every node also has ROS's own `use_sim_time`. `ros2 param describe` shows the same
+description and constraint.
+
+"""
+
+
+def parameters_markdown() -> str:
+    """The whole file: one section per node, in the suite's start order."""
+    return _HEADER + markdown(info.table for info in NODES.values())

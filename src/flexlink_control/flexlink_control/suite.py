@@ -1,0 +1,306 @@
+"""The suite wiring: from an experiment to each node's parameters, and the runs.
+
+:func:`node_parameters` gives every node of a suite its parameters. In lockstep each
+publisher must see its subscribers matched before it sends (a sample sent before a
+subscriber matched would be lost to it): those counts come from the nodes' topologies
+(:mod:`flexlink_msgs_py.topology`, one pure function per node in :data:`~flexlink_control.registry.NODES`),
+never from a list written here. :func:`run_processes` runs the nodes as processes,
+:func:`flexlink_msgs_py.runner.run_in_process` in one. ``scripts/launch.py`` is the
+command line over this module.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from flexlink_msgs_py import topics
+from flexlink_msgs_py.namespaces import namespace_remaps
+from flexlink_msgs_py.topology import Topology, subscriber_counts
+
+from .experiment import CONTACT_KEYS, Experiment, ExperimentError
+from .registry import CONTROLLERS, NODES
+
+__all__ = [
+    "EXIT_NODE_FAILED",
+    "PARTS",
+    "TRANSPORT_ENV",
+    "Scheduling",
+    "check_scheduling",
+    "node_parameters",
+    "run_in_process",
+    "run_processes",
+    "select_nodes",
+    "topologies",
+]
+
+EXIT_NODE_FAILED = 1
+
+#: Fast DDS over UDP only, unless the caller's environment says otherwise. With its
+#: shared-memory transport, a publisher stalled for ~1 s whenever a subscriber process was
+#: killed (2 of 6 SIGKILLed controllers froze the simulator 1.0 s; over UDP 0 of 8, the
+#: watchdog zeroed the torque in 43–57 ms: tests/integration/test_faults.py). Throughput
+#: was the same either way (../shared/ROS2_NOTES.md).
+TRANSPORT_ENV = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+
+#: what ``--only`` accepts: a node, or "controllers" for every controller the suite loads
+PARTS = ("simulator", "recorder", "estimator", "controllers", *CONTROLLERS)
+
+
+def _controller_parameters(
+    exp: Experiment, spec: Mapping[str, Any], mode: str, active: bool
+) -> dict[str, Any]:
+    ctrl = {k: v for k, v in spec.items() if k != "name"}
+    ctrl.setdefault("preset", exp.preset)
+    ctrl.setdefault("state_source", exp.state_source)
+    ctrl.setdefault("setpoint", exp.setpoint)
+    if spec["name"] == "force":
+        for k, v in exp.contact.items():
+            if k in CONTACT_KEYS:
+                ctrl.setdefault(CONTACT_KEYS[k], v)
+        ctrl.setdefault("rate_hz", exp.rate_hz)
+    lockstep = mode == "lockstep"
+    ctrl.update(mode=mode, use_sim_time=lockstep, initial_state="active" if active else "inactive")
+    return ctrl
+
+
+def _base_parameters(
+    exp: Experiment, lockstep: bool, bag: Path | None, storage: str, namespace: str
+) -> dict[str, dict[str, Any]]:
+    """Each node's parameters before the lockstep counts, keyed by node name, in start order."""
+    mode = "lockstep" if lockstep else "realtime"
+    params: dict[str, dict[str, Any]] = {}
+    for i, spec in enumerate([exp.controller, *exp.standby]):
+        params[CONTROLLERS[spec["name"]].node] = _controller_parameters(exp, spec, mode, active=i == 0)
+    on_estimate = any(
+        "state" in CONTROLLERS[spec["name"]].inputs and ctrl["state_source"] == "estimate"
+        for spec, ctrl in zip([exp.controller, *exp.standby], params.values(), strict=True)
+    )
+    if on_estimate:
+        est = dict(exp.estimator)
+        est.setdefault("preset", exp.preset)
+        est.update(mode=mode, rate_hz=exp.rate_hz, use_sim_time=lockstep)
+        params["estimator"] = est
+    sim = dict(exp.simulator)
+    if exp.contact:
+        sim.update(
+            {CONTACT_KEYS[k]: v for k, v in exp.contact.items() if k in CONTACT_KEYS}, contact_enabled=True
+        )
+        if "damping" in exp.contact:
+            sim["contact_damping"] = exp.contact["damping"]
+    sim.update(preset=exp.preset, mode=mode, rate_hz=exp.rate_hz, duration=exp.duration)
+    params["simulator"] = sim
+    if bag is not None:
+        described = {**dataclasses.asdict(exp), "mode": mode, "namespace": namespace}
+        params["recorder"] = {
+            "bag": str(bag),
+            "storage": storage,
+            "mode": mode,
+            "use_sim_time": lockstep,
+            "experiment": yaml.safe_dump(described, sort_keys=False),
+        }
+    return {name: params[name] for name in NODES if name in params}
+
+
+def topologies(params: Mapping[str, Mapping[str, Any]]) -> dict[str, Topology]:
+    """Each node's topology under its parameters."""
+    return {name: NODES[name].topology(p, bool(p.get("use_sim_time", False))) for name, p in params.items()}
+
+
+def node_parameters(
+    exp: Experiment,
+    lockstep: bool,
+    bag: Path | None,
+    storage: str,
+    namespace: str = "/",
+    progress_json: bool = False,
+) -> dict[str, dict[str, Any]]:
+    """ROS parameters of each node of the suite, keyed by node name, in start order
+    (consumers first: in lockstep the simulator waits for them).
+
+    In lockstep every publisher is told how many subscribers it must see matched before
+    it starts: the simulator for each topic it publishes (``lockstep_subscribers``), the
+    estimator for its outputs, each controller for its commands. The counts are the
+    subscriptions over the suite's topologies. ``progress_json``: the simulator prints its
+    progress as JSON lines (:mod:`flexlink_msgs_py.progress`), for scripts that follow it."""
+    params = _base_parameters(exp, lockstep, bag, storage, namespace)
+    counts = subscriber_counts(topologies(params).values())
+    if "estimator" in params and lockstep:
+        params["estimator"]["lockstep_output_subscribers"] = counts.get(topics.STATE_ESTIMATE, 0)
+        params["estimator"]["lockstep_aux_subscribers"] = counts.get(topics.VIBRATION_MODES, 0)
+    for info in CONTROLLERS.values():
+        if info.node in params and lockstep:
+            params[info.node]["lockstep_command_subscribers"] = counts.get(topics.EFFORT_COMMANDS, 0)
+    published = NODES["simulator"].topology({}, False).publishes
+    params["simulator"]["lockstep_subscribers"] = [
+        f"{t}={counts[t]}" for t in published if counts.get(t, 0) > 0
+    ]
+    if progress_json:
+        params["simulator"]["progress_json"] = True
+    return params
+
+
+def _die_with_parent() -> None:  # runs in the child before exec
+    libc = ctypes.CDLL("libc.so.6", use_errno=True)
+    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+@dataclass(frozen=True)
+class Scheduling:
+    """Opt-in real-time scheduling: SCHED_FIFO at ``priority`` (0: the default policy).
+    Threads a node starts later (Fast DDS's) inherit it. (CPU pinning was measured and left
+    out: the simulator on one CPU and the rest on the other gave 25 % late steps at 1 kHz
+    against 2.5 % unpinned.)"""
+
+    priority: int = 0
+
+    def apply(self) -> None:
+        """Apply to the calling process."""
+        if self.priority:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+
+
+def check_scheduling(priority: int) -> str | None:
+    """Why SCHED_FIFO at ``priority`` is not allowed here, or None (tried on this process,
+    then undone)."""
+    if not priority:
+        return None
+    low, high = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+    if not low <= priority <= high:
+        return f"--sched-fifo must be in {low}..{high}"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError:
+        return (
+            "--sched-fifo: this user may not use SCHED_FIFO (EPERM). Run as root, grant "
+            "CAP_SYS_NICE, or allow it in /etc/security/limits.conf (e.g. '@realtime - rtprio 90' "
+            "and add the user to 'realtime'); or run without --sched-fifo"
+        )
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return None
+
+
+def select_nodes(params: Mapping[str, Any], only: list[str]) -> list[str]:
+    """The node names of the parts ``only`` names, in start order.
+
+    Raises:
+        ExperimentError: a part is not in this suite (e.g. the estimator when no controller
+            uses the estimate, the recorder without ``--bag``).
+    """
+    chosen: set[str] = set()
+    for part in only:
+        if part == "controllers":
+            nodes = [c.node for c in CONTROLLERS.values() if c.node in params]
+        else:
+            nodes = [CONTROLLERS[part].node if part in CONTROLLERS else part]
+        missing = [n for n in nodes if n not in params]
+        if missing or not nodes:
+            suite = ", ".join(n for n in NODES if n in params)
+            raise ExperimentError(f"--only {part}: not part of this suite (it runs {suite})")
+        chosen.update(nodes)
+    return [n for n in NODES if n in chosen]
+
+
+def run_processes(
+    params: dict[str, dict[str, Any]],
+    env: dict[str, str],
+    sched: Scheduling = Scheduling(),
+    namespace: str = "/",
+) -> int:
+    """Each node its own process, until the simulator is done (or, without a simulator,
+    a signal: then the normal end); a node that dies stops the others (exit 1)."""
+    children: dict[str, subprocess.Popen[bytes]] = {}
+    stop = {"signal": 0}
+    # SIGINT too (unless ignored, as a shell without job control starts background jobs): a
+    # flag, not KeyboardInterrupt, so a second Ctrl-C cannot break off stopping the children
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            signal.signal(sig, lambda signum, _f: stop.update(signal=signum))
+    partial = "simulator" not in params  # runs until a signal: its normal end
+    remaps = [arg for rule in namespace_remaps(namespace) for arg in ("-r", rule)]
+
+    def prepare() -> None:  # in the child, before exec
+        _die_with_parent()
+        sched.apply()
+
+    with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
+        try:
+            for node in params:
+                file = Path(tmp) / f"{node}.yaml"
+                file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params[node]}}))
+                cmd = [sys.executable, "-m", NODES[node].module, "--ros-args", "-r", f"__node:={node}"]
+                cmd += [*remaps, "--params-file", str(file)]
+                children[node] = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=prepare)
+            while not stop["signal"]:
+                sim_rc = children["simulator"].poll() if not partial else None
+                dead = {
+                    n: p.returncode for n, p in children.items() if n != "simulator" and p.poll() is not None
+                }
+                if dead:
+                    text = ", ".join(f"{n} exited with {rc}" for n, rc in dead.items())
+                    print(f"launch: {text}; stopping", file=sys.stderr)
+                    return EXIT_NODE_FAILED
+                if sim_rc is not None:
+                    if sim_rc != 0:
+                        print(f"launch: simulator exited with {sim_rc}; stopping", file=sys.stderr)
+                        return EXIT_NODE_FAILED
+                    time.sleep(0.5)  # let the recorder drain what is in flight
+                    return _stop_all(children, expect_clean=True)
+                time.sleep(0.05)
+            print(f"launch: signal {stop['signal']}, stopping", file=sys.stderr)
+            return _stop_all(children, expect_clean=True) if partial else 128 + stop["signal"]
+        finally:
+            _stop_all(children, expect_clean=False)
+
+
+def _stop_all(children: Mapping[str, subprocess.Popen[bytes]], expect_clean: bool) -> int:
+    """SIGINT every live child (controllers and simulator first, the recorder last), escalate."""
+    rc = 0
+    for name in sorted(children, key=lambda n: n == "recorder"):
+        proc = children[name]
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+        if expect_clean and proc.returncode not in (0, -signal.SIGINT):
+            print(f"launch: {name} exited with {proc.returncode}", file=sys.stderr)
+            rc = EXIT_NODE_FAILED
+    return rc
+
+
+def run_in_process(
+    params: dict[str, dict[str, Any]], sched: Scheduling = Scheduling(), namespace: str = "/"
+) -> int:
+    """Every node in this process on one executor, until the simulator is done (or, without
+    a simulator, a signal: then the normal end, exit 0)."""
+    from flexlink_msgs_py.runner import NodeLaunch
+    from flexlink_msgs_py.runner import run_in_process as run
+
+    remaps = tuple(namespace_remaps(namespace))
+    nodes = [NodeLaunch(name, NODES[name].module, NODES[name].cls, p, remaps) for name, p in params.items()]
+    partial = "simulator" not in params
+
+    def done(made: Mapping[str, Any]) -> bool:
+        return not partial and bool(made["simulator"].done)
+
+    rc = run(nodes, done, before_start=sched.apply)
+    return 0 if partial else rc

@@ -1,0 +1,54 @@
+"""Each node subscribes and publishes exactly what its pure topology function says, in
+each configuration: the launcher's lockstep counts are derived from those functions, so a
+node that gained a subscription without its function would silently stall a start."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from flexlink_control.registry import CONTROLLERS, NODES
+
+#: what every rclpy node (or lifecycle node) holds besides its own topics
+INFRASTRUCTURE = {"/rosout", "/parameter_events"}
+
+
+def _own(names: list[str]) -> list[str]:
+    return sorted(n for n in names if n not in INFRASTRUCTURE and not n.endswith("/transition_event"))
+
+
+def _resolved(topics: tuple[str, ...]) -> list[str]:
+    return sorted(t if t.startswith("/") else f"/{t}" for t in topics)
+
+
+CASES: list[tuple[str, dict[str, Any]]] = [
+    ("simulator", {"mode": "lockstep"}),
+    ("simulator", {"mode": "realtime"}),
+    ("estimator", {"measurements": "joints"}),
+    ("estimator", {"measurements": "joints+strain", "use_sim_time": True, "mode": "lockstep"}),
+    ("recorder", {"topics": ["joint_states", "/clock", "state_estimate"], "use_sim_time": True}),
+    *[
+        (info.node, {"state_source": source, "use_sim_time": sim_time})
+        for info in CONTROLLERS.values()
+        for source, sim_time in (("truth", False), ("estimate", True))
+    ],
+]
+
+
+@pytest.mark.parametrize(("node", "params"), CASES, ids=[f"{n}-{i}" for i, (n, _) in enumerate(CASES)])
+def test_a_nodes_entities_are_its_topology(ros, tmp_path: Path, node: str, params: dict[str, Any]):
+    info = NODES[node]
+    params = dict(params)
+    if node == "recorder":
+        params["bag"] = str(tmp_path / "bag")
+    factory = getattr(importlib.import_module(info.module), info.cls)
+    n = ros.add(factory, {"preset": "deluca", **params})
+    sim_time = bool(params.get("use_sim_time", False))
+    io = info.topology(params, sim_time)
+    assert _own([s.topic_name for s in n.subscriptions]) == _resolved(io.subscriptions)
+    assert _own([p.topic_name for p in n.publishers]) == _resolved(io.publishes)
+    if node == "recorder":
+        n.close()

@@ -1,0 +1,41 @@
+"""The repository keeps its promises about itself: the parameter docs are the declared
+tables, node files stay glue, and mypy checks every file."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from flexlink_control.docs import parameters_markdown
+from flexlink_control.registry import NODES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_docs_parameters_md_is_generated_from_the_tables():
+    current = (ROOT / "docs" / "parameters.md").read_text(encoding="utf-8")
+    assert current == parameters_markdown(), "docs/parameters.md is stale: run scripts/docs.py"
+
+
+def test_every_parameter_has_a_description_and_every_node_is_documented():
+    text = parameters_markdown()
+    for info in NODES.values():
+        assert f"## `{info.table.node}`" in text
+        for row in info.table:
+            assert row.description, f"{info.node}.{row.name} has no description"
+
+
+def test_node_files_are_glue_of_at_most_250_lines():
+    for path in sorted(ROOT.glob("src/*/*/*_node.py")):
+        lines = len(path.read_text(encoding="utf-8").splitlines())
+        assert lines <= 250, f"{path.relative_to(ROOT)}: {lines} lines"
+
+
+def test_mypy_checks_every_source_and_script_file():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mypy"]
+    assert config["strict"] is True
+    assert "exclude" not in config
+    covered = set(config["files"])
+    for package in ("flexlink_sim", "flexlink_control", "flexlink_estimation", "flexlink_msgs_py"):
+        assert f"src/{package}/{package}" in covered
+    assert "scripts" in covered
