@@ -10,15 +10,16 @@ Each case is a fixed amount of work, so runs are comparable (~3 min in all):
   controller. These are µs per call, as percentiles over repeated blocks.
 - ``lockstep``: simulated seconds per wall second of the §5.3.4.2 chain (simulator →
   estimator → sliding mode, no recorder), in one process and as separate processes.
-  The speed is taken between the simulator's first and last progress lines, so start-up
-  and discovery are not counted.
+  The speed is taken between the simulator's first and last JSON progress records
+  (``launch.py --progress-json``, :mod:`flexlink_msgs_py.progress`), so start-up and
+  discovery are not counted.
 - ``realtime``: the same chain on the wall clock at 500 Hz and 1 kHz for 10 s, as three
   processes (also under SCHED_FIFO when this machine allows it) and in one process.
   A late step is one at whose tick no command had arrived since the previous step was
   published (the issue's "missed period"); the latency is a command's arrival minus the
   publication of the newest state (a lower bound: commands carry no stamp). Both come
-  from the simulator's last log line. CPU % per process is sampled from /proc between
-  the first and last progress lines.
+  from the simulator's final JSON record. CPU % per process is sampled from /proc
+  between the first and last progress records.
 - ``batched``: arm-steps per second of B arms stepped together by
   ``flexlink_sim.population`` (RK4, 1 ms), B = 1, 100, 1000, 10 000.
 

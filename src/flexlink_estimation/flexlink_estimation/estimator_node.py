@@ -52,7 +52,8 @@ class EstimatorNode(Node):
         super().__init__(name, **kwargs)
         self.model, mode = declare_model(self, spec.PARAMETERS)
         self.lockstep = mode == "lockstep"
-        values = NodeParameters(self, spec.PARAMETERS.without(*FIRST), {"n": self.model.n_links}).values
+        self.params = NodeParameters(self, spec.PARAMETERS.without(*FIRST), {"n": self.model.n_links})
+        values = self.params.values
         self.config = spec.filter_config(values)
         self.filter = ArmKalmanFilter(self.model, self.config)
         params = self.model.params
