@@ -229,9 +229,6 @@ class ParamTable:
     def __contains__(self, name: object) -> bool:
         return name in self._by_name
 
-    def __add__(self, other: ParamTable) -> ParamTable:
-        return ParamTable(self.node, self.params + other.params)
-
     def select(self, *names: str) -> ParamTable:
         """The rows named, in table order (a node declares ``preset`` first: the arm's
         sizes come from it)."""

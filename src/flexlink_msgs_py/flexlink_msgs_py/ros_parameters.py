@@ -12,7 +12,7 @@ Parameters are declared with dynamic typing, so YAML integers given for a float
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
@@ -91,6 +91,3 @@ class NodeParameters:
             return SetParametersResult(successful=False, reason=str(exc))
         self.values.update(validated)
         return SetParametersResult(successful=True)
-
-    def as_mapping(self) -> Mapping[str, Any]:
-        return dict(self.values)
