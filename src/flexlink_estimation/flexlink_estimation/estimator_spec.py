@@ -16,7 +16,7 @@ from flexlink_msgs_py.param_table import MODE, Bound, Param, ParamTable
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.simulator_spec import GAUGE_LINKS, GAUGE_POSITIONS, PRESET
 
-from .filter import DISCRETISATIONS, MEASUREMENT_SETS, FilterConfig
+from .filter_config import DISCRETISATIONS, MEASUREMENT_SETS, FilterConfig
 
 __all__ = ["MAX_BRIDGED_PERIODS", "PARAMETERS", "filter_config", "topology"]
 

@@ -26,6 +26,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from . import topics
 from .errors import InputError
+from .recorder_spec import EXPERIMENT_KEY
 
 __all__ = [
     "EXPERIMENT_KEY",
@@ -41,7 +42,6 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 #: key of the recorder's experiment description in the bag's ``custom_data``
-EXPERIMENT_KEY = "flexlink/experiment"
 #: topics without which there is no run to report
 REQUIRED_TOPICS = (topics.TRUE_STATE, topics.EFFORT_COMMANDS)
 _NS = 1e-9

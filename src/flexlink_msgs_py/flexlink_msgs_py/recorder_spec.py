@@ -6,13 +6,14 @@ from collections.abc import Mapping
 from typing import Any
 
 from . import topics
-from .bagread import EXPERIMENT_KEY
 from .param_table import MODE, Param, ParamTable
 from .topology import Topology
 
-__all__ = ["PARAMETERS", "STORAGES", "topology"]
+__all__ = ["EXPERIMENT_KEY", "PARAMETERS", "STORAGES", "topology"]
 
 STORAGES = ("mcap", "sqlite3")
+#: the bag metadata key (``custom_data``) of the experiment description
+EXPERIMENT_KEY = "flexlink/experiment"
 
 PARAMETERS = ParamTable(
     "recorder",

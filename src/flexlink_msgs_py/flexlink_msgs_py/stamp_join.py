@@ -35,20 +35,26 @@ class StampJoin(Generic[T]):
         self.max_pending = max_pending
         self.dropped = 0
         self._pending: dict[str, dict[int, T]] = {kind: {} for kind in self.kinds}
+        self._single = len(self.kinds) == 1
 
     def offer(self, kind: str, stamp: int, item: T) -> dict[str, T] | None:
         """Add one input; the complete set of ``stamp`` by kind once all its kinds are in,
         else None. A stamp may complete again later (a lockstep re-send)."""
+        if self._single:  # nothing to wait for (the hot path of most nodes)
+            return {kind: item}
         pending = self._pending[kind]
         pending[stamp] = item
         if len(pending) > self.max_pending:  # the other half of the oldest never came
             del pending[min(pending)]
             self.dropped += 1
-        if any(stamp not in self._pending[k] for k in self.kinds):
-            return None
+        for k in self.kinds:
+            if stamp not in self._pending[k]:
+                return None
         joined = {k: self._pending[k][stamp] for k in self.kinds}
         for k in self.kinds:
-            self._pending[k] = {s: v for s, v in self._pending[k].items() if s > stamp}
+            waiting = self._pending[k]
+            for old in [s for s in waiting if s <= stamp]:
+                del waiting[old]
         return joined
 
     def drop_far_from(self, stamp: int, window: int) -> int:
