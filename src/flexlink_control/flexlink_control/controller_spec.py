@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 
 from flexlink_msgs_py import names, topics
-from flexlink_msgs_py.param_table import MODE, NONNEGATIVE, POSITIVE, Bound, Param, ParamTable, PerJoint
+from flexlink_msgs_py.param_table import MODE, NONNEGATIVE, POSITIVE, Bound, Kind, Param, ParamTable, PerJoint
 from flexlink_msgs_py.topology import Topology
+from flexlink_sim.checks import gain_bound
 from flexlink_sim.contact import ContactSurface
 from flexlink_sim.simulator_spec import PRESET
 
@@ -84,8 +85,17 @@ COMMON = ParamTable(
 )
 
 
-def _gain(name: str, default: PerJoint, text: str, units: str, bound: Bound = POSITIVE) -> Param:
+def _gain(
+    name: str, default: PerJoint, text: str, units: str, nonnegative: frozenset[str] = frozenset()
+) -> Param:
+    """A per-joint gain, held to the bound its law's gains class holds it to."""
+    bound = gain_bound(name, nonnegative)
     return Param(name, "float_list", default, text, units, bound, length="n", dynamic=True)
+
+
+def _scalar(cls: Any, name: str, kind: Kind, text: str, units: str = "") -> Param:
+    """A scalar of a law's gains class ``cls``: its default and bound are the class's."""
+    return Param(name, kind, getattr(cls, name), text, units, cls.SCALAR_BOUNDS[name], dynamic=True)
 
 
 GAINS: dict[str, ParamTable] = {
@@ -117,11 +127,15 @@ GAINS: dict[str, ParamTable] = {
         (
             _gain("lam", PerJoint((2.0,)), "Λ of the surfaces s = ė + Λ e (5.69)", "1/s"),
             _gain("eta", PerJoint((1.0,)), "η of the reaching condition (5.70)", "rad/s^2"),
-            _gain("delta_f", PerJoint((0.0,)), "ΔF, bound on |f − f̂| (5.77)", "rad/s^2", NONNEGATIVE),
-            Param("boundary", "str", "sat", "switching function", choices=BOUNDARIES, dynamic=True),
-            Param(
-                "phi", "float", 0.05, "boundary-layer width φ (sat, tanh)", "rad/s", POSITIVE, dynamic=True
+            _gain(
+                "delta_f",
+                PerJoint((0.0,)),
+                "ΔF, bound on |f − f̂| (5.77)",
+                "rad/s^2",
+                SlidingModeGains.NONNEGATIVE_GAINS,
             ),
+            Param("boundary", "str", "sat", "switching function", choices=BOUNDARIES, dynamic=True),
+            _scalar(SlidingModeGains, "phi", "float", "boundary-layer width φ (sat, tanh)", "rad/s"),
         ),
     ),
     "force": ParamTable(
@@ -129,41 +143,10 @@ GAINS: dict[str, ParamTable] = {
         (
             _gain("k1", PerJoint((2.0, 0.5), 1.0), "K_1 of (5.57)", "N m/rad"),
             _gain("k2", PerJoint((0.5, 0.05), 0.1), "K_2 of (5.57), as −K_2 θ̇", "N m s/rad"),
-            Param(
-                "ik_gain",
-                "float",
-                ForceGains.ik_gain,
-                "K_P of the inverse kinematics (5.58)",
-                "1/(m^2 s)",
-                POSITIVE,
-                dynamic=True,
-            ),
-            Param(
-                "ik_iterations",
-                "int",
-                ForceGains.ik_iterations,
-                "inverse-kinematics iterations per sample",
-                bound=Bound(1, 1000),
-                dynamic=True,
-            ),
-            Param(
-                "approach_speed",
-                "float",
-                ForceGains.approach_speed,
-                "speed of the approach to the surface",
-                "m/s",
-                POSITIVE,
-                dynamic=True,
-            ),
-            Param(
-                "contact_tolerance",
-                "float",
-                ForceGains.contact_tolerance,
-                "distance that counts as contact",
-                "m",
-                NONNEGATIVE,
-                dynamic=True,
-            ),
+            _scalar(ForceGains, "ik_gain", "float", "K_P of the inverse kinematics (5.58)", "1/(m^2 s)"),
+            _scalar(ForceGains, "ik_iterations", "int", "inverse-kinematics iterations per sample"),
+            _scalar(ForceGains, "approach_speed", "float", "speed of the approach to the surface", "m/s"),
+            _scalar(ForceGains, "contact_tolerance", "float", "distance that counts as contact", "m"),
             Param(
                 "force_setpoint",
                 "float",

@@ -33,11 +33,13 @@ surface, the target becomes p_d and the feedforward is switched on (and stays on
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from flexlink_sim.checks import InvalidValueError, gain_vectors
+from flexlink_msgs_py.param_table import NONNEGATIVE, POSITIVE, Bound
+from flexlink_sim.checks import InvalidValueError, check_scalars, gain_vectors
 from flexlink_sim.contact import ContactSurface
 from flexlink_sim.model import ArmModel
 
@@ -69,20 +71,18 @@ class ForceGains:
     ik_iterations: int = 1
     approach_speed: float = 0.05
     contact_tolerance: float = 1e-3
+    #: the valid range of each scalar (the node's table uses the same)
+    SCALAR_BOUNDS: ClassVar[dict[str, Bound]] = {
+        "ik_gain": POSITIVE,
+        "ik_iterations": Bound(1, 1000),
+        "approach_speed": POSITIVE,
+        "contact_tolerance": NONNEGATIVE,
+    }
 
     def __post_init__(self) -> None:
         for name, value in gain_vectors({"k1": self.k1, "k2": self.k2}).items():
             object.__setattr__(self, name, value)
-        for name in ("ik_gain", "approach_speed"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise InvalidValueError(f"{name} must be > 0, got {value}")
-        if not (np.isfinite(self.contact_tolerance) and self.contact_tolerance >= 0.0):
-            raise InvalidValueError(f"contact_tolerance must be >= 0, got {self.contact_tolerance}")
-        if isinstance(self.ik_iterations, bool) or not isinstance(self.ik_iterations, int):
-            raise InvalidValueError(f"ik_iterations must be an integer, got {self.ik_iterations!r}")
-        if not 1 <= self.ik_iterations <= 1000:
-            raise InvalidValueError(f"ik_iterations must be in [1, 1000], got {self.ik_iterations}")
+        check_scalars(self, self.SCALAR_BOUNDS)
 
 
 class ForceController:

@@ -19,11 +19,13 @@ inverse of the Schur complement M11 − M12 M22⁻¹ M21, as in inverse dynamics
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from flexlink_sim.checks import InvalidValueError, gain_vectors
+from flexlink_msgs_py.param_table import POSITIVE, Bound
+from flexlink_sim.checks import InvalidValueError, check_scalars, gain_vectors
 from flexlink_sim.expansion import cholesky_solve
 from flexlink_sim.model import ArmModel, joint_dynamics
 
@@ -50,15 +52,17 @@ class SlidingModeGains:
     delta_f: FloatArray
     boundary: str = "sign"
     phi: float = 0.05
+    #: ΔF may be 0 (an exact model); Λ and η must be > 0. φ > 0. (The node's table too.)
+    NONNEGATIVE_GAINS: ClassVar[frozenset[str]] = frozenset({"delta_f"})
+    SCALAR_BOUNDS: ClassVar[dict[str, Bound]] = {"phi": POSITIVE}
 
     def __post_init__(self) -> None:
         gains = {"lam": self.lam, "eta": self.eta, "delta_f": self.delta_f}
-        for name, value in gain_vectors(gains, nonnegative={"delta_f"}).items():
+        for name, value in gain_vectors(gains, nonnegative=self.NONNEGATIVE_GAINS).items():
             object.__setattr__(self, name, value)
         if self.boundary not in BOUNDARIES:
             raise InvalidValueError(f"boundary must be one of {BOUNDARIES}, got {self.boundary!r}")
-        if not (np.isfinite(self.phi) and self.phi > 0.0):
-            raise InvalidValueError(f"phi must be > 0, got {self.phi}")
+        check_scalars(self, self.SCALAR_BOUNDS)
 
     @property
     def k(self) -> FloatArray:

@@ -28,6 +28,7 @@ __all__ = [
     "NONNEGATIVE",
     "POSITIVE",
     "Bound",
+    "Kind",
     "Param",
     "ParamTable",
     "ParameterError",

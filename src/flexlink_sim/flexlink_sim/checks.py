@@ -8,8 +8,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexlink_msgs_py.errors import ConfigurationError
+from flexlink_msgs_py.param_table import NONNEGATIVE, POSITIVE, Bound
 
-__all__ = ["InvalidValueError", "finite_vector", "gain_vectors"]
+__all__ = ["InvalidValueError", "check_scalars", "finite_vector", "gain_bound", "gain_vectors"]
 
 FloatArray = NDArray[np.float64]
 
@@ -37,6 +38,25 @@ def finite_vector(
     return v
 
 
+def gain_bound(name: str, nonnegative: Collection[str] = ()) -> Bound:
+    """The bound :func:`gain_vectors` holds gain ``name`` to: > 0, or ≥ 0 for the names in
+    ``nonnegative`` (the controllers' parameter tables use the same)."""
+    return NONNEGATIVE if name in nonnegative else POSITIVE
+
+
+def check_scalars(owner: object, bounds: Mapping[str, Bound]) -> None:
+    """Each attribute of ``owner`` named in ``bounds`` lies in its bound (an ``int`` bound's
+    attribute must be an integer); :class:`InvalidValueError` naming it otherwise."""
+    for name, bound in bounds.items():
+        value = getattr(owner, name)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InvalidValueError(f"{name} must be a number, got {value!r}")
+        if isinstance(bound.lo, int) and isinstance(bound.hi, int) and not isinstance(value, int):
+            raise InvalidValueError(f"{name} must be an integer, got {value!r}")
+        if not bound.contains(float(value)):
+            raise InvalidValueError(f"{name} must be {bound.text}, got {value}")
+
+
 def gain_vectors(gains: Mapping[str, object], nonnegative: Collection[str] = ()) -> dict[str, FloatArray]:
     """Per-joint gains by name, as float arrays: all 1-D of one length, finite, and > 0
     (≥ 0 for the names in ``nonnegative``); :class:`InvalidValueError` naming the gain otherwise."""
@@ -48,9 +68,7 @@ def gain_vectors(gains: Mapping[str, object], nonnegative: Collection[str] = ())
     for name, a in arrays.items():
         if not np.all(np.isfinite(a)):
             raise InvalidValueError(f"gains {name} must be finite")
-        if name in nonnegative:
-            if np.any(a < 0.0):
-                raise InvalidValueError(f"gains {name} must be >= 0")
-        elif np.any(a <= 0.0):
-            raise InvalidValueError(f"gains {name} must be > 0")
+        bound = gain_bound(name, nonnegative)
+        if not all(bound.contains(float(x)) for x in a):
+            raise InvalidValueError(f"gains {name} must be {bound.text}")
     return arrays
