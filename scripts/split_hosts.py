@@ -188,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
     ]
     for name, rc, out in failed:
         print(f"split_hosts: the {name} side exited with {rc}:\n{out}", file=sys.stderr)
+    if failed and not control_proc.returncode:  # what the other side saw, to tell why
+        print(f"split_hosts: the control side's output:\n{control_out}", file=sys.stderr)
     return EXIT_FAILED if failed else 0
 
 

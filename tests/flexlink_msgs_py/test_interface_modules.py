@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 from flexlink_msgs_py import progress, topics
-from flexlink_msgs_py.topology import Topology, subscriber_counts
+from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
 
 
 def test_subscriber_counts_add_the_sim_time_clock():
@@ -21,6 +21,19 @@ def test_subscriber_counts_add_the_sim_time_clock():
         topics.CLOCK: 3,
         topics.STRAIN: 1,
         topics.EFFORT_COMMANDS: 1,
+    }
+
+
+def test_publisher_counts_count_each_publisher_once():
+    nodes = [
+        Topology((), (topics.EFFORT_COMMANDS, topics.DIAGNOSTICS)),
+        Topology((), (topics.EFFORT_COMMANDS, topics.DIAGNOSTICS)),
+        Topology((topics.EFFORT_COMMANDS,), (topics.JOINT_STATES,)),
+    ]
+    assert publisher_counts(nodes) == {
+        topics.EFFORT_COMMANDS: 2,
+        topics.DIAGNOSTICS: 2,
+        topics.JOINT_STATES: 1,
     }
 
 

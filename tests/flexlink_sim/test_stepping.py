@@ -74,6 +74,12 @@ def test_lockstep_starts_once_a_commander_and_the_subscribers_are_matched():
     assert not ls.try_start(commanders=1, subscribers_matched=True)  # once
 
 
+def test_lockstep_waits_for_every_command_publisher_of_the_suite():
+    ls = LockstepStepping(resend_after=1.0, commanders=2)
+    assert not ls.try_start(commanders=1, subscribers_matched=True)  # the standby one only
+    assert ls.try_start(commanders=2, subscribers_matched=True)
+
+
 def test_each_step_takes_one_answer_and_the_last_answer_finishes():
     ls = LockstepStepping(resend_after=0.0)
     ls.try_start(1, True)

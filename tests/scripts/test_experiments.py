@@ -71,6 +71,8 @@ def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
     assert counts["/clock"] == 2 + 3 + 1  # recorder (records it, runs on it), three controllers, estimator
     for node in ("sliding_mode_controller", "inverse_dynamics_controller", "energy_controller"):
         assert params[node]["lockstep_command_subscribers"] == 2
+    # the simulator's command reader waits for all three writers, standby ones included
+    assert params["simulator"]["lockstep_command_publishers"] == 3
 
 
 def test_force_experiment_gives_the_surface_to_simulator_and_controller(tmp_path):

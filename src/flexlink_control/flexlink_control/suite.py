@@ -28,7 +28,7 @@ import yaml
 
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.namespaces import namespace_remaps
-from flexlink_msgs_py.topology import Topology, subscriber_counts
+from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
 
 from .experiment import CONTACT_KEYS, Experiment, ExperimentError
 from .registry import CONTROLLERS, NODES
@@ -132,11 +132,13 @@ def node_parameters(
 
     In lockstep every publisher is told how many subscribers it must see matched before
     it starts: the simulator for each topic it publishes (``lockstep_subscribers``), the
-    estimator for its outputs, each controller for its commands. The counts are the
+    estimator for its outputs, each controller for its commands; and the simulator waits
+    for every controller's command publisher (``lockstep_command_publishers``). The counts are the
     subscriptions over the suite's topologies. ``progress_json``: the simulator prints its
     progress as JSON lines (:mod:`flexlink_msgs_py.progress`), for scripts that follow it."""
     params = _base_parameters(exp, lockstep, bag, storage, namespace)
-    counts = subscriber_counts(topologies(params).values())
+    io = list(topologies(params).values())
+    counts = subscriber_counts(io)
     if "estimator" in params and lockstep:
         params["estimator"]["lockstep_output_subscribers"] = counts.get(topics.STATE_ESTIMATE, 0)
         params["estimator"]["lockstep_aux_subscribers"] = counts.get(topics.VIBRATION_MODES, 0)
@@ -147,6 +149,8 @@ def node_parameters(
     params["simulator"]["lockstep_subscribers"] = [
         f"{t}={counts[t]}" for t in published if counts.get(t, 0) > 0
     ]
+    if lockstep:  # the simulator's reader must know every controller's writer before step 0
+        params["simulator"]["lockstep_command_publishers"] = publisher_counts(io)[topics.EFFORT_COMMANDS]
     if progress_json:
         params["simulator"]["progress_json"] = True
     return params

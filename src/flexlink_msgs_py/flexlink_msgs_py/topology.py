@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from . import topics
 
-__all__ = ["Topology", "subscriber_counts"]
+__all__ = ["Topology", "publisher_counts", "subscriber_counts"]
 
 
 @dataclass(frozen=True)
@@ -42,5 +42,14 @@ def subscriber_counts(nodes: Iterable[Topology]) -> dict[str, int]:
     counts: dict[str, int] = {}
     for node in nodes:
         for topic in node.subscriptions:
+            counts[topic] = counts.get(topic, 0) + 1
+    return counts
+
+
+def publisher_counts(nodes: Iterable[Topology]) -> dict[str, int]:
+    """Publishers per topic over ``nodes`` (a topic nobody publishes is absent)."""
+    counts: dict[str, int] = {}
+    for node in nodes:
+        for topic in node.publishes:
             counts[topic] = counts.get(topic, 0) + 1
     return counts

@@ -60,7 +60,8 @@ class SimulatorNode(Node):
         self.required_subscribers = spec.lockstep_requirements(values["lockstep_subscribers"])
         self.progress_json: bool = values["progress_json"]
         self.realtime = RealTimeStepping(self.model.n_links, self.config.dt, values["command_timeout"])
-        self.lockstep_stepping = LockstepStepping(values["lockstep_resend_s"])
+        commanders = values["lockstep_command_publishers"]
+        self.lockstep_stepping = LockstepStepping(values["lockstep_resend_s"], commanders)
         self.out = SimPublisher(self, self.model, self.lockstep, values)
         (command_topic,) = spec.topology(values).subscribes
         command_qos = qos.LOCKSTEP_QOS if self.lockstep else qos.COMMAND_QOS

@@ -240,6 +240,14 @@ PARAMETERS = ParamTable(
             "(scripts/launch.py derives them from the suite's topology)",
         ),
         Param(
+            "lockstep_command_publishers",
+            "int",
+            1,
+            "lockstep: matched command publishers (every controller of the suite) before step 0; "
+            "an answer from a publisher not yet matched here would be dropped",
+            bound=Bound(1, 100),
+        ),
+        Param(
             "progress_json",
             "bool",
             False,

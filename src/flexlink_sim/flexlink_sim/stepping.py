@@ -9,9 +9,10 @@ is tested without ROS or a wall clock (``tests/flexlink_sim/test_stepping.py``).
   missed, steps whose answer came late (no command between the step's publication and the
   next tick), and the command latency (arrival minus the publication of the newest
   state: a lower bound while commands carry no stamp).
-* :class:`LockstepStepping`: step k waits for the command that answers it; a step left
-  unanswered for ``resend_after`` seconds is sent again (the same messages), since a
-  sample can be lost to a subscriber while discovery settles.
+* :class:`LockstepStepping`: step 0 waits until every command publisher of the suite is
+  matched, then step k waits for the command that answers it; a step left unanswered for
+  ``resend_after`` seconds is sent again (the same messages), since a sample can be lost
+  to a subscriber while discovery settles.
 """
 
 from __future__ import annotations
@@ -133,8 +134,9 @@ class LockstepStepping:
     """Step k waits for its answer; an unanswered step is re-sent after ``resend_after``
     seconds (0: never)."""
 
-    def __init__(self, resend_after: float):
+    def __init__(self, resend_after: float, commanders: int = 1):
         self.resend_after = resend_after
+        self.commanders = commanders
         self.started = False
         self.awaiting = False
         self.last_step = False  # the step now out is the run's last
@@ -143,8 +145,10 @@ class LockstepStepping:
         self._sent_s = 0.0
 
     def try_start(self, commanders: int, subscribers_matched: bool) -> bool:
-        """True once, when a command publisher and every needed subscriber are matched."""
-        if self.started or commanders < 1 or not subscribers_matched:
+        """True once, when ``self.commanders`` command publishers (every controller of the
+        suite, active or on standby: our reader must know the active one's writer before
+        its first answer, or it drops it) and every needed subscriber are matched."""
+        if self.started or commanders < max(1, self.commanders) or not subscribers_matched:
             return False
         self.started = True
         return True
