@@ -14,7 +14,7 @@ from typing import Any
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.param_table import MODE, Bound, Param, ParamTable
 from flexlink_msgs_py.topology import Topology
-from flexlink_sim.simulator_spec import GAUGE_LINKS, GAUGE_POSITIONS, PRESET
+from flexlink_sim.simulator_spec import GAUGE_LINKS, GAUGE_POSITIONS, PRESET, RATE_HZ
 
 from .filter_config import DISCRETISATIONS, MEASUREMENT_SETS, FilterConfig
 
@@ -33,7 +33,7 @@ PARAMETERS = ParamTable(
     (
         PRESET,
         MODE,
-        Param("rate_hz", "float", 1000.0, "measurement rate (the simulator's)", "Hz", Bound(1.0, 20000.0)),
+        RATE_HZ,
         Param(
             "measurements",
             "str",

@@ -39,17 +39,17 @@ class Topology:
 
 def subscriber_counts(nodes: Iterable[Topology]) -> dict[str, int]:
     """Subscriptions per topic over ``nodes`` (a topic nobody subscribes to is absent)."""
-    counts: dict[str, int] = {}
-    for node in nodes:
-        for topic in node.subscriptions:
-            counts[topic] = counts.get(topic, 0) + 1
-    return counts
+    return _count(node.subscriptions for node in nodes)
 
 
 def publisher_counts(nodes: Iterable[Topology]) -> dict[str, int]:
     """Publishers per topic over ``nodes`` (a topic nobody publishes is absent)."""
+    return _count(node.publishes for node in nodes)
+
+
+def _count(per_node: Iterable[tuple[str, ...]]) -> dict[str, int]:
     counts: dict[str, int] = {}
-    for node in nodes:
-        for topic in node.publishes:
+    for node_topics in per_node:
+        for topic in node_topics:
             counts[topic] = counts.get(topic, 0) + 1
     return counts

@@ -28,6 +28,7 @@ __all__ = [
     "GAUGE_POSITIONS",
     "PARAMETERS",
     "PRESET",
+    "RATE_HZ",
     "lockstep_requirements",
     "sim_config",
     "sizes",
@@ -71,12 +72,22 @@ GAUGE_POSITIONS = Param(
     default_text="[0.0] × n",
 )
 
+#: the step rate of the simulator, and the measurement rate of the estimator (they agree)
+RATE_HZ = Param(
+    "rate_hz",
+    "float",
+    1000.0,
+    "step rate (the simulator's; the estimator's equals it)",
+    "Hz",
+    Bound(1.0, 20000.0),
+)
+
 PARAMETERS = ParamTable(
     "simulator",
     (
         PRESET,
         MODE,
-        Param("rate_hz", "float", 1000.0, "control/step rate", "Hz", Bound(1.0, 20000.0)),
+        RATE_HZ,
         Param(
             "integration_substeps",
             "int",
