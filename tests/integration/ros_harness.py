@@ -2,10 +2,16 @@
 
 Nodes are real rclpy nodes spun by an EventsExecutor (always with a timeout, see
 ../shared/ROS2_NOTES.md); waits are on conditions with a deadline, never fixed sleeps.
+As in a node process (``flexlink_msgs_py.runner.freeze_heap``), what exists once a node
+is built is moved out of the cyclic collector's reach: late in a full pytest run the heap
+holds every earlier test's modules and reports, and one full collection paused the
+executor for ~60 ms inside a real-time test (its 5 ms latency bound failed in two of
+three full CI runs, never alone).
 """
 
 from __future__ import annotations
 
+import gc
 import itertools
 import os
 import time
@@ -46,6 +52,7 @@ class RosHarness:
         node = factory(context=self.context, parameter_overrides=overrides, **kwargs)
         self.nodes.append(node)
         self.executor.add_node(node)
+        gc.freeze()
         return node
 
     def spin_until(self, condition: Callable[[], bool], timeout: float, what: str = "condition") -> None:
@@ -65,3 +72,4 @@ class RosHarness:
         for node in self.nodes:
             node.destroy_node()
         rclpy.shutdown(context=self.context)
+        gc.unfreeze()
