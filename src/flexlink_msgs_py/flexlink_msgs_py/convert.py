@@ -9,7 +9,6 @@ rejected input, never into an applied one.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -22,7 +21,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker
 
-from .errors import InputError
+from .cdr import JointSample
+from .errors import ConversionError
 from .status import ControllerStatus
 
 __all__ = [
@@ -67,10 +67,6 @@ OK, WARN, ERROR, STALE = (
 )
 
 
-class ConversionError(InputError):
-    """A message cannot be read into the expected arrays (wrong size, names or non-finite)."""
-
-
 def ns_to_time(ns: int) -> Time:
     """Integer nanoseconds → builtin_interfaces/Time."""
     if ns < 0:
@@ -111,22 +107,6 @@ def joint_state(
     if len(msg.position) != len(msg.name) or len(msg.velocity) != len(msg.name):
         raise ConversionError("position and velocity need one entry per name")
     return msg
-
-
-@dataclass(frozen=True)
-class JointSample:
-    """What :func:`read_joint_state` returns, ordered as the expected names.
-
-    Attributes:
-        stamp_ns: header stamp [ns].
-        position, velocity: shape ``(len(names),)``.
-        effort: shape ``(len(names),)``, or ``None`` when the message has none.
-    """
-
-    stamp_ns: int
-    position: FloatArray
-    velocity: FloatArray
-    effort: FloatArray | None
 
 
 def _order(got: Sequence[str], expected: Sequence[str]) -> list[int] | None:

@@ -11,7 +11,7 @@ Both also derive from ``ValueError``, so code written against the earlier plain
 
 from __future__ import annotations
 
-__all__ = ["EXIT_CONFIG", "ConfigurationError", "FlexlinkError", "InputError"]
+__all__ = ["EXIT_CONFIG", "ConfigurationError", "ConversionError", "FlexlinkError", "InputError"]
 
 #: the exit status of a ``main()`` refused by a :class:`ConfigurationError`
 EXIT_CONFIG = 2
@@ -29,3 +29,8 @@ class ConfigurationError(FlexlinkError):
 class InputError(FlexlinkError):
     """A message, file or measurement received at run time is invalid; it is rejected
     (counted and reported), never applied."""
+
+
+class ConversionError(InputError):
+    """A message cannot be read into the expected arrays: malformed bytes, wrong size or
+    names, or non-finite values."""

@@ -1,0 +1,222 @@
+"""The numpy CDR codec against rclpy's own (de)serialisation and rosbags' CDR writer.
+
+Random messages (seeded): 0..16 names, unicode names, arrays of 0..16 values each with
+NaN and ±inf among them, frame ids. rclpy leaves CDR padding uninitialised and reports a
+few bytes of slack after the last field, so its bytes are compared with ours everywhere
+but at the padding, up to the end of ours; rosbags writes zero padding and no slack, so
+its bytes must equal ours exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from flexlink_msgs_py import cdr
+from flexlink_msgs_py.errors import ConversionError
+
+TYPESTORE = get_typestore(Stores.ROS2_KILTED)
+ALPHABET = list("abcxyz_019") + ["é", "θ", "ü", "日", "🙂"]
+SPECIALS = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1e308, 5e-324])
+
+
+def random_text(rng: np.random.Generator, longest: int) -> str:
+    return "".join(rng.choice(ALPHABET, size=int(rng.integers(0, longest + 1))))
+
+
+def random_values(rng: np.random.Generator, size: int) -> np.ndarray:
+    values = rng.normal(size=size) * 10.0 ** rng.integers(-5, 6, size=size)
+    special = rng.random(size) < 0.15
+    values[special] = rng.choice(SPECIALS, size=int(special.sum()))
+    return values
+
+
+def random_joint_state(rng: np.random.Generator) -> JointState:
+    msg = JointState()
+    msg.header.stamp.sec = int(rng.integers(0, 2**31))
+    msg.header.stamp.nanosec = int(rng.integers(0, 10**9))
+    msg.header.frame_id = random_text(rng, 12)
+    msg.name = [random_text(rng, 10) for _ in range(int(rng.integers(0, 17)))]
+    msg.position = random_values(rng, int(rng.integers(0, 17))).tolist()
+    msg.velocity = random_values(rng, int(rng.integers(0, 17))).tolist()
+    msg.effort = random_values(rng, int(rng.integers(0, 17))).tolist()
+    return msg
+
+
+def stamp_ns(msg: JointState) -> int:
+    return int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
+
+
+def same_values(a: object, b: object) -> bool:
+    return bool(np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float), equal_nan=True))
+
+
+def same_joint_state(a: JointState, b: JointState) -> bool:
+    return (
+        a.header == b.header
+        and list(a.name) == list(b.name)
+        and all(same_values(getattr(a, f), getattr(b, f)) for f in ("position", "velocity", "effort"))
+    )
+
+
+def assert_bytes_match_rclpy(ours: bytes, pads: list[int], theirs: bytes) -> None:
+    assert len(theirs) >= len(ours)
+    mask = np.ones(len(ours), dtype=bool)
+    mask[pads] = False
+    mine, rclpy_bytes = np.frombuffer(ours, np.uint8), np.frombuffer(theirs[: len(ours)], np.uint8)
+    assert np.array_equal(mine[mask], rclpy_bytes[mask])
+
+
+def encode(msg: JointState) -> tuple[bytes, list[int]]:
+    w = cdr._joint_state_writer(
+        stamp_ns(msg), msg.name, msg.position, msg.velocity, msg.effort, msg.header.frame_id
+    )
+    return bytes(w.buf), w.pads
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_joint_state_equals_rclpy_and_rosbags(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    for _ in range(100):
+        msg = random_joint_state(rng)
+        ours, pads = encode(msg)
+        assert_bytes_match_rclpy(ours, pads, serialize_message(msg))
+        assert same_joint_state(deserialize_message(ours, JointState), msg)
+        canonical = TYPESTORE.serialize_cdr(
+            TYPESTORE.deserialize_cdr(ours, "sensor_msgs/msg/JointState"), "sensor_msgs/msg/JointState"
+        )
+        assert bytes(canonical) == ours
+        got = cdr.decode_joint_state(serialize_message(msg))
+        assert got.stamp_ns == stamp_ns(msg) and got.frame_id == msg.header.frame_id
+        assert list(got.names) == list(msg.name)
+        assert all(same_values(getattr(got, f), getattr(msg, f)) for f in ("position", "velocity", "effort"))
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_float64_array_equals_rclpy_and_rosbags(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(100):
+        msg = Float64MultiArray()
+        msg.layout.dim = [
+            MultiArrayDimension(
+                label=random_text(rng, 8), size=int(rng.integers(0, 99)), stride=int(rng.integers(0, 99))
+            )
+            for _ in range(int(rng.integers(0, 4)))
+        ]
+        msg.layout.data_offset = int(rng.integers(0, 5))
+        msg.data = random_values(rng, int(rng.integers(0, 17))).tolist()
+        dims = [(d.label, d.size, d.stride) for d in msg.layout.dim]
+        w = cdr._float64_array_writer(msg.data, dims, msg.layout.data_offset)
+        ours = bytes(w.buf)
+        assert_bytes_match_rclpy(ours, w.pads, serialize_message(msg))
+        back = deserialize_message(ours, Float64MultiArray)
+        assert back.layout == msg.layout and same_values(back.data, msg.data)
+        typename = "std_msgs/msg/Float64MultiArray"
+        assert bytes(TYPESTORE.serialize_cdr(TYPESTORE.deserialize_cdr(ours, typename), typename)) == ours
+        got = cdr.decode_float64_array(serialize_message(msg))
+        assert list(got.dims) == dims and got.data_offset == msg.layout.data_offset
+        assert same_values(got.data, msg.data)
+
+
+@pytest.mark.parametrize("arrays", [(True, True, False), (True, True, True), (False, False, True)])
+def test_template_encoder_equals_the_general_one(arrays: tuple[bool, bool, bool]) -> None:
+    rng = np.random.default_rng(7)
+    names = [f"joint{i + 1}" for i in range(5)]
+    encoder = cdr.JointStateEncoder(names, arrays, frame_id="base")
+    for k in range(20):
+        values = [rng.normal(size=5) for _ in range(3)]
+        stamp = int(rng.integers(0, 2**31 * 10**9))
+        filled = [v if a else np.empty(0) for v, a in zip(values, arrays, strict=True)]
+        assert encoder.encode(stamp, *values) == cdr.encode_joint_state(stamp, names, *filled, frame_id="base")
+    short = [np.zeros(4) if a else np.zeros(5) for a in arrays]
+    with pytest.raises(ConversionError, match="values for 5 names"):
+        encoder.encode(0, *short)
+
+
+def test_reader_orders_by_name_and_takes_the_fast_path_only_when_the_layout_holds() -> None:
+    names = ["joint1", "joint2", "joint3"]
+    reader = cdr.JointStateReader(names, required=(True, True, True))
+    pos, vel, eff = np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0]), np.array([7.0, 8.0, 9.0])
+    for frame_id in ("", "base", "", "a_much_longer_frame"):  # the layout changes, then back
+        got = reader.read(cdr.encode_joint_state(11, names, pos, vel, eff, frame_id=frame_id))
+        assert got.stamp_ns == 11
+        assert np.array_equal(got.position, pos) and np.array_equal(got.effort, eff)
+        shuffled = cdr.encode_joint_state(12, names[::-1], pos[::-1], vel[::-1], eff[::-1], frame_id)
+        got = reader.read(shuffled)
+        assert got.stamp_ns == 12 and np.array_equal(got.velocity, vel)
+        extra = cdr.encode_joint_state(13, [*names, "other"], [*pos, 0.0], [*vel, 0.0], [*eff, 0.0])
+        assert np.array_equal(reader.read(extra).position, pos)
+    # a value that is not finite is rejected on the fast path as on the slow one
+    bad = pos.copy()
+    bad[1] = np.nan
+    for _ in range(2):
+        with pytest.raises(ConversionError, match="position"):
+            reader.read(cdr.encode_joint_state(14, names, bad, vel, eff))
+    optional = cdr.JointStateReader(names, required=(False, False, True))
+    got = optional.read(cdr.encode_joint_state(15, names, effort=eff))
+    assert got.position.size == 0 and got.velocity.size == 0 and np.array_equal(got.effort, eff)
+
+
+@pytest.mark.parametrize(
+    ("names", "arrays", "match"),
+    [
+        (["joint1", "joint2"], ([1.0, 2.0], [1.0, 2.0], [1.0, 2.0]), "missing names"),
+        (["joint1", "joint1", "joint3"], ([1.0] * 3, [1.0] * 3, [1.0] * 3), "duplicate names"),
+        (["joint1", "joint2", "joint3"], ([1.0] * 2, [1.0] * 3, [1.0] * 3), "3 names but 2 position"),
+        (["joint1", "joint2", "joint3"], ([1.0] * 3, [1.0] * 3, []), "effort is required"),
+        (["joint1", "joint2", "joint3"], ([1.0] * 3, [np.inf] * 3, [1.0] * 3), "velocity"),
+    ],
+)
+def test_reader_rejects(names: list[str], arrays: tuple[list[float], ...], match: str) -> None:
+    reader = cdr.JointStateReader(["joint1", "joint2", "joint3"], required=(True, True, True))
+    with pytest.raises(ConversionError, match=match):
+        reader.read(cdr.encode_joint_state(1, names, *arrays))
+
+
+def test_malformed_buffers_raise_conversion_errors_only() -> None:
+    """Every truncation and random corruption of valid messages either decodes or raises
+    ConversionError: never another exception."""
+    rng = np.random.default_rng(3)
+    names = ["joint1", "joint2"]
+    reader = cdr.JointStateReader(names, required=(True, True, False))
+    valid = cdr.encode_joint_state(5, names, [1.0, 2.0], [3.0, 4.0], [5.0, 6.0], frame_id="f")
+    reader.read(valid)  # learn the layout: corrupt buffers then hit the fast path too
+    array = cdr.encode_float64_array([1.0, 2.0], [("x", 2, 2)])
+    decoders = [cdr.decode_joint_state, reader.read]
+    cases: list[tuple[bytes, list]] = [(valid, decoders), (array, [cdr.decode_float64_array])]
+    for buf, fns in cases:
+        corrupted = [buf[:cut] for cut in range(len(buf))]
+        for _ in range(300):
+            b = bytearray(buf)
+            for i in rng.integers(0, len(b), size=int(rng.integers(1, 4))):
+                b[i] = int(rng.integers(0, 256))
+            corrupted.append(bytes(b))
+        for broken in corrupted:
+            for fn in fns:
+                try:
+                    fn(broken)
+                except ConversionError:
+                    pass
+    for fn in decoders:
+        for broken, match in [
+            (b"", "encapsulation"),
+            (b"\x00\x00\x00\x00" + valid[4:], "encapsulation"),  # big endian
+            (valid[:-3], "truncated"),
+        ]:
+            with pytest.raises(ConversionError, match=match):
+                fn(broken)
+    too_late = bytearray(valid)
+    too_late[8:12] = (10**9).to_bytes(4, "little")
+    with pytest.raises(ConversionError, match="nanosec"):
+        cdr.decode_joint_state(bytes(too_late))
+    with pytest.raises(ConversionError, match="nanosec"):
+        reader.read(bytes(too_late))
+    for stamp in (-1, 2**31 * 10**9):
+        with pytest.raises(ConversionError, match="negative or beyond"):
+            cdr.encode_joint_state(stamp, names)
+        with pytest.raises(ConversionError, match="negative or beyond"):
+            cdr.JointStateEncoder(names).encode(stamp, np.zeros(2), np.zeros(2))
