@@ -9,6 +9,8 @@ its bytes must equal ours exactly.
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -20,7 +22,7 @@ from flexlink_msgs_py import cdr
 from flexlink_msgs_py.errors import ConversionError
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
-ALPHABET = list("abcxyz_019") + ["é", "θ", "ü", "日", "🙂"]
+ALPHABET = [*"abcxyz_019", "é", "θ", "ü", "日", "🙂"]
 SPECIALS = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1e308, 5e-324])
 
 
@@ -91,7 +93,8 @@ def test_joint_state_equals_rclpy_and_rosbags(seed: int) -> None:
         )
         assert bytes(canonical) == ours
         got = cdr.decode_joint_state(serialize_message(msg))
-        assert got.stamp_ns == stamp_ns(msg) and got.frame_id == msg.header.frame_id
+        assert got.stamp_ns == stamp_ns(msg)
+        assert got.frame_id == msg.header.frame_id
         assert list(got.names) == list(msg.name)
         assert all(same_values(getattr(got, f), getattr(msg, f)) for f in ("position", "velocity", "effort"))
 
@@ -114,11 +117,13 @@ def test_float64_array_equals_rclpy_and_rosbags(seed: int) -> None:
         ours = bytes(w.buf)
         assert_bytes_match_rclpy(ours, w.pads, serialize_message(msg))
         back = deserialize_message(ours, Float64MultiArray)
-        assert back.layout == msg.layout and same_values(back.data, msg.data)
+        assert back.layout == msg.layout
+        assert same_values(back.data, msg.data)
         typename = "std_msgs/msg/Float64MultiArray"
         assert bytes(TYPESTORE.serialize_cdr(TYPESTORE.deserialize_cdr(ours, typename), typename)) == ours
         got = cdr.decode_float64_array(serialize_message(msg))
-        assert list(got.dims) == dims and got.data_offset == msg.layout.data_offset
+        assert list(got.dims) == dims
+        assert got.data_offset == msg.layout.data_offset
         assert same_values(got.data, msg.data)
 
 
@@ -127,11 +132,13 @@ def test_template_encoder_equals_the_general_one(arrays: tuple[bool, bool, bool]
     rng = np.random.default_rng(7)
     names = [f"joint{i + 1}" for i in range(5)]
     encoder = cdr.JointStateEncoder(names, arrays, frame_id="base")
-    for k in range(20):
+    for _ in range(20):
         values = [rng.normal(size=5) for _ in range(3)]
         stamp = int(rng.integers(0, 2**31 * 10**9))
         filled = [v if a else np.empty(0) for v, a in zip(values, arrays, strict=True)]
-        assert encoder.encode(stamp, *values) == cdr.encode_joint_state(stamp, names, *filled, frame_id="base")
+        assert encoder.encode(stamp, *values) == cdr.encode_joint_state(
+            stamp, names, *filled, frame_id="base"
+        )
     short = [np.zeros(4) if a else np.zeros(5) for a in arrays]
     with pytest.raises(ConversionError, match="values for 5 names"):
         encoder.encode(0, *short)
@@ -144,10 +151,12 @@ def test_reader_orders_by_name_and_takes_the_fast_path_only_when_the_layout_hold
     for frame_id in ("", "base", "", "a_much_longer_frame"):  # the layout changes, then back
         got = reader.read(cdr.encode_joint_state(11, names, pos, vel, eff, frame_id=frame_id))
         assert got.stamp_ns == 11
-        assert np.array_equal(got.position, pos) and np.array_equal(got.effort, eff)
+        assert np.array_equal(got.position, pos)
+        assert np.array_equal(got.effort, eff)
         shuffled = cdr.encode_joint_state(12, names[::-1], pos[::-1], vel[::-1], eff[::-1], frame_id)
         got = reader.read(shuffled)
-        assert got.stamp_ns == 12 and np.array_equal(got.velocity, vel)
+        assert got.stamp_ns == 12
+        assert np.array_equal(got.velocity, vel)
         extra = cdr.encode_joint_state(13, [*names, "other"], [*pos, 0.0], [*vel, 0.0], [*eff, 0.0])
         assert np.array_equal(reader.read(extra).position, pos)
     # a value that is not finite is rejected on the fast path as on the slow one
@@ -158,7 +167,9 @@ def test_reader_orders_by_name_and_takes_the_fast_path_only_when_the_layout_hold
             reader.read(cdr.encode_joint_state(14, names, bad, vel, eff))
     optional = cdr.JointStateReader(names, required=(False, False, True))
     got = optional.read(cdr.encode_joint_state(15, names, effort=eff))
-    assert got.position.size == 0 and got.velocity.size == 0 and np.array_equal(got.effort, eff)
+    assert got.position.size == 0
+    assert got.velocity.size == 0
+    assert np.array_equal(got.effort, eff)
 
 
 @pytest.mark.parametrize(
@@ -197,10 +208,8 @@ def test_malformed_buffers_raise_conversion_errors_only() -> None:
             corrupted.append(bytes(b))
         for broken in corrupted:
             for fn in fns:
-                try:
+                with contextlib.suppress(ConversionError):
                     fn(broken)
-                except ConversionError:
-                    pass
     for fn in decoders:
         for broken, match in [
             (b"", "encapsulation"),

@@ -107,3 +107,39 @@ def test_an_unanswered_step_is_re_sent_every_resend_after_seconds_and_never_when
     off.try_start(1, True)
     off.on_published(0.0)
     assert not off.resend_due(100.0)
+
+
+def test_a_stamped_command_is_timed_exactly_and_an_older_one_is_never_held():
+    rt = RealTimeStepping(1, DT, command_timeout=1.0)
+    rt.on_tick(0.0)
+    rt.on_published(0.0, stamp=100)
+    rt.on_tick(DT)
+    rt.on_published(DT, stamp=200)
+    # the answer to the first state arrives after the second went out: 1.3 ms, and late
+    assert rt.on_command(np.array([1.0]), 0.0013, stamp=100)
+    assert rt.latency.max_s == pytest.approx(0.0013)  # unstamped, it would read 0.3 ms
+    rt.on_tick(2 * DT)
+    assert rt.late_commands == 1
+    rt.on_published(2 * DT, stamp=300)
+    assert rt.on_command(np.array([3.0]), 0.0021, stamp=300)
+    assert not rt.on_command(np.array([2.0]), 0.0022, stamp=200)  # overtaken: dropped
+    assert rt.stale_commands == 1
+    assert list(rt.on_tick(3 * DT).tau) == [3.0]
+    assert (rt.late_commands, rt.commanded_steps) == (1, 2)
+    assert rt.latency.count == 2
+    rt.reset_command()  # after a reset any stamp is taken again
+    assert rt.on_command(np.array([4.0]), 0.0031, stamp=200)
+
+
+def test_a_lockstep_step_takes_only_the_answer_with_its_stamp():
+    ls = LockstepStepping(resend_after=0.5)
+    assert ls.try_start(1, True)
+    ls.on_published(0.0, stamp=0)
+    assert ls.on_command(stamp=0) is LockstepAction.ADVANCE
+    ls.on_published(0.01, stamp=1_000_000)
+    assert ls.on_command(stamp=0) is LockstepAction.IGNORE  # a repeated answer to step 0
+    assert ls.stale_commands == 1
+    assert ls.awaiting
+    assert ls.on_command() is LockstepAction.ADVANCE  # unstamped: answers the step out
+    ls.on_published(0.02, last=True, stamp=2_000_000)
+    assert ls.on_command(stamp=2_000_000) is LockstepAction.FINISH

@@ -1,4 +1,6 @@
-"""A node that subscribes every simulator topic and the commands, and keeps what arrives."""
+"""A node that subscribes every simulator topic and both command topics, and keeps what
+arrives; it can send commands as an outside ros2_control-style sender would
+(``effort_controller/commands``)."""
 
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ class Probe(Node):
             (topics.CLOCK, Clock, qos.LOCKSTEP_QOS),
             (topics.DIAGNOSTICS, DiagnosticArray, qos.STATUS_QOS),
             (topics.EFFORT_COMMANDS, Float64MultiArray, qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS),
+            (topics.JOINT_COMMAND, JointState, qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS),
         ]:
             self.create_subscription(kind, topic, lambda m, t=topic: self.got[t].append(m), profile)
         self.commands = self.create_publisher(

@@ -1,7 +1,9 @@
 """In-process ROS 2 harness: every test gets its own context and DDS domain.
 
-Nodes are real rclpy nodes spun by an EventsExecutor (always with a timeout, see
-../shared/ROS2_NOTES.md); waits are on conditions with a deadline, never fixed sleeps.
+Nodes are real rclpy nodes spun by the nodes' own spin loop
+(:class:`flexlink_msgs_py.runner.Spinner`: an EventsExecutor, always with a timeout,
+see ../shared/ROS2_NOTES.md, that also runs the nodes' deadline timers); waits are on
+conditions with a deadline, never fixed sleeps.
 As in a node process (``flexlink_msgs_py.runner.freeze_heap``), what exists once a node
 is built is moved out of the cyclic collector's reach: late in a full pytest run the heap
 holds every earlier test's modules and reports, and one full collection paused the
@@ -19,8 +21,9 @@ from collections.abc import Callable
 
 import rclpy
 from rclpy.context import Context
-from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
+
+from flexlink_msgs_py.runner import Spinner
 
 __all__ = ["DISCOVERY_TIMEOUT", "RosHarness", "fresh_domain_id"]
 
@@ -39,7 +42,7 @@ class RosHarness:
         self.context = Context()
         self.domain_id = fresh_domain_id()  # node processes a test starts join this domain
         rclpy.init(context=self.context, domain_id=self.domain_id)
-        self.executor = EventsExecutor(context=self.context)
+        self.executor = Spinner(context=self.context)
         self.nodes: list[rclpy.node.Node] = []
 
     def add(
@@ -60,12 +63,12 @@ class RosHarness:
         while not condition():
             if time.monotonic() > deadline:
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.05)
+            self.executor.spin_once(0.05)
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
+            self.executor.spin_once(0.01)
 
     def close(self) -> None:
         self.executor.shutdown()

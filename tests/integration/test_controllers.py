@@ -93,7 +93,7 @@ def law_commands(node, sample_list: list[Sample]) -> np.ndarray:
 
 
 def commands(probe: Probe) -> np.ndarray:
-    return np.array([list(m.data) for m in probe.got[topics.EFFORT_COMMANDS]])
+    return np.array([list(m.effort) for m in probe.got[topics.JOINT_COMMAND]])
 
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
@@ -103,7 +103,7 @@ def test_each_controller_answers_every_step_once_with_its_law(ros, name):
     ctrl = add_controller(ros, name, preset, ctrl_params)
     sim = add_simulator(ros, preset, sim_params, 0.3)
     ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
-    ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) > 300, DISCOVERY_TIMEOUT, "the last answer")
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_COMMAND]) > 300, DISCOVERY_TIMEOUT, "the last answer")
     assert ctrl.lifecycle_state[0] == State.PRIMARY_STATE_ACTIVE
     seen = samples(probe, ctrl, CONTROLLERS[name].inputs)
     got = commands(probe)
@@ -126,12 +126,12 @@ def test_an_inactive_controller_commands_nothing_and_activation_answers_the_pend
     # nothing can answer it: the simulator holds step 0
     ros.spin_for(0.3)
     assert sim.counters["steps"] == 0
-    assert probe.got[topics.EFFORT_COMMANDS] == []
+    assert probe.got[topics.JOINT_COMMAND] == []
     assert ctrl.lifecycle_state[0] == State.PRIMARY_STATE_INACTIVE
     ctrl.trigger_activate()
     ros.spin_until(lambda: sim.done, 30.0, "the simulator to finish")
-    ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) > 50, DISCOVERY_TIMEOUT, "the last answer")
-    assert len(probe.got[topics.EFFORT_COMMANDS]) == 51
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_COMMAND]) > 50, DISCOVERY_TIMEOUT, "the last answer")
+    assert len(probe.got[topics.JOINT_COMMAND]) == 51
     assert sim.counters["unexpected_commands"] == 0
 
 
@@ -163,7 +163,7 @@ def test_switch_mid_run_in_lockstep_loses_no_step_and_starts_the_new_law_fresh(
         old.trigger_deactivate()
     switch = old.ledger.last_answered
     ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
-    ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) > 600, DISCOVERY_TIMEOUT, "the last answer")
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_COMMAND]) > 600, DISCOVERY_TIMEOUT, "the last answer")
     assert sim.counters["unexpected_commands"] == 0
     assert new.counters["double_answers"] == 0
     got = commands(probe)
@@ -238,11 +238,11 @@ def test_unconfigured_controller_subscribes_nothing_until_configured(ros):
     ctrl = add_controller(ros, "sliding_mode", "book", {"setpoint": [1.0, 1.4]}, initial_state="unconfigured")
     assert ctrl.law is None
     assert ctrl.lifecycle_state[0] == State.PRIMARY_STATE_UNCONFIGURED
-    assert ctrl.count_publishers(topics.EFFORT_COMMANDS) == 0
+    assert ctrl.count_publishers(topics.JOINT_COMMAND) == 0
     ctrl.trigger_configure()
     assert ctrl.law is not None
     ros.spin_until(
-        lambda: ctrl.count_publishers(topics.EFFORT_COMMANDS) == 1, DISCOVERY_TIMEOUT, "the publisher"
+        lambda: ctrl.count_publishers(topics.JOINT_COMMAND) == 1, DISCOVERY_TIMEOUT, "the publisher"
     )
     ctrl.trigger_cleanup()
     assert ctrl.law is None
@@ -278,7 +278,7 @@ def test_a_controller_activated_beside_an_active_one_waits_then_takes_over_with_
     warnings = [s.message for s in probe.statuses("/sliding_mode_controller")]
     assert any("took over" in m for m in warnings)
     ros.spin_for(0.2)
-    assert len(probe.got[topics.EFFORT_COMMANDS]) > len(probe.got[topics.JOINT_STATES])
+    assert len(probe.got[topics.JOINT_COMMAND]) > len(probe.got[topics.JOINT_STATES])
 
 
 @pytest.mark.parametrize("name", ["inverse_dynamics", "energy"])
@@ -325,7 +325,7 @@ def test_a_jump_of_clock_starts_the_controller_over_on_the_new_time(ros, name):
     assert ctrl.ledger.last_answered == 1 * s
     step(1 * s + ms)
     assert ctrl.counters["time_jumps"] == 1
-    ros.spin_until(lambda: len(probe.got[topics.EFFORT_COMMANDS]) == 7, DISCOVERY_TIMEOUT, "the commands")
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_COMMAND]) == 7, DISCOVERY_TIMEOUT, "the commands")
     sent = commands(probe)
     assert np.all(np.isfinite(sent))
     # from the jump on, the law starts fresh: its answers equal a new law's on the new time
@@ -345,3 +345,33 @@ def _sample(ctrl, t_ns: int) -> Sample:
         q, qd = np.full(N, 0.05), np.full(N, 0.01)
         return Sample(t_ns * 1e-9, q[:n], qd[:n], q=q, qd=qd, strain=strain)
     return Sample(t_ns * 1e-9, np.full(n, 0.05), np.full(n, 0.01), strain=strain)
+
+
+def test_a_lockstep_controller_answers_a_re_sent_stamp_again_with_the_same_bytes(ros):
+    """The simulator re-sends a step whose answer it never got; the controller sends the
+    same answer again (a lost command is repaired), and computes nothing new."""
+    from sensor_msgs.msg import JointState
+
+    from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
+
+    probe = ros.add(Probe, lockstep=True)
+    params = {
+        "preset": "book",
+        "mode": "lockstep",
+        "state_source": "truth",
+        "lockstep_command_subscribers": 1,
+    }
+    ctrl = ros.add(InverseDynamicsNode, params)
+    state = probe.create_publisher(JointState, topics.TRUE_STATE, qos.state_qos(True))
+    ros.spin_until(lambda: state.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: ctrl.io.command_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    coords = names.coordinate_names([2, 2])
+    msg = convert.joint_state(3_000_000, coords, np.full(6, 0.05), np.full(6, 0.01))
+    state.publish(msg)
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_COMMAND]) == 1, DISCOVERY_TIMEOUT, "the answer")
+    state.publish(msg)  # the same step again
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_COMMAND]) == 2, DISCOVERY_TIMEOUT, "the answer again")
+    first, again = probe.got[topics.JOINT_COMMAND]
+    assert again == first
+    assert convert.time_to_ns(first.header.stamp) == 3_000_000
+    assert ctrl.counters["commands"] == 1

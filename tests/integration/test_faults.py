@@ -177,13 +177,13 @@ def test_a_killed_estimator_stops_the_controller_that_uses_its_estimate(ros, sui
     suite.start("sliding_mode_controller")
     arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT)
     # the probe's own command subscription is live (DDS repairs a late reader's history)
-    ros.spin_until(lambda: len(arm.probe.got[topics.EFFORT_COMMANDS]) > 20, DISCOVERY_TIMEOUT, "commands")
+    ros.spin_until(lambda: len(arm.probe.got[topics.JOINT_COMMAND]) > 20, DISCOVERY_TIMEOUT, "commands")
     killed_at = time.time()
     suite.kill("estimator")
     arm.wait_for_torque(nonzero=False, timeout=5.0, after=killed_at)
-    commands = len(arm.probe.got[topics.EFFORT_COMMANDS])
+    commands = len(arm.probe.got[topics.JOINT_COMMAND])
     ros.spin_for(0.5)
-    assert len(arm.probe.got[topics.EFFORT_COMMANDS]) == commands
+    assert len(arm.probe.got[topics.JOINT_COMMAND]) == commands
 
 
 def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_factory):
@@ -195,15 +195,15 @@ def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_f
     suite.start("estimator", preset="deluca", mode="realtime", rate_hz=1000.0, use_sim_time=False)
     suite.start("energy_controller")
     arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT)
-    ros.spin_until(lambda: len(arm.probe.got[topics.EFFORT_COMMANDS]) > 20, DISCOVERY_TIMEOUT, "commands")
+    ros.spin_until(lambda: len(arm.probe.got[topics.JOINT_COMMAND]) > 20, DISCOVERY_TIMEOUT, "commands")
     ros.spin_until(
         lambda: arm.probe.statuses("/estimator") != [], DISCOVERY_TIMEOUT, "the estimator's diagnostics"
     )
     trips = len(arm.warnings("watchdog: no command"))  # start-up load may have caused one
     suite.kill("estimator")
-    before = len(arm.probe.got[topics.EFFORT_COMMANDS])
+    before = len(arm.probe.got[topics.JOINT_COMMAND])
     ros.spin_for(1.0)
-    assert len(arm.probe.got[topics.EFFORT_COMMANDS]) - before > 300  # ~1000 at 1 kHz
+    assert len(arm.probe.got[topics.JOINT_COMMAND]) - before > 300  # ~1000 at 1 kHz
     assert np.any(arm.samples[-1][1] != 0.0)
     assert len(arm.warnings("watchdog: no command")) == trips  # none after the kill
 

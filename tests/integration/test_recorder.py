@@ -61,9 +61,7 @@ def test_recorded_bag_reads_back(ros, tmp_path, storage):
     ros.spin_until(
         lambda: rec.counts.get(topics.JOINT_STATES, 0) == 201, DISCOVERY_TIMEOUT, "the last message"
     )
-    ros.spin_until(
-        lambda: rec.counts.get(topics.EFFORT_COMMANDS, 0) >= 200, DISCOVERY_TIMEOUT, "the commands"
-    )
+    ros.spin_until(lambda: rec.counts.get(topics.JOINT_COMMAND, 0) >= 200, DISCOVERY_TIMEOUT, "the commands")
     rec.close()
     typestore = get_typestore(Stores.ROS2_KILTED)
     with Reader(bag) as reader:
@@ -77,7 +75,7 @@ def test_recorded_bag_reads_back(ros, tmp_path, storage):
             "/clock",
         ):
             assert counts[t] == 201, (t, counts)
-        assert counts["/effort_controller/commands"] >= 200
+        assert counts["/joint_command"] >= 200
         conn = next(c for c in reader.connections if c.topic == "/sim/true_state")
         assert conn.msgtype == "sensor_msgs/msg/JointState"
         last = None

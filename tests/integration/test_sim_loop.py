@@ -53,7 +53,7 @@ def realtime(ros, **params) -> tuple[Probe, SimulatorNode]:
     """A real-time simulator at 200 Hz with a probe whose command publisher is matched."""
     probe = ros.add(Probe, lockstep=False)
     sim = ros.add(SimulatorNode, {"preset": "book", "mode": "realtime", "rate_hz": 200.0, **params})
-    ros.spin_until(lambda: sim.command_sub.get_publisher_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: probe.commands.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
     return probe, sim
 
 
@@ -70,6 +70,7 @@ def test_topics_types_and_names_follow_the_design(ros):
         topics.CLOCK,
         topics.DIAGNOSTICS,
         topics.EFFORT_COMMANDS,
+        topics.JOINT_COMMAND,
     ):
         assert graph[probe.resolve_topic_name(topic)] == [topics.TOPIC_TYPES[topic]]
     js = probe.got[topics.JOINT_STATES][-1]
@@ -83,7 +84,9 @@ def test_topics_types_and_names_follow_the_design(ros):
     assert clocks == [k * 1_000_000 for k in range(51)]
     stamps = [convert.time_to_ns(m.header.stamp) for m in probe.got[topics.JOINT_STATES]]
     assert stamps == clocks  # lockstep: stamp = /clock = k·dt
-    assert len(probe.got[topics.EFFORT_COMMANDS]) >= 50  # one per step
+    assert len(probe.got[topics.JOINT_COMMAND]) >= 50  # one per step
+    answered = [convert.time_to_ns(m.header.stamp) for m in probe.got[topics.JOINT_COMMAND]]
+    assert answered == stamps[: len(answered)]  # each command carries the stamp it answers
 
 
 def test_lockstep_runs_give_identical_data(ros):
@@ -113,7 +116,7 @@ def test_lockstep_runs_give_identical_data(ros):
                     for m in probe.got[topics.JOINT_STATES]
                 ],
                 [list(m.position) for m in probe.got[topics.TRUE_STATE]],
-                [list(m.data) for m in probe.got[topics.EFFORT_COMMANDS]][:300],
+                [list(m.effort) for m in probe.got[topics.JOINT_COMMAND]][:300],
             )
         finally:
             harness.close()
@@ -270,7 +273,7 @@ def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_dead
     assert sim.counters["steps"] == 0
     late = ros.add(Probe, lockstep=True)
     ros.spin_until(lambda: sim.done, DISCOVERY_TIMEOUT, "the run after the late subscriber")
-    ros.spin_until(lambda: len(late.got[topics.EFFORT_COMMANDS]) == 51, DISCOVERY_TIMEOUT, "every command")
+    ros.spin_until(lambda: len(late.got[topics.JOINT_COMMAND]) == 51, DISCOVERY_TIMEOUT, "every command")
 
 
 def test_an_unanswered_lockstep_step_is_re_sent_and_recorded_once(ros, tmp_path):
@@ -321,3 +324,41 @@ def test_an_unanswered_lockstep_step_is_re_sent_and_recorded_once(ros, tmp_path)
     for topic in (topics.JOINT_STATES, topics.TRUE_STATE, topics.STATE_ESTIMATE, topics.CLOCK):
         assert run.topics[topic] == 4, (topic, run.topics)
     assert run.topics[topics.EFFORT_COMMANDS] == 4
+
+
+def test_lockstep_takes_only_the_answer_stamped_with_the_step_out(ros):
+    """A joint_command stamped with another step's stamp is never applied (stale_commands);
+    the one with the stamp of the step out advances the arm."""
+    probe = ros.add(Probe, lockstep=True)
+    command = probe.create_publisher(JointState, topics.JOINT_COMMAND, qos.LOCKSTEP_QOS)
+    sim = ros.add(SimulatorNode, {"preset": "book", "mode": "lockstep", "duration": 0.002})
+    ros.spin_until(lambda: sim.lockstep_stepping.awaiting, DISCOVERY_TIMEOUT, "step 0")
+    for stamp, tau in [(5_000_000, [9.0, 9.0]), (0, [0.1, 0.2])]:  # a wrong stamp, then step 0's
+        command.publish(JointState(name=["joint1", "joint2"], effort=tau, header=stamp_header(stamp)))
+    ros.spin_until(lambda: sim.sim.step_index == 1, DISCOVERY_TIMEOUT, "step 1")
+    assert sim.counters["stale_commands"] == 1
+    np.testing.assert_array_equal(sim.sim.applied_effort, [0.1, 0.2])
+    command.publish(JointState(name=["joint1", "joint2"], effort=[7.0, 7.0], header=stamp_header(0)))
+    ros.spin_until(lambda: sim.counters["stale_commands"] == 2, DISCOVERY_TIMEOUT, "the repeated answer")
+    assert sim.sim.step_index == 1  # an answer to step 0 does not advance step 1
+    command.publish(JointState(name=["joint1", "joint2"], effort=[0.3, 0.4], header=stamp_header(1_000_000)))
+    ros.spin_until(lambda: sim.sim.step_index == 2, DISCOVERY_TIMEOUT, "step 2")
+    np.testing.assert_array_equal(sim.sim.applied_effort, [0.3, 0.4])
+
+
+def stamp_header(stamp_ns: int):
+    from std_msgs.msg import Header
+
+    return Header(stamp=convert.ns_to_time(stamp_ns))
+
+
+def test_a_controller_can_drive_the_arm_over_ros2_control_s_effort_topic(ros):
+    """command_topic: effort_controller/commands (unstamped Float64MultiArray), as for a
+    ros2_control JointGroupEffortController: the lockstep run completes on it."""
+    probe, sim = run_lockstep(
+        ros, 0.05, {"preset": "book"}, {**BOOK_ID, "command_topic": topics.EFFORT_COMMANDS}
+    )
+    assert len(probe.got[topics.EFFORT_COMMANDS]) == 51
+    assert probe.got[topics.JOINT_COMMAND] == []
+    assert sim.counters["stale_commands"] == 0
+    assert sim.counters["unexpected_commands"] == 0

@@ -20,7 +20,7 @@ from flexlink_msgs_py.bagread import read_run
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"
 SEED = ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml"
-REQUIRED = ["/joint_states", "/strain", "/sim/true_state", "/effort_controller/commands", "/clock"]
+REQUIRED = ["/joint_states", "/strain", "/sim/true_state", "/joint_command", "/clock"]
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 
 
@@ -71,7 +71,7 @@ def test_multi_process_run_writes_an_mcap_bag_with_the_required_topics(multi_pro
         assert topic in data, sorted(data)
     assert len(data["/joint_states"]) == 1001
     assert len(data["/clock"]) == 1001
-    assert len(data["/effort_controller/commands"]) == 1001  # the last step is answered too
+    assert len(data["/joint_command"]) == 1001  # the last step is answered too
 
 
 def test_repeated_and_in_process_runs_give_the_same_data(multi_process_bag, tmp_path):
@@ -177,7 +177,7 @@ def test_kalman_experiment_runs_the_estimator_in_both_forms_with_the_same_data(t
     data = bag_data(procs)
     for topic in ("/state_estimate", "/vibration_modes", "/state_covariance"):
         assert len(data[topic]) == 501, topic
-    assert len(data["/effort_controller/commands"]) == 501
+    assert len(data["/joint_command"]) == 501
     assert bag_data(inproc) == data
 
 
@@ -268,7 +268,7 @@ def test_two_suites_at_once_do_not_cross_talk(multi_process_bag, tmp_path, apart
     deluca = bag_data(tmp_path / "deluca", ns["deluca"])
     assert len(deluca["/joint_states"]) == 1001  # a leak from the other suite would add 1001
     assert len(deluca["/clock"]) == 1001
-    assert len(deluca["/effort_controller/commands"]) == 1001
+    assert len(deluca["/joint_command"]) == 1001
     assert deluca != seed
     if apart == "namespaces":
         for name in suites:
@@ -319,7 +319,7 @@ def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
     assert control.returncode == 0, control_out
     assert "stopped after" in control_out
     data = bag_data(tmp_path / "bag")
-    for topic in ("/sim/true_state", "/joint_states", "/state_estimate", "/effort_controller/commands"):
+    for topic in ("/sim/true_state", "/joint_states", "/state_estimate", "/joint_command"):
         assert len(data[topic]) == 501, (topic, len(data[topic]))
 
 

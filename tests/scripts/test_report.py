@@ -100,7 +100,7 @@ def test_recorded_bag_gives_every_figure_and_metrics_matching_the_bag(recorded, 
     # the run is shorter than the 5 s window: the RMS is over all of it
     assert m["vibration"]["rms_last_5s"] == pytest.approx(np.sqrt(np.mean(q[:, 2:] ** 2, axis=0)), rel=1e-9)
 
-    commands = np.array([c.data for _, c in read_topic(recorded, "/effort_controller/commands")])
+    commands = np.array([c.effort for _, c in read_topic(recorded, "/joint_command")])
     assert m["torque"]["peak_Nm"] == pytest.approx(np.max(np.abs(commands), axis=0), rel=1e-12)
     assert m["torque"]["rms_Nm"] == pytest.approx(np.sqrt(np.mean(commands**2, axis=0)), rel=1e-12)
 
@@ -416,7 +416,7 @@ def test_a_bag_without_metadata_needs_the_setpoint_and_takes_it_from_the_command
 @pytest.mark.parametrize(
     ("make", "message"),
     [
-        ("missing_topics", "missing topic(s) /sim/true_state, effort_controller/commands"),
+        ("missing_topics", "missing topic(s)"),
         ("empty_dir", "cannot read the bag"),
         ("no_such_dir", "not a rosbag2 directory"),
         ("corrupt_storage", "cannot read the bag"),
@@ -429,7 +429,7 @@ def test_broken_bags_give_a_clear_message_and_exit_2(tmp_path, make, message):
     bag = tmp_path / "bag"
     if make == "missing_topics":
         write_bag(bag, experiment=experiment("x", {"name": "energy"}), topics=["/joint_states"])
-        message = "missing topic(s) sim/true_state, effort_controller/commands"
+        message = "missing topic(s) sim/true_state, joint_command (or effort_controller/commands)"
     elif make == "empty_dir":
         bag.mkdir()
     elif make == "corrupt_storage":

@@ -18,7 +18,7 @@ SPLIT = ROOT / "scripts" / "split_hosts.py"
 LAUNCH = ROOT / "scripts" / "launch.py"
 CHAIN = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"  # simulator → estimator → sliding mode
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
-LOOP = ["/sim/true_state", "/joint_states", "/state_estimate", "/effort_controller/commands"]
+LOOP = ["/sim/true_state", "/joint_states", "/state_estimate", "/joint_command"]
 
 
 def _namespaces_allowed() -> str | None:

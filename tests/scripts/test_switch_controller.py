@@ -113,7 +113,7 @@ def test_lockstep_switch_answers_every_step_once_with_the_right_law(tmp_path, in
     duration = 6.0
     data, printed = run_with_switch(tmp_path, lockstep=True, duration=duration, in_process=in_process)
     assert "inverse_dynamics → sliding_mode" in printed
-    states, cmds = data["/sim/true_state"], data["/effort_controller/commands"]
+    states, cmds = data["/sim/true_state"], data["/joint_command"]
     assert len(states) == len(cmds) == round(duration * 1000) + 1
     assert sim_counters(data)["unexpected_commands"] == "0"
     stop = handoff(data)
@@ -132,7 +132,7 @@ def test_lockstep_switch_answers_every_step_once_with_the_right_law(tmp_path, in
         s = convert.read_joint_state(state, names)
         law = idc if s.stamp_ns <= stop else smc
         expected = law.compute(Sample.from_state(s.stamp_ns * 1e-9, s.position, s.velocity, 2), reference).tau
-        np.testing.assert_allclose(cmd.data, expected, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(cmd.effort, expected, rtol=1e-12, atol=1e-15)
 
 
 def test_realtime_switch_hands_the_commands_over(tmp_path):
@@ -151,7 +151,7 @@ def test_realtime_switch_hands_the_commands_over(tmp_path):
     counters = sim_counters(data)
     assert int(counters["watchdog_trips"]) <= 1
     assert counters["watchdog_tripped"] == "False"  # commands flow again at the end
-    times = np.array([t for t, _ in data["/effort_controller/commands"]])
+    times = np.array([t for t, _ in data["/joint_command"]])
     last_second = times[times > times[-1] - 1e9]
     assert len(last_second) > 150  # 200 Hz: the new controller commands every period
 

@@ -5,6 +5,12 @@ lifecycle's wiring. What is created on configure follows
 :func:`flexlink_control.controller_spec.topology`: the law's inputs, the references and
 the hand-over ledger; the command publisher is a lifecycle publisher, silent while the
 controller is inactive.
+
+The law's inputs are read from raw CDR and the commands written as bytes
+(:mod:`flexlink_msgs_py.cdr`, :mod:`flexlink_msgs_py.commands`): ``joint_command`` stamped
+with the state answered, or ``effort_controller/commands`` (``command_topic``). In
+lockstep, an input repeating the stamp last answered (the simulator re-sent a step whose
+answer it did not get) is answered again with the same bytes.
 """
 
 from __future__ import annotations
@@ -14,10 +20,10 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py import cdr, convert, names, qos, topics
+from flexlink_msgs_py.commands import CommandWriter
 from flexlink_msgs_py.errors import FlexlinkError
 from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.status import ControllerStatus
@@ -43,6 +49,8 @@ class ControllerIO:
         self.handoff_pub: Any = None
         self.gate: MatchGate | None = None
         self.command_subscribers = 0
+        self.writer: CommandWriter | None = None
+        self.last_command: tuple[int, bytes] | None = None  # (stamp answered, bytes sent)
         self.input_subs: list[Any] = []
         self._entities: list[Any] = []
 
@@ -67,14 +75,17 @@ class ControllerIO:
         inputs = [(kind, *wanted[kind]) for kind in INPUTS if kind in law_inputs]
         command_subscribers = self.command_subscribers = values["lockstep_command_subscribers"]
         command_qos = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
+        command_topic = values["command_topic"]
+        assert command_topic in io.publishes, command_topic
+        self.writer = CommandWriter(model.n_links, command_topic)
         self.command_pub = node.create_lifecycle_publisher(
-            Float64MultiArray, topics.EFFORT_COMMANDS, command_qos
+            topics.message_class(topics.TOPIC_TYPES[command_topic]), command_topic, command_qos
         )
         self.handoff_pub = node.create_publisher(DiagnosticStatus, topics.CONTROLLER_HANDOFF, qos.HANDOFF_QOS)
         self.gate = MatchGate(node, [(self.command_pub, command_subscribers if lockstep else 0)])
-        for kind, topic, names_wanted in inputs:
+        for i, (kind, topic, names_wanted) in enumerate(inputs):
             assert topic in io.subscribes, topic
-            self.input_subs.append(self._subscribe_input(kind, topic, names_wanted, handler))
+            self.input_subs.append(self._subscribe_input(kind, topic, names_wanted, handler, i == 0))
         joint_names = wanted["joints"][1]
 
         def on_reference(msg: JointTrajectory) -> None:
@@ -107,16 +118,25 @@ class ControllerIO:
         """An extra subscription of a subclass, destroyed with the others."""
         self._entities.append(entity)
 
-    def _subscribe_input(self, kind: str, topic: str, wanted: list[str], handler: Any) -> Any:
-        def on_message(msg: JointState) -> None:
+    def _subscribe_input(self, kind: str, topic: str, wanted: list[str], handler: Any, first: bool) -> Any:
+        read = cdr.JointStateReader(wanted).read
+        repeats = self.lockstep and first  # one input kind answers a re-sent step
+
+        def on_message(data: bytes) -> None:
             try:
-                sample = convert.read_joint_state(msg, wanted)
+                sample = read(data)
             except convert.ConversionError as exc:
                 handler.reject("rejected_inputs", f"rejected {kind} input: {exc}")
                 return
+            last = self.last_command
+            if repeats and last is not None and sample.stamp_ns == last[0]:
+                if handler.ledger.active:
+                    self.command_pub.publish(last[1])  # a re-sent step: its answer again
+                return
             handler.on_sample(kind, sample)
 
-        return self.node.create_subscription(JointState, topic, on_message, qos.state_qos(self.lockstep))
+        profile = qos.state_qos(self.lockstep)
+        return self.node.create_subscription(JointState, topic, on_message, profile, raw=True)
 
     def teardown(self) -> None:
         for entity in self._entities:
@@ -128,9 +148,14 @@ class ControllerIO:
             self.node.destroy_lifecycle_publisher(self.command_pub)
             self.command_pub = None
         self._entities, self.input_subs = [], []
+        self.writer, self.last_command = None, None
 
-    def publish_command(self, tau: Any) -> None:
-        self.command_pub.publish(convert.effort_command(tau))
+    def publish_command(self, stamp: int, tau: Any) -> None:
+        """τ answering the state of ``stamp`` [ns]."""
+        assert self.writer is not None
+        data = self.writer.encode(stamp, tau)
+        self.command_pub.publish(data)
+        self.last_command = (stamp, data)
 
     def publish_status(self, status: ControllerStatus) -> None:
         self.handoff_pub.publish(convert.controller_status(status))
@@ -150,7 +175,9 @@ class ControllerIO:
             self._timer = None
 
     def drop_pending(self) -> None:
-        """Forget an answer held for the command subscribers to match."""
+        """Forget an answer held for the command subscribers to match, and the last one
+        sent (time jumped, or the controller stopped answering)."""
+        self.last_command = None
         if self.gate is not None:
             self.gate.pending = None
 

@@ -218,7 +218,7 @@ class ControllerNode(LifecycleNode):
             )
         self._counts["saturated"] += command.saturated
         self._counts["commands"] += 1
-        self.io.publish_command(command.tau)
+        self.io.publish_command(stamp, command.tau)
         self.ledger.answered(stamp)
 
     # -- parameters and status --------------------------------------------------------

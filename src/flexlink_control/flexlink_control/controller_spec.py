@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from flexlink_msgs_py import names, topics
+from flexlink_msgs_py.commands import COMMAND_TOPICS
 from flexlink_msgs_py.param_table import MODE, NONNEGATIVE, POSITIVE, Bound, Kind, Param, ParamTable, PerJoint
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.checks import gain_bound
@@ -62,6 +63,15 @@ COMMON = ParamTable(
             POSITIVE,
             length="n",
             dynamic=True,
+        ),
+        Param(
+            "command_topic",
+            "str",
+            topics.JOINT_COMMAND,
+            "where the torques go: joint_command (JointState, stamped with the state answered: "
+            "what the flexlink simulator times exactly) or effort_controller/commands "
+            "(Float64MultiArray, unstamped: a ros2_control JointGroupEffortController)",
+            choices=COMMAND_TOPICS,
         ),
         Param(
             "lockstep_command_subscribers",
@@ -227,7 +237,8 @@ def make_gains(controller: str, values: Mapping[str, Any]) -> Any:
 
 def topology(controller: str, values: Mapping[str, Any], sim_time: bool = False) -> Topology:
     """What a controller node subscribes and publishes: its law's inputs (the state from
-    ``state_source``), the references, and the hand-over ledger of its peers."""
+    ``state_source``), the references, and the hand-over ledger of its peers; it publishes
+    its ``command_topic``."""
     inputs = LAWS[controller].inputs
     source = values.get("state_source", COMMON["state_source"].default)
     subscribes = []
@@ -240,5 +251,6 @@ def topology(controller: str, values: Mapping[str, Any], sim_time: bool = False)
     subscribes += [topics.JOINT_REFERENCE, topics.CONTROLLER_HANDOFF]
     if controller == "force":
         subscribes.append(topics.FORCE_REFERENCE)
-    publishes = (topics.EFFORT_COMMANDS, topics.CONTROLLER_HANDOFF, topics.DIAGNOSTICS)
+    command = values.get("command_topic", COMMON["command_topic"].default)
+    publishes = (command, topics.CONTROLLER_HANDOFF, topics.DIAGNOSTICS)
     return Topology(tuple(subscribes), publishes, sim_time)

@@ -27,6 +27,7 @@ from typing import Any
 import yaml
 
 from flexlink_msgs_py import topics
+from flexlink_msgs_py.commands import COMMAND_TOPICS
 from flexlink_msgs_py.namespaces import namespace_remaps
 from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
 
@@ -144,13 +145,15 @@ def node_parameters(
         params["estimator"]["lockstep_aux_subscribers"] = counts.get(topics.VIBRATION_MODES, 0)
     for info in CONTROLLERS.values():
         if info.node in params and lockstep:
-            params[info.node]["lockstep_command_subscribers"] = counts.get(topics.EFFORT_COMMANDS, 0)
+            (command,) = set(info.topology(params[info.node], False).publishes) & set(COMMAND_TOPICS)
+            params[info.node]["lockstep_command_subscribers"] = counts.get(command, 0)
     published = NODES["simulator"].topology({}, False).publishes
     params["simulator"]["lockstep_subscribers"] = [
         f"{t}={counts[t]}" for t in published if counts.get(t, 0) > 0
     ]
     if lockstep:  # the simulator's reader must know every controller's writer before step 0
-        params["simulator"]["lockstep_command_publishers"] = publisher_counts(io)[topics.EFFORT_COMMANDS]
+        publishers = publisher_counts(io)
+        params["simulator"]["lockstep_command_publishers"] = sum(publishers.get(t, 0) for t in COMMAND_TOPICS)
     if progress_json:
         params["simulator"]["progress_json"] = True
     return params

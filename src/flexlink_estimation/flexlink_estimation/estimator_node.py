@@ -7,7 +7,8 @@ Publishes, with the measurement's stamp, ``state_estimate`` (all coordinates),
 ``vibration_modes`` and ``state_covariance``, and reports NIS, covariance trace, rejected
 measurements and time jumps on ``/diagnostics``. One estimate per measurement step in
 both timing modes; the joint and strain messages of one stamp are joined first
-(:class:`~flexlink_msgs_py.stamp_join.StampJoin`).
+(:class:`~flexlink_msgs_py.stamp_join.StampJoin`). The JointState topics are read and
+written as raw CDR (:mod:`flexlink_msgs_py.cdr`).
 
 A measurement that is not finite, mis-sized or misnamed is rejected and counted.
 Duplicates, backwards stamps and gaps are :class:`~flexlink_estimation.stream.MeasurementStream`'s
@@ -32,7 +33,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py import cdr, convert, names, qos, topics
 from flexlink_msgs_py.clock_jumps import describe_jump, watch_clock_jumps
 from flexlink_msgs_py.lockstep import MatchGate
 from flexlink_msgs_py.ros_parameters import NodeParameters
@@ -65,10 +66,14 @@ class EstimatorNode(Node):
         self.labels = names.state_names(params.modes_per_link) + dist_names
         io = spec.topology(values, self.get_parameter("use_sim_time").value)
         state = qos.state_qos(self.lockstep)
-        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_states, state)
+        self.read_joints = cdr.JointStateReader(self.joint_names, required=(True, True, True)).read
+        self.read_strain = cdr.JointStateReader(self.gauge_names).read
+        self.encode_estimate = cdr.JointStateEncoder(self.coordinates).encode
+        self.encode_modes = cdr.JointStateEncoder(self.modes).encode
+        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_states, state, raw=True)
         self.use_strain = topics.STRAIN in io.subscribes
         if self.use_strain:
-            self.create_subscription(JointState, topics.STRAIN, self.on_strain, state)
+            self.create_subscription(JointState, topics.STRAIN, self.on_strain, state, raw=True)
         self.join: StampJoin[convert.JointSample] = StampJoin(
             ("joints", "strain") if self.use_strain else ("joints",), spec.MAX_BRIDGED_PERIODS
         )
@@ -95,17 +100,17 @@ class EstimatorNode(Node):
         self.create_timer(1.0, self.on_status_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # -- inputs ---------------------------------------------------------------------
-    def on_joint_states(self, msg: JointState) -> None:
+    def on_joint_states(self, data: bytes) -> None:
         try:
-            sample = convert.read_joint_state(msg, self.joint_names, require_effort=True)
+            sample = self.read_joints(data)
         except convert.ConversionError as exc:
             self.reject(f"joint_states: {exc}")
             return
         self.offer("joints", sample)
 
-    def on_strain(self, msg: JointState) -> None:
+    def on_strain(self, data: bytes) -> None:
         try:
-            sample = convert.read_joint_state(msg, self.gauge_names)
+            sample = self.read_strain(data)
         except convert.ConversionError as exc:
             self.reject(f"strain: {exc}")
             return
@@ -175,8 +180,8 @@ class EstimatorNode(Node):
         if self.cov_pub.get_subscription_count():
             out.append((self.cov_pub, convert.covariance_array(self.filter.P, self.labels)))
         if self.modes_pub.get_subscription_count():
-            out.append((self.modes_pub, convert.joint_state(stamp, self.modes, x[idx.v], x[idx.v_dot])))
-        out.append((self.estimate_pub, convert.joint_state(stamp, self.coordinates, x[idx.q], x[idx.qd])))
+            out.append((self.modes_pub, self.encode_modes(stamp, x[idx.v], x[idx.v_dot])))
+        out.append((self.estimate_pub, self.encode_estimate(stamp, x[idx.q], x[idx.qd])))
         for pub, msg in out:
             pub.publish(msg)
         if self.lockstep:

@@ -42,8 +42,9 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 #: key of the recorder's experiment description in the bag's ``custom_data``
-#: topics without which there is no run to report
-REQUIRED_TOPICS = (topics.TRUE_STATE, topics.EFFORT_COMMANDS)
+#: topics without which there is no run to report (and one of the command topics:
+#: ``joint_command``, else ``effort_controller/commands``)
+REQUIRED_TOPICS = (topics.TRUE_STATE,)
 _NS = 1e-9
 
 
@@ -217,6 +218,7 @@ def read_run(
             experiment = loaded
     wanted = {
         topics.TRUE_STATE,
+        topics.JOINT_COMMAND,
         topics.EFFORT_COMMANDS,
         topics.STATE_ESTIMATE,
         topics.JOINT_REFERENCE,
@@ -241,6 +243,8 @@ def read_run(
                     selected[conn.id] = rel
             present = sorted(t for t, c in counts.items() if c > 0)
             missing = [t for t in require if counts.get(t, 0) == 0]
+            if not any(counts.get(t, 0) for t in (topics.JOINT_COMMAND, topics.EFFORT_COMMANDS)):
+                missing.append(f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})")
             if missing:
                 raise MissingTopicsError(path, missing, present)
             chosen = [c for c in reader.connections if c.id in selected]
@@ -258,12 +262,16 @@ def read_run(
         t0 = _stamp_ns(rows[topics.TRUE_STATE][0][1])
         clock = _Clock(rows[topics.TRUE_STATE], rows.get(topics.CLOCK, []))
         true_state = _joint_signal(rows[topics.TRUE_STATE], clock)
-        commands = rows[topics.EFFORT_COMMANDS]
+        stamped = bool(rows[topics.JOINT_COMMAND])
+        commands = rows[topics.JOINT_COMMAND] if stamped else rows[topics.EFFORT_COMMANDS]
+        if not commands:
+            raise MissingTopicsError(path, [f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})"], present)
         command_t = clock.logs([log for log, _ in commands])
-        widths = {len(m.data) for _, m in commands}
+        efforts = [m.effort if stamped else m.data for _, m in commands]
+        widths = {len(v) for v in efforts}
         if len(widths) != 1:
             raise BagError(f"{path}: commands of different lengths {sorted(widths)}")
-        command = np.array([m.data for _, m in commands], dtype=float).reshape(len(commands), widths.pop())
+        command = np.array(efforts, dtype=float).reshape(len(commands), widths.pop())
         run = RunData(
             path=path,
             topics=counts,

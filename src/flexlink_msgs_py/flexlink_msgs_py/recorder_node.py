@@ -40,9 +40,9 @@ _STATE_TOPICS = {
 
 
 #: what the simulator and the estimator send again, the same bytes, when a lockstep step
-#: goes unanswered (the simulator's ``lockstep_resend_s``): in lockstep the recorder keeps
-#: one copy
-_RESENT_TOPICS = _STATE_TOPICS | {topics.CLOCK, topics.ARM_MARKER}
+#: goes unanswered (the simulator's ``lockstep_resend_s``), and the controller's answer
+#: to that repeated stamp: in lockstep the recorder keeps one copy
+_RESENT_TOPICS = _STATE_TOPICS | {topics.CLOCK, topics.ARM_MARKER, topics.JOINT_COMMAND}
 
 
 class RecorderNode(Node):
@@ -77,7 +77,12 @@ class RecorderNode(Node):
             profile = qos.STATUS_QOS
             if topic in _STATE_TOPICS:
                 profile = qos.state_qos(lockstep)
-            elif topic in (topics.EFFORT_COMMANDS, topics.JOINT_REFERENCE, topics.FORCE_REFERENCE):
+            elif topic in (
+                topics.JOINT_COMMAND,
+                topics.EFFORT_COMMANDS,
+                topics.JOINT_REFERENCE,
+                topics.FORCE_REFERENCE,
+            ):
                 profile = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
             elif topic == topics.ARM_MARKER:
                 profile = qos.marker_qos(lockstep)

@@ -6,6 +6,10 @@ terminal or by a launcher. A configuration error
 (:class:`~flexlink_msgs_py.errors.ConfigurationError`: a parameter, a preset) is printed
 as one line and exits 2; anything else is a real error and propagates (non-zero exit,
 traceback).
+
+Every spin loop (a node's ``main()``, an in-process suite, the integration tests' harness)
+goes through :class:`Spinner`, which also runs the nodes' deadline timers
+(:class:`~flexlink_msgs_py.deadlines.DeadlineTimer`, a node's ``deadline_timers``).
 """
 
 from __future__ import annotations
@@ -21,15 +25,17 @@ from types import FrameType
 from typing import Any, TypeVar
 
 import rclpy
+from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
+from .deadlines import DeadlineTimer
 from .errors import EXIT_CONFIG, ConfigurationError
 
-__all__ = ["NodeLaunch", "freeze_heap", "run_in_process", "run_node"]
+__all__ = ["NodeLaunch", "Spinner", "freeze_heap", "run_in_process", "run_node"]
 
 N = TypeVar("N", bound=Node)
 
@@ -40,6 +46,44 @@ def freeze_heap() -> None:
     during the loop then walk only what the loop allocates, not the whole heap."""
     gc.collect()
     gc.freeze()
+
+
+class Spinner:
+    """An EventsExecutor, always spun with a timeout, that also calls the deadline timers
+    of its nodes (each node's ``deadline_timers`` list, if it has one) on time: it waits
+    in the executor only until the next deadline."""
+
+    def __init__(self, context: Context | None = None) -> None:
+        self.executor = EventsExecutor(context=context)
+        self.timers: list[DeadlineTimer] = []
+
+    def add_node(self, node: Node) -> None:
+        self.executor.add_node(node)
+        self.timers.extend(getattr(node, "deadline_timers", ()))
+
+    def remove_node(self, node: Node) -> None:
+        self.executor.remove_node(node)
+        mine = set(map(id, getattr(node, "deadline_timers", ())))
+        self.timers = [t for t in self.timers if id(t) not in mine]
+
+    def spin_once(self, timeout_s: float) -> None:
+        """Handle one event, or wait up to ``timeout_s`` (less if a deadline comes first);
+        then run the timers that are due."""
+        wait = timeout_s
+        if self.timers:
+            now = time.monotonic()
+            for timer in self.timers:
+                left = timer.wait_s(now)
+                if left is not None and left < wait:
+                    wait = left
+        self.executor.spin_once(timeout_sec=wait)
+        if self.timers:
+            now = time.monotonic()
+            for timer in self.timers:
+                timer.run_due(now)
+
+    def shutdown(self) -> None:
+        self.executor.shutdown()
 
 
 def run_node(
@@ -67,11 +111,11 @@ def run_node(
         rclpy.try_shutdown()
         return EXIT_CONFIG
     freeze_heap()
-    executor = EventsExecutor()
+    executor = Spinner()
     executor.add_node(node)
     try:
         while rclpy.ok() and not stop["signal"] and not until(node):
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(0.05)
     except ExternalShutdownException:
         pass
     finally:
@@ -112,7 +156,7 @@ def run_in_process(
     stop = {"signal": 0}
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _f: stop.update(signal=signum))
-    executor = EventsExecutor()
+    executor = Spinner()
     made: dict[str, Node] = {}
     try:
         for launch in nodes:
@@ -124,10 +168,10 @@ def run_in_process(
             executor.add_node(made[launch.name])
         freeze_heap()
         while not done(made) and not stop["signal"]:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(0.1)
         drain_until = time.monotonic() + drain_s
         while time.monotonic() < drain_until and not stop["signal"]:
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(0.05)
         return 0 if done(made) or not stop["signal"] else 128 + stop["signal"]
     finally:
         for node in made.values():

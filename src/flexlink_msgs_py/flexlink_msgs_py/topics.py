@@ -13,6 +13,7 @@ __all__ = [
     "EFFORT_COMMANDS",
     "END_EFFECTOR",
     "FORCE_REFERENCE",
+    "JOINT_COMMAND",
     "JOINT_REFERENCE",
     "JOINT_STATES",
     "SIMULATOR_TOPICS",
@@ -37,6 +38,8 @@ VIBRATION_MODES = "vibration_modes"
 STATE_ESTIMATE = "state_estimate"
 STATE_COVARIANCE = "state_covariance"
 EFFORT_COMMANDS = "effort_controller/commands"
+#: the stamped command: JointState, effort = torques, stamp = the state it answers
+JOINT_COMMAND = "joint_command"
 JOINT_REFERENCE = "joint_reference"
 FORCE_REFERENCE = "force_reference"
 DIAGNOSTICS = "/diagnostics"
@@ -72,6 +75,7 @@ TOPIC_TYPES: dict[str, str] = {
     STATE_ESTIMATE: "sensor_msgs/msg/JointState",
     STATE_COVARIANCE: "std_msgs/msg/Float64MultiArray",
     EFFORT_COMMANDS: "std_msgs/msg/Float64MultiArray",
+    JOINT_COMMAND: "sensor_msgs/msg/JointState",
     JOINT_REFERENCE: "trajectory_msgs/msg/JointTrajectory",
     FORCE_REFERENCE: "geometry_msgs/msg/WrenchStamped",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",

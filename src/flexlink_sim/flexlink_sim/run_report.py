@@ -9,7 +9,7 @@ from typing import Any
 from .simulator import Simulator
 from .stepping import LockstepStepping, RealTimeStepping
 
-__all__ = ["COUNTERS", "done_text", "progress_text", "status_values"]
+__all__ = ["COUNTERS", "done_text", "progress_text", "start_text", "status_values"]
 
 COUNTERS = (
     "steps",
@@ -19,6 +19,7 @@ COUNTERS = (
     "late_commands",
     "commanded_steps",
     "unexpected_commands",
+    "stale_commands",
     "lockstep_resends",
 )
 
@@ -41,6 +42,7 @@ def status_values(
         "late_commands": rt.late_commands,
         "commanded_steps": rt.commanded_steps,
         "unexpected_commands": ls.unexpected_commands,
+        "stale_commands": rt.stale_commands + ls.stale_commands,
         "lockstep_resends": ls.resends,
         "sim_time_s": round(sim.time, 6),
         "wall_s": round(wall_s, 3),
@@ -50,6 +52,16 @@ def status_values(
         "diverged": sim.diverged or "",
         **extra,
     }
+
+
+def start_text(params: Any, mode: str, values: dict[str, Any]) -> str:
+    """The start-up log line: the arm (a :class:`~flexlink_sim.params.RobotParams`), the
+    mode, the rate and the duration."""
+    duration = f", {values['duration']:g} s" if values["duration"] else ""
+    return (
+        f"{params.name}: {params.n_links} links, modes {list(params.modes_per_link)}, "
+        f"{mode} at {values['rate_hz']:g} Hz{duration}"
+    )
 
 
 def progress_text(values: dict[str, Any]) -> str:

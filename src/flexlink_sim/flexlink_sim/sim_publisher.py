@@ -3,12 +3,16 @@
 Part of :mod:`flexlink_sim.simulator_node`, kept apart so the node file stays the
 protocol's wiring. ``joint_states`` and ``strain`` (the sensors) always go out; the other
 topics only while someone subscribes, since each message costs ~10–30 µs to build and
-send of a 1 ms period. In lockstep the step's messages are kept for a re-send.
+send of a 1 ms period. The JointState topics go out as bytes written by
+:class:`flexlink_msgs_py.cdr.JointStateEncoder` (rclpy's message conversion is ~85 µs of
+a receive and ~25 µs of a publish here). In lockstep the step's messages are kept for a
+re-send.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -17,12 +21,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
 
-from flexlink_msgs_py import convert, names, qos, topics
+from flexlink_msgs_py import cdr, convert, names, qos, topics
 
 from .model import ArmModel
 from .simulator import Simulator
 
-__all__ = ["SimPublisher"]
+__all__ = ["SimPublisher", "subscribe_commands"]
 
 _NS = 1_000_000_000
 
@@ -61,15 +65,18 @@ class SimPublisher:
         self.joint_names = names.joint_names(model.n_links)
         self.coordinate_names = names.coordinate_names(model.params.modes_per_link)
         self.gauge_names = names.gauge_names(values["gauge_links"])
+        self.encode_joints = cdr.JointStateEncoder(self.joint_names, (True, True, True)).encode
+        self.encode_strain = cdr.JointStateEncoder(self.gauge_names, frame_id=self.frame_id).encode
+        self.encode_true_state = cdr.JointStateEncoder(self.coordinate_names).encode
         self._last_step: list[tuple[str, object]] = []  # lockstep: what the step out sent
 
     def subscribers_matched(self, required: Mapping[str, int]) -> bool:
         return all(self.pub[t].get_subscription_count() >= c for t, c in required.items())
 
-    def publish(self, sim: Simulator, wall_stamp_ns: int | None) -> None:
+    def publish(self, sim: Simulator, wall_stamp_ns: int | None) -> int:
         """Step k's topics; stamps are sim time in lockstep (``wall_stamp_ns`` None), the
         node's clock otherwise. joint_states goes last: in lockstep it is what a
-        controller answers."""
+        controller answers. Returns the stamp [ns]."""
         sim_ns = round(sim.time * _NS)
         stamp = sim_ns if wall_stamp_ns is None else wall_stamp_ns
         idx = self.model.index
@@ -86,13 +93,8 @@ class SimPublisher:
         if self.lockstep or pub[topics.CLOCK].get_subscription_count():
             send(topics.CLOCK, convert.clock(sim_ns))
         if pub[topics.TRUE_STATE].get_subscription_count():
-            send(topics.TRUE_STATE, convert.joint_state(stamp, self.coordinate_names, q, qd))
-        send(
-            topics.STRAIN,
-            convert.joint_state(
-                stamp, self.gauge_names, meas.strain, meas.strain_rate, frame_id=self.frame_id
-            ),
-        )
+            send(topics.TRUE_STATE, self.encode_true_state(stamp, q, qd))
+        send(topics.STRAIN, self.encode_strain(stamp, meas.strain, meas.strain_rate))
         tip_wanted = pub[topics.END_EFFECTOR].get_subscription_count() > 0
         force_wanted = pub[topics.CONTACT_WRENCH].get_subscription_count() > 0
         if tip_wanted or force_wanted:
@@ -104,12 +106,10 @@ class SimPublisher:
         if sim.step_index % self.marker_decimation == 0 and pub[topics.ARM_MARKER].get_subscription_count():
             points = self.model.kinematics.link_points(q, 16)
             send(topics.ARM_MARKER, convert.arm_marker(stamp, self.frame_id, points))
-        send(
-            topics.JOINT_STATES,
-            convert.joint_state(stamp, self.joint_names, meas.position, meas.velocity, sim.applied_effort),
-        )
+        send(topics.JOINT_STATES, self.encode_joints(stamp, meas.position, meas.velocity, sim.applied_effort))
         if self.lockstep:
             self._last_step = sent
+        return stamp
 
     def resend(self) -> None:
         """Lockstep: the step out, again, the same messages (its subscribers take each
@@ -125,3 +125,20 @@ class SimPublisher:
         """Wait until reliable subscribers have acknowledged everything published."""
         for pub in self.pub.values():
             pub.wait_for_all_acked(timeout)
+
+
+def subscribe_commands(
+    node: Any, command_topics: Sequence[str], callback: Callable[[str, bytes], None]
+) -> list[Any]:
+    """The simulator's command subscriptions, raw: ``callback(topic, bytes)``."""
+    profile = qos.LOCKSTEP_QOS if node.lockstep else qos.COMMAND_QOS
+    return [
+        node.create_subscription(
+            topics.message_class(topics.TOPIC_TYPES[topic]),
+            topic,
+            partial(callback, topic),
+            profile,
+            raw=True,
+        )
+        for topic in command_topics
+    ]

@@ -1,21 +1,23 @@
 """The simulator node: the arm model behind the topics a real arm's sensors give.
 
 Publishes joint_states, strain, sim/true_state, end_effector, contact_wrench, arm_marker,
-/clock and /diagnostics; subscribes effort_controller/commands (DESIGN.md §3–4;
-:func:`flexlink_sim.simulator_spec.topology`). Parameters: :mod:`flexlink_sim.simulator_spec`.
+/clock and /diagnostics; subscribes joint_command (stamped) and effort_controller/commands
+(DESIGN.md §3–4; :func:`flexlink_sim.simulator_spec.topology`), both as raw bytes
+(:mod:`flexlink_msgs_py.commands`). Parameters: :mod:`flexlink_sim.simulator_spec`.
 
-* ``mode: realtime``: a wall-clock timer steps the arm at ``rate_hz`` with the latest
-  command held; the watchdog and the timing figures are
+* ``mode: realtime``: the arm steps at ``rate_hz`` on absolute monotonic deadlines (a
+  :class:`~flexlink_msgs_py.deadlines.DeadlineTimer` run by the spin loop, not a ROS
+  timer) with the latest command held; the watchdog and the timing figures are
   :class:`~flexlink_sim.stepping.RealTimeStepping`. Header stamps are the node's clock
   (wall time); /clock carries the simulated time.
-* ``mode: lockstep``: step k's measurements are published (stamps = /clock = k·dt), and
-  the next command answers them and advances the arm
-  (:class:`~flexlink_sim.stepping.LockstepStepping`). The run starts once a command
-  publisher is matched and every topic in ``lockstep_subscribers`` has its subscribers;
-  a step unanswered for ``lockstep_resend_s`` is re-sent, the same messages.
+* ``mode: lockstep``: step k's measurements are published (stamps = /clock = k·dt); the
+  command answering them (a joint_command stamped k·dt, or any unstamped one) advances
+  the arm (:class:`~flexlink_sim.stepping.LockstepStepping`). The run starts once the
+  command publishers and every topic in ``lockstep_subscribers`` are matched; a step
+  unanswered for ``lockstep_resend_s`` is re-sent, the same messages.
 
-A rejected command (wrong length, non-finite) is never applied: the last valid command
-stays held and the rejection is counted and reported. A diverging state stops the
+A rejected command (malformed, wrong length, non-finite) is never applied: the last valid
+one stays held, the rejection counted and reported. A diverging state stops the
 integration with an ERROR diagnostic; the node stays up and ``~/reset`` restores x0.
 """
 
@@ -27,17 +29,18 @@ from typing import Any
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from flexlink_msgs_py import convert, progress, qos
+from flexlink_msgs_py import convert, progress
+from flexlink_msgs_py.commands import CommandReader
+from flexlink_msgs_py.deadlines import DeadlineTimer
 from flexlink_msgs_py.ros_parameters import NodeParameters
 from flexlink_msgs_py.runner import run_node
 
 from . import run_report
 from . import simulator_spec as spec
 from .node_model import FIRST, declare_model
-from .sim_publisher import SimPublisher
+from .sim_publisher import SimPublisher, subscribe_commands
 from .simulator import Simulator
 from .stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
 
@@ -63,11 +66,8 @@ class SimulatorNode(Node):
         commanders = values["lockstep_command_publishers"]
         self.lockstep_stepping = LockstepStepping(values["lockstep_resend_s"], commanders)
         self.out = SimPublisher(self, self.model, self.lockstep, values)
-        (command_topic,) = spec.topology(values).subscribes
-        command_qos = qos.LOCKSTEP_QOS if self.lockstep else qos.COMMAND_QOS
-        self.command_sub = self.create_subscription(
-            Float64MultiArray, command_topic, self.on_command, command_qos
-        )
+        self.commands = CommandReader(self.model.n_links)
+        self.command_subs = subscribe_commands(self, spec.topology(values).subscribes, self.on_command)
         self.create_service(Trigger, "~/reset", self.on_reset)
         self._counts = {"steps": 0, "rejected_commands": 0}
         self.last_rejection = ""
@@ -79,31 +79,27 @@ class SimulatorNode(Node):
             self._start_timer = self.create_timer(0.01, self.on_lockstep_start)
             if self.lockstep_stepping.resend_after > 0:
                 self.create_timer(min(0.1, self.lockstep_stepping.resend_after), self.on_resend_timer)
-        else:
-            self.create_timer(self.config.dt, self.on_realtime_tick)
-        p = self.model.params
-        self.get_logger().info(
-            f"{p.name}: {p.n_links} links, modes {list(p.modes_per_link)}, "
-            f"{self.mode} at {values['rate_hz']:g} Hz" + (f", {self.duration:g} s" if self.duration else "")
-        )
+        self.deadline_timers = [] if self.lockstep else [DeadlineTimer(self.config.dt, self.on_realtime_tick)]
+        for timer in self.deadline_timers:  # run by the spin loop (flexlink_msgs_py.runner.Spinner)
+            timer.start(time.monotonic())
+        self.get_logger().info(run_report.start_text(self.model.params, self.mode, values))
 
     @property
     def started(self) -> bool:
         return self.lockstep_stepping.started if self.lockstep else self.realtime.started
 
     # -- commands -----------------------------------------------------------------
-    def on_command(self, msg: Float64MultiArray) -> None:
+    def on_command(self, topic: str, data: bytes) -> None:
+        tau, stamp = None, None  # stamp: the state it answers; None: unstamped, or unreadable
         try:
-            tau = convert.read_effort_command(msg, self.model.n_links)
+            tau, stamp = self.commands.read(topic, data)
         except convert.ConversionError as exc:
             self._counts["rejected_commands"] += 1
-            self.last_rejection = str(exc)
-            self.publish_diagnostics(convert.WARN, f"rejected command: {exc}")
-        else:
-            self.realtime.on_command(tau, time.monotonic())
-        if not self.lockstep:
-            return
-        action = self.lockstep_stepping.on_command()
+            self.last_rejection = f"{topic}: {exc}"
+            self.publish_diagnostics(convert.WARN, f"rejected command on {topic}: {exc}")
+        action = self.lockstep_stepping.on_command(stamp) if self.lockstep else None
+        if tau is not None and action is not LockstepAction.IGNORE:  # lockstep: only the step's answer
+            self.realtime.on_command(tau, time.monotonic(), stamp)
         if action is LockstepAction.FINISH:
             self._finish()  # the answer to the last step: recorded, not applied
         elif action is LockstepAction.ADVANCE:
@@ -112,7 +108,8 @@ class SimulatorNode(Node):
     # -- lockstep -----------------------------------------------------------------
     def on_lockstep_start(self) -> None:
         matched = self.out.subscribers_matched(self.required_subscribers)
-        if self.lockstep_stepping.try_start(self.command_sub.get_publisher_count(), matched):
+        commanders = sum(sub.get_publisher_count() for sub in self.command_subs)
+        if self.lockstep_stepping.try_start(commanders, matched):
             self._start_timer.cancel()
             self.get_logger().info("lockstep: controller matched, starting")
             self.publish_step()
@@ -160,13 +157,13 @@ class SimulatorNode(Node):
             self._finish()
 
     def publish_step(self, last: bool = False) -> None:
-        stamp = self.get_clock().now().nanoseconds if not self.lockstep else None
-        self.out.publish(self.sim, stamp)
+        wall = self.get_clock().now().nanoseconds if not self.lockstep else None
+        stamp = self.out.publish(self.sim, wall)
         now = time.monotonic()
         if self.lockstep:
-            self.lockstep_stepping.on_published(now, last)
+            self.lockstep_stepping.on_published(now, last, stamp)
         else:
-            self.realtime.on_published(now)
+            self.realtime.on_published(now, stamp)
 
     def _finish(self) -> None:
         self.done = True

@@ -254,8 +254,9 @@ PARAMETERS = ParamTable(
             "lockstep_command_publishers",
             "int",
             1,
-            "lockstep: matched command publishers (every controller of the suite) before step 0; "
-            "an answer from a publisher not yet matched here would be dropped",
+            "lockstep: matched command publishers, on joint_command and effort_controller/commands "
+            "together (every controller of the suite), before step 0; an answer from a publisher "
+            "not yet matched here would be dropped",
             bound=Bound(1, 100),
         ),
         Param(
@@ -331,6 +332,10 @@ def lockstep_requirements(entries: list[str]) -> dict[str, int]:
 
 
 def topology(values: Mapping[str, Any]) -> Topology:
-    """What the simulator subscribes and publishes (the same in every configuration)."""
+    """What the simulator subscribes (both command topics: joint_command from the suite's
+    controllers, effort_controller/commands from ros2_control-style senders) and publishes;
+    the same in every configuration."""
     del values
-    return Topology(subscribes=(topics.EFFORT_COMMANDS,), publishes=topics.SIMULATOR_TOPICS)
+    return Topology(
+        subscribes=(topics.JOINT_COMMAND, topics.EFFORT_COMMANDS), publishes=topics.SIMULATOR_TOPICS
+    )

@@ -5,18 +5,25 @@ is tested without ROS or a wall clock (``tests/flexlink_sim/test_stepping.py``).
 
 * :class:`RealTimeStepping`: a wall-clock tick at ``dt`` with the newest valid command
   held (zero-order hold). A command older than ``command_timeout`` trips the watchdog:
-  zero torque until commands return. It also keeps the timing figures: periods the tick
-  missed, steps whose answer came late (no command between the step's publication and the
-  next tick), and the command latency (arrival minus the publication of the newest
-  state: a lower bound while commands carry no stamp).
+  zero torque until commands return. A stamped command (``joint_command``: its stamp is
+  the state it answers) older than the one held is dropped (``stale_commands``), never
+  applied. It also keeps the timing figures: periods the tick missed, steps whose answer
+  came late (no answer to the step's state between its publication and the next tick),
+  and the command latency: a stamped command's arrival minus the publication of the
+  state it answers (exact); an unstamped one's (``effort_controller/commands``) minus the
+  publication of the newest state (a lower bound).
 * :class:`LockstepStepping`: step 0 waits until every command publisher of the suite is
-  matched, then step k waits for the command that answers it; a step left unanswered for
-  ``resend_after`` seconds is sent again (the same messages), since a sample can be lost
-  to a subscriber while discovery settles.
+  matched, then step k waits for the command that answers it: a stamped command answers
+  step k only if its stamp is step k's (an answer to an earlier step, e.g. repeated after a
+  re-send, is ``stale_commands`` and ignored); an unstamped one answers whatever step is
+  out. A step left unanswered for ``resend_after`` seconds is sent again (the same
+  messages), since a sample can be lost to a subscriber while discovery settles, and the
+  controllers answer the repeated stamp again.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from enum import Enum
 
@@ -62,10 +69,14 @@ class RealTimeStepping:
         self.missed_periods = 0
         self.late_commands = 0
         self.commanded_steps = 0
+        self.stale_commands = 0
         self.latency = LatencyHistogram()
         self.window_latency = LatencyHistogram()  # since the last take_window()
         self._window_late = 0
         self._published_s: float | None = None
+        self._published_stamp: int | None = None
+        self._recent: deque[tuple[int, float]] = deque(maxlen=_RECENT_STATES)  # (stamp, sent)
+        self._held_stamp = -1
         self._command_since_publish = False
         self._last_tick: float | None = None
         self._zero = np.zeros(n_joints)
@@ -75,18 +86,37 @@ class RealTimeStepping:
         """The first tick has come (it publishes the initial state)."""
         return self._last_tick is not None
 
-    def on_command(self, tau: FloatArray, now: float) -> None:
-        """A valid command arrived at ``now``: hold it, time it against the newest state."""
+    def on_command(self, tau: FloatArray, now: float, stamp: int | None = None) -> bool:
+        """A valid command arrived at ``now``, answering the state of ``stamp`` [ns] (None:
+        unstamped). Returns False, and holds nothing, for a stamped command older than the
+        one held."""
+        if stamp is not None:
+            if stamp < self._held_stamp:
+                self.stale_commands += 1
+                return False
+            self._held_stamp = stamp
         self.command = tau
         self.last_command_s = now
-        if self._published_s is not None:
-            self.latency.add(now - self._published_s)
-            self.window_latency.add(now - self._published_s)
+        sent = self._published_s if stamp is None else self._sent(stamp)
+        if sent is not None:
+            self.latency.add(now - sent)
+            self.window_latency.add(now - sent)
+        if self._published_s is not None and (stamp is None or stamp == self._published_stamp):
             self._command_since_publish = True
+        return True
 
-    def on_published(self, now: float) -> None:
-        """A step's state went out at ``now``."""
+    def _sent(self, stamp: int) -> float | None:
+        """When the state of ``stamp`` went out (None: not one of the recent ones)."""
+        for got, sent in reversed(self._recent):
+            if got == stamp:
+                return sent
+        return None
+
+    def on_published(self, now: float, stamp: int = -1) -> None:
+        """A step's state, stamped ``stamp`` [ns], went out at ``now``."""
         self._published_s = now
+        self._published_stamp = stamp
+        self._recent.append((stamp, now))
         self._command_since_publish = False
 
     def on_tick(self, now: float) -> Tick:
@@ -114,6 +144,7 @@ class RealTimeStepping:
 
     def reset_command(self) -> None:
         self.command = np.zeros_like(self.command)
+        self._held_stamp = -1
 
     def take_window(self) -> tuple[int, float | None]:
         """Late steps and the latency p99 [s] since the last call (a trend), then restart."""
@@ -130,6 +161,10 @@ class LockstepAction(Enum):
     FINISH = "finish"  # the answer to the last step: the run is complete
 
 
+#: the states whose publication times are kept for timing a stamped answer
+_RECENT_STATES = 64
+
+
 class LockstepStepping:
     """Step k waits for its answer; an unanswered step is re-sent after ``resend_after``
     seconds (0: never)."""
@@ -141,8 +176,10 @@ class LockstepStepping:
         self.awaiting = False
         self.last_step = False  # the step now out is the run's last
         self.unexpected_commands = 0
+        self.stale_commands = 0
         self.resends = 0
         self._sent_s = 0.0
+        self._stamp = -1
 
     def try_start(self, commanders: int, subscribers_matched: bool) -> bool:
         """True once, when ``self.commanders`` command publishers (every controller of the
@@ -153,14 +190,19 @@ class LockstepStepping:
         self.started = True
         return True
 
-    def on_published(self, now: float, last: bool = False) -> None:
+    def on_published(self, now: float, last: bool = False, stamp: int = -1) -> None:
+        """Step ``stamp`` [ns] went out at ``now`` (``last``: the run's last step)."""
         self.awaiting = True
         self.last_step = last
         self._sent_s = now
+        self._stamp = stamp
 
-    def on_command(self) -> LockstepAction:
-        """A command arrived (valid or not: a rejected answer still answers, with the last
-        valid command held)."""
+    def on_command(self, stamp: int | None = None) -> LockstepAction:
+        """A command arrived, answering step ``stamp`` (None: unstamped, or unreadable: a
+        rejected answer still answers, with the last valid command held)."""
+        if stamp is not None and stamp != self._stamp:
+            self.stale_commands += 1  # an answer to another step: never applied to this one
+            return LockstepAction.IGNORE
         if not self.awaiting:
             self.unexpected_commands += 1
             return LockstepAction.IGNORE
