@@ -6,6 +6,10 @@ cosine part is evaluated continuously inside the integrator. ``n_i`` is seeded G
 noise, held over the period. Measurements add seeded Gaussian noise per channel. A state
 that is not finite, or that leaves the configured bounds, stops the integration
 (``diverged``) until :meth:`Simulator.reset`.
+
+The step runs the compiled kernel (:class:`flexlink_sim.kernels.CompiledDynamics`, built
+with the simulator) unless a contact surface is configured or ``compiled=False``; the
+numpy form is the reference the tests hold it to.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from numpy.typing import NDArray
 from .checks import InvalidValueError, finite_vector
 from .contact import ContactSurface
 from .integrators import rk4_step
+from .kernels import CompiledDynamics
 from .model import ArmModel, StateIndex, dynamics
 
 __all__ = ["Disturbance", "Measurement", "MeasurementNoise", "SimConfig", "Simulator", "diverged"]
@@ -115,7 +120,7 @@ def diverged(
 class Simulator:
     """Steps an :class:`ArmModel` one control period at a time."""
 
-    def __init__(self, model: ArmModel, config: SimConfig):
+    def __init__(self, model: ArmModel, config: SimConfig, compiled: bool = True):
         n, N = model.n_links, model.n_coordinates
         if not (np.isfinite(config.dt) and config.dt > 0.0):
             raise InvalidValueError(f"dt must be > 0, got {config.dt}")
@@ -140,6 +145,11 @@ class Simulator:
         self.x = np.array(config.x0, dtype=float)
         self.applied_effort = np.zeros(n)
         self.diverged: str | None = None
+        self.compiled: CompiledDynamics | None = None
+        if compiled and config.contact is None:
+            self.compiled = CompiledDynamics(model)
+        d = config.disturbance
+        self._disturbance_rows = np.array([d.constant, d.amplitude, d.frequency, d.phase], dtype=float)
 
     @property
     def time(self) -> float:
@@ -171,10 +181,16 @@ class Simulator:
         h = self.config.dt / self.config.substeps
         t0 = self.time
         x = self.x
-        for s in range(self.config.substeps):
-            x = rk4_step(self._derivative, t0 + s * h, x, h, tau, noise)
+        reason = None
+        if self.compiled is not None:
+            x, ok = self.compiled.rk4(x, tau, noise, self._disturbance_rows, t0, h, self.config.substeps)
+            if not ok:
+                reason = "inertia matrix M(q) is not positive definite"
+        else:
+            for s in range(self.config.substeps):
+                x = rk4_step(self._derivative, t0 + s * h, x, h, tau, noise)
         self.step_index += 1
-        reason = self._divergence(x)
+        reason = self._divergence(x) or reason
         if reason is not None:
             self.diverged = reason
             return False

@@ -1,0 +1,361 @@
+"""Compiled kernels of the arm's dynamics (numba): M(q), h(q, q̇), q̈ and the RK4 step.
+
+The numpy forms (:mod:`flexlink_sim.expansion`, :meth:`ArmModel.accelerations`,
+:func:`flexlink_sim.integrators.rk4_step` over :func:`flexlink_sim.model.dynamics`) stay the
+reference; ``tests/flexlink_sim/test_kernels.py`` holds these equal to them (≤ 1e-12
+relative) on every preset. The arithmetic is the expansion's, term for term, written as
+loops over the few coordinates of one arm: one evaluation of deluca's M and h is ~1 µs
+instead of ~35 µs of small-array numpy calls.
+
+Kernels are compiled with ``cache=True`` (the machine code is kept in ``__pycache__``) and
+warmed up when a :class:`CompiledDynamics` is built, that is when a node configures,
+never on a control step. A contact surface is not compiled: with one, the simulator
+steps the numpy form.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .expansion import InertiaExpansion
+from .jit import KernelCompileError, njit
+from .model import ArmModel, AssumedModesModel, ConstantInertiaModel
+
+__all__ = ["CompiledDynamics", "KernelCompileError"]
+
+FloatArray = NDArray[np.float64]
+
+
+@njit
+def _mass_bias(q: Any, qd: Any, E: Any, M: Any, h: Any) -> Any:
+    """M (N, N) and h (N,) of the expansion E (see ``_pack``), written into M and h."""
+    (n, tensor, g_idx, a_idx, b_idx, pair_rates, iu, ju, gravity, W, angle_map) = E
+    N = q.shape[0]
+    P = pair_rates.shape[0]
+    R = tensor.shape[0]
+    K = tensor.shape[1]
+    U = 1 + N - n
+    G = 1 + 2 * P
+    cos = np.empty(P)
+    sin = np.empty(P)
+    t = np.empty(G)
+    t_dot = np.empty(G)
+    t[0] = 1.0
+    t_dot[0] = 0.0
+    for p in range(P):
+        delta = 0.0
+        rate = 0.0
+        for k in range(N):
+            delta += pair_rates[p, k] * q[k]
+            rate += pair_rates[p, k] * qd[k]
+        c = np.cos(delta)
+        s = np.sin(delta)
+        cos[p] = c
+        sin[p] = s
+        t[1 + 2 * p] = c
+        t[2 + 2 * p] = s
+        t_dot[1 + 2 * p] = -s * rate
+        t_dot[2 + 2 * p] = c * rate
+    u = np.empty(U)
+    u_dot = np.empty(U)
+    u[0] = 1.0
+    u_dot[0] = 0.0
+    for a in range(1, U):
+        u[a] = q[n + a - 1]
+        u_dot[a] = qd[n + a - 1]
+    # s_r = q̇ᵀ T_r q̇ over the upper triangle (off-diagonal entries twice)
+    qq = np.empty(K)
+    for k in range(K):
+        i, j = iu[k], ju[k]
+        qq[k] = qd[i] * qd[j] * (1.0 if i == j else 2.0)
+    Mu = np.zeros(K)
+    Mdu = np.zeros(K)
+    weight = np.zeros(P)
+    grad = np.zeros(N)
+    for r in range(R):
+        g, a, b = g_idx[r], a_idx[r], b_idx[r]
+        tg, ua, ub = t[g], u[a], u[b]
+        uu = ua * ub
+        c_r = tg * uu
+        cd_r = t_dot[g] * uu + tg * (u_dot[a] * ub + ua * u_dot[b])
+        s_r = 0.0
+        for k in range(K):
+            x = tensor[r, k]
+            Mu[k] += x * c_r
+            Mdu[k] += x * cd_r
+            s_r += x * qq[k]
+        if g > 0:
+            p = (g - 1) // 2
+            if g % 2 == 1:  # a cos term: ∂cos/∂Δ = −sin
+                weight[p] -= sin[p] * s_r * uu
+            else:
+                weight[p] += cos[p] * s_r * uu
+        st = s_r * tg
+        if a > 0:
+            grad[n + a - 1] += st * ub
+        if b > 0:
+            grad[n + b - 1] += st * ua
+    for p in range(P):
+        for k in range(N):
+            grad[k] += pair_rates[p, k] * weight[p]
+    for k in range(K):
+        i, j = iu[k], ju[k]
+        M[i, j] = Mu[k]
+        M[j, i] = Mu[k]
+    for i in range(N):
+        acc = 0.0
+        for k in range(K):
+            if iu[k] == i:
+                acc += Mdu[k] * qd[ju[k]]
+            elif ju[k] == i:
+                acc += Mdu[k] * qd[iu[k]]
+        h[i] = acc - 0.5 * grad[i]
+    if gravity != 0.0:
+        for j in range(n):
+            alpha = 0.0
+            for k in range(N):
+                alpha += angle_map[j, k] * q[k]
+            sa = np.sin(alpha)
+            ca = np.cos(alpha)
+            for a in range(U):
+                for k in range(N):
+                    h[k] += gravity * u[a] * (sa * W[j, 0, a, k] + ca * W[j, 1, a, k])
+
+
+@njit
+def _cholesky_solve(M: Any, rhs: Any, out: Any) -> Any:
+    """out = M⁻¹ rhs for symmetric positive-definite M; False if M is not."""
+    N = M.shape[0]
+    L = np.zeros((N, N))
+    for j in range(N):
+        d = M[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, N):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    for i in range(N):
+        s = rhs[i]
+        for k in range(i):
+            s -= L[i, k] * out[k]
+        out[i] = s / L[i, i]
+    for i in range(N - 1, -1, -1):
+        s = out[i]
+        for k in range(i + 1, N):
+            s -= L[k, i] * out[k]
+        out[i] = s / L[i, i]
+    return True
+
+
+@njit
+def _derivative(x: Any, tau: Any, kind: Any, E: Any, C: Any, out: Any) -> Any:
+    """ẋ = [q̇, q̈] into out; False if M(q) is not positive definite. ``kind`` 0: the
+    assumed-modes expansion E; 1: the constant model C = (M⁻¹, M⁻¹D, M⁻¹K)."""
+    N = x.shape[0] // 2
+    n = tau.shape[0]
+    for k in range(N):
+        out[k] = x[N + k]
+    if kind == 1:
+        Minv, MinvD, MinvK = C
+        for i in range(N):
+            acc = 0.0
+            for j in range(n):
+                acc += Minv[i, j] * tau[j]
+            for j in range(N):
+                acc -= MinvD[i, j] * x[N + j] + MinvK[i, j] * x[j]
+            out[N + i] = acc
+        return True
+    _, D, K_ = C
+    q = x[:N]
+    qd = x[N:]
+    M = np.empty((N, N))
+    h = np.empty(N)
+    _mass_bias(q, qd, E, M, h)
+    rhs = np.empty(N)
+    for i in range(N):
+        acc = -h[i]
+        if i < n:
+            acc += tau[i]
+        for j in range(N):
+            acc -= D[i, j] * qd[j] + K_[i, j] * q[j]
+        rhs[i] = acc
+    qdd = np.empty(N)
+    ok = _cholesky_solve(M, rhs, qdd)
+    for k in range(N):
+        out[N + k] = qdd[k]
+    return ok
+
+
+@njit
+def _rk4(
+    x: Any, tau: Any, noise: Any, dist: Any, t0: Any, h: Any, substeps: Any, kind: Any, E: Any, C: Any
+) -> Any:
+    """``substeps`` RK4 steps of size h from (t0, x) with the applied torque
+    τ + c + a cos(ω t + φ) + noise (dist = [c, a, ω, φ], each (n,)); returns
+    (x(t0 + substeps·h), ok)."""
+    S = x.shape[0]
+    n = tau.shape[0]
+    applied = np.empty(n)
+    k1 = np.empty(S)
+    k2 = np.empty(S)
+    k3 = np.empty(S)
+    k4 = np.empty(S)
+    y = np.empty(S)
+    xs = x.copy()
+    ok = True
+    for step in range(substeps):
+        t = t0 + step * h
+        for stage in range(4):
+            ts = t if stage == 0 else (t + h if stage == 3 else t + 0.5 * h)
+            for j in range(n):
+                applied[j] = (
+                    tau[j] + dist[0, j] + dist[1, j] * np.cos(dist[2, j] * ts + dist[3, j]) + noise[j]
+                )
+            if stage == 0:
+                ok &= _derivative(xs, applied, kind, E, C, k1)
+            elif stage == 1:
+                for i in range(S):
+                    y[i] = xs[i] + 0.5 * h * k1[i]
+                ok &= _derivative(y, applied, kind, E, C, k2)
+            elif stage == 2:
+                for i in range(S):
+                    y[i] = xs[i] + 0.5 * h * k2[i]
+                ok &= _derivative(y, applied, kind, E, C, k3)
+            else:
+                for i in range(S):
+                    y[i] = xs[i] + h * k3[i]
+                ok &= _derivative(y, applied, kind, E, C, k4)
+        for i in range(S):
+            xs[i] = xs[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return xs, ok
+
+
+@njit
+def _mass_bias_out(q: Any, qd: Any, E: Any) -> Any:
+    N = q.shape[0]
+    M = np.empty((N, N))
+    h = np.empty(N)
+    _mass_bias(q, qd, E, M, h)
+    return M, h
+
+
+def _pack(expansion: InertiaExpansion) -> tuple[Any, ...]:
+    """The expansion's arrays in the kernels' layout."""
+    e = expansion
+    iu, ju = e._upper
+    return (
+        int(e.n_links),
+        np.ascontiguousarray(e.tensor, dtype=np.float64),
+        np.ascontiguousarray(e._g, dtype=np.int64),
+        np.ascontiguousarray(e._a, dtype=np.int64),
+        np.ascontiguousarray(e._b, dtype=np.int64),
+        np.ascontiguousarray(e._pair_rates, dtype=np.float64).reshape(len(e.pairs), e.n_coordinates),
+        np.ascontiguousarray(iu, dtype=np.int64),
+        np.ascontiguousarray(ju, dtype=np.int64),
+        float(e.gravity),
+        np.ascontiguousarray(e._gravity_tensor, dtype=np.float64),
+        np.ascontiguousarray(e._angle_map, dtype=np.float64),
+    )
+
+
+class CompiledDynamics:
+    """The compiled dynamics of one arm (no contact). Building it compiles (or loads
+    from the cache) and runs every kernel once.
+
+    Raises:
+        KernelCompileError: numba could not compile a kernel (the message says what to do).
+    """
+
+    def __init__(self, model: ArmModel):
+        self.model = model
+        N = model.n_coordinates
+        if isinstance(model, ConstantInertiaModel):
+            self.kind = 1
+            inverse = model._inverse
+            self._C = (
+                np.ascontiguousarray(inverse),
+                np.ascontiguousarray(model._inverse_damping),
+                np.ascontiguousarray(model._inverse_stiffness),
+            )
+            # the expansion is unused for the constant model: a valid empty one
+            self._E = _pack_empty(model.n_links, N)
+        elif isinstance(model, AssumedModesModel):
+            self.kind = 0
+            self._E = _pack(model.expansion)
+            self._C = (
+                np.zeros((N, N)),
+                np.ascontiguousarray(model.damping),
+                np.ascontiguousarray(model.stiffness),
+            )
+        else:
+            raise TypeError(f"no compiled form for {type(model).__name__}")
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        n, N = self.model.n_links, self.model.n_coordinates
+        try:
+            self.rk4(np.zeros(2 * N), np.zeros(n), np.zeros(n), np.zeros((4, n)), 0.0, 1e-3, 1)
+            if self.kind == 0:
+                self.mass_matrix_and_bias(np.zeros(N), np.zeros(N))
+        except Exception as exc:  # numba's errors have no common base a caller could name
+            raise KernelCompileError(str(exc)) from exc
+
+    def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """M(q) ``(N, N)`` and h = F + G ``(N,)`` (assumed-modes models only)."""
+        if self.kind != 0:
+            return self.model.mass_matrix_and_bias(q, qd)
+        M, h = _mass_bias_out(
+            np.ascontiguousarray(q, dtype=np.float64), np.ascontiguousarray(qd, dtype=np.float64), self._E
+        )
+        return M, h
+
+    def rk4(
+        self,
+        x: FloatArray,
+        tau: FloatArray,
+        noise: FloatArray,
+        disturbance: FloatArray,
+        t0: float,
+        h: float,
+        substeps: int,
+    ) -> tuple[FloatArray, bool]:
+        """``substeps`` RK4 steps of size ``h`` [s] from (t0, x ``(2N,)``) under τ ``(n,)``
+        plus the disturbance rows [c, a, ω, φ] ``(4, n)`` and the held ``noise`` ``(n,)``.
+        Returns x and False if M(q) was not positive definite at some stage."""
+        out, ok = _rk4(
+            np.ascontiguousarray(x, dtype=np.float64),
+            np.ascontiguousarray(tau, dtype=np.float64),
+            np.ascontiguousarray(noise, dtype=np.float64),
+            np.ascontiguousarray(disturbance, dtype=np.float64),
+            float(t0),
+            float(h),
+            int(substeps),
+            self.kind,
+            self._E,
+            self._C,
+        )
+        return out, bool(ok)
+
+
+def _pack_empty(n: int, N: int) -> tuple[Any, ...]:
+    return (
+        n,
+        np.zeros((0, 0)),
+        np.zeros(0, dtype=np.int64),
+        np.zeros(0, dtype=np.int64),
+        np.zeros(0, dtype=np.int64),
+        np.zeros((0, N)),
+        np.zeros(0, dtype=np.int64),
+        np.zeros(0, dtype=np.int64),
+        0.0,
+        np.zeros((0, 2, 0, 0)),
+        np.zeros((0, 0)),
+    )

@@ -1,0 +1,105 @@
+"""The compiled dynamics against the numpy reference: every preset, random states,
+disturbances, substeps (≤ 1e-12 relative), and the simulator on either."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+
+from flexlink_sim.contact import ContactSurface
+from flexlink_sim.integrators import rk4_step
+from flexlink_sim.kernels import CompiledDynamics
+from flexlink_sim.model import NonPhysicalModelWarning, build_model, dynamics
+from flexlink_sim.params import PRESETS, load_preset
+from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
+
+RTOL = 1e-12
+
+
+def model_of(preset: str):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NonPhysicalModelWarning)
+        return build_model(load_preset(preset))
+
+
+def relative(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_one_rk4_step_equals_the_numpy_form(preset: str) -> None:
+    model = model_of(preset)
+    compiled = CompiledDynamics(model)
+    n, N = model.n_links, model.n_coordinates
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        x = rng.normal(size=2 * N) * np.r_[np.full(n, 1.0), np.full(N - n, 0.01), np.full(N, 0.5)]
+        tau = rng.normal(size=n)
+        noise = rng.normal(size=n) * 0.1
+        rows = rng.normal(size=(4, n))
+        t0, h, substeps = float(rng.uniform(0, 5)), 5e-4, int(rng.integers(1, 4))
+        got, ok = compiled.rk4(x, tau, noise, rows, t0, h, substeps)
+        assert ok
+
+        def f(t: float, y: np.ndarray, tau: np.ndarray, rows: np.ndarray, noise: np.ndarray) -> np.ndarray:
+            applied = tau + rows[0] + rows[1] * np.cos(rows[2] * t + rows[3]) + noise
+            return dynamics(t, y, applied, model)
+
+        want = x
+        for s in range(substeps):
+            want = rk4_step(f, t0 + s * h, want, h, tau, rows, noise)
+        assert relative(got, want) <= RTOL
+
+
+@pytest.mark.parametrize("preset", [p for p in PRESETS if model_of(p).params.physical])
+def test_mass_matrix_and_bias_equal_the_expansion(preset: str) -> None:
+    model = model_of(preset)
+    compiled = CompiledDynamics(model)
+    N = model.n_coordinates
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        q, qd = rng.normal(size=N), rng.normal(size=N) * 3.0
+        M, h = compiled.mass_matrix_and_bias(q, qd)
+        M_ref, h_ref = model.mass_matrix_and_bias(q, qd)
+        assert relative(M, M_ref) <= RTOL
+        assert relative(h, h_ref) <= RTOL
+
+
+def test_a_state_that_is_not_finite_fails_the_solve_and_diverges_the_simulator() -> None:
+    model = model_of("deluca")
+    compiled = CompiledDynamics(model)
+    N = model.n_coordinates
+    x = np.zeros(2 * N)
+    x[model.n_links] = np.nan
+    _, ok = compiled.rk4(x, np.zeros(2), np.zeros(2), np.zeros((4, 2)), 0.0, 1e-3, 1)
+    assert not ok  # M(q) is not positive definite (not even a number)
+    n = model.n_links
+    config = SimConfig(
+        1e-3, np.zeros(2 * N), np.ones(n), (), Disturbance.none(n), MeasurementNoise.none(n, 0)
+    )
+    sim = Simulator(model, config)
+    assert not sim.step(np.array([np.nan, 0.0]))
+    assert sim.diverged == "state is not finite"
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_the_simulator_steps_alike_compiled_and_in_numpy(preset: str) -> None:
+    model = model_of(preset)
+    n, N = model.n_links, model.n_coordinates
+    x0 = np.zeros(2 * N)
+    x0[:n] = 0.2
+    d = Disturbance(np.full(n, 0.01), np.full(n, 0.3), np.ones(n), np.zeros(n), np.full(n, 0.01))
+    config = SimConfig(1e-3, x0, np.full(n, 10.0), (), d, MeasurementNoise.none(n, 0), substeps=2, seed=3)
+    fast, slow = Simulator(model, config), Simulator(model, config, compiled=False)
+    assert fast.compiled is not None
+    assert slow.compiled is None
+    tau = np.linspace(0.1, -0.1, n)
+    for _ in range(200):
+        assert fast.step(tau)
+        assert slow.step(tau)
+    assert relative(fast.x, slow.x) <= 1e-10  # 200 steps: the rounding differences add up
+    surface = ContactSurface(np.array([0.8, 0.0]), np.array([1.0, 0.0]), 1000.0)
+    assert Simulator(model, dataclasses.replace(config, contact=surface)).compiled is None
