@@ -24,6 +24,11 @@ measurement; Joseph-form covariance update), kept for inspection as ``self.kf``
 (``x_prior``, ``P_prior``, ``x_post``, ``P_post``, ``y``, ``S``). Every update computes
 the innovation, its normalised square (NIS) and the covariance trace; the covariance is
 re-symmetrised and checked positive definite.
+
+By default the steps run compiled (:mod:`flexlink_estimation.kernels`, numba; built when
+the filter is): the same arithmetic, ~10× faster; ``compiled=False`` runs filterpy, the
+reference the tests hold the kernels to. The ``zoh`` re-linearisation (a matrix
+exponential) stays in scipy either way.
 """
 
 from __future__ import annotations
@@ -33,8 +38,11 @@ from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
 from scipy.signal import cont2discrete
 
+from flexlink_sim.jit import KernelCompileError
+from flexlink_sim.kernels import CompiledDynamics
 from flexlink_sim.model import ArmModel
 
+from . import kernels
 from .filter_config import DISCRETISATIONS, MEASUREMENT_SETS, FilterConfig, FilterConfigError, FilterError
 
 __all__ = [
@@ -84,7 +92,7 @@ class ArmKalmanFilter:
     with the measurement vector z = [θ, θ̇] (+ [w″, ẇ″] at the gauges).
     """
 
-    def __init__(self, model: ArmModel, config: FilterConfig):
+    def __init__(self, model: ArmModel, config: FilterConfig, compiled: bool = True):
         config.validate()
         self.model = model
         self.config = config
@@ -113,6 +121,17 @@ class ArmKalmanFilter:
         self.nis = float("nan")
         self.rejected = 0
         self.reset()
+        self.compiled = compiled
+        if compiled:
+            self._dynamics = CompiledDynamics(model) if model.params.physical else None
+            self._Q = self._process_noise()
+            self._input = np.ascontiguousarray(model.input_matrix)
+            self._model_arrays = (
+                np.ascontiguousarray(model.stiffness),
+                np.ascontiguousarray(model.damping),
+                self._input,
+            )
+            self._warm_up()
 
     @property
     def dim_z(self) -> int:
@@ -152,6 +171,26 @@ class ArmKalmanFilter:
     def P(self) -> FloatArray:
         return np.asarray(self.kf.P)
 
+    def _process_noise(self) -> FloatArray:
+        """Q of one step: white acceleration noise on q̈ (mapped through M⁻¹ is not
+        assumed: Qc is on q̈ itself) and the disturbances' random walk."""
+        c, n, N = self.config, self.model.n_links, self.model.n_coordinates
+        Qc = np.zeros(self.n_state + self.n_dist)
+        Qc[N : N + n] = c.q_theta
+        Qc[N + n : 2 * N] = c.q_v
+        Qc[self.n_state :] = c.q_disturbance
+        return np.asarray(np.diag(Qc) * c.dt, dtype=float)
+
+    def _warm_up(self) -> None:
+        """Compile (or load) the kernels now, not on the first step; the state is kept."""
+        saved = (self.kf.x.copy(), self.kf.P.copy(), self.nis, self.rejected)
+        try:
+            self.predict(np.zeros(self.model.n_links))
+            self.update(self.H @ self.kf.x)
+        except Exception as exc:  # numba's errors have no common base a caller could name
+            raise KernelCompileError(str(exc)) from exc
+        self.kf.x, self.kf.P, self.nis, self.rejected = saved
+
     def discrete_model(
         self, q: FloatArray, M: FloatArray | None = None
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -160,7 +199,7 @@ class ArmKalmanFilter:
             if self._discrete_cache is not None:
                 return self._discrete_cache
             q, M = np.zeros(self.model.n_coordinates), None
-        c, n, N = self.config, self.model.n_links, self.model.n_coordinates
+        c, N = self.config, self.model.n_coordinates
         A, B = continuous_model(self.model, q, M)
         dim = self.n_state + self.n_dist
         Aa = np.zeros((dim, dim))
@@ -173,19 +212,16 @@ class ArmKalmanFilter:
             Ad, Bd = tustin(Aa, Ba, c.dt)
         else:
             Ad, Bd, *_ = cont2discrete((Aa, Ba, np.eye(dim), np.zeros((dim, N))), c.dt, method="zoh")
-        # white acceleration noise on q̈ (mapped through M⁻¹ is not assumed: Qc is on q̈ itself)
-        Qc = np.zeros(dim)
-        Qc[N : N + n] = c.q_theta
-        Qc[N + n : 2 * N] = c.q_v
-        Qc[self.n_state :] = c.q_disturbance
-        Q = np.diag(Qc) * c.dt
-        result = (np.asarray(Ad), np.asarray(Bd), Q)
+        result = (np.asarray(Ad), np.asarray(Bd), self._process_noise())
         if self.frozen:
             self._discrete_cache = result
         return result
 
     def predict(self, tau: FloatArray) -> None:
         """Time update (5.85) with the joint torques applied over the step [N·m]."""
+        if self.compiled:
+            self._predict_compiled(np.asarray(tau, dtype=float))
+            return
         idx = self.model.index
         x = self.x
         q, qd = x[idx.q], x[idx.qd]
@@ -202,6 +238,31 @@ class ArmKalmanFilter:
         if not (np.all(np.isfinite(self.kf.x)) and np.all(np.isfinite(self.kf.P))):
             raise FilterError("prediction is not finite")
 
+    def _predict_compiled(self, tau: FloatArray) -> None:
+        idx, kf = self.model.index, self.kf
+        x = kf.x
+        if self._dynamics is None:  # constant M: F = G = 0, the model is cached
+            F, B, Q = self.discrete_model(x[idx.q])
+            u = self._input @ tau
+        else:
+            M, h = self._dynamics.mass_matrix_and_bias(x[idx.q], x[idx.qd])
+            try:
+                np.linalg.cholesky(M)  # a physical arm's inertia is positive definite at every q
+            except np.linalg.LinAlgError as exc:
+                raise FilterError(f"prediction failed at this estimate: {exc}") from exc
+            if self.frozen or self.config.discretisation != "tustin":
+                F, B, Q = self.discrete_model(x[idx.q], M)
+            else:
+                K, D, B_in = self._model_arrays
+                F, B = kernels.relinearised(M, K, D, B_in, self.n_dist, self.config.dt)
+                Q = self._Q
+            u = self._input @ tau - h
+        x_prior, P_prior, status = kernels.predict(x, kf.P, F, B, u, Q)
+        kf.x, kf.P = x_prior, P_prior
+        kf.x_prior, kf.P_prior = x_prior.copy(), P_prior.copy()
+        if status != kernels.OK:
+            raise FilterError("prediction is not finite")
+
     def update(self, z: FloatArray) -> bool:
         """Measurement update (5.84). Returns False when the Mahalanobis gate rejects z."""
         z = np.asarray(z, dtype=float)
@@ -209,6 +270,8 @@ class ArmKalmanFilter:
             raise FilterError(f"measurement must have {self.dim_z} entries, got {z.size}")
         if not np.all(np.isfinite(z)):
             raise FilterError("measurement is not finite")
+        if self.compiled:
+            return self._update_compiled(z)
         y = z - self.H @ self.kf.x
         S = self.H @ self.kf.P @ self.H.T + self.kf.R
         nis = float(y @ np.linalg.solve(S, y))
@@ -225,6 +288,22 @@ class ArmKalmanFilter:
         except np.linalg.LinAlgError as exc:
             raise FilterError("covariance lost positive definiteness") from exc
         self.kf.P = P
+        return True
+
+    def _update_compiled(self, z: FloatArray) -> bool:
+        kf = self.kf
+        x, P, y, S, nis, status = kernels.update(kf.x, kf.P, z, self.H, kf.R, self.config.gate)
+        self.nis = nis
+        kf.y, kf.S = y, S
+        if status == kernels.GATED:
+            self.rejected += 1
+            return False
+        if status == kernels.NOT_FINITE:
+            raise FilterError("update is not finite")
+        if status == kernels.NOT_POSITIVE_DEFINITE:
+            raise FilterError("covariance lost positive definiteness")
+        kf.x, kf.P = x, P
+        kf.x_post, kf.P_post = x.copy(), P.copy()
         return True
 
     def measurement(
