@@ -103,3 +103,29 @@ def test_the_simulator_steps_alike_compiled_and_in_numpy(preset: str) -> None:
     assert relative(fast.x, slow.x) <= 1e-10  # 200 steps: the rounding differences add up
     surface = ContactSurface(np.array([0.8, 0.0]), np.array([1.0, 0.0]), 1000.0)
     assert Simulator(model, dataclasses.replace(config, contact=surface)).compiled is None
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_joint_dynamics_of_one_arm_equal_the_batched_reference(preset: str) -> None:
+    """θ̈ = f + g τ: compiled (assumed modes) or from M⁻¹ formed once (constant M), against
+    the batch form's Cholesky solve, which has neither fast path."""
+    from flexlink_sim.model import joint_dynamics
+
+    model = model_of(preset)
+    N = model.n_coordinates
+    if model.params.physical:
+        model = build_model(load_preset(preset))  # a model of its own: compile() attaches
+        model.compile()
+    rng = np.random.default_rng(8)
+    q, qd = rng.normal(size=(N, 3)) * 0.5, rng.normal(size=(N, 3))
+    f_ref, g_ref = joint_dynamics(model, q, qd)
+    for b in range(3):
+        f, g = joint_dynamics(model, q[:, b], qd[:, b])
+        assert relative(f, f_ref[:, b]) <= RTOL
+        g_b = g_ref if g_ref.ndim == 2 else g_ref[:, :, b]
+        assert relative(g, g_b) <= RTOL
+        if model.params.physical:
+            M, h = model.mass_matrix_and_bias(q[:, b], qd[:, b])  # compiled once attached
+            M_ref, h_ref = model.expansion.mass_matrix_and_bias(q[:, b], qd[:, b])
+            assert relative(M, M_ref) <= RTOL
+            assert relative(h, h_ref) <= RTOL

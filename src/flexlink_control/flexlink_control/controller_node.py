@@ -58,7 +58,7 @@ class ControllerNode(LifecycleNode):
         self.law: Controller | None = None
         self.inputs: InputTracker | None = None  # both built on configure
         self.reference: Reference | None = None  # the newest joint_reference, else the setpoint
-        self._setpoint = np.array(self.params["setpoint"])
+        self._setpoint = Reference.setpoint(np.array(self.params["setpoint"]))  # built once: ~25 µs
         self._limit = np.array(self.params["max_effort"])
         keys = ("commands", "rejected_inputs", "rejected_references", "saturated", "law_errors", "time_jumps")
         self._counts = dict.fromkeys(keys, 0)
@@ -209,7 +209,7 @@ class ControllerNode(LifecycleNode):
     def answer(self, stamp: int, sample: Sample) -> None:
         if not self.ledger.active or not self.ledger.unanswered(stamp) or self.law is None:
             return
-        reference = self.reference or Reference.setpoint(self._setpoint)
+        reference = self.reference or self._setpoint
         command = command_torque(self.law, sample, reference, self._limit)
         if command.error is not None:
             self._counts["law_errors"] += 1
@@ -228,7 +228,7 @@ class ControllerNode(LifecycleNode):
         if spec.GAIN_NAMES[self.controller] & set(changes) and self.law is not None:
             self.law.gains = spec.make_gains(self.controller, {**self.params.values, **changes})  # type: ignore[attr-defined]
         if "setpoint" in changes:
-            self._setpoint = np.array(changes["setpoint"])
+            self._setpoint = Reference.setpoint(np.array(changes["setpoint"]))
         if "max_effort" in changes:
             self._limit = np.array(changes["max_effort"])
 

@@ -123,7 +123,7 @@ class ArmKalmanFilter:
         self.reset()
         self.compiled = compiled
         if compiled:
-            self._dynamics = CompiledDynamics(model) if model.params.physical else None
+            self._dynamics = (model.compiled or CompiledDynamics(model)) if model.params.physical else None
             self._Q = self._process_noise()
             self._input = np.ascontiguousarray(model.input_matrix)
             self._model_arrays = (

@@ -239,6 +239,36 @@ def _rk4(
 
 
 @njit
+def _joint_dynamics(q: Any, qd: Any, E: Any, C: Any, n: int) -> Any:
+    """f ``(n,)`` and g ``(n, n)`` of θ̈ = f + g τ (see :func:`flexlink_sim.model.joint_dynamics`):
+    g is the joint block of M⁻¹, f the joint rows of M⁻¹(−h − D q̇ − K q); None if M(q)
+    is not positive definite."""
+    N = q.shape[0]
+    _, D, K_ = C
+    M = np.empty((N, N))
+    h = np.empty(N)
+    _mass_bias(q, qd, E, M, h)
+    rhs = np.empty(N)
+    for i in range(N):
+        acc = -h[i]
+        for j in range(N):
+            acc -= D[i, j] * qd[j] + K_[i, j] * q[j]
+        rhs[i] = acc
+    y = np.empty(N)
+    ok = _cholesky_solve(M, rhs, y)
+    g = np.empty((n, n))
+    e = np.zeros(N)
+    col = np.empty(N)
+    for j in range(n):  # M symmetric: column j of M⁻¹ is its row j
+        e[:] = 0.0
+        e[j] = 1.0
+        ok &= _cholesky_solve(M, e, col)
+        for i in range(n):
+            g[i, j] = col[i]
+    return y[:n].copy(), g, ok
+
+
+@njit
 def _mass_bias_out(q: Any, qd: Any, E: Any) -> Any:
     N = q.shape[0]
     M = np.empty((N, N))
@@ -305,6 +335,7 @@ class CompiledDynamics:
             self.rk4(np.zeros(2 * N), np.zeros(n), np.zeros(n), np.zeros((4, n)), 0.0, 1e-3, 1)
             if self.kind == 0:
                 self.mass_matrix_and_bias(np.zeros(N), np.zeros(N))
+                self.joint_dynamics(np.zeros(N), np.zeros(N))
         except Exception as exc:  # numba's errors have no common base a caller could name
             raise KernelCompileError(str(exc)) from exc
 
@@ -316,6 +347,26 @@ class CompiledDynamics:
             np.ascontiguousarray(q, dtype=np.float64), np.ascontiguousarray(qd, dtype=np.float64), self._E
         )
         return M, h
+
+    def joint_dynamics(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """f ``(n,)`` and g ``(n, n)`` of θ̈ = f + g τ at (q, q̇) (assumed-modes models;
+        the constant model's are :func:`flexlink_sim.model.joint_dynamics`).
+
+        Raises:
+            numpy.linalg.LinAlgError: M(q) is not positive definite.
+        """
+        if self.kind != 0:
+            raise TypeError("joint_dynamics is compiled for assumed-modes models only")
+        f, g, ok = _joint_dynamics(
+            np.ascontiguousarray(q, dtype=np.float64),
+            np.ascontiguousarray(qd, dtype=np.float64),
+            self._E,
+            self._C,
+            self.model.n_links,
+        )
+        if not ok:
+            raise np.linalg.LinAlgError("M(q) is not positive definite")
+        return f, g
 
     def rk4(
         self,

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -159,6 +160,19 @@ class ArmModel:
         self.damping = np.zeros((N, N))
         self.stiffness = np.zeros((N, N))
         self.warnings: list[str] = []
+        #: the compiled kernels once :meth:`compile` attached them: one arm's M, h and
+        #: joint dynamics then run compiled (a batch stays numpy)
+        self.compiled: Any = None
+
+    def compile(self) -> Any:
+        """Build (or load from the cache) and attach this model's compiled kernels
+        (:class:`flexlink_sim.kernels.CompiledDynamics`), once; returns them. Nodes do it
+        at start-up; the numpy forms stay the reference."""
+        if self.compiled is None:
+            from .kernels import CompiledDynamics  # kernels import this module
+
+            self.compiled = CompiledDynamics(self)
+        return self.compiled
 
     def link_frequencies_hz(self) -> list[list[float]]:
         """Per link, the natural frequencies of that link's assumed-mode eigenproblem [Hz]."""
@@ -393,7 +407,11 @@ class AssumedModesModel(ArmModel):
 
     def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
         """M(q) and h = F(q, q̇) + G(q), shapes ``(N, N)`` and ``(N,)`` (a batch: q, q̇
-        ``(N, B)`` give ``(N, N, B)`` and ``(N, B)``)."""
+        ``(N, B)`` give ``(N, N, B)`` and ``(N, B)``); compiled for one arm once
+        :meth:`compile` ran, else the expansion (the reference)."""
+        if self.compiled is not None and np.ndim(q) == 1:
+            M, h = self.compiled.mass_matrix_and_bias(q, qd)
+            return M, h
         return self.expansion.mass_matrix_and_bias(q, qd)
 
     def potential_energy(self, q: FloatArray) -> float:
@@ -448,6 +466,14 @@ def joint_dynamics(model: ArmModel, q: FloatArray, qd: FloatArray) -> tuple[Floa
     block of M⁻¹ (the seed's N, 5.64), at (q, q̇); f (n,) and g (n×n). For a batch of B arms,
     q, q̇ ``(N, B)`` give f ``(n, B)`` and g ``(n, n, B)`` (``(n, n)`` if M is constant)."""
     n = model.n_links
+    if np.ndim(q) == 1:
+        if isinstance(model, ConstantInertiaModel):  # M constant: N11 and f from M⁻¹ formed once
+            N_joint = model._inverse[:n]
+            rhs = -model.damping @ qd - model.stiffness @ q
+            return np.asarray(N_joint @ rhs), np.asarray(N_joint[:, :n])
+        if model.compiled is not None:
+            f, g = model.compiled.joint_dynamics(q, qd)
+            return f, g
     M, h = model.mass_matrix_and_bias(q, qd)
     rhs = -h - model.damping @ qd - model.stiffness @ q
     if M.ndim == 2:

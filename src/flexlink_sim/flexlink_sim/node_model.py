@@ -24,7 +24,7 @@ FIRST = ("preset", "mode")
 
 def declare_model(node: Any, table: ParamTable, report_warnings: bool = False) -> tuple[ArmModel, str]:
     """Declare ``preset`` and ``mode`` of a node's ``table`` on ``node`` (an rclpy Node);
-    return the model of the preset and the timing mode. The rest of the table is
+    return the model of the preset, its compiled kernels attached, and the timing mode. The rest of the table is
     declared with the model's sizes (:class:`~flexlink_msgs_py.ros_parameters.NodeParameters`).
 
     A non-physical model (the book's M) is logged as a warning when ``report_warnings``
@@ -37,4 +37,5 @@ def declare_model(node: Any, table: ParamTable, report_warnings: bool = False) -
     if report_warnings:
         for w in caught:
             node.get_logger().warning(str(w.message))
+    model.compile()  # the compiled kernels, now rather than on the first step
     return model, first["mode"]

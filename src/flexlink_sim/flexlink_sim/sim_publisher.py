@@ -75,8 +75,9 @@ class SimPublisher:
 
     def publish(self, sim: Simulator, wall_stamp_ns: int | None) -> int:
         """Step k's topics; stamps are sim time in lockstep (``wall_stamp_ns`` None), the
-        node's clock otherwise. joint_states goes last: in lockstep it is what a
-        controller answers. Returns the stamp [ns]."""
+        node's clock otherwise. In lockstep joint_states goes last: it is what a controller
+        answers, and the step's other topics are out before the answer comes. In real time
+        it goes first: the loop's latency is its round trip. Returns the stamp [ns]."""
         sim_ns = round(sim.time * _NS)
         stamp = sim_ns if wall_stamp_ns is None else wall_stamp_ns
         idx = self.model.index
@@ -90,6 +91,9 @@ class SimPublisher:
             if self.lockstep:
                 sent.append((topic, msg))
 
+        joints = self.encode_joints(stamp, meas.position, meas.velocity, sim.applied_effort)
+        if not self.lockstep:
+            send(topics.JOINT_STATES, joints)
         if self.lockstep or pub[topics.CLOCK].get_subscription_count():
             send(topics.CLOCK, convert.clock(sim_ns))
         if pub[topics.TRUE_STATE].get_subscription_count():
@@ -106,8 +110,8 @@ class SimPublisher:
         if sim.step_index % self.marker_decimation == 0 and pub[topics.ARM_MARKER].get_subscription_count():
             points = self.model.kinematics.link_points(q, 16)
             send(topics.ARM_MARKER, convert.arm_marker(stamp, self.frame_id, points))
-        send(topics.JOINT_STATES, self.encode_joints(stamp, meas.position, meas.velocity, sim.applied_effort))
         if self.lockstep:
+            send(topics.JOINT_STATES, joints)
             self._last_step = sent
         return stamp
 

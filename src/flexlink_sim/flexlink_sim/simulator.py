@@ -147,7 +147,7 @@ class Simulator:
         self.diverged: str | None = None
         self.compiled: CompiledDynamics | None = None
         if compiled and config.contact is None:
-            self.compiled = CompiledDynamics(model)
+            self.compiled = model.compiled or CompiledDynamics(model)
         d = config.disturbance
         self._disturbance_rows = np.array([d.constant, d.amplitude, d.frequency, d.phase], dtype=float)
 
@@ -164,7 +164,7 @@ class Simulator:
 
     def saturate(self, tau: FloatArray) -> FloatArray:
         limit = self.config.max_effort
-        return np.asarray(np.clip(tau, -limit, limit))
+        return np.minimum(np.maximum(tau, -limit), limit)
 
     def _derivative(self, t: float, x: FloatArray, tau: FloatArray, noise: FloatArray) -> FloatArray:
         applied = tau + self.config.disturbance.deterministic(t) + noise
@@ -199,26 +199,33 @@ class Simulator:
 
     def _divergence(self, x: FloatArray) -> str | None:
         idx = self.model.index
+        a = np.abs(x)
+        v_max = float(a[idx.q][idx.v].max(initial=0.0))
+        rate_max = float(a[idx.qd].max())
+        # one comparison each on the fast path (NaN compares False, so it falls through)
+        if v_max <= self.config.max_abs_coordinate and rate_max <= self.config.max_abs_rate:
+            if float(a[idx.q][idx.theta].max()) < np.inf:
+                return None
         if not np.all(np.isfinite(x)):
             return "state is not finite"
-        q, qd = np.abs(x[idx.q]), np.abs(x[idx.qd])
-        if q[idx.v].size and q[idx.v].max() > self.config.max_abs_coordinate:
+        if v_max > self.config.max_abs_coordinate:
             bound = self.config.max_abs_coordinate
-            return f"modal coordinate {q[idx.v].max():.3g} beyond max_abs_coordinate {bound:g}"
-        if qd.max() > self.config.max_abs_rate:
-            return f"rate {qd.max():.3g} beyond max_abs_rate {self.config.max_abs_rate:g}"
-        return None
+            return f"modal coordinate {v_max:.3g} beyond max_abs_coordinate {bound:g}"
+        return f"rate {rate_max:.3g} beyond max_abs_rate {self.config.max_abs_rate:g}"
 
     def measure(self) -> Measurement:
-        """Joint angles and rates and gauge strain of the current state, with noise."""
-        idx, rng, noise = self.model.index, self._sensor_rng, self.config.noise
+        """Joint angles and rates and gauge strain of the current state, with noise (one
+        draw of n + n + G + G normals per call, in that order)."""
+        idx, noise = self.model.index, self.config.noise
         q, qd = self.x[idx.q], self.x[idx.qd]
         C = self.strain_matrix
+        n, G = noise.position.size, noise.strain.size
+        w = self._sensor_rng.standard_normal(2 * n + 2 * G)
         return Measurement(
-            position=q[idx.theta] + noise.position * rng.standard_normal(noise.position.size),
-            velocity=qd[idx.theta] + noise.velocity * rng.standard_normal(noise.velocity.size),
-            strain=C @ q + noise.strain * rng.standard_normal(noise.strain.size),
-            strain_rate=C @ qd + noise.strain_rate * rng.standard_normal(noise.strain_rate.size),
+            position=q[idx.theta] + noise.position * w[:n],
+            velocity=qd[idx.theta] + noise.velocity * w[n : 2 * n],
+            strain=C @ q + noise.strain * w[2 * n : 2 * n + G],
+            strain_rate=C @ qd + noise.strain_rate * w[2 * n + G :],
         )
 
     def tip(self) -> tuple[FloatArray, FloatArray]:
