@@ -43,6 +43,7 @@ from flexlink_msgs_py.runner import Spinner, freeze_heap
 from flexlink_sim.stepping import RealTimeStepping
 
 ROLES = ("source", "estimator", "controller")
+WORK_S = float(os.environ.get("BARE_WORK_US", "0")) * 1e-6
 _STAMP = slice(4, 12)  # the header stamp's bytes in a CDR JointState
 
 
@@ -101,6 +102,10 @@ class Relay(Node):
         self.create_subscription(JointState, in_topic, self.on_message, qos.state_qos(False), raw=True)
 
     def on_message(self, data: bytes) -> None:
+        if WORK_S:
+            end = time.perf_counter() + WORK_S
+            while time.perf_counter() < end:
+                pass
         self.template[_STAMP] = data[_STAMP]
         self.pub.publish(bytes(self.template))
 

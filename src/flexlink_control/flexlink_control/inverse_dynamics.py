@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from flexlink_sim.checks import InvalidValueError, gain_vectors
 from flexlink_sim.model import ArmModel
 
+from . import kernels
 from .interface import ControlOutput, LawError, Reference, Sample
 
 __all__ = ["InverseDynamicsController", "InverseDynamicsGains", "inverse_dynamics_torque"]
@@ -77,6 +78,21 @@ def inverse_dynamics_torque(
     if gains.kp.shape != (n,):
         raise InvalidValueError(f"gains are for {gains.kp.shape[0]} joints, the model has {n}")
     M, h = model.mass_matrix_and_bias(q, qd)
+    if np.ndim(q) == 1 and model.compiled is not None:  # the compiled form (flexlink_control.kernels)
+        tau: FloatArray = kernels.inverse_dynamics_torque(
+            np.ascontiguousarray(M),
+            h,
+            model.damping,
+            model.stiffness,
+            q,
+            qd,
+            theta_d,
+            theta_d_dot,
+            theta_d_ddot,
+            gains.kp,
+            gains.kd,
+        )
+        return tau
     j, m = slice(0, n), slice(n, model.n_coordinates)
     elastic = h[m] + model.damping[m, m] @ qd[m] + model.stiffness[m, m] @ q[m]
     # M22⁻¹ [M21, elastic] in one solve

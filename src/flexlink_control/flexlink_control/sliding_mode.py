@@ -29,6 +29,7 @@ from flexlink_sim.checks import InvalidValueError, check_scalars, gain_vectors
 from flexlink_sim.expansion import cholesky_solve
 from flexlink_sim.model import ArmModel, joint_dynamics
 
+from . import kernels
 from .interface import ControlOutput, LawError, Reference, Sample
 
 __all__ = [
@@ -103,6 +104,21 @@ def sliding_mode_torque(
     if gains.lam.shape != (n,):
         raise InvalidValueError(f"gains are for {gains.lam.shape[0]} joints, the model has {n}")
     f_hat, g = joint_dynamics(model, q, qd)
+    if q.ndim == 1 and model.compiled is not None:  # the compiled form (flexlink_control.kernels)
+        tau, s = kernels.sliding_mode_torque(
+            f_hat,
+            g,
+            q,
+            qd,
+            theta_d,
+            theta_d_dot,
+            theta_d_ddot,
+            gains.lam,
+            gains.k,
+            kernels.BOUNDARY_CODES[gains.boundary],
+            float(gains.phi),
+        )
+        return SlidingModeOutput(tau=tau, s=s, f_hat=f_hat, g=g)
     column = (slice(None),) + (None,) * (q.ndim - 1)  # per-joint vectors against (n[, B])
     lam, k = gains.lam[column], gains.k[column]
     e, e_dot = q[:n] - theta_d[column], qd[:n] - theta_d_dot[column]

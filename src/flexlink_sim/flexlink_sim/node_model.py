@@ -24,8 +24,9 @@ FIRST = ("preset", "mode")
 
 def declare_model(node: Any, table: ParamTable, report_warnings: bool = False) -> tuple[ArmModel, str]:
     """Declare ``preset`` and ``mode`` of a node's ``table`` on ``node`` (an rclpy Node);
-    return the model of the preset, its compiled kernels attached, and the timing mode. The rest of the table is
-    declared with the model's sizes (:class:`~flexlink_msgs_py.ros_parameters.NodeParameters`).
+    return the model of the preset, its compiled kernels attached, and the timing
+    mode. The rest of the table is declared with the model's sizes
+    (:class:`~flexlink_msgs_py.ros_parameters.NodeParameters`).
 
     A non-physical model (the book's M) is logged as a warning when ``report_warnings``
     (the simulator does it); other nodes load it silently, the simulator having said so.

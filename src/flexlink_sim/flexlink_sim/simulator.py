@@ -203,9 +203,9 @@ class Simulator:
         v_max = float(a[idx.q][idx.v].max(initial=0.0))
         rate_max = float(a[idx.qd].max())
         # one comparison each on the fast path (NaN compares False, so it falls through)
-        if v_max <= self.config.max_abs_coordinate and rate_max <= self.config.max_abs_rate:
-            if float(a[idx.q][idx.theta].max()) < np.inf:
-                return None
+        fast_ok = v_max <= self.config.max_abs_coordinate and rate_max <= self.config.max_abs_rate
+        if fast_ok and float(a[idx.q][idx.theta].max()) < np.inf:
+            return None
         if not np.all(np.isfinite(x)):
             return "state is not finite"
         if v_max > self.config.max_abs_coordinate:
