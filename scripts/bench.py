@@ -5,9 +5,11 @@
 
 Each case is a fixed amount of work, so runs are comparable (~3 min in all):
 
-- ``core``: the pure core, with no ROS. One RK4 step of each preset's dynamics, one
-  Kalman-filter step (predict and update, re-linearised), and one ``compute`` of each
-  controller. These are µs per call, as percentiles over repeated blocks.
+- ``core``: the pure core, with no ROS, as the nodes run it (compiled kernels attached:
+  :meth:`flexlink_sim.model.ArmModel.compile`) and as the numpy reference
+  (``*_numpy``). One RK4 step of each preset's dynamics, one Kalman-filter step
+  (predict and update, re-linearised), and one ``compute`` of each controller. These
+  are µs per call, as percentiles over repeated blocks.
 - ``lockstep``: simulated seconds per wall second of the §5.3.4.2 chain (simulator →
   estimator → sliding mode, no recorder), in one process and as separate processes.
   The speed is taken between the simulator's first and last JSON progress records
@@ -15,11 +17,15 @@ Each case is a fixed amount of work, so runs are comparable (~3 min in all):
   discovery are not counted.
 - ``realtime``: the same chain on the wall clock at 500 Hz and 1 kHz for 10 s, as three
   processes (also under SCHED_FIFO when this machine allows it) and in one process.
-  A late step is one at whose tick no command had arrived since the previous step was
-  published (the issue's "missed period"); the latency is a command's arrival minus the
-  publication of the newest state (a lower bound: commands carry no stamp). Both come
-  from the simulator's final JSON record. CPU % per process is sampled from /proc
-  between the first and last progress records.
+  A late step is one at whose tick the answer to the previous step's state (the
+  ``joint_command`` stamped with it) had not arrived; the latency is a command's arrival
+  minus the publication of the state it answers (exact, from the stamps). Both come from
+  the simulator's final JSON record. CPU % per process is sampled from /proc between
+  the first and last progress records. Beside each row, the same chain with empty
+  callbacks (``scripts/bare_chain.py``: the same topics, sizes, QoS, spin loop and
+  transport), run right after it: what rclpy and Fast DDS allow here.
+- ``startup``: a fresh process that builds one node and exits, with an empty numba
+  cache (cold: the kernels compile) and then with it filled (warm).
 - ``batched``: arm-steps per second of B arms stepped together by
   ``flexlink_sim.population`` (RK4, 1 ms), B = 1, 100, 1000, 10 000.
 
@@ -106,31 +112,39 @@ def _model(preset: str) -> ArmModel:
 
 
 def core_cases(calls: int, blocks: int) -> dict[str, dict[str, float]]:
-    """The pure core: dynamics, filter and control laws at a representative state."""
+    """The pure core at a representative state: what the nodes run (compiled kernels
+    attached to the model), and the numpy reference beside it (``*_numpy``)."""
     out: dict[str, dict[str, float]] = {}
     for preset in ("book", "deluca"):
-        model = _model(preset)
+        reference, model = _model(preset), _model(preset)
+        compiled = model.compile()
         n, N = model.n_links, model.n_coordinates
         x = np.zeros(2 * N)
         x[:n] = (0.3, 0.5)
         x[n:N] = 1e-3
         tau = np.array([0.01, -0.01])
+        rows = np.zeros((4, n))
         out[f"rk4_step/{preset}"] = time_call(
-            partial(rk4_step, dynamics, 0.0, x, DT, tau, model), calls, blocks
+            partial(compiled.rk4, x, tau, np.zeros(n), rows, 0.0, DT, 1), calls, blocks
         )
-
-        kf = ArmKalmanFilter(model, FilterConfig(dt=DT))
+        out[f"rk4_step_numpy/{preset}"] = time_call(
+            partial(rk4_step, dynamics, 0.0, x, DT, tau, reference), calls, blocks
+        )
         z = np.zeros(2 * n)
+        for name, kf in (
+            (f"filter_step/{preset}", ArmKalmanFilter(model, FilterConfig(dt=DT))),
+            (f"filter_step_numpy/{preset}", ArmKalmanFilter(reference, FilterConfig(dt=DT), compiled=False)),
+        ):
 
-        def filter_step(kf: ArmKalmanFilter = kf, z: np.ndarray = z, tau: np.ndarray = tau) -> None:
-            kf.predict(tau)
-            kf.update(z)
+            def filter_step(kf: ArmKalmanFilter = kf, tau: np.ndarray = tau, z: np.ndarray = z) -> None:
+                kf.predict(tau)
+                kf.update(z)
 
-        out[f"filter_step/{preset}"] = time_call(filter_step, calls, blocks)
+            out[name] = time_call(filter_step, calls, blocks)
 
         q, qd = x[:N], x[N:]
         sample = Sample(0.0, q[:n], qd[:n], q=q, qd=qd, strain=np.full(n, 1e-3))
-        reference = Reference.setpoint(np.array([1.0, 1.4]))
+        reference_sp = Reference.setpoint(np.array([1.0, 1.4]))
         ones = np.ones(n)
         laws: dict[str, Controller] = {
             "inverse_dynamics": InverseDynamicsController(model, InverseDynamicsGains(10 * ones, 10 * ones)),
@@ -146,9 +160,54 @@ def core_cases(calls: int, blocks: int) -> dict[str, dict[str, float]]:
         }
         for name, law in laws.items():
             out[f"control_step/{name}/{preset}"] = time_call(
-                partial(law.compute, sample, reference), calls, blocks
+                partial(law.compute, sample, reference_sp), calls, blocks
             )
     return out
+
+
+def startup_cases(smoke: bool) -> dict[str, dict[str, float]]:
+    """Wall time of a fresh process that builds one node and exits (imports, model and
+    compiled kernels included): with an empty numba cache (cold) and with the cache that
+    run left (warm)."""
+    programs = {
+        "simulator": "from flexlink_sim.simulator_node import SimulatorNode as N",
+        "estimator": "from flexlink_estimation.estimator_node import EstimatorNode as N",
+        "sliding_mode": "from flexlink_control.sliding_mode_node import SlidingModeNode as N",
+    }
+    out: dict[str, dict[str, float]] = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for name, line in programs.items():
+            code = f"import rclpy\nrclpy.init()\n{line}\nN().destroy_node()\nrclpy.shutdown()\n"
+            times = {}
+            for temperature in ("cold", "warm"):
+                start = time.monotonic()
+                subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+                times[f"{temperature}_s"] = round(time.monotonic() - start, 3)
+            out[name] = times
+            if smoke:
+                break
+    return out
+
+
+def bare_chain(rate_hz: float, duration: float, processes: bool, domain_id: int) -> dict[str, Any]:
+    """The transport's floor: scripts/bare_chain.py, the same chain with empty callbacks."""
+    cmd = [sys.executable, str(ROOT / "scripts" / "bare_chain.py"), "--rate", f"{rate_hz:g}"]
+    cmd += ["--duration", f"{duration:g}", "--domain-id", str(domain_id)]
+    if not processes:
+        cmd.append("--in-process")
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=duration + 120, check=False)
+    done = progress.parse_lines(out.stdout, progress.DONE)
+    if out.returncode != 0 or not done:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stderr[-2000:]}")
+    r = done[-1]
+    commanded = int(r["commanded_steps"])
+    return {
+        "late_percent": 100.0 * int(r["late_commands"]) / max(commanded, 1),
+        "latency_p50_us": r["command_latency_p50_us"],
+        "latency_p99_us": r["command_latency_p99_us"],
+        "timer_overruns": int(r["missed_periods"]),
+    }
 
 
 def lockstep_speed(experiment: Path, duration: float, processes: bool, domain_id: int) -> dict[str, Any]:
@@ -311,12 +370,12 @@ def main(argv: list[str] | None = None) -> int:
             )
         results["realtime"] = {"experiment": results["lockstep"]["experiment"]}
         print(
-            f"bench: real time, same chain, {duration:g} s per run; late = a step whose command had not "
-            "arrived; latency = command arrival − publication of the newest state",
+            f"bench: real time, same chain, {duration:g} s per run; late = a step whose answer had not "
+            "arrived; latency = command arrival − publication of the state it answers (stamped)",
             flush=True,
         )
         header = f"{'form':<22} {'rate':>6} {'late %':>8} {'p50 µs':>8} {'p99 µs':>8} {'max µs':>8}"
-        print(header + "  CPU % per process")
+        print(header + "  bare: late %, p50, p99 µs  CPU % per process")
         forms: list[tuple[str, bool, tuple[str, ...]]] = [("processes", True, ()), ("in_process", False, ())]
         refused = check_scheduling(FIFO_PRIORITY)
         if refused is None:
@@ -327,13 +386,23 @@ def main(argv: list[str] | None = None) -> int:
         for form, processes, tuning in forms:
             for rate in (500.0, 1000.0):
                 r = realtime_loop(experiment, rate, duration, processes, args.domain_id, tuning)
+                bare = bare_chain(rate, duration, processes, args.domain_id)
+                r["bare"] = bare
                 results["realtime"][f"{form}/{rate:g}Hz"] = r
                 cpu = ", ".join(f"{k.removesuffix('_node')} {v:g}" for k, v in r["cpu_percent"].items())
                 print(
                     f"{form:<22} {rate:>6g} {r['late_percent']:>8.2f} {r['latency_p50_us'] or 0:>8.0f} "
-                    f"{r['latency_p99_us'] or 0:>8.0f} {r['latency_max_us'] or 0:>8.0f}  {cpu}",
+                    f"{r['latency_p99_us'] or 0:>8.0f} {r['latency_max_us'] or 0:>8.0f}  "
+                    f"{bare['late_percent']:>5.2f} {bare['latency_p50_us'] or 0:>5.0f} "
+                    f"{bare['latency_p99_us'] or 0:>5.0f}   {cpu}",
                     flush=True,
                 )
+    print(
+        "bench: start-up of one node process (imports, model, kernels), numba cache cold / warm", flush=True
+    )
+    results["startup"] = startup_cases(args.smoke)
+    for name, r in results["startup"].items():
+        print(f"startup {name:<20} cold {r['cold_s']:>6.2f} s   warm {r['warm_s']:>6.2f} s")
     print(f"bench: batched core, RK4 at 1 ms, {arm_steps:,} arm-steps per size", flush=True)
     results["batched"] = batched_cases(sizes, arm_steps)
     for name, r in results["batched"].items():

@@ -19,7 +19,9 @@ def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
     for preset in ("book", "deluca"):
         for case in (
             "rk4_step",
+            "rk4_step_numpy",
             "filter_step",
+            "filter_step_numpy",
             *(f"control_step/{c}" for c in ("inverse_dynamics", "sliding_mode", "energy", "force")),
         ):
             r = results["core"][f"{case}/{preset}"]
@@ -36,6 +38,9 @@ def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
         assert r["steps"] >= 0.9 * r["rate_hz"], key  # the simulator kept to the wall clock
         assert 0.0 <= r["late_percent"] <= 100.0
         assert r["cpu_percent"], key  # sampled from /proc
+        assert 0.0 <= r["bare"]["late_percent"] <= 100.0, key  # the transport's floor beside it
+    assert 0 < results["startup"]["simulator"]["warm_s"]
+    assert 0 < results["startup"]["simulator"]["cold_s"]
     assert {"processes/500Hz", "processes/1000Hz", "in_process/500Hz", "in_process/1000Hz"} <= set(
         results["realtime"]
     )
