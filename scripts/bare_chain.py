@@ -19,7 +19,8 @@ transport), doing nothing but passing the stamp on:
 Without ``--role`` it runs all three, as processes (default) or in one process, and the
 source prints the simulator's final JSON record (:mod:`flexlink_msgs_py.progress`): late
 steps, missed periods and the exact command latency, what rclpy and Fast DDS allow on
-this machine before any arithmetic.
+this machine before any arithmetic. ``BARE_WORK_US=60`` makes each relay busy-wait that
+long per message, to see what a hop's arithmetic costs the loop.
 """
 
 from __future__ import annotations

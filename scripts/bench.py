@@ -300,6 +300,8 @@ def realtime_loop(
         "commanded_steps": commanded,
         "late_steps": int(done["late_commands"]),
         "late_percent": 100.0 * int(done["late_commands"]) / max(commanded, 1),
+        # the figure before commands were stamped: steps with no command at all by the tick
+        "no_command_percent": 100.0 * int(done.get("steps_without_command", 0)) / max(commanded, 1),
         "timer_overruns": int(done["missed_periods"]),
         "watchdog_trips": int(done["watchdog_trips"]),
         "commands": int(done["command_latency_count"]),

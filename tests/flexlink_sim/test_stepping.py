@@ -143,3 +143,20 @@ def test_a_lockstep_step_takes_only_the_answer_with_its_stamp():
     assert ls.on_command() is LockstepAction.ADVANCE  # unstamped: answers the step out
     ls.on_published(0.02, last=True, stamp=2_000_000)
     assert ls.on_command(stamp=2_000_000) is LockstepAction.FINISH
+
+
+def test_steps_without_any_command_keep_the_unstamped_figure():
+    """steps_without_command: no command at all between a state and the next tick (what
+    late_commands meant before commands were stamped); an answer to an older state still
+    counts as a command there, not as an answer."""
+    rt = RealTimeStepping(1, DT, command_timeout=1.0)
+    rt.on_tick(0.0)
+    rt.on_published(0.0, stamp=100)
+    rt.on_command(np.array([1.0]), 0.0004, stamp=100)
+    rt.on_tick(DT)
+    rt.on_published(DT, stamp=200)
+    rt.on_command(np.array([1.0]), 0.0014, stamp=100)  # the old state's answer, again
+    rt.on_tick(2 * DT)
+    rt.on_published(2 * DT, stamp=300)
+    rt.on_tick(3 * DT)  # nothing at all
+    assert (rt.late_commands, rt.steps_without_command, rt.commanded_steps) == (2, 1, 3)

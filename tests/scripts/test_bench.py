@@ -39,8 +39,8 @@ def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
         assert 0.0 <= r["late_percent"] <= 100.0
         assert r["cpu_percent"], key  # sampled from /proc
         assert 0.0 <= r["bare"]["late_percent"] <= 100.0, key  # the transport's floor beside it
-    assert 0 < results["startup"]["simulator"]["warm_s"]
-    assert 0 < results["startup"]["simulator"]["cold_s"]
+    assert results["startup"]["simulator"]["warm_s"] > 0
+    assert results["startup"]["simulator"]["cold_s"] > 0
     assert {"processes/500Hz", "processes/1000Hz", "in_process/500Hz", "in_process/1000Hz"} <= set(
         results["realtime"]
     )

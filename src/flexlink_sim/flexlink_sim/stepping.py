@@ -68,6 +68,7 @@ class RealTimeStepping:
         self.watchdog_trips = 0
         self.missed_periods = 0
         self.late_commands = 0
+        self.steps_without_command = 0  # no command at all since the state went out
         self.commanded_steps = 0
         self.stale_commands = 0
         self.latency = LatencyHistogram()
@@ -78,6 +79,7 @@ class RealTimeStepping:
         self._recent: deque[tuple[int, float]] = deque(maxlen=_RECENT_STATES)  # (stamp, sent)
         self._held_stamp = -1
         self._command_since_publish = False
+        self._any_since_publish = False
         self._last_tick: float | None = None
         self._zero = np.zeros(n_joints)
 
@@ -103,6 +105,7 @@ class RealTimeStepping:
             self.window_latency.add(now - sent)
         if self._published_s is not None and (stamp is None or stamp == self._published_stamp):
             self._command_since_publish = True
+        self._any_since_publish = True
         return True
 
     def _sent(self, stamp: int) -> float | None:
@@ -118,6 +121,7 @@ class RealTimeStepping:
         self._published_stamp = stamp
         self._recent.append((stamp, now))
         self._command_since_publish = False
+        self._any_since_publish = False
 
     def on_tick(self, now: float) -> Tick:
         if self._last_tick is not None and now - self._last_tick > 1.5 * self.dt:
@@ -131,6 +135,8 @@ class RealTimeStepping:
         self.commanded_steps += 1  # steps since the first command: what can be late
         if not self._command_since_publish:
             self.late_commands += 1
+        if not self._any_since_publish:  # the figure before commands were stamped
+            self.steps_without_command += 1
         fresh = now - self.last_command_s <= self.command_timeout
         event = None
         if not fresh and not self.watchdog_tripped:
