@@ -44,5 +44,7 @@ for p in "${packages[@]}"; do editables+=(-e "$root/src/$p"); done
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
   --config-settings editable_mode=compat "${editables[@]}"
 "$venv/bin/python" -m pip check
+# compile the numba kernels once into their cache, so no node compiles them at start-up
+"$venv/bin/python" -m flexlink_control.kernel_cache
 echo "$want" > "$stamp"
 echo "setup_env: ready ($("$venv/bin/python" --version), $("$venv/bin/python" -m pip --version | cut -d' ' -f1-2))"

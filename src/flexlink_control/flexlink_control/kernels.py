@@ -76,13 +76,18 @@ def inverse_dynamics_torque(
     n = kp.shape[0]
     N = M.shape[0]
     m = N - n
-    elastic = h[n:] + D[n:, n:] @ qd[n:] + K[n:, n:] @ q[n:]
+    M11 = np.ascontiguousarray(M[:n, :n])
+    M12 = np.ascontiguousarray(M[:n, n:])
+    M22 = np.ascontiguousarray(M[n:, n:])
+    qv = np.ascontiguousarray(q[n:])
+    qdv = np.ascontiguousarray(qd[n:])
+    elastic = h[n:] + np.ascontiguousarray(D[n:, n:]) @ qdv + np.ascontiguousarray(K[n:, n:]) @ qv
     rhs = np.empty((m, n + 1))
     rhs[:, :n] = M[n:, :n]
     rhs[:, n] = elastic
-    sol = np.linalg.solve(np.ascontiguousarray(M[n:, n:]), rhs)
-    schur = M[:n, :n] - M[:n, n:] @ sol[:, :n]
+    sol = np.linalg.solve(M22, rhs)
+    schur = M11 - M12 @ np.ascontiguousarray(sol[:, :n])
     u0 = np.empty(n)
     for i in range(n):
         u0[i] = theta_d_ddot[i] - kd[i] * (qd[i] - theta_d_dot[i]) - kp[i] * (q[i] - theta_d[i])
-    return schur @ u0 + h[:n] - M[:n, n:] @ np.ascontiguousarray(sol[:, n])
+    return schur @ u0 + h[:n] - M12 @ np.ascontiguousarray(sol[:, n])

@@ -1,0 +1,10 @@
+"""The kernel-cache warm-up that scripts/setup_env.sh runs compiles or loads every kernel."""
+
+from __future__ import annotations
+
+from flexlink_control import kernel_cache
+
+
+def test_warm_builds_every_preset_s_kernels(capsys) -> None:
+    assert kernel_cache.main() == 0
+    assert "every kernel compiled or loaded" in capsys.readouterr().out
