@@ -133,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         if args.only:
             params = {n: params[n] for n in suite.select_nodes(params, args.only)}
+        if args.lockstep and not args.in_process and "simulator" in params:
+            params["simulator"]["lockstep_settle_s"] = suite.LOCKSTEP_SETTLE_S
     except ConfigurationError as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return EXIT_CONFIG

@@ -160,3 +160,14 @@ def test_steps_without_any_command_keep_the_unstamped_figure():
     rt.on_published(2 * DT, stamp=300)
     rt.on_tick(3 * DT)  # nothing at all
     assert (rt.late_commands, rt.steps_without_command, rt.commanded_steps) == (2, 1, 3)
+
+
+def test_lockstep_waits_settle_s_with_everything_matched_before_step_0():
+    ls = LockstepStepping(resend_after=0.5, settle_s=2.0)
+    assert not ls.try_start(1, True, now=10.0)  # matched from now on
+    assert not ls.try_start(1, True, now=11.9)
+    assert not ls.try_start(1, False, now=12.0)  # a subscriber lost: the wait starts over
+    assert not ls.try_start(1, True, now=12.5)
+    assert not ls.try_start(1, True, now=14.4)
+    assert ls.try_start(1, True, now=14.5)
+    assert ls.started

@@ -26,7 +26,7 @@ from typing import Any
 
 import yaml
 
-from flexlink_msgs_py import topics
+from flexlink_msgs_py import proc_stats, topics
 from flexlink_msgs_py.commands import COMMAND_TOPICS
 from flexlink_msgs_py.namespaces import namespace_remaps
 from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
@@ -36,6 +36,7 @@ from .registry import CONTROLLERS, NODES
 
 __all__ = [
     "EXIT_NODE_FAILED",
+    "LOCKSTEP_SETTLE_S",
     "PARTS",
     "TRANSPORT_ENV",
     "Scheduling",
@@ -55,6 +56,11 @@ EXIT_NODE_FAILED = 1
 #: watchdog zeroed the torque in 43–57 ms: tests/integration/test_faults.py). Throughput
 #: was the same either way (../shared/ROS2_NOTES.md).
 TRANSPORT_ENV = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+
+#: lockstep across processes: how long the simulator waits, once everything is matched
+#: from its side, before step 0 (a recorder across hosts matched the estimator's writer
+#: ~1.3 s after the writer matched it, and lost the first 256 estimates)
+LOCKSTEP_SETTLE_S = 2.0
 
 #: what ``--only`` accepts: a node, or "controllers" for every controller the suite loads
 PARTS = ("simulator", "recorder", "estimator", "controllers", *CONTROLLERS)
@@ -263,13 +269,31 @@ def run_processes(
                     if sim_rc != 0:
                         print(f"launch: simulator exited with {sim_rc}; stopping", file=sys.stderr)
                         return EXIT_NODE_FAILED
-                    time.sleep(0.5)  # let the recorder drain what is in flight
+                    _drain(children.get("recorder"))
                     return _stop_all(children, expect_clean=True)
                 time.sleep(0.05)
             print(f"launch: signal {stop['signal']}, stopping", file=sys.stderr)
             return _stop_all(children, expect_clean=True) if partial else 128 + stop["signal"]
         finally:
             _stop_all(children, expect_clean=False)
+
+
+def _drain(recorder: subprocess.Popen[bytes] | None, quiet_s: float = 0.5, limit_s: float = 10.0) -> None:
+    """Let the recorder take what is still in flight: wait until its CPU time stops
+    growing for ``quiet_s`` (at most ``limit_s``). A fixed 0.5 s lost the last ~90
+    estimates of a split-host lockstep run under load: they come over the link from the
+    other host's estimator, repaired by the reliable protocol, after the simulator ended."""
+    time.sleep(quiet_s)
+    if recorder is None:
+        return
+    deadline = time.monotonic() + limit_s
+    last = proc_stats.cpu_seconds(recorder.pid)
+    while last is not None and time.monotonic() < deadline:
+        time.sleep(quiet_s)
+        now = proc_stats.cpu_seconds(recorder.pid)
+        if now is None or now - last < 0.01:  # idle: under 2 % of a CPU over the interval
+            return
+        last = now
 
 
 def _stop_all(children: Mapping[str, subprocess.Popen[bytes]], expect_clean: bool) -> int:

@@ -64,7 +64,9 @@ class SimulatorNode(Node):
         self.progress_json: bool = values["progress_json"]
         self.realtime = RealTimeStepping(self.model.n_links, self.config.dt, values["command_timeout"])
         commanders = values["lockstep_command_publishers"]
-        self.lockstep_stepping = LockstepStepping(values["lockstep_resend_s"], commanders)
+        self.lockstep_stepping = LockstepStepping(
+            values["lockstep_resend_s"], commanders, values["lockstep_settle_s"]
+        )
         self.out = SimPublisher(self, self.model, self.lockstep, values)
         self.commands = CommandReader(self.model.n_links)
         self.command_subs = subscribe_commands(self, spec.topology(values).subscribes, self.on_command)
@@ -109,7 +111,7 @@ class SimulatorNode(Node):
     def on_lockstep_start(self) -> None:
         matched = self.out.subscribers_matched(self.required_subscribers)
         commanders = sum(sub.get_publisher_count() for sub in self.command_subs)
-        if self.lockstep_stepping.try_start(commanders, matched):
+        if self.lockstep_stepping.try_start(commanders, matched, time.monotonic()):
             self._start_timer.cancel()
             self.get_logger().info("lockstep: controller matched, starting")
             self.publish_step()

@@ -217,6 +217,16 @@ PARAMETERS = ParamTable(
             dynamic=True,
         ),
         Param(
+            "lockstep_settle_s",
+            "float",
+            0.0,
+            "lockstep: once every command publisher and subscriber is matched, wait this long "
+            "before step 0, so the readers' side of discovery settles too (launch.py sets 2 s "
+            "for separate processes)",
+            "s",
+            Bound(0.0, 60.0),
+        ),
+        Param(
             "lockstep_resend_s",
             "float",
             1.0,

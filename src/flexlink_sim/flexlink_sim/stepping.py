@@ -175,9 +175,11 @@ class LockstepStepping:
     """Step k waits for its answer; an unanswered step is re-sent after ``resend_after``
     seconds (0: never)."""
 
-    def __init__(self, resend_after: float, commanders: int = 1):
+    def __init__(self, resend_after: float, commanders: int = 1, settle_s: float = 0.0):
         self.resend_after = resend_after
         self.commanders = commanders
+        self.settle_s = settle_s
+        self._ready_since: float | None = None
         self.started = False
         self.awaiting = False
         self.last_step = False  # the step now out is the run's last
@@ -187,11 +189,22 @@ class LockstepStepping:
         self._sent_s = 0.0
         self._stamp = -1
 
-    def try_start(self, commanders: int, subscribers_matched: bool) -> bool:
+    def try_start(self, commanders: int, subscribers_matched: bool, now: float = 0.0) -> bool:
         """True once, when ``self.commanders`` command publishers (every controller of the
         suite, active or on standby: our reader must know the active one's writer before
-        its first answer, or it drops it) and every needed subscriber are matched."""
-        if self.started or commanders < max(1, self.commanders) or not subscribers_matched:
+        its first answer, or it drops it) and every needed subscriber have been matched
+        for ``settle_s`` seconds (at ``now``, monotonic): a writer matching its reader does
+        not mean the reader has matched the writer, and a late reader of a volatile topic
+        loses what was sent before it matched (a recorder across hosts lost the first 256
+        estimates)."""
+        if self.started:
+            return False
+        if commanders < max(1, self.commanders) or not subscribers_matched:
+            self._ready_since = None
+            return False
+        if self._ready_since is None:
+            self._ready_since = now
+        if now - self._ready_since < self.settle_s:
             return False
         self.started = True
         return True
