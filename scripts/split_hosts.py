@@ -150,7 +150,9 @@ def run(args: argparse.Namespace) -> int:
             robot_proc.send_signal(signal.SIGINT)
             robot_out, _ = robot_proc.communicate(timeout=30)
             print(f"split_hosts: the robot side did not finish in {args.timeout:g} s", file=sys.stderr)
-        control_proc.send_signal(signal.SIGINT)  # the control side's normal end
+        # the control side's normal end; SIGTERM, not SIGINT: a shell without job control
+        # starts background jobs with SIGINT ignored, and the launcher then cannot see it
+        control_proc.send_signal(signal.SIGTERM)
         control_out, _ = control_proc.communicate(timeout=30)
         traffic = {robot_host.name: link_bytes(robot_host), control_host.name: link_bytes(control_host)}
     finally:
