@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from flexlink_sim.jit import njit
+from flexlink_sim.kernels import cholesky as _cholesky
 
 __all__ = ["GATED", "NOT_FINITE", "NOT_POSITIVE_DEFINITE", "OK", "predict", "relinearised", "update"]
 
@@ -53,26 +54,6 @@ def _matmul_t(A: Any, B: Any) -> Any:
                 s += A[i, p] * B[j, p]
             C[i, j] = s
     return C
-
-
-@njit
-def _cholesky(A: Any) -> Any:
-    """(L, ok) with A = L Lᵀ; ok False if A is not positive definite."""
-    n = A.shape[0]
-    L = np.zeros((n, n))
-    for j in range(n):
-        d = A[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return L, False
-        L[j, j] = np.sqrt(d)
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / L[j, j]
-    return L, True
 
 
 @njit

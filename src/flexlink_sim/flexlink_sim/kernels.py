@@ -24,7 +24,7 @@ from .expansion import InertiaExpansion
 from .jit import KernelCompileError, njit
 from .model import ArmModel, AssumedModesModel, ConstantInertiaModel
 
-__all__ = ["CompiledDynamics", "KernelCompileError"]
+__all__ = ["CompiledDynamics", "KernelCompileError", "cholesky"]
 
 FloatArray = NDArray[np.float64]
 
@@ -126,22 +126,33 @@ def _mass_bias(q: Any, qd: Any, E: Any, M: Any, h: Any) -> Any:
 
 
 @njit
-def _cholesky_solve(M: Any, rhs: Any, out: Any) -> Any:
-    """out = M⁻¹ rhs for symmetric positive-definite M; False if M is not."""
-    N = M.shape[0]
-    L = np.zeros((N, N))
-    for j in range(N):
-        d = M[j, j]
+def cholesky(A: Any) -> Any:
+    """(L, ok) with A = L Lᵀ; ok False if A is not positive definite (the filter's
+    kernels use it too)."""
+    n = A.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        d = A[j, j]
         for k in range(j):
             d -= L[j, k] * L[j, k]
         if not d > 0.0:
-            return False
+            return L, False
         L[j, j] = np.sqrt(d)
-        for i in range(j + 1, N):
-            s = M[i, j]
+        for i in range(j + 1, n):
+            s = A[i, j]
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / L[j, j]
+    return L, True
+
+
+@njit
+def _cholesky_solve(M: Any, rhs: Any, out: Any) -> Any:
+    """out = M⁻¹ rhs for symmetric positive-definite M; False if M is not."""
+    N = M.shape[0]
+    L, ok = cholesky(M)
+    if not ok:
+        return False
     for i in range(N):
         s = rhs[i]
         for k in range(i):
@@ -153,6 +164,25 @@ def _cholesky_solve(M: Any, rhs: Any, out: Any) -> Any:
             s -= L[k, i] * out[k]
         out[i] = s / L[i, i]
     return True
+
+
+@njit
+def _mass_and_forces(q: Any, qd: Any, tau: Any, E: Any, C: Any) -> Any:
+    """M(q) and the right-hand side of (5.42), B τ − h − D q̇ − K q (τ may be empty)."""
+    N = q.shape[0]
+    _, D, K_ = C
+    M = np.empty((N, N))
+    h = np.empty(N)
+    _mass_bias(q, qd, E, M, h)
+    rhs = np.empty(N)
+    for i in range(N):
+        acc = -h[i]
+        if i < tau.shape[0]:
+            acc += tau[i]
+        for j in range(N):
+            acc -= D[i, j] * qd[j] + K_[i, j] * q[j]
+        rhs[i] = acc
+    return M, rhs
 
 
 @njit
@@ -173,20 +203,7 @@ def _derivative(x: Any, tau: Any, kind: Any, E: Any, C: Any, out: Any) -> Any:
                 acc -= MinvD[i, j] * x[N + j] + MinvK[i, j] * x[j]
             out[N + i] = acc
         return True
-    _, D, K_ = C
-    q = x[:N]
-    qd = x[N:]
-    M = np.empty((N, N))
-    h = np.empty(N)
-    _mass_bias(q, qd, E, M, h)
-    rhs = np.empty(N)
-    for i in range(N):
-        acc = -h[i]
-        if i < n:
-            acc += tau[i]
-        for j in range(N):
-            acc -= D[i, j] * qd[j] + K_[i, j] * q[j]
-        rhs[i] = acc
+    M, rhs = _mass_and_forces(x[:N], x[N:], tau, E, C)
     qdd = np.empty(N)
     ok = _cholesky_solve(M, rhs, qdd)
     for k in range(N):
@@ -244,16 +261,7 @@ def _joint_dynamics(q: Any, qd: Any, E: Any, C: Any, n: int) -> Any:
     g is the joint block of M⁻¹, f the joint rows of M⁻¹(−h − D q̇ − K q); None if M(q)
     is not positive definite."""
     N = q.shape[0]
-    _, D, K_ = C
-    M = np.empty((N, N))
-    h = np.empty(N)
-    _mass_bias(q, qd, E, M, h)
-    rhs = np.empty(N)
-    for i in range(N):
-        acc = -h[i]
-        for j in range(N):
-            acc -= D[i, j] * qd[j] + K_[i, j] * q[j]
-        rhs[i] = acc
+    M, rhs = _mass_and_forces(q, qd, np.zeros(0), E, C)
     y = np.empty(N)
     ok = _cholesky_solve(M, rhs, y)
     g = np.empty((n, n))
