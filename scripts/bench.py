@@ -27,7 +27,8 @@ Each case is a fixed amount of work, so runs are comparable (~3 min in all):
 - ``startup``: a fresh process that builds one node and exits, with an empty numba
   cache (cold: the kernels compile) and then with it filled (warm).
 - ``batched``: arm-steps per second of B arms stepped together by
-  ``flexlink_sim.population`` (RK4, 1 ms), B = 1, 100, 1000, 10 000.
+  ``flexlink_sim.population`` (RK4, 1 ms), B = 1, 100, 1000, 10 000, compiled (the
+  default) and, at the largest B, the numpy reference (``…_numpy``).
 
 ``--smoke`` runs every case briefly and applies no threshold; CI runs it.
 """
@@ -313,13 +314,15 @@ def realtime_loop(
 
 
 def batched_cases(sizes: tuple[int, ...], arm_steps: int) -> dict[str, dict[str, float]]:
-    """Arm-steps per second of B deluca (and book) arms stepped together (RK4, 1 ms)."""
+    """Arm-steps per second of B deluca (and book) arms stepped together (RK4, 1 ms),
+    compiled at every B, and in numpy at the largest."""
     out: dict[str, dict[str, float]] = {}
     for preset in ("deluca", "book"):
         model = _model(preset)
         n, N = model.n_links, model.n_coordinates
-        for size in sizes:
-            pop = ArmPopulation(model, size)
+        cases = [(size, True) for size in sizes] + [(sizes[-1], False)]
+        for size, compiled in cases:
+            pop = ArmPopulation(model, size, compiled=compiled)
             x = np.zeros((2 * N, size))
             x[:n] = np.array([0.3, 0.5])[:, None]
             x[n:N] = 1e-3
@@ -330,7 +333,8 @@ def batched_cases(sizes: tuple[int, ...], arm_steps: int) -> dict[str, dict[str,
             for k in range(steps):
                 x = pop.step(k * DT, x, u, DT)
             wall = time.perf_counter() - start
-            out[f"{preset}/{size}"] = {"arms": size, "steps": steps, "arm_steps_per_s": size * steps / wall}
+            name = f"{preset}/{size}" + ("" if compiled else "_numpy")
+            out[name] = {"arms": size, "steps": steps, "arm_steps_per_s": size * steps / wall}
     return out
 
 

@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, help="simulated time [s] (default: the experiment's)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--record-every", type=int, default=10, help="steps between kept samples")
-    parser.add_argument("--chunk", type=int, default=512, help="arms stepped together in one block")
+    parser.add_argument("--chunk", type=int, default=256, help="arms stepped together in one block")
     parser.add_argument("--out", type=Path, default=ROOT / "report" / "montecarlo")
     parser.add_argument("--svg", action="store_true", help="also write the figure as SVG")
     args = parser.parse_args(argv)

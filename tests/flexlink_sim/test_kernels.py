@@ -25,6 +25,11 @@ def model_of(preset: str):
         return build_model(load_preset(preset))
 
 
+def vertical(preset: str):
+    """The preset's arm in a vertical plane (g = 9.81 m/s²): the presets are horizontal."""
+    return build_model(dataclasses.replace(load_preset(preset), gravity=9.81))
+
+
 def relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
 
@@ -54,9 +59,11 @@ def test_one_rk4_step_equals_the_numpy_form(preset: str) -> None:
         assert relative(got, want) <= RTOL
 
 
+@pytest.mark.parametrize("gravity", [False, True])
 @pytest.mark.parametrize("preset", [p for p in PRESETS if model_of(p).params.physical])
-def test_mass_matrix_and_bias_equal_the_expansion(preset: str) -> None:
-    model = model_of(preset)
+def test_mass_matrix_and_bias_equal_the_expansion(preset: str, gravity: bool) -> None:
+    model = vertical(preset) if gravity else model_of(preset)
+    assert (model.expansion.gravity != 0.0) == gravity
     compiled = CompiledDynamics(model)
     N = model.n_coordinates
     rng = np.random.default_rng(5)

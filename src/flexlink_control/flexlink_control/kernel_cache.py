@@ -19,6 +19,7 @@ import numpy as np
 from flexlink_estimation.filter import ArmKalmanFilter, FilterConfig
 from flexlink_sim.model import NonPhysicalModelWarning, build_model
 from flexlink_sim.params import PRESETS, load_preset
+from flexlink_sim.population import ArmPopulation
 
 from .inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
 from .sliding_mode import SlidingModeGains, sliding_mode_torque
@@ -34,6 +35,7 @@ def warm() -> float:
             warnings.simplefilter("ignore", NonPhysicalModelWarning)
             model = build_model(load_preset(preset))
         model.compile()
+        ArmPopulation(model, 2)  # the batched kernel (one compilation serves every preset)
         n, N = model.n_links, model.n_coordinates
         for discretisation in ("tustin", "zoh"):
             ArmKalmanFilter(

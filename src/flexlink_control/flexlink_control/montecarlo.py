@@ -184,7 +184,7 @@ def sample(s: Setup, arms: int, spread: float, seed: int) -> Sample:
 
 
 def simulate(
-    s: Setup, p: Sample, duration: float, record_every: int, chunk: int = 512, progress: bool = False
+    s: Setup, p: Sample, duration: float, record_every: int, chunk: int = 256, progress: bool = False
 ) -> dict[str, np.ndarray]:
     """Run every arm; returns the recorded time series and per-arm accumulators."""
     model, exp = s.model, s.experiment

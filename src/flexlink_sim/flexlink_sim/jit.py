@@ -8,7 +8,7 @@ again. Callers compile at configure time (a warm-up call), never on a control st
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, TypeVar, cast
+from typing import Any, TypeVar, cast, overload
 
 from flexlink_msgs_py.errors import ConfigurationError
 
@@ -29,8 +29,16 @@ class KernelCompileError(ConfigurationError):
         )
 
 
-def njit(fn: F) -> F:
-    """``numba.njit(cache=True)``; numba is imported here, on first use."""
+@overload
+def njit(fn: F) -> F: ...
+@overload
+def njit(fn: None = None, **options: Any) -> Callable[[F], F]: ...
+def njit(fn: F | None = None, **options: Any) -> Any:
+    """``numba.njit(cache=True, **options)``, as ``@njit`` or ``@njit(**options)``; numba is
+    imported here, on first use."""
     import numba
 
-    return cast(F, numba.njit(cache=True)(fn))
+    def wrap(f: F) -> F:
+        return cast(F, numba.njit(cache=True, **options)(f))
+
+    return wrap if fn is None else wrap(fn)

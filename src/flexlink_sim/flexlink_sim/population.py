@@ -15,18 +15,24 @@ does: states ``(2N, B)``, torques ``(n, B)``. Per-arm variations of the nominal 
   what the assumed-modes method allows; the error is second order in the change.
 
 Every variation is exact for the model it describes; nothing is linearised.
+
+By default :meth:`ArmPopulation.step` runs the compiled kernel
+(:mod:`flexlink_sim.batch_kernels`, numba; built with the population); ``compiled=False``
+steps :meth:`ArmPopulation.dynamics` with numpy, the reference the tests hold it to.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .expansion import InertiaExpansion, cholesky_solve
 from .integrators import rk4_step
-from .model import ArmModel, AssumedModesModel
+from .jit import KernelCompileError
+from .model import ArmModel, AssumedModesModel, ConstantInertiaModel
 
 __all__ = ["ArmPopulation", "SineDisturbance"]
 
@@ -57,11 +63,13 @@ class ArmPopulation:
         damping_scale: ``(n, B)``, default ones.
         payload_mass: ``(B,)`` [kg], default the preset's; only for assumed-modes models.
         chunk: arms per block in :meth:`step`; blocks of a few hundred arms stay in the
-            CPU cache (measured best at 256–1024 here; see scripts/bench.py).
+            CPU cache (compiled: best at 128–512 here, 256 the fastest; numpy: 256–1024).
+        compiled: step with the compiled kernel (default) or with numpy.
 
     Raises:
         ValueError: a variation has the wrong shape, is not finite, or is not positive
             (payload: negative), or a payload variation is asked of the book's model.
+        KernelCompileError: numba could not build the kernel (``compiled=True``).
     """
 
     def __init__(
@@ -71,7 +79,8 @@ class ArmPopulation:
         stiffness_scale: FloatArray | None = None,
         damping_scale: FloatArray | None = None,
         payload_mass: FloatArray | None = None,
-        chunk: int = 512,
+        chunk: int = 256,
+        compiled: bool = True,
     ):
         if size < 1 or chunk < 1:
             raise ValueError(f"size and chunk must be >= 1, got {size} and {chunk}")
@@ -96,6 +105,65 @@ class ArmPopulation:
             m = self._check("payload_mass", payload_mass, (size,), positive=False)
             self.payload_delta = m - model.params.payload_mass
             self._unit = model.unit_payload_expansion()
+        self.compiled = compiled
+        self._blocks: list[tuple[slice, tuple[Any, ...]]] = []
+        if compiled:
+            self._blocks = [
+                (arms, self.kernel_model(arms))
+                for arms in (
+                    slice(start, min(start + self.chunk, self.size))
+                    for start in range(0, self.size, self.chunk)
+                )
+            ]
+            self._warm_up()
+
+    def kernel_model(self, arms: slice) -> tuple[Any, ...]:
+        """The arms ``arms`` in the layout of :func:`flexlink_sim.batch_kernels.population_rk4`."""
+        from .batch_kernels import pack_sparse  # numba is imported on first use
+
+        model = self.model
+        n, N = model.n_links, model.n_coordinates
+        b = len(range(self.size)[arms])
+        expansion = model.expansion if isinstance(model, AssumedModesModel) else None
+        E, S = pack_sparse(expansion, n, N)
+        E_unit, S_unit = pack_sparse(self._unit, n, N)
+        delta = np.zeros(b) if self.payload_delta is None else self.payload_delta[arms]
+        if isinstance(model, ConstantInertiaModel):
+            kind, Minv = 1, np.linalg.inv(model.mass_matrix(np.zeros(N)))
+        else:
+            kind, Minv = 0, np.zeros((N, N))
+
+        def c(a: NDArray[np.floating[Any]]) -> FloatArray:
+            return np.ascontiguousarray(a, dtype=np.float64)
+
+        return (
+            kind,
+            E,
+            S,
+            E_unit,
+            S_unit,
+            self._unit is not None,
+            c(delta),
+            c(self.stiffness_rows[:, arms]),
+            c(self.damping_rows[:, arms]),
+            c(model.input_matrix),
+            c(model.damping),
+            c(model.stiffness),
+            c(Minv),
+        )
+
+    def _warm_up(self) -> None:
+        """Compile (or load) the kernel now, on a copy of the first block at rest."""
+        from .batch_kernels import population_rk4
+
+        arms, block = self._blocks[0]
+        b = len(range(self.size)[arms])
+        n, N = self.model.n_links, self.model.n_coordinates
+        zeros = np.zeros((n, b))
+        try:
+            population_rk4(np.zeros((2 * N, b)), zeros, (zeros, zeros, zeros), 0.0, 1e-3, block)
+        except Exception as exc:  # numba's errors have no common base a caller could name
+            raise KernelCompileError(str(exc)) from exc
 
     @staticmethod
     def _check(name: str, value: FloatArray, shape: tuple[int, ...], positive: bool = True) -> FloatArray:
@@ -129,11 +197,35 @@ class ArmPopulation:
     def step(
         self, t: float, x: FloatArray, u: FloatArray, dt: float, disturbance: SineDisturbance | None = None
     ) -> FloatArray:
-        """One RK4 step of every arm with u ``(n, B)`` held and the disturbance added."""
+        """One RK4 step of every arm with u ``(n, B)`` held and the disturbance added.
+
+        Raises:
+            numpy.linalg.LinAlgError: some arm's M(q) is not positive definite.
+        """
+        if self.compiled:
+            return self._step_compiled(t, x, u, dt, disturbance)
         out = np.empty_like(x)
         for start in range(0, self.size, self.chunk):
             arms = slice(start, min(start + self.chunk, self.size))
             out[:, arms] = rk4_step(self._derivative, t, x[:, arms], dt, u[:, arms], arms, disturbance)
+        return out
+
+    def _step_compiled(
+        self, t: float, x: FloatArray, u: FloatArray, dt: float, disturbance: SineDisturbance | None
+    ) -> FloatArray:
+        from .batch_kernels import population_rk4
+
+        out = np.empty_like(x)
+        for arms, block in self._blocks:
+            if disturbance is None:
+                zeros = np.zeros_like(u[:, arms])
+                sine = (zeros, zeros, zeros)
+            else:
+                d = disturbance
+                sine = (d.amplitude[:, arms], d.frequency[:, arms], d.phase[:, arms])
+            out[:, arms], ok = population_rk4(x[:, arms], u[:, arms], sine, t, dt, block)
+            if not ok:
+                raise np.linalg.LinAlgError("matrix is not positive definite")
         return out
 
     def _derivative(
