@@ -9,6 +9,8 @@ update solves with the innovation covariance S: 4 ε cond(S) when larger."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -106,3 +108,19 @@ def test_a_compiled_filter_fails_as_the_reference_does() -> None:
         kf.kf.P = kf.kf.P * np.nan
         with pytest.raises(FilterError, match="not finite"):
             kf.predict(np.zeros(2))
+
+
+def test_the_estimator_node_starts_without_filterpy() -> None:
+    """The compiled filter keeps its arrays itself: filterpy (and scipy.stats, 0.6 s of
+    start-up) is imported only for the reference filter."""
+    code = (
+        "import sys, flexlink_estimation.estimator_node\n"
+        "assert 'filterpy' not in sys.modules, 'filterpy imported'\n"
+        "from flexlink_estimation.filter import ArmKalmanFilter, FilterConfig\n"
+        "from flexlink_sim.model import build_model\n"
+        "from flexlink_sim.params import load_preset\n"
+        "ArmKalmanFilter(build_model(load_preset('deluca')), FilterConfig(dt=1e-3))\n"
+        "assert 'filterpy' not in sys.modules, 'filterpy imported by the compiled filter'\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert out.returncode == 0, out.stderr

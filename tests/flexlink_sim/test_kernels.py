@@ -136,3 +136,19 @@ def test_joint_dynamics_of_one_arm_equal_the_batched_reference(preset: str) -> N
             M_ref, h_ref = model.expansion.mass_matrix_and_bias(q[:, b], qd[:, b])
             assert relative(M, M_ref) <= RTOL
             assert relative(h, h_ref) <= RTOL
+
+
+def test_a_model_uses_only_the_kernels_warmed_for_it() -> None:
+    model = model_of("deluca")
+    compiled = model.compile("rk4")
+    assert model.kernel("rk4") is compiled
+    assert model.kernel("mass_matrix_and_bias") is None  # not warm: the expansion answers
+    q, qd = np.full(6, 0.1), np.full(6, 0.2)
+    M, h = model.mass_matrix_and_bias(q, qd)
+    M_ref, h_ref = model.expansion.mass_matrix_and_bias(q, qd)
+    assert np.array_equal(M, M_ref)
+    assert np.array_equal(h, h_ref)
+    assert model.compile("mass_matrix_and_bias") is compiled
+    assert model.kernel("mass_matrix_and_bias") is compiled
+    with pytest.raises(ValueError, match="no compiled kernel"):
+        model.compile("rk5")

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from flexlink_sim.jit import njit
+from flexlink_sim.kernels import lu_solve
 
 __all__ = ["BOUNDARY_CODES", "inverse_dynamics_torque", "sliding_mode_torque"]
 
@@ -54,7 +55,7 @@ def sliding_mode_torque(
         else:
             w = np.tanh(s[i] / phi)
         v[i] = theta_d_ddot[i] - f[i] - lam[i] * e_dot - k[i] * w
-    return np.linalg.solve(g, v), s
+    return lu_solve(g, v.reshape(n, 1))[:, 0].copy(), s
 
 
 @njit
@@ -76,18 +77,32 @@ def inverse_dynamics_torque(
     n = kp.shape[0]
     N = M.shape[0]
     m = N - n
-    M11 = np.ascontiguousarray(M[:n, :n])
-    M12 = np.ascontiguousarray(M[:n, n:])
-    M22 = np.ascontiguousarray(M[n:, n:])
-    qv = np.ascontiguousarray(q[n:])
-    qdv = np.ascontiguousarray(qd[n:])
-    elastic = h[n:] + np.ascontiguousarray(D[n:, n:]) @ qdv + np.ascontiguousarray(K[n:, n:]) @ qv
+    # rhs = [M21, elastic], elastic = h2 + D22 q̇2 + K22 q2; sol = M22⁻¹ rhs
     rhs = np.empty((m, n + 1))
-    rhs[:, :n] = M[n:, :n]
-    rhs[:, n] = elastic
-    sol = np.linalg.solve(M22, rhs)
-    schur = M11 - M12 @ np.ascontiguousarray(sol[:, :n])
+    for i in range(m):
+        for j in range(n):
+            rhs[i, j] = M[n + i, j]
+        acc = h[n + i]
+        for j in range(m):
+            acc += D[n + i, n + j] * qd[n + j] + K[n + i, n + j] * q[n + j]
+        rhs[i, n] = acc
+    M22 = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            M22[i, j] = M[n + i, n + j]
+    sol = lu_solve(M22, rhs)  # M22 of the book's published M need not be definite: LU
     u0 = np.empty(n)
     for i in range(n):
         u0[i] = theta_d_ddot[i] - kd[i] * (qd[i] - theta_d_dot[i]) - kp[i] * (q[i] - theta_d[i])
-    return schur @ u0 + h[:n] - M12 @ np.ascontiguousarray(sol[:, n])
+    tau = np.empty(n)
+    for i in range(n):  # τ = (M11 − M12 M22⁻¹ M21) u0 + h1 − M12 M22⁻¹ elastic
+        acc = h[i]
+        for j in range(n):
+            schur = M[i, j]
+            for k in range(m):
+                schur -= M[i, n + k] * sol[k, j]
+            acc += schur * u0[j]
+        for k in range(m):
+            acc -= M[i, n + k] * sol[k, n]
+        tau[i] = acc
+    return tau

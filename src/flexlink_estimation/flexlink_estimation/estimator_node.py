@@ -51,7 +51,7 @@ __all__ = ["EstimatorNode", "main"]
 class EstimatorNode(Node):
     def __init__(self, name: str = "estimator", **kwargs: Any):
         super().__init__(name, **kwargs)
-        self.model, mode = declare_model(self, spec.PARAMETERS)
+        self.model, mode = declare_model(self, spec.PARAMETERS, kernels=("mass_matrix_and_bias",))
         self.lockstep = mode == "lockstep"
         self.params = NodeParameters(self, spec.PARAMETERS.without(*FIRST), {"n": self.model.n_links})
         values = self.params.values

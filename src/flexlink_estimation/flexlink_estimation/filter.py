@@ -21,7 +21,9 @@ push the arm with an unmodelled 0.3 cos t), estimated with the state.
 
 The recursion is filterpy's ``KalmanFilter`` (predict with the input, update with the
 measurement; Joseph-form covariance update), kept for inspection as ``self.kf``
-(``x_prior``, ``P_prior``, ``x_post``, ``P_post``, ``y``, ``S``). Every update computes
+(``x_prior``, ``P_prior``, ``x_post``, ``P_post``, ``y``, ``S``); the compiled filter keeps
+the same arrays under the same names in a :class:`FilterState` and does not import
+filterpy (its import, which brings scipy.stats, was 0.6 s of the estimator's start-up). Every update computes
 the innovation, its normalised square (NIS) and the covariance trace; the covariance is
 re-symmetrised and checked positive definite.
 
@@ -33,13 +35,14 @@ exponential) stays in scipy either way.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
 from scipy.signal import cont2discrete
 
 from flexlink_sim.jit import KernelCompileError
-from flexlink_sim.kernels import CompiledDynamics
+from flexlink_sim.kernels import compiled_for
 from flexlink_sim.model import ArmModel
 
 from . import kernels
@@ -52,6 +55,7 @@ __all__ = [
     "FilterConfig",
     "FilterConfigError",
     "FilterError",
+    "FilterState",
     "continuous_model",
     "tustin",
 ]
@@ -85,6 +89,22 @@ def continuous_model(
     return A, B
 
 
+class FilterState:
+    """The arrays filterpy's ``KalmanFilter`` keeps, under its names, for the compiled
+    filter: x ``(dim_x,)``, P, the model H ``(dim_z, dim_x)`` and R, the last prior and
+    posterior, the innovation y ``(dim_z,)`` and its covariance S."""
+
+    def __init__(self, dim_x: int, dim_z: int):
+        self.x = np.zeros(dim_x)
+        self.P = np.eye(dim_x)
+        self.H = np.zeros((dim_z, dim_x))
+        self.R = np.eye(dim_z)
+        self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
+        self.x_post, self.P_post = self.x.copy(), self.P.copy()
+        self.y = np.zeros(dim_z)
+        self.S = np.zeros((dim_z, dim_z))
+
+
 class ArmKalmanFilter:
     """Kalman filter of x = [q, q̇] (and d) of an :class:`ArmModel`.
 
@@ -113,7 +133,13 @@ class ArmKalmanFilter:
             C = np.vstack([C, Cs])
             r += [config.r_strain] * G + [config.r_strain_rate] * G
         self.H = np.hstack([C, np.zeros((C.shape[0], self.n_dist))])
-        self.kf = KalmanFilter(dim_x=dim_x, dim_z=self.H.shape[0], dim_u=N)
+        self.kf: Any
+        if compiled:
+            self.kf = FilterState(dim_x, self.H.shape[0])
+        else:
+            from filterpy.kalman import KalmanFilter  # the reference (slow to import)
+
+            self.kf = KalmanFilter(dim_x=dim_x, dim_z=self.H.shape[0], dim_u=N)
         self.kf.H = self.H
         self.kf.R = np.diag(np.square(r))
         self.frozen = not model.params.physical or not config.relinearise
@@ -123,7 +149,8 @@ class ArmKalmanFilter:
         self.reset()
         self.compiled = compiled
         if compiled:
-            self._dynamics = (model.compiled or CompiledDynamics(model)) if model.params.physical else None
+            physical = model.params.physical
+            self._dynamics = compiled_for(model, "mass_matrix_and_bias") if physical else None
             self._Q = self._process_noise()
             self._input = np.ascontiguousarray(model.input_matrix)
             self._model_arrays = (

@@ -21,6 +21,7 @@ import numpy as np
 
 from flexlink_sim.jit import njit
 from flexlink_sim.kernels import cholesky as _cholesky
+from flexlink_sim.kernels import lu_solve as _lu_solve
 
 __all__ = ["GATED", "NOT_FINITE", "NOT_POSITIVE_DEFINITE", "OK", "predict", "relinearised", "update"]
 
@@ -76,41 +77,13 @@ def _cholesky_solve(L: Any, B: Any) -> Any:
 
 
 @njit
-def _lu_solve(A: Any, B: Any) -> Any:
-    """X with A X = B (A square, LU with partial pivoting); NaN if A is singular."""
-    n = A.shape[0]
-    m = B.shape[1]
-    LU = A.copy()
-    X = B.copy()
-    for k in range(n):
-        p = k
-        big = abs(LU[k, k])
-        for i in range(k + 1, n):
-            if abs(LU[i, k]) > big:
-                big = abs(LU[i, k])
-                p = i
-        if big == 0.0:
-            X[:, :] = np.nan
-            return X
-        if p != k:
-            for j in range(n):
-                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
-            for j in range(m):
-                X[k, j], X[p, j] = X[p, j], X[k, j]
-        for i in range(k + 1, n):
-            f = LU[i, k] / LU[k, k]
-            LU[i, k] = f
-            for j in range(k + 1, n):
-                LU[i, j] -= f * LU[k, j]
-            for j in range(m):
-                X[i, j] -= f * X[k, j]
-    for c in range(m):
-        for i in range(n - 1, -1, -1):
-            s = X[i, c]
-            for j in range(i + 1, n):
-                s -= LU[i, j] * X[j, c]
-            X[i, c] = s / LU[i, i]
-    return X
+def _all_finite(a: Any) -> bool:
+    """Whether every entry of the 1-D a is finite (2-D arrays are passed raveled: one
+    compilation, not two)."""
+    for v in a:  # noqa: SIM110 (a loop numba compiles without a generator)
+        if not np.isfinite(v):
+            return False
+    return True
 
 
 @njit
@@ -125,8 +98,11 @@ def predict(x: Any, P: Any, F: Any, B: Any, u: Any, Q: Any) -> Any:
         for j in range(u.shape[0]):
             s += B[i, j] * u[j]
         xp[i] = s
-    Pp = _matmul_t(_matmul(F, P), F) + Q
-    ok = np.all(np.isfinite(xp)) and np.all(np.isfinite(Pp))
+    Pp = _matmul_t(_matmul(F, P), F)
+    for i in range(n):
+        for j in range(n):
+            Pp[i, j] += Q[i, j]
+    ok = _all_finite(xp) and _all_finite(Pp.ravel())
     return xp, Pp, OK if ok else NOT_FINITE
 
 
@@ -134,30 +110,49 @@ def predict(x: Any, P: Any, F: Any, B: Any, u: Any, Q: Any) -> Any:
 def relinearised(M: Any, K: Any, D: Any, B_in: Any, n_dist: int, dt: float) -> Any:
     """F, B of one Tustin step of (5.81) at the inertia M ``(N, N)``, with ``n_dist``
     random-walk disturbance torques entering through ``B_in`` ``(N, n)``: the numpy form's
-    :func:`continuous_model` and :func:`tustin`. NaN if M is not positive definite."""
+    :func:`continuous_model` and :func:`tustin`. NaN if M is not positive definite.
+
+    With A = [[0, I], [−M⁻¹K, −M⁻¹D]] (and the disturbance column M⁻¹B_in), the Tustin
+    system (I − A dt/2) [F, B] = [I + A dt/2, dt B_u] is assembled entry by entry (the
+    same roundings as the numpy form's array expressions, which compile slowly)."""
     N = M.shape[0]
+    S = 2 * N
+    dim = S + n_dist
     L, ok = _cholesky(M)
     if not ok:
-        return np.full((2 * N + n_dist, 2 * N + n_dist), np.nan), np.full((2 * N + n_dist, N), np.nan)
+        F = np.empty((dim, dim))
+        Bd = np.empty((dim, N))
+        F[:, :] = np.nan
+        Bd[:, :] = np.nan
+        return F, Bd
     Minv = _cholesky_solve(L, np.eye(N))
     MK = _matmul(Minv, K)
     MD = _matmul(Minv, D)
-    S = 2 * N
-    dim = S + n_dist
-    A = np.zeros((dim, dim))
-    Bu = np.zeros((dim, N))
+    half = 0.5 * dt
+    lhs = np.zeros((dim, dim))
+    rhs = np.zeros((dim, dim + N))
+    for i in range(dim):
+        lhs[i, i] = 1.0
+        rhs[i, i] = 1.0
+    for i in range(N):  # A[i, N + i] = 1
+        lhs[i, N + i] -= half
+        rhs[i, N + i] += half
     for i in range(N):
-        A[i, N + i] = 1.0
         for j in range(N):
-            A[N + i, j] = -MK[i, j]
-            A[N + i, N + j] = -MD[i, j]
-            Bu[N + i, j] = Minv[i, j]
-    if n_dist:
-        A[:S, S:] = _matmul(np.ascontiguousarray(Bu[:S]), B_in)
-    lhs = np.eye(dim) - 0.5 * dt * A
-    rhs = np.empty((dim, dim + N))
-    rhs[:, :dim] = np.eye(dim) + 0.5 * dt * A
-    rhs[:, dim:] = dt * Bu
+            a = half * -MK[i, j]
+            lhs[N + i, j] -= a
+            rhs[N + i, j] += a
+            a = half * -MD[i, j]
+            lhs[N + i, N + j] -= a
+            rhs[N + i, N + j] += a
+            rhs[N + i, dim + j] = dt * Minv[i, j]
+        for j in range(n_dist):  # d enters as a joint torque: A[:S, S:] = B_u B_in
+            acc = 0.0
+            for k in range(N):
+                acc += Minv[i, k] * B_in[k, j]
+            a = half * acc
+            lhs[N + i, S + j] -= a
+            rhs[N + i, S + j] += a
     solved = _lu_solve(lhs, rhs)
     return np.ascontiguousarray(solved[:, :dim]), np.ascontiguousarray(solved[:, dim:])
 
@@ -174,7 +169,10 @@ def update(x: Any, P: Any, z: Any, H: Any, R: Any, gate: float) -> Any:
             s -= H[i, j] * x[j]
         y[i] = s
     PHT = _matmul_t(P, H)  # (n, m)
-    S = _matmul(H, PHT) + R
+    S = _matmul(H, PHT)
+    for i in range(m):
+        for j in range(m):
+            S[i, j] += R[i, j]
     L, ok = _cholesky(S)
     if not ok:
         return x, P, y, S, np.nan, NOT_POSITIVE_DEFINITE
@@ -189,10 +187,20 @@ def update(x: Any, P: Any, z: Any, H: Any, R: Any, gate: float) -> Any:
     for i in range(n):
         for j in range(m):
             xn[i] += K[i, j] * y[j]
-    I_KH = np.eye(n) - _matmul(K, H)
-    Pn = _matmul_t(_matmul(I_KH, P), I_KH) + _matmul_t(_matmul(K, R), K)
-    if not np.all(np.isfinite(xn)):
+    I_KH = _matmul(K, H)
+    for i in range(n):
+        for j in range(n):
+            I_KH[i, j] = (1.0 if i == j else 0.0) - I_KH[i, j]
+    Pn = _matmul_t(_matmul(I_KH, P), I_KH)
+    KRK = _matmul_t(_matmul(K, R), K)
+    for i in range(n):
+        for j in range(n):
+            Pn[i, j] += KRK[i, j]
+    if not _all_finite(xn):
         return xn, Pn, y, S, nis, NOT_FINITE
-    Pn = 0.5 * (Pn + Pn.T)
-    _, ok = _cholesky(Pn)
-    return xn, Pn, y, S, nis, OK if ok else NOT_POSITIVE_DEFINITE
+    sym = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            sym[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+    _, ok = _cholesky(sym)
+    return xn, sym, y, S, nis, OK if ok else NOT_POSITIVE_DEFINITE

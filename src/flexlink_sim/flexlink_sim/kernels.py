@@ -8,8 +8,11 @@ loops over the few coordinates of one arm: one evaluation of deluca's M and h is
 instead of ~35 µs of small-array numpy calls.
 
 Kernels are compiled with ``cache=True`` (the machine code is kept in ``__pycache__``) and
-warmed up when a :class:`CompiledDynamics` is built, that is when a node configures,
-never on a control step. A contact surface is not compiled: with one, the simulator
+warmed up when a :class:`CompiledDynamics` is built or asked for more
+(:meth:`CompiledDynamics.warm_up`), that is when a node starts, never on a control step;
+each node warms only the kernels it uses (the simulator the RK4 step, the estimator M and
+h, the controllers M, h and the joint dynamics), and the model uses a compiled kernel
+only once it is warm. A contact surface is not compiled: with one, the simulator
 steps the numpy form.
 """
 
@@ -24,9 +27,12 @@ from .expansion import InertiaExpansion
 from .jit import KernelCompileError, njit
 from .model import ArmModel, AssumedModesModel, ConstantInertiaModel
 
-__all__ = ["CompiledDynamics", "KernelCompileError", "cholesky"]
+__all__ = ["KERNELS", "CompiledDynamics", "KernelCompileError", "cholesky", "compiled_for", "lu_solve"]
 
 FloatArray = NDArray[np.float64]
+
+#: the kernels of :class:`CompiledDynamics` by name
+KERNELS = ("rk4", "mass_matrix_and_bias", "joint_dynamics")
 
 
 @njit
@@ -147,6 +153,46 @@ def cholesky(A: Any) -> Any:
 
 
 @njit
+def lu_solve(A: Any, B: Any) -> Any:
+    """X with A X = B, B ``(n, m)`` (A square, LU with partial pivoting); NaN if A is
+    singular. numpy's ``linalg.solve`` compiles slowly in numba; the filter's and the laws'
+    kernels use this."""
+    n = A.shape[0]
+    m = B.shape[1]
+    LU = A.copy()
+    X = B.copy()
+    for k in range(n):
+        p = k
+        big = abs(LU[k, k])
+        for i in range(k + 1, n):
+            if abs(LU[i, k]) > big:
+                big = abs(LU[i, k])
+                p = i
+        if big == 0.0:
+            X[:, :] = np.nan
+            return X
+        if p != k:
+            for j in range(n):
+                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
+            for j in range(m):
+                X[k, j], X[p, j] = X[p, j], X[k, j]
+        for i in range(k + 1, n):
+            f = LU[i, k] / LU[k, k]
+            LU[i, k] = f
+            for j in range(k + 1, n):
+                LU[i, j] -= f * LU[k, j]
+            for j in range(m):
+                X[i, j] -= f * X[k, j]
+    for c in range(m):
+        for i in range(n - 1, -1, -1):
+            s = X[i, c]
+            for j in range(i + 1, n):
+                s -= LU[i, j] * X[j, c]
+            X[i, c] = s / LU[i, i]
+    return X
+
+
+@njit
 def _cholesky_solve(M: Any, rhs: Any, out: Any) -> Any:
     """out = M⁻¹ rhs for symmetric positive-definite M; False if M is not."""
     N = M.shape[0]
@@ -217,14 +263,12 @@ def _rk4(
 ) -> Any:
     """``substeps`` RK4 steps of size h from (t0, x) with the applied torque
     τ + c + a cos(ω t + φ) + noise (dist = [c, a, ω, φ], each (n,)); returns
-    (x(t0 + substeps·h), ok)."""
+    (x(t0 + substeps·h), ok). One call site of the derivative (the stages loop): the
+    kernel compiles in a fraction of the time four inlined copies take."""
     S = x.shape[0]
     n = tau.shape[0]
     applied = np.empty(n)
-    k1 = np.empty(S)
-    k2 = np.empty(S)
-    k3 = np.empty(S)
-    k4 = np.empty(S)
+    k = np.empty((4, S))
     y = np.empty(S)
     xs = x.copy()
     ok = True
@@ -237,21 +281,15 @@ def _rk4(
                     tau[j] + dist[0, j] + dist[1, j] * np.cos(dist[2, j] * ts + dist[3, j]) + noise[j]
                 )
             if stage == 0:
-                ok &= _derivative(xs, applied, kind, E, C, k1)
-            elif stage == 1:
                 for i in range(S):
-                    y[i] = xs[i] + 0.5 * h * k1[i]
-                ok &= _derivative(y, applied, kind, E, C, k2)
-            elif stage == 2:
-                for i in range(S):
-                    y[i] = xs[i] + 0.5 * h * k2[i]
-                ok &= _derivative(y, applied, kind, E, C, k3)
+                    y[i] = xs[i]
             else:
+                c = h if stage == 3 else 0.5 * h
                 for i in range(S):
-                    y[i] = xs[i] + h * k3[i]
-                ok &= _derivative(y, applied, kind, E, C, k4)
+                    y[i] = xs[i] + c * k[stage - 1, i]
+            ok &= _derivative(y, applied, kind, E, C, k[stage])
         for i in range(S):
-            xs[i] = xs[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            xs[i] = xs[i] + (h / 6.0) * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
     return xs, ok
 
 
@@ -306,14 +344,16 @@ def _pack(expansion: InertiaExpansion) -> tuple[Any, ...]:
 
 class CompiledDynamics:
     """The compiled dynamics of one arm (no contact). Building it compiles (or loads
-    from the cache) and runs every kernel once.
+    from the cache) and runs the kernels named in ``kernels`` (of :data:`KERNELS`) once.
 
     Raises:
         KernelCompileError: numba could not compile a kernel (the message says what to do).
+        ValueError: a kernel name is not one of :data:`KERNELS`.
     """
 
-    def __init__(self, model: ArmModel):
+    def __init__(self, model: ArmModel, kernels: tuple[str, ...] = KERNELS):
         self.model = model
+        self.ready: set[str] = set()
         N = model.n_coordinates
         if isinstance(model, ConstantInertiaModel):
             self.kind = 1
@@ -335,17 +375,35 @@ class CompiledDynamics:
             )
         else:
             raise TypeError(f"no compiled form for {type(model).__name__}")
-        self._warm_up()
+        self.warm_up(*kernels)
 
-    def _warm_up(self) -> None:
+    def warm_up(self, *kernels: str) -> None:
+        """Compile (or load) and run once the named kernels not yet warm. The constant
+        model has only the RK4 step compiled (its M and h are constants)."""
+        unknown = set(kernels) - set(KERNELS)
+        if unknown:
+            raise ValueError(f"no compiled kernel {sorted(unknown)}; there are {', '.join(KERNELS)}")
+        for name in kernels:
+            if name in self.ready or (self.kind != 0 and name != "rk4"):
+                continue
+            try:
+                self._run_once(name)
+            except Exception as exc:  # numba's errors have no common base a caller could name
+                raise KernelCompileError(str(exc)) from exc
+            self.ready.add(name)
+
+    def _run_once(self, kernel: str) -> None:
         n, N = self.model.n_links, self.model.n_coordinates
-        try:
+        if kernel == "rk4":
             self.rk4(np.zeros(2 * N), np.zeros(n), np.zeros(n), np.zeros((4, n)), 0.0, 1e-3, 1)
-            if self.kind == 0:
-                self.mass_matrix_and_bias(np.zeros(N), np.zeros(N))
-                self.joint_dynamics(np.zeros(N), np.zeros(N))
-        except Exception as exc:  # numba's errors have no common base a caller could name
-            raise KernelCompileError(str(exc)) from exc
+        elif kernel == "mass_matrix_and_bias":
+            self.mass_matrix_and_bias(np.zeros(N), np.zeros(N))
+        else:
+            self.joint_dynamics(np.zeros(N), np.zeros(N))
+
+    def has(self, kernel: str) -> bool:
+        """Whether ``kernel`` is warm (compiled and run once)."""
+        return kernel in self.ready
 
     def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
         """M(q) ``(N, N)`` and h = F + G ``(N,)`` (assumed-modes models only)."""
@@ -402,6 +460,16 @@ class CompiledDynamics:
             self._C,
         )
         return out, bool(ok)
+
+
+def compiled_for(model: ArmModel, *kernels: str) -> CompiledDynamics:
+    """The model's attached kernels (:meth:`ArmModel.compile`) with ``kernels`` warmed, or
+    new ones of its arm with only those."""
+    if model.compiled is not None:
+        compiled: CompiledDynamics = model.compiled
+        compiled.warm_up(*kernels)
+        return compiled
+    return CompiledDynamics(model, kernels)
 
 
 def _pack_empty(n: int, N: int) -> tuple[Any, ...]:

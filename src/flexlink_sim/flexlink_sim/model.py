@@ -164,15 +164,23 @@ class ArmModel:
         #: joint dynamics then run compiled (a batch stays numpy)
         self.compiled: Any = None
 
-    def compile(self) -> Any:
+    def compile(self, *kernels: str) -> Any:
         """Build (or load from the cache) and attach this model's compiled kernels
-        (:class:`flexlink_sim.kernels.CompiledDynamics`), once; returns them. Nodes do it
-        at start-up; the numpy forms stay the reference."""
-        if self.compiled is None:
-            from .kernels import CompiledDynamics  # kernels import this module
+        (:class:`flexlink_sim.kernels.CompiledDynamics`), warming the named ones (of
+        :data:`flexlink_sim.kernels.KERNELS`; default all); returns them. Nodes do it at
+        start-up for the kernels they use; the numpy forms stay the reference, and are
+        used for any kernel not warmed (see :meth:`kernel`)."""
+        from .kernels import KERNELS, CompiledDynamics  # kernels import this module
 
-            self.compiled = CompiledDynamics(self)
+        if self.compiled is None:
+            self.compiled = CompiledDynamics(self, ())
+        self.compiled.warm_up(*(kernels or KERNELS))
         return self.compiled
+
+    def kernel(self, name: str) -> Any:
+        """The attached compiled kernels if ``name`` among them is warm, else None."""
+        compiled = self.compiled
+        return compiled if compiled is not None and compiled.has(name) else None
 
     def link_frequencies_hz(self) -> list[list[float]]:
         """Per link, the natural frequencies of that link's assumed-mode eigenproblem [Hz]."""
@@ -408,9 +416,10 @@ class AssumedModesModel(ArmModel):
     def mass_matrix_and_bias(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
         """M(q) and h = F(q, q̇) + G(q), shapes ``(N, N)`` and ``(N,)`` (a batch: q, q̇
         ``(N, B)`` give ``(N, N, B)`` and ``(N, B)``); compiled for one arm once
-        :meth:`compile` ran, else the expansion (the reference)."""
-        if self.compiled is not None and np.ndim(q) == 1:
-            M, h = self.compiled.mass_matrix_and_bias(q, qd)
+        :meth:`compile` warmed it, else the expansion (the reference)."""
+        compiled = self.kernel("mass_matrix_and_bias")
+        if compiled is not None and np.ndim(q) == 1:
+            M, h = compiled.mass_matrix_and_bias(q, qd)
             return M, h
         return self.expansion.mass_matrix_and_bias(q, qd)
 
@@ -471,8 +480,9 @@ def joint_dynamics(model: ArmModel, q: FloatArray, qd: FloatArray) -> tuple[Floa
             N_joint = model._inverse[:n]
             rhs = -model.damping @ qd - model.stiffness @ q
             return np.asarray(N_joint @ rhs), np.asarray(N_joint[:, :n])
-        if model.compiled is not None:
-            f, g = model.compiled.joint_dynamics(q, qd)
+        compiled = model.kernel("joint_dynamics")
+        if compiled is not None:
+            f, g = compiled.joint_dynamics(q, qd)
             return f, g
     M, h = model.mass_matrix_and_bias(q, qd)
     rhs = -h - model.damping @ qd - model.stiffness @ q

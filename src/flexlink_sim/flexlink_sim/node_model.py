@@ -12,6 +12,7 @@ from typing import Any
 from flexlink_msgs_py.param_table import ParamTable
 from flexlink_msgs_py.ros_parameters import declare_table
 
+from .kernels import KERNELS
 from .model import ArmModel, NonPhysicalModelWarning, build_model
 from .params import load_preset
 
@@ -22,11 +23,13 @@ __all__ = ["FIRST", "declare_model"]
 FIRST = ("preset", "mode")
 
 
-def declare_model(node: Any, table: ParamTable, report_warnings: bool = False) -> tuple[ArmModel, str]:
+def declare_model(
+    node: Any, table: ParamTable, report_warnings: bool = False, kernels: tuple[str, ...] = KERNELS
+) -> tuple[ArmModel, str]:
     """Declare ``preset`` and ``mode`` of a node's ``table`` on ``node`` (an rclpy Node);
-    return the model of the preset, its compiled kernels attached, and the timing
-    mode. The rest of the table is declared with the model's sizes
-    (:class:`~flexlink_msgs_py.ros_parameters.NodeParameters`).
+    return the model of the preset, the compiled ``kernels`` it uses attached and warm
+    (:data:`flexlink_sim.kernels.KERNELS`), and the timing mode. The rest of the table is
+    declared with the model's sizes (:class:`~flexlink_msgs_py.ros_parameters.NodeParameters`).
 
     A non-physical model (the book's M) is logged as a warning when ``report_warnings``
     (the simulator does it); other nodes load it silently, the simulator having said so.
@@ -38,5 +41,5 @@ def declare_model(node: Any, table: ParamTable, report_warnings: bool = False) -
     if report_warnings:
         for w in caught:
             node.get_logger().warning(str(w.message))
-    model.compile()  # the compiled kernels, now rather than on the first step
+    model.compile(*kernels)  # now rather than on the first step
     return model, first["mode"]

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from .checks import InvalidValueError, finite_vector
 from .contact import ContactSurface
 from .integrators import rk4_step
-from .kernels import CompiledDynamics
+from .kernels import CompiledDynamics, compiled_for
 from .model import ArmModel, StateIndex, dynamics
 
 __all__ = ["Disturbance", "Measurement", "MeasurementNoise", "SimConfig", "Simulator", "diverged"]
@@ -147,7 +147,7 @@ class Simulator:
         self.diverged: str | None = None
         self.compiled: CompiledDynamics | None = None
         if compiled and config.contact is None:
-            self.compiled = model.compiled or CompiledDynamics(model)
+            self.compiled = compiled_for(model, "rk4")
         d = config.disturbance
         self._disturbance_rows = np.array([d.constant, d.amplitude, d.frequency, d.phase], dtype=float)
 
