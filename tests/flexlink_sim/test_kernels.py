@@ -11,7 +11,7 @@ import pytest
 
 from flexlink_sim.contact import ContactSurface
 from flexlink_sim.integrators import rk4_step
-from flexlink_sim.kernels import CompiledDynamics
+from flexlink_sim.kernels import CompiledDynamics, pack_contact
 from flexlink_sim.model import NonPhysicalModelWarning, build_model, dynamics
 from flexlink_sim.params import PRESETS, load_preset
 from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
@@ -108,8 +108,81 @@ def test_the_simulator_steps_alike_compiled_and_in_numpy(preset: str) -> None:
         assert fast.step(tau)
         assert slow.step(tau)
     assert relative(fast.x, slow.x) <= 1e-10  # 200 steps: the rounding differences add up
-    surface = ContactSurface(np.array([0.8, 0.0]), np.array([1.0, 0.0]), 1000.0)
-    assert Simulator(model, dataclasses.replace(config, contact=surface)).compiled is None
+
+
+def surface_through_tip(model, q: np.ndarray, depth: float, damping: float) -> ContactSurface:
+    """A plane whose inward normal points along the tip's x axis, ``depth`` [m] behind the
+    tip at q (the tip penetrates by ``depth``)."""
+    p = model.kinematics.tip_position(q)
+    return ContactSurface(p - np.array([depth, 0.0]), np.array([1.0, 0.0]), 2000.0, damping)
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_the_tip_kernel_equals_the_kinematics(preset: str) -> None:
+    model = model_of(preset)
+    compiled = CompiledDynamics(model, ("tip",))
+    rng = np.random.default_rng(13)
+    n, N = model.n_links, model.n_coordinates
+    for _ in range(30):
+        q = np.r_[rng.normal(size=n), rng.normal(scale=0.02, size=N - n)]
+        p, J = compiled.tip(q)
+        p_ref, J_ref = model.kinematics.tip(q)
+        assert relative(p, p_ref) <= RTOL
+        assert relative(J, J_ref) <= RTOL
+
+
+@pytest.mark.parametrize("damping", [0.0, 5.0])
+@pytest.mark.parametrize("preset", PRESETS)
+def test_one_rk4_step_in_contact_equals_the_numpy_form(preset: str, damping: float) -> None:
+    model = model_of(preset)
+    compiled = CompiledDynamics(model, ("rk4",))
+    n, N = model.n_links, model.n_coordinates
+    rng = np.random.default_rng(17)
+    for depth in (-1e-3, 2e-3, 1e-2):  # free (in front of the plane), touching, pressing
+        x = np.r_[rng.normal(size=n) * 0.5, rng.normal(scale=0.01, size=N - n), rng.normal(size=N) * 0.3]
+        surface = surface_through_tip(model, x[:N], depth, damping)
+        tau = rng.normal(size=n)
+        got, ok = compiled.rk4(x, tau, np.zeros(n), np.zeros((4, n)), 0.0, 5e-4, 1, pack_contact(surface))
+        assert ok
+        want = rk4_step(dynamics, 0.0, x, 5e-4, tau, model, surface)
+        assert relative(got, want) <= RTOL
+        if depth > 0:  # the surface pushes: the step differs from free motion
+            free, _ = compiled.rk4(x, tau, np.zeros(n), np.zeros((4, n)), 0.0, 5e-4, 1)
+            assert relative(free, want) > 1e-9
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_the_simulator_in_contact_steps_alike_compiled_and_in_numpy(preset: str) -> None:
+    model = model_of(preset)
+    n, N = model.n_links, model.n_coordinates
+    x0 = np.zeros(2 * N)
+    x0[:n] = 0.2
+    config = SimConfig(1e-3, x0, np.full(n, 10.0), (), Disturbance.none(n), MeasurementNoise.none(n, 0))
+    tau = np.full(n, 0.5)
+    free = Simulator(model, config)
+    start = free.tip()[0]
+    for _ in range(50):
+        free.step(tau)
+    path = free.tip()[0] - start  # a plane across the tip's free path, halfway along it
+    surface = ContactSurface(start + 0.5 * path, path / np.linalg.norm(path), 2000.0, 3.0)
+    config = dataclasses.replace(config, contact=surface)
+    fast, slow = Simulator(model, config), Simulator(model, config, compiled=False)
+    assert fast.compiled is not None
+    pushed = False
+    for _ in range(200):
+        stepped = fast.step(tau)
+        assert slow.step(tau) == stepped
+        if not stepped:  # the book's non-physical M does not survive a stiff contact: alike
+            assert model_of(preset).params.physical is False
+            assert fast.diverged == slow.diverged
+            break
+        p, force = fast.tip()
+        p_ref, force_ref = slow.tip()
+        assert relative(p, p_ref) <= 1e-9
+        np.testing.assert_allclose(force, force_ref, rtol=1e-6, atol=1e-9)
+        pushed |= bool(np.any(force != 0.0))
+    assert pushed  # the run did touch the surface
+    assert relative(fast.x, slow.x) <= 1e-9
 
 
 @pytest.mark.parametrize("preset", PRESETS)

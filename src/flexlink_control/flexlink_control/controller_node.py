@@ -49,7 +49,7 @@ class ControllerNode(LifecycleNode):
     def __init__(self, name: str, **kwargs: Any):
         super().__init__(name, **kwargs)
         table = spec.table(self.controller)
-        self.model, mode = declare_model(self, table, kernels=("mass_matrix_and_bias", "joint_dynamics"))
+        self.model, mode = declare_model(self, table, kernels=spec.KERNELS)
         self.lockstep = mode == "lockstep"
         sizes = {"n": self.model.n_links, "lockstep": int(self.lockstep)}
         self.params = NodeParameters(self, table.without(*FIRST), sizes, self.on_parameters)

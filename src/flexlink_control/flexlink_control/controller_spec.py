@@ -29,9 +29,12 @@ from .interface import Controller
 from .inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
 from .sliding_mode import BOUNDARIES, SlidingModeController, SlidingModeGains
 
-__all__ = ["COMMON", "GAINS", "INITIAL_STATES", "LAWS", "make_gains", "table", "topology"]
+__all__ = ["COMMON", "GAINS", "INITIAL_STATES", "KERNELS", "LAWS", "make_gains", "table", "topology"]
 
 INITIAL_STATES = ("active", "inactive", "unconfigured")
+
+#: the model's compiled kernels a controller warms at start-up (the laws use these)
+KERNELS = ("mass_matrix_and_bias", "joint_dynamics", "tip")
 
 COMMON = ParamTable(
     "controller",

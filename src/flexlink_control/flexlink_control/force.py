@@ -162,8 +162,8 @@ class ForceController:
         if sample.q is None:
             raise LawError("force control needs the full state q")
         n, g = self._n, self.gains
-        kin = self.model.kinematics
-        p_tip = kin.tip_position(sample.q)
+        model = self.model
+        p_tip = model.tip(sample.q)[0]
         if self.theta_d is None:
             self.theta_d = np.array(sample.theta, dtype=float)
             self._start = (sample.t, p_tip)
@@ -176,11 +176,11 @@ class ForceController:
         f_n = self.force if self.phase == CONTACT else 0.0
         theta_d, v_d = self.theta_d, self.v_d
         for _ in range(g.ik_iterations):
-            p, J = kin.tip(np.concatenate([theta_d, v_d]))
+            p, J = model.tip(np.concatenate([theta_d, v_d]))
             theta_d = theta_d + self.dt * g.ik_gain * (J[:, :n].T @ (p_d - p))  # (5.58)
             v_d = np.asarray(-np.linalg.solve(self._stiffness, J[:, n:].T @ eta) * f_n)  # (5.59), corrected
         self.theta_d, self.v_d = theta_d, v_d
-        J_theta = kin.tip_jacobian(np.concatenate([theta_d, v_d]))[:, :n]
+        J_theta = model.tip(np.concatenate([theta_d, v_d]))[1][:, :n]
         tau = g.k1 * (theta_d - sample.theta) - g.k2 * sample.theta_dot + J_theta.T @ eta * f_n  # (5.57)
         return ControlOutput(
             np.asarray(tau),

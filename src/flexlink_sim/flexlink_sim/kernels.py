@@ -23,16 +23,25 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .contact import ContactSurface
 from .expansion import InertiaExpansion
 from .jit import KernelCompileError, njit
 from .model import ArmModel, AssumedModesModel, ConstantInertiaModel
 
-__all__ = ["KERNELS", "CompiledDynamics", "KernelCompileError", "cholesky", "compiled_for", "lu_solve"]
+__all__ = [
+    "KERNELS",
+    "CompiledDynamics",
+    "KernelCompileError",
+    "cholesky",
+    "compiled_for",
+    "lu_solve",
+    "pack_contact",
+]
 
 FloatArray = NDArray[np.float64]
 
 #: the kernels of :class:`CompiledDynamics` by name
-KERNELS = ("rk4", "mass_matrix_and_bias", "joint_dynamics")
+KERNELS = ("rk4", "mass_matrix_and_bias", "joint_dynamics", "tip")
 
 
 @njit
@@ -232,24 +241,88 @@ def _mass_and_forces(q: Any, qd: Any, tau: Any, E: Any, C: Any) -> Any:
 
 
 @njit
-def _derivative(x: Any, tau: Any, kind: Any, E: Any, C: Any, out: Any) -> Any:
+def _tip(q: Any, T: Any) -> Any:
+    """Tip position p ``(2,)`` [m] and Jacobian J = ∂p/∂q ``(2, N)`` of the last link: the
+    tip points of :meth:`Kinematics.evaluate` (5.33–5.41), link by link. ``T`` is
+    (angle map ``(n + 1, N)``, lengths ``(n,)``, tip mode values ``(n, m_max)``, first mode
+    column ``(n,)``, modes ``(n,)``)."""
+    A, lengths, tip_phi, v_start, v_count = T
+    n = lengths.shape[0]
+    N = q.shape[0]
+    p = np.zeros(2)
+    J = np.zeros((2, N))
+    for i in range(n):
+        alpha = 0.0
+        for k in range(N):
+            alpha += A[i, k] * q[k]
+        c = np.cos(alpha)
+        s = np.sin(alpha)
+        y0 = lengths[i]
+        y1 = 0.0
+        for j in range(v_count[i]):
+            y1 += tip_phi[i, j] * q[v_start[i] + j]
+        p0 = p[0] + (c * y0 - s * y1)
+        p1 = p[1] + (s * y0 + c * y1)
+        p[0] = p0
+        p[1] = p1
+        sy0 = -s * y0 - c * y1  # S R y, the derivative of R y by α
+        sy1 = c * y0 - s * y1
+        for k in range(N):
+            J[0, k] += sy0 * A[i, k]
+            J[1, k] += sy1 * A[i, k]
+        for j in range(v_count[i]):
+            J[0, v_start[i] + j] += -s * tip_phi[i, j]
+            J[1, v_start[i] + j] += c * tip_phi[i, j]
+    return p, J
+
+
+@njit
+def _contact_force(p: Any, p_dot0: float, p_dot1: float, surface: Any) -> Any:
+    """(F_x, F_y) of the tip on the surface (5.47 with damping, one-sided; ContactSurface.force);
+    surface = (point ``(2,)``, inward unit normal ``(2,)``, K_e, B_e)."""
+    point, eta, stiffness, damping = surface
+    delta = eta[0] * (p[0] - point[0]) + eta[1] * (p[1] - point[1])
+    if delta <= 0.0:
+        return 0.0, 0.0
+    f_n = max(stiffness * delta + damping * (eta[0] * p_dot0 + eta[1] * p_dot1), 0.0)
+    return f_n * eta[0], f_n * eta[1]
+
+
+@njit
+def _derivative(
+    x: Any, tau: Any, kind: Any, E: Any, C: Any, T: Any, surface: Any, contact: Any, out: Any
+) -> Any:
     """ẋ = [q̇, q̈] into out; False if M(q) is not positive definite. ``kind`` 0: the
-    assumed-modes expansion E; 1: the constant model C = (M⁻¹, M⁻¹D, M⁻¹K)."""
+    assumed-modes expansion E; 1: the constant model C = (M⁻¹, M⁻¹D, M⁻¹K). With
+    ``contact`` the tip's reaction −Jᵀ F_c enters the generalised forces (5.42)."""
     N = x.shape[0] // 2
     n = tau.shape[0]
     for k in range(N):
         out[k] = x[N + k]
+    Q = np.zeros(N)
+    for j in range(n):
+        Q[j] = tau[j]
+    if contact:
+        p, J = _tip(x[:N], T)
+        v0 = 0.0
+        v1 = 0.0
+        for k in range(N):
+            v0 += J[0, k] * x[N + k]
+            v1 += J[1, k] * x[N + k]
+        f0, f1 = _contact_force(p, v0, v1, surface)
+        for k in range(N):
+            Q[k] -= J[0, k] * f0 + J[1, k] * f1
     if kind == 1:
         Minv, MinvD, MinvK = C
         for i in range(N):
             acc = 0.0
-            for j in range(n):
-                acc += Minv[i, j] * tau[j]
+            for j in range(N):
+                acc += Minv[i, j] * Q[j]
             for j in range(N):
                 acc -= MinvD[i, j] * x[N + j] + MinvK[i, j] * x[j]
             out[N + i] = acc
         return True
-    M, rhs = _mass_and_forces(x[:N], x[N:], tau, E, C)
+    M, rhs = _mass_and_forces(x[:N], x[N:], Q, E, C)
     qdd = np.empty(N)
     ok = _cholesky_solve(M, rhs, qdd)
     for k in range(N):
@@ -259,7 +332,19 @@ def _derivative(x: Any, tau: Any, kind: Any, E: Any, C: Any, out: Any) -> Any:
 
 @njit
 def _rk4(
-    x: Any, tau: Any, noise: Any, dist: Any, t0: Any, h: Any, substeps: Any, kind: Any, E: Any, C: Any
+    x: Any,
+    tau: Any,
+    noise: Any,
+    dist: Any,
+    t0: Any,
+    h: Any,
+    substeps: Any,
+    kind: Any,
+    E: Any,
+    C: Any,
+    T: Any,
+    surface: Any,
+    contact: Any,
 ) -> Any:
     """``substeps`` RK4 steps of size h from (t0, x) with the applied torque
     τ + c + a cos(ω t + φ) + noise (dist = [c, a, ω, φ], each (n,)); returns
@@ -287,7 +372,7 @@ def _rk4(
                 c = h if stage == 3 else 0.5 * h
                 for i in range(S):
                     y[i] = xs[i] + c * k[stage - 1, i]
-            ok &= _derivative(y, applied, kind, E, C, k[stage])
+            ok &= _derivative(y, applied, kind, E, C, T, surface, contact, k[stage])
         for i in range(S):
             xs[i] = xs[i] + (h / 6.0) * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
     return xs, ok
@@ -315,12 +400,49 @@ def _joint_dynamics(q: Any, qd: Any, E: Any, C: Any, n: int) -> Any:
 
 
 @njit
+def _tip_out(q: Any, T: Any) -> Any:
+    return _tip(q, T)
+
+
+@njit
 def _mass_bias_out(q: Any, qd: Any, E: Any) -> Any:
     N = q.shape[0]
     M = np.empty((N, N))
     h = np.empty(N)
     _mass_bias(q, qd, E, M, h)
     return M, h
+
+
+def _pack_tip(model: ArmModel) -> tuple[Any, ...]:
+    """The kinematics of the tip points in :func:`_tip`'s layout."""
+    kin = model.kinematics
+    n = kin.n_links
+    width = max(1, max(kin.modes_per_link))
+    tip_phi = np.zeros((n, width))
+    for i, phi in enumerate(kin.tip_phi):
+        tip_phi[i, : phi.shape[0]] = phi
+    return (
+        np.ascontiguousarray(kin.angle_map, dtype=np.float64),
+        np.asarray(kin.lengths, dtype=np.float64),
+        tip_phi,
+        np.array([vs.start for vs in kin.v_slices], dtype=np.int64),
+        np.array(kin.modes_per_link, dtype=np.int64),
+    )
+
+
+def pack_contact(contact: ContactSurface | None) -> tuple[Any, ...]:
+    """A contact surface in the kernels' layout (a placeholder without one)."""
+    if contact is None:
+        return (np.zeros(2), np.array([0.0, 1.0]), 1.0, 0.0)
+    return (
+        np.asarray(contact.point, dtype=np.float64),
+        np.asarray(contact.unit_normal, dtype=np.float64),
+        float(contact.stiffness),
+        float(contact.damping),
+    )
+
+
+_NO_CONTACT = pack_contact(None)
 
 
 def _pack(expansion: InertiaExpansion) -> tuple[Any, ...]:
@@ -343,7 +465,7 @@ def _pack(expansion: InertiaExpansion) -> tuple[Any, ...]:
 
 
 class CompiledDynamics:
-    """The compiled dynamics of one arm (no contact). Building it compiles (or loads
+    """The compiled dynamics of one arm, with or without a contact surface. Building it compiles (or loads
     from the cache) and runs the kernels named in ``kernels`` (of :data:`KERNELS`) once.
 
     Raises:
@@ -375,16 +497,17 @@ class CompiledDynamics:
             )
         else:
             raise TypeError(f"no compiled form for {type(model).__name__}")
+        self._T = _pack_tip(model)
         self.warm_up(*kernels)
 
     def warm_up(self, *kernels: str) -> None:
         """Compile (or load) and run once the named kernels not yet warm. The constant
-        model has only the RK4 step compiled (its M and h are constants)."""
+        model has no compiled M, h or joint dynamics (they are constants)."""
         unknown = set(kernels) - set(KERNELS)
         if unknown:
             raise ValueError(f"no compiled kernel {sorted(unknown)}; there are {', '.join(KERNELS)}")
         for name in kernels:
-            if name in self.ready or (self.kind != 0 and name != "rk4"):
+            if name in self.ready or (self.kind != 0 and name in ("mass_matrix_and_bias", "joint_dynamics")):
                 continue
             try:
                 self._run_once(name)
@@ -395,7 +518,9 @@ class CompiledDynamics:
     def _run_once(self, kernel: str) -> None:
         n, N = self.model.n_links, self.model.n_coordinates
         if kernel == "rk4":
-            self.rk4(np.zeros(2 * N), np.zeros(n), np.zeros(n), np.zeros((4, n)), 0.0, 1e-3, 1)
+            self.rk4(np.zeros(2 * N), np.zeros(n), np.zeros(n), np.zeros((4, n)), 0.0, 1e-3, 1, _NO_CONTACT)
+        elif kernel == "tip":
+            self.tip(np.zeros(N))
         elif kernel == "mass_matrix_and_bias":
             self.mass_matrix_and_bias(np.zeros(N), np.zeros(N))
         else:
@@ -434,6 +559,11 @@ class CompiledDynamics:
             raise np.linalg.LinAlgError("M(q) is not positive definite")
         return f, g
 
+    def tip(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tip position p ``(2,)`` [m] and J = ∂p/∂q ``(2, N)``: :meth:`Kinematics.tip`."""
+        p, J = _tip_out(np.ascontiguousarray(q, dtype=np.float64), self._T)
+        return p, J
+
     def rk4(
         self,
         x: FloatArray,
@@ -443,9 +573,11 @@ class CompiledDynamics:
         t0: float,
         h: float,
         substeps: int,
+        contact: tuple[Any, ...] | None = None,
     ) -> tuple[FloatArray, bool]:
         """``substeps`` RK4 steps of size ``h`` [s] from (t0, x ``(2N,)``) under τ ``(n,)``
-        plus the disturbance rows [c, a, ω, φ] ``(4, n)`` and the held ``noise`` ``(n,)``.
+        plus the disturbance rows [c, a, ω, φ] ``(4, n)`` and the held ``noise`` ``(n,)``,
+        against the surface ``contact`` (:func:`pack_contact`; None: free motion).
         Returns x and False if M(q) was not positive definite at some stage."""
         out, ok = _rk4(
             np.ascontiguousarray(x, dtype=np.float64),
@@ -458,6 +590,9 @@ class CompiledDynamics:
             self.kind,
             self._E,
             self._C,
+            self._T,
+            _NO_CONTACT if contact is None else contact,
+            contact is not None,
         )
         return out, bool(ok)
 

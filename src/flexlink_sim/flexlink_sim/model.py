@@ -265,8 +265,17 @@ class ArmModel:
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """Tip position, tip Jacobian and contact force (``None`` without a surface), from
         one kinematic evaluation."""
-        p, J = self.kinematics.tip(q)
+        p, J = self.tip(q)
         return p, J, (contact.force(p, J @ qd) if contact is not None else None)
+
+    def tip(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tip position ``(2,)`` [m] and Jacobian ``(2, N)`` (:meth:`Kinematics.tip`),
+        compiled once :meth:`compile` warmed ``tip``."""
+        compiled = self.kernel("tip")
+        if compiled is not None and np.ndim(q) == 1:
+            p, J = compiled.tip(q)
+            return p, J
+        return self.kinematics.tip(q)
 
 
 class ConstantInertiaModel(ArmModel):

@@ -8,8 +8,8 @@ that is not finite, or that leaves the configured bounds, stops the integration
 (``diverged``) until :meth:`Simulator.reset`.
 
 The step runs the compiled kernel (:class:`flexlink_sim.kernels.CompiledDynamics`, built
-with the simulator) unless a contact surface is configured or ``compiled=False``; the
-numpy form is the reference the tests hold it to.
+with the simulator; with a contact surface too) unless ``compiled=False``; the numpy form
+is the reference the tests hold it to.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from .checks import InvalidValueError, finite_vector
 from .contact import ContactSurface
 from .integrators import rk4_step
-from .kernels import CompiledDynamics, compiled_for
+from .kernels import CompiledDynamics, compiled_for, pack_contact
 from .model import ArmModel, StateIndex, dynamics
 
 __all__ = ["Disturbance", "Measurement", "MeasurementNoise", "SimConfig", "Simulator", "diverged"]
@@ -146,8 +146,9 @@ class Simulator:
         self.applied_effort = np.zeros(n)
         self.diverged: str | None = None
         self.compiled: CompiledDynamics | None = None
-        if compiled and config.contact is None:
-            self.compiled = compiled_for(model, "rk4")
+        if compiled:
+            self.compiled = compiled_for(model, "rk4", "tip")
+        self._contact = None if config.contact is None else pack_contact(config.contact)
         d = config.disturbance
         self._disturbance_rows = np.array([d.constant, d.amplitude, d.frequency, d.phase], dtype=float)
 
@@ -183,7 +184,8 @@ class Simulator:
         x = self.x
         reason = None
         if self.compiled is not None:
-            x, ok = self.compiled.rk4(x, tau, noise, self._disturbance_rows, t0, h, self.config.substeps)
+            rows, substeps = self._disturbance_rows, self.config.substeps
+            x, ok = self.compiled.rk4(x, tau, noise, rows, t0, h, substeps, self._contact)
             if not ok:
                 reason = "inertia matrix M(q) is not positive definite"
         else:
@@ -234,5 +236,8 @@ class Simulator:
         q, qd = self.x[idx.q], self.x[idx.qd]
         if self.config.contact is None:
             return self.model.kinematics.tip_position(q), np.zeros(2)
+        if self.compiled is not None:
+            p, J = self.compiled.tip(q)
+            return p, self.config.contact.force(p, J @ qd)
         p, _, force = self.model.tip_contact(q, qd, self.config.contact)
         return p, (force if force is not None else np.zeros(2))

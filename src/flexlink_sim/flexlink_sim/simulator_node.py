@@ -52,7 +52,7 @@ class SimulatorNode(Node):
 
     def __init__(self, name: str = "simulator", **kwargs: Any):
         super().__init__(name, **kwargs)
-        self.model, self.mode = declare_model(self, spec.PARAMETERS, True, ("rk4",))
+        self.model, self.mode = declare_model(self, spec.PARAMETERS, True, ("rk4", "tip"))
         self.lockstep = self.mode == "lockstep"
         rest = spec.PARAMETERS.without(*FIRST)
         self.params = NodeParameters(self, rest, spec.sizes(self.model), self.on_parameters)
