@@ -13,12 +13,14 @@ import contextlib
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import PointStamped, WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from flexlink_msgs_py import cdr
+from flexlink_msgs_py import cdr, convert
 from flexlink_msgs_py.errors import ConversionError
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
@@ -229,3 +231,59 @@ def test_malformed_buffers_raise_conversion_errors_only() -> None:
             cdr.encode_joint_state(stamp, names)
         with pytest.raises(ConversionError, match="negative or beyond"):
             cdr.JointStateEncoder(names).encode(stamp, np.zeros(2), np.zeros(2))
+
+
+@pytest.mark.parametrize("kind", ["point", "wrench"])
+def test_stamped_vectors_equal_rclpy_and_rosbags(kind: str) -> None:
+    rng = np.random.default_rng(300 if kind == "point" else 301)
+    cls, count, typename = (
+        (PointStamped, 3, "geometry_msgs/msg/PointStamped")
+        if kind == "point"
+        else (WrenchStamped, 6, "geometry_msgs/msg/WrenchStamped")
+    )
+    for _ in range(60):
+        frame_id = random_text(rng, 12)
+        encoder = cdr.StampedVectorEncoder(frame_id, count)
+        values = random_values(rng, int(rng.integers(0, count + 1)))
+        stamp = int(rng.integers(0, 2**31)) * 10**9 + int(rng.integers(0, 10**9))
+        ours = encoder.encode(stamp, values)
+        msg = cls()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
+        msg.header.frame_id = frame_id
+        full = np.zeros(count)
+        full[: values.size] = values
+        fields = [msg.point] if kind == "point" else [msg.wrench.force, msg.wrench.torque]
+        for i, vector in enumerate(fields):
+            vector.x, vector.y, vector.z = (float(v) for v in full[3 * i : 3 * i + 3])
+        assert_bytes_match_rclpy(ours, encoder.pads, serialize_message(msg))
+        back = deserialize_message(ours, cls)
+        assert back.header == msg.header
+        assert bytes(TYPESTORE.serialize_cdr(TYPESTORE.deserialize_cdr(ours, typename), typename)) == ours
+    with pytest.raises(ConversionError, match="values for"):
+        cdr.StampedVectorEncoder("base", 3).encode(0, np.zeros(4))
+
+
+def test_clock_equals_rclpy() -> None:
+    for stamp in (0, 1, 999_999_999, 10**9, 1_797_316_611_068_904_749):
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(stamp, 10**9)
+        assert cdr.encode_clock(stamp) == serialize_message(msg)[:12]
+        assert deserialize_message(cdr.encode_clock(stamp), Clock) == msg
+    with pytest.raises(ConversionError):
+        cdr.encode_clock(-1)
+
+
+def test_the_covariance_template_equals_the_message() -> None:
+    rng = np.random.default_rng(302)
+    labels = ["theta1", "theta2", "v1_1", "d1"]
+    encoder = cdr.Float64ArrayEncoder(convert.covariance_dims(labels), 16)
+    for _ in range(20):
+        P = rng.normal(size=(4, 4))
+        msg = convert.covariance_array(P, labels)
+        ours = encoder.encode(P)
+        assert_bytes_match_rclpy(ours, encoder.pads, serialize_message(msg))
+        back = deserialize_message(ours, Float64MultiArray)
+        assert back.layout == msg.layout
+        assert same_values(back.data, msg.data)
+    with pytest.raises(ConversionError, match="15 values for an array of 16"):
+        encoder.encode(np.zeros(15))

@@ -4,7 +4,7 @@ Subscribes ``joint_states`` (θ, θ̇ and, as effort, the torque the simulator o
 drives actually applied over the last period, after saturation: the filter's input)
 and, with ``measurements: joints+strain``, ``strain`` (:func:`estimator_spec.topology`).
 Publishes, with the measurement's stamp, ``state_estimate`` (all coordinates),
-``vibration_modes`` and ``state_covariance``, and reports NIS, covariance trace, rejected
+``vibration_modes`` and ``state_covariance`` (all as bytes), and reports NIS, covariance trace, rejected
 measurements and time jumps on ``/diagnostics``. One estimate per measurement step in
 both timing modes; the joint and strain messages of one stamp are joined first
 (:class:`~flexlink_msgs_py.stamp_join.StampJoin`). The JointState topics are read and
@@ -70,6 +70,8 @@ class EstimatorNode(Node):
         self.read_strain = cdr.JointStateReader(self.gauge_names).read
         self.encode_estimate = cdr.JointStateEncoder(self.coordinates).encode
         self.encode_modes = cdr.JointStateEncoder(self.modes).encode
+        cov_dims = convert.covariance_dims(self.labels)
+        self.encode_covariance = cdr.Float64ArrayEncoder(cov_dims, len(self.labels) ** 2).encode
         self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_states, state, raw=True)
         self.use_strain = topics.STRAIN in io.subscribes
         if self.use_strain:
@@ -178,7 +180,7 @@ class EstimatorNode(Node):
         out: list[tuple[Any, Any]] = []
         # only to subscribers: the covariance alone is 4N² doubles per step
         if self.cov_pub.get_subscription_count():
-            out.append((self.cov_pub, convert.covariance_array(self.filter.P, self.labels)))
+            out.append((self.cov_pub, self.encode_covariance(self.filter.P)))
         if self.modes_pub.get_subscription_count():
             out.append((self.modes_pub, self.encode_modes(stamp, x[idx.v], x[idx.v_dot])))
         out.append((self.estimate_pub, self.encode_estimate(stamp, x[idx.q], x[idx.qd])))

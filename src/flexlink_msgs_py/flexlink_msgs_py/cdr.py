@@ -14,7 +14,7 @@ elements. Padding is written as zeros. (rclpy's ``serialize_message`` leaves pad
 uninitialised and may report a few bytes of slack after the last field; readers must
 not depend on either, and these do not.)
 
-Two message types:
+The message types:
 
 * ``sensor_msgs/msg/JointState``: :func:`encode_joint_state` / :func:`decode_joint_state`
   for any message; :class:`JointStateEncoder` writes a fixed layout (names, frame id
@@ -22,7 +22,10 @@ Two message types:
   :class:`JointStateReader` reads the arrays of the expected names, with a fast path
   when the names arrive as encoded at start-up.
 * ``std_msgs/msg/Float64MultiArray``: :func:`encode_float64_array` /
-  :func:`decode_float64_array`.
+  :func:`decode_float64_array`, and :class:`Float64ArrayEncoder` for a fixed layout.
+* written only: ``geometry_msgs/msg/PointStamped`` and ``WrenchStamped``
+  (:class:`StampedVectorEncoder`) and ``rosgraph_msgs/msg/Clock`` (:func:`encode_clock`),
+  which the simulator publishes every step.
 
 A malformed buffer (short, bad header, a length beyond the end, a string without its
 NUL or not UTF-8, ``nanosec`` ≥ 10⁹) raises :class:`~flexlink_msgs_py.errors.ConversionError`,
@@ -44,12 +47,15 @@ from .errors import ConversionError
 __all__ = [
     "ENCAPSULATION",
     "Float64Array",
+    "Float64ArrayEncoder",
     "JointSample",
     "JointStateData",
     "JointStateEncoder",
     "JointStateReader",
+    "StampedVectorEncoder",
     "decode_float64_array",
     "decode_joint_state",
+    "encode_clock",
     "encode_float64_array",
     "encode_joint_state",
 ]
@@ -422,6 +428,43 @@ def _order(got: Sequence[str], expected: Sequence[str]) -> list[int]:
     return [index[n] for n in expected]
 
 
+# -- a Header and fixed float64 fields: geometry_msgs PointStamped, WrenchStamped; Clock ------
+
+
+class StampedVectorEncoder:
+    """Messages that are a ``std_msgs/Header`` of one frame id and then ``count`` float64
+    fields, written into a template: ``geometry_msgs/PointStamped`` (3: x, y, z) and
+    ``geometry_msgs/WrenchStamped`` (6: force x, y, z, torque x, y, z)."""
+
+    def __init__(self, frame_id: str, count: int):
+        w = _Writer()
+        w.buf += bytes(8)
+        w.string(frame_id)
+        w.align(8)
+        self._start = len(w.buf)
+        w.buf += bytes(8 * count)
+        self._template = w.buf
+        self.pads = list(w.pads)
+        self.count = count
+
+    def encode(self, stamp_ns: int, values: FloatArray | Sequence[float]) -> bytes:
+        """The message with the first ``len(values)`` fields set, the rest zero."""
+        buf = self._template
+        _STAMP.pack_into(buf, _HEADER, *_stamp(stamp_ns))
+        data = np.zeros(self.count)
+        given = np.asarray(values, dtype=_F8).ravel()
+        if given.size > self.count:
+            raise ConversionError(f"{given.size} values for {self.count} fields")
+        data[: given.size] = given
+        buf[self._start :] = data.tobytes()
+        return bytes(buf)
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    """A ``rosgraph_msgs/Clock``."""
+    return ENCAPSULATION + _STAMP.pack(*_stamp(stamp_ns))
+
+
 # -- std_msgs/Float64MultiArray ---------------------------------------------------------------
 
 
@@ -441,6 +484,27 @@ def encode_float64_array(
 ) -> bytes:
     """A Float64MultiArray (the ros2_control effort command has no dims)."""
     return bytes(_float64_array_writer(data, dims, data_offset).buf)
+
+
+class Float64ArrayEncoder:
+    """Float64MultiArrays of a fixed layout and size, written into a template (the
+    estimator's covariance: 4N² doubles per step)."""
+
+    def __init__(self, dims: Sequence[tuple[str, int, int]], size: int, data_offset: int = 0):
+        w = _float64_array_writer(np.zeros(size), dims, data_offset)
+        self._template = w.buf
+        self._start = len(w.buf) - 8 * size
+        self.pads = list(w.pads)
+        self.size = size
+
+    def encode(self, data: FloatArray) -> bytes:
+        """The message with ``data`` (``size`` values, any shape, row-major)."""
+        values = np.ascontiguousarray(data, dtype=_F8).ravel()
+        if values.size != self.size:
+            raise ConversionError(f"{values.size} values for an array of {self.size}")
+        buf = self._template
+        buf[self._start :] = values.tobytes()
+        return bytes(buf)
 
 
 def _float64_array_writer(

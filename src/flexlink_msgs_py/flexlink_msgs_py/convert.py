@@ -37,6 +37,7 @@ __all__ = [
     "clock",
     "controller_status",
     "covariance_array",
+    "covariance_dims",
     "diagnostic_array",
     "diagnostic_status",
     "effort_command",
@@ -165,16 +166,23 @@ def read_effort_command(msg: Float64MultiArray, n_joints: int) -> FloatArray:
     return _finite("effort command", tau)
 
 
+def covariance_dims(labels: Sequence[str]) -> list[tuple[str, int, int]]:
+    """The layout of a square covariance over ``labels`` (label, size, stride): row-major,
+    ``dim[0].label`` = ``state:`` + the labels."""
+    n = len(labels)
+    return [("state:" + ",".join(labels), n, n * n), ("state", n, n)]
+
+
 def covariance_array(P: FloatArray, labels: Sequence[str]) -> Float64MultiArray:
-    """A square covariance, row-major; ``layout.dim[0].label`` = ``state:`` + the labels."""
+    """A square covariance as a message (:func:`covariance_dims`)."""
     P = np.asarray(P, dtype=float)
     n = len(labels)
     if P.shape != (n, n):
         raise ConversionError(f"covariance of shape {P.shape} for {n} labels")
     msg = Float64MultiArray()
     msg.layout.dim = [
-        MultiArrayDimension(label="state:" + ",".join(labels), size=n, stride=n * n),
-        MultiArrayDimension(label="state", size=n, stride=n),
+        MultiArrayDimension(label=label, size=size, stride=stride)
+        for label, size, stride in covariance_dims(labels)
     ]
     msg.data = P.ravel().tolist()
     return msg

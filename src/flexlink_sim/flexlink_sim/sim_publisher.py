@@ -3,9 +3,9 @@
 Part of :mod:`flexlink_sim.simulator_node`, kept apart so the node file stays the
 protocol's wiring. ``joint_states`` and ``strain`` (the sensors) always go out; the other
 topics only while someone subscribes, since each message costs ~10–30 µs to build and
-send of a 1 ms period. The JointState topics go out as bytes written by
-:class:`flexlink_msgs_py.cdr.JointStateEncoder` (rclpy's message conversion is ~85 µs of
-a receive and ~25 µs of a publish here). In lockstep the step's messages are kept for a
+send of a 1 ms period. Every per-step topic but the decimated marker goes out as bytes
+written by :mod:`flexlink_msgs_py.cdr` (rclpy's message conversion is ~85 µs of a receive
+and ~25 µs of a publish here). In lockstep the step's messages are kept for a
 re-send.
 """
 
@@ -68,6 +68,8 @@ class SimPublisher:
         self.encode_joints = cdr.JointStateEncoder(self.joint_names, (True, True, True)).encode
         self.encode_strain = cdr.JointStateEncoder(self.gauge_names, frame_id=self.frame_id).encode
         self.encode_true_state = cdr.JointStateEncoder(self.coordinate_names).encode
+        self.encode_point = cdr.StampedVectorEncoder(self.frame_id, 3).encode
+        self.encode_wrench = cdr.StampedVectorEncoder(self.frame_id, 6).encode
         self._last_step: list[tuple[str, object]] = []  # lockstep: what the step out sent
 
     def subscribers_matched(self, required: Mapping[str, int]) -> bool:
@@ -95,7 +97,7 @@ class SimPublisher:
         if not self.lockstep:
             send(topics.JOINT_STATES, joints)
         if self.lockstep or pub[topics.CLOCK].get_subscription_count():
-            send(topics.CLOCK, convert.clock(sim_ns))
+            send(topics.CLOCK, cdr.encode_clock(sim_ns))
         if pub[topics.TRUE_STATE].get_subscription_count():
             send(topics.TRUE_STATE, self.encode_true_state(stamp, q, qd))
         send(topics.STRAIN, self.encode_strain(stamp, meas.strain, meas.strain_rate))
@@ -104,9 +106,9 @@ class SimPublisher:
         if tip_wanted or force_wanted:
             p, force = sim.tip()
             if tip_wanted:
-                send(topics.END_EFFECTOR, convert.point_stamped(stamp, self.frame_id, p))
+                send(topics.END_EFFECTOR, self.encode_point(stamp, p[:2]))
             if force_wanted:
-                send(topics.CONTACT_WRENCH, convert.wrench_stamped(stamp, self.frame_id, force))
+                send(topics.CONTACT_WRENCH, self.encode_wrench(stamp, force[:2]))
         if sim.step_index % self.marker_decimation == 0 and pub[topics.ARM_MARKER].get_subscription_count():
             points = self.model.kinematics.link_points(q, 16)
             send(topics.ARM_MARKER, convert.arm_marker(stamp, self.frame_id, points))
