@@ -15,7 +15,7 @@ Each case is a fixed amount of work, so runs are comparable (~3 min in all):
   The speed is taken between the simulator's first and last JSON progress records
   (``launch.py --progress-json``, :mod:`flexlink_msgs_py.progress`), so start-up and
   discovery are not counted.
-- ``realtime``: the same chain on the wall clock at 500 Hz and 1 kHz for 10 s, as three
+- ``realtime``: the same chain on the wall clock at 500 Hz and 1 kHz for 6 s, as three
   processes (also under SCHED_FIFO when this machine allows it) and in one process.
   A late step is one at whose tick the answer to the previous step's state (the
   ``joint_command`` stamped with it) had not arrived; the latency is a command's arrival
@@ -346,7 +346,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--smoke", action="store_true", help="every case briefly, for CI (no thresholds)")
     parser.add_argument("--domain-id", type=int, default=90, help="ROS_DOMAIN_ID of the suites (default 90)")
     args = parser.parse_args(argv)
-    calls, blocks, duration = (20, 3, 1.0) if args.smoke else (60, 11, 10.0)
+    # real time 6 s per run (6 000 steps at 1 kHz; 10 s made bench.py ~4 min, the limit is 3)
+    calls, blocks, duration, rt_duration = (20, 3, 1.0, 1.0) if args.smoke else (60, 11, 10.0, 6.0)
+    started = time.monotonic()
     sizes, arm_steps = ((1, 100), 2_000) if args.smoke else ((1, 100, 1000, 10_000), 200_000)
     results: dict[str, Any] = {
         "generated_utc": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -376,7 +378,7 @@ def main(argv: list[str] | None = None) -> int:
             )
         results["realtime"] = {"experiment": results["lockstep"]["experiment"]}
         print(
-            f"bench: real time, same chain, {duration:g} s per run; late = a step whose answer had not "
+            f"bench: real time, same chain, {rt_duration:g} s per run; late = a step whose answer had not "
             "arrived; latency = command arrival − publication of the state it answers (stamped)",
             flush=True,
         )
@@ -391,8 +393,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"(SCHED_FIFO case skipped: {refused})")
         for form, processes, tuning in forms:
             for rate in (500.0, 1000.0):
-                r = realtime_loop(experiment, rate, duration, processes, args.domain_id, tuning)
-                bare = bare_chain(rate, duration, processes, args.domain_id)
+                r = realtime_loop(experiment, rate, rt_duration, processes, args.domain_id, tuning)
+                bare = bare_chain(rate, rt_duration, processes, args.domain_id)
                 r["bare"] = bare
                 results["realtime"][f"{form}/{rate:g}Hz"] = r
                 cpu = ", ".join(f"{k.removesuffix('_node')} {v:g}" for k, v in r["cpu_percent"].items())
@@ -413,6 +415,8 @@ def main(argv: list[str] | None = None) -> int:
     results["batched"] = batched_cases(sizes, arm_steps)
     for name, r in results["batched"].items():
         print(f"batched {name:<20} {r['arm_steps_per_s']:>14,.0f} arm-steps/s")
+    results["wall_s"] = round(time.monotonic() - started, 1)
+    print(f"bench: done in {results['wall_s']:.0f} s", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2), encoding="utf-8")

@@ -82,10 +82,12 @@ def inverse_dynamics_torque(
     for i in range(m):
         for j in range(n):
             rhs[i, j] = M[n + i, j]
-        acc = h[n + i]
+        damping = 0.0
+        stiffness = 0.0
         for j in range(m):
-            acc += D[n + i, n + j] * qd[n + j] + K[n + i, n + j] * q[n + j]
-        rhs[i, n] = acc
+            damping += D[n + i, n + j] * qd[n + j]
+            stiffness += K[n + i, n + j] * q[n + j]
+        rhs[i, n] = (h[n + i] + damping) + stiffness  # the reference's order of sums
     M22 = np.empty((m, m))
     for i in range(m):
         for j in range(m):
@@ -95,14 +97,19 @@ def inverse_dynamics_torque(
     for i in range(n):
         u0[i] = theta_d_ddot[i] - kd[i] * (qd[i] - theta_d_dot[i]) - kp[i] * (q[i] - theta_d[i])
     tau = np.empty(n)
-    for i in range(n):  # τ = (M11 − M12 M22⁻¹ M21) u0 + h1 − M12 M22⁻¹ elastic
-        acc = h[i]
+    schur = np.empty((n, n))
+    for i in range(n):
         for j in range(n):
-            schur = M[i, j]
+            coupling = 0.0
             for k in range(m):
-                schur -= M[i, n + k] * sol[k, j]
-            acc += schur * u0[j]
+                coupling += M[i, n + k] * sol[k, j]
+            schur[i, j] = M[i, j] - coupling
+    for i in range(n):  # τ = (M11 − M12 M22⁻¹ M21) u0 + h1 − M12 M22⁻¹ elastic
+        pd = 0.0
+        for j in range(n):
+            pd += schur[i, j] * u0[j]
+        elastic = 0.0
         for k in range(m):
-            acc -= M[i, n + k] * sol[k, n]
-        tau[i] = acc
+            elastic += M[i, n + k] * sol[k, n]
+        tau[i] = (pd + h[i]) - elastic
     return tau
