@@ -287,3 +287,47 @@ def test_the_covariance_template_equals_the_message() -> None:
         assert same_values(back.data, msg.data)
     with pytest.raises(ConversionError, match="15 values for an array of 16"):
         encoder.encode(np.zeros(15))
+
+
+def test_a_recorded_topic_decodes_at_once_as_message_by_message() -> None:
+    """The joined-buffer fast path (one layout) and the fallback (layouts differ) give the
+    arrays decode_joint_state gives each message, NaN and inf kept."""
+    rng = np.random.default_rng(303)
+    names = ["theta1", "theta2", "v1_1"]
+    same = [
+        cdr.encode_joint_state(
+            int(rng.integers(0, 2**40)), names, random_values(rng, 3), random_values(rng, 3)
+        )
+        for _ in range(50)
+    ]
+    other = cdr.encode_joint_state(7, names, np.ones(3), np.ones(3), frame_id="base")  # a longer frame id
+    mixed = [*same[:10], other, *same[10:]]
+    for buffers in (same, mixed):
+        series = cdr.decode_joint_states(buffers)
+        one_by_one = [cdr.decode_joint_state(b) for b in buffers]
+        assert series.names == tuple(names)
+        assert series.stamp_ns.tolist() == [m.stamp_ns for m in one_by_one]
+        assert same_values(series.position, np.array([m.position for m in one_by_one]))
+        assert same_values(series.velocity, np.array([m.velocity for m in one_by_one]))
+        assert series.effort.shape == (len(buffers), 0)
+
+
+@pytest.mark.parametrize(
+    ("buffers", "match"),
+    [
+        ([], "no JointState messages"),
+        (
+            [cdr.encode_joint_state(0, ["a"], [1.0], [1.0]), cdr.encode_joint_state(1, ["b"], [1.0], [1.0])],
+            "names changed",
+        ),
+        (
+            [cdr.encode_joint_state(0, ["a"], [1.0], [1.0]), cdr.encode_joint_state(1, ["a"], [1.0], [])],
+            "array sizes changed",
+        ),
+        ([cdr.encode_joint_state(0, ["a", "b"], [1.0], [])], "2 names but arrays of"),
+        ([b"\x00\x01\x00\x00\x01"], ""),
+    ],
+)
+def test_a_recorded_topic_that_is_not_one_series_is_refused(buffers: list[bytes], match: str) -> None:
+    with pytest.raises(ConversionError, match=match):
+        cdr.decode_joint_states(buffers)

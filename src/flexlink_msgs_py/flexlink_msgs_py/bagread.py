@@ -24,8 +24,8 @@ from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
-from . import topics
-from .errors import InputError
+from . import cdr, topics
+from .errors import ConversionError, InputError
 from .recorder_spec import EXPERIMENT_KEY
 
 __all__ = [
@@ -46,6 +46,7 @@ FloatArray = NDArray[np.float64]
 #: ``joint_command``, else ``effort_controller/commands``)
 REQUIRED_TOPICS = (topics.TRUE_STATE,)
 _NS = 1e-9
+_JOINT_STATE = "sensor_msgs/msg/JointState"  # decoded with the numpy codec, a topic at once
 
 
 class BagError(InputError):
@@ -136,15 +137,15 @@ class _Clock:
     messages (commands, references, diagnostics) are the step of the last ``/clock``
     logged before them."""
 
-    def __init__(self, truth: list[tuple[int, Any]], clock: list[tuple[int, Any]]):
-        first = _stamp_ns(truth[0][1])
+    def __init__(self, truth: _Series, clock: list[tuple[int, Any]]):
+        first = int(truth.data.stamp_ns[0])
         self.mapped = len(clock) >= 2
         self.stamp_sim: dict[int, int] = {}
         if self.mapped:
             self.clock_log = np.array([log for log, _ in clock], dtype=np.int64)
             self.clock_sim = np.array([_clock_ns(m) for _, m in clock], dtype=np.int64)
-            sims = self._logs_to_sim(np.array([log for log, _ in truth], dtype=np.int64))
-            self.stamp_sim = {_stamp_ns(m): int(v) for (_, m), v in zip(truth, sims, strict=True)}
+            sims = self._logs_to_sim(truth.logs)
+            self.stamp_sim = dict(zip(truth.data.stamp_ns.tolist(), sims.tolist(), strict=True))
             first = self.stamp_sim[first]
         self.origin = first
 
@@ -152,13 +153,13 @@ class _Clock:
         idx = np.clip(np.searchsorted(self.clock_log, logs, side="right") - 1, 0, None)
         return np.asarray(self.clock_sim[idx])
 
-    def logs(self, ns: list[int]) -> FloatArray:
+    def logs(self, ns: list[int] | NDArray[np.int64]) -> FloatArray:
         """Seconds for recorder log times."""
         raw = np.asarray(ns, dtype=np.int64)
         sim = self._logs_to_sim(raw) if self.mapped else raw
         return np.asarray((sim - self.origin) * _NS)
 
-    def stamps(self, ns: list[int], logs: list[int]) -> FloatArray:
+    def stamps(self, ns: list[int] | NDArray[np.int64], logs: list[int] | NDArray[np.int64]) -> FloatArray:
         """Seconds for header stamps (``logs``: their log times, for a stamp no true
         state carries)."""
         if not self.mapped:
@@ -167,24 +168,35 @@ class _Clock:
         return np.array(
             [
                 (self.stamp_sim[s] - self.origin) * _NS if s in self.stamp_sim else fallback
-                for s, fallback in zip(ns, by_log, strict=True)
+                for s, fallback in zip(np.asarray(ns).tolist(), by_log, strict=True)
             ]
         )
 
 
-def _joint_signal(logged: list[tuple[int, Any]], clock: _Clock) -> Signal:
-    rows = [m for _, m in logged]
-    names = tuple(rows[0].name)
-    for msg in rows:
-        if tuple(msg.name) != names:
-            raise BagError(f"names changed within the topic: {names} then {tuple(msg.name)}")
-    t = clock.stamps([_stamp_ns(m) for m in rows], [log for log, _ in logged])
-    pos = np.array([m.position for m in rows], dtype=float).reshape(len(rows), len(names))
-    vel = np.array([m.velocity for m in rows], dtype=float).reshape(len(rows), len(names))
-    effort = None
-    if all(len(m.effort) == len(names) for m in rows):
-        effort = np.array([m.effort for m in rows], dtype=float).reshape(len(rows), len(names))
-    return Signal(t, names, pos, vel, effort)
+@dataclass(frozen=True)
+class _Series:
+    """A recorded JointState topic: log times ``(k,)`` and the decoded messages."""
+
+    logs: NDArray[np.int64]
+    data: cdr.JointStateSeries
+
+
+def _series(logged: list[tuple[int, bytes]]) -> _Series:
+    try:
+        data = cdr.decode_joint_states([raw for _, raw in logged])
+    except ConversionError as exc:
+        raise BagError(str(exc)) from exc
+    return _Series(np.array([log for log, _ in logged], dtype=np.int64), data)
+
+
+def _joint_signal(series: _Series, clock: _Clock) -> Signal:
+    d = series.data
+    t = clock.stamps(d.stamp_ns, series.logs)
+    m = len(d.names)
+    if d.position.shape[1] != m or d.velocity.shape[1] != m:
+        raise BagError(f"{m} names but {d.position.shape[1]} positions, {d.velocity.shape[1]} velocities")
+    effort = d.effort if d.effort.shape[1] == m else None
+    return Signal(t, d.names, d.position, d.velocity, effort)
 
 
 def read_run(
@@ -192,7 +204,9 @@ def read_run(
 ) -> RunData:
     """Read the run recorded in the rosbag2 directory ``path``.
 
-    Deserialising is what costs (~40 µs a message), so only what a report uses is read:
+    Deserialising is what costs (~40 µs a message with rosbags), so only what a report
+    uses is read, and the JointState topics (nearly every message) are decoded all at once
+    by :func:`flexlink_msgs_py.cdr.decode_joint_states`:
     the measured ``joint_states`` with ``measurements``, the tip and contact topics only
     when the experiment has a contact surface (or the bag does not say).
 
@@ -249,7 +263,11 @@ def read_run(
                 raise MissingTopicsError(path, missing, present)
             chosen = [c for c in reader.connections if c.id in selected]
             for conn, log_ns, raw in reader.messages(connections=chosen):
-                rows[selected[conn.id]].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
+                topic = selected[conn.id]
+                if conn.msgtype == _JOINT_STATE:
+                    rows[topic].append((log_ns, raw))  # decoded below, all at once
+                else:
+                    rows[topic].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
     except MissingTopicsError:
         raise
     except (ReaderError, OSError, KeyError, ValueError, AssertionError, IndexError, EOFError) as exc:
@@ -259,19 +277,23 @@ def read_run(
             raise MissingTopicsError(path, [topic], present)
 
     try:
-        t0 = _stamp_ns(rows[topics.TRUE_STATE][0][1])
-        clock = _Clock(rows[topics.TRUE_STATE], rows.get(topics.CLOCK, []))
-        true_state = _joint_signal(rows[topics.TRUE_STATE], clock)
+        truth = _series(rows[topics.TRUE_STATE])
+        t0 = int(truth.data.stamp_ns[0])
+        clock = _Clock(truth, rows.get(topics.CLOCK, []))
+        true_state = _joint_signal(truth, clock)
         stamped = bool(rows[topics.JOINT_COMMAND])
         commands = rows[topics.JOINT_COMMAND] if stamped else rows[topics.EFFORT_COMMANDS]
         if not commands:
             raise MissingTopicsError(path, [f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})"], present)
         command_t = clock.logs([log for log, _ in commands])
-        efforts = [m.effort if stamped else m.data for _, m in commands]
-        widths = {len(v) for v in efforts}
-        if len(widths) != 1:
-            raise BagError(f"{path}: commands of different lengths {sorted(widths)}")
-        command = np.array(efforts, dtype=float).reshape(len(commands), widths.pop())
+        if stamped:
+            command = _series(commands).data.effort
+        else:
+            efforts = [m.data for _, m in commands]
+            widths = {len(v) for v in efforts}
+            if len(widths) != 1:
+                raise BagError(f"{path}: commands of different lengths {sorted(widths)}")
+            command = np.array(efforts, dtype=float).reshape(len(commands), widths.pop())
         run = RunData(
             path=path,
             topics=counts,
@@ -283,9 +305,9 @@ def read_run(
             command=command,
         )
         if rows.get(topics.JOINT_STATES):
-            run.joint_states = _joint_signal(rows[topics.JOINT_STATES], clock)
+            run.joint_states = _joint_signal(_series(rows[topics.JOINT_STATES]), clock)
         if rows[topics.STATE_ESTIMATE]:
-            run.state_estimate = _joint_signal(rows[topics.STATE_ESTIMATE], clock)
+            run.state_estimate = _joint_signal(_series(rows[topics.STATE_ESTIMATE]), clock)
         if rows.get(topics.END_EFFECTOR):
             ee = [m for _, m in rows[topics.END_EFFECTOR]]
             run.end_effector_t = clock.stamps(

@@ -17,10 +17,11 @@ not depend on either, and these do not.)
 The message types:
 
 * ``sensor_msgs/msg/JointState``: :func:`encode_joint_state` / :func:`decode_joint_state`
-  for any message; :class:`JointStateEncoder` writes a fixed layout (names, frame id
-  and which arrays are known once, the values change) into a template, and
-  :class:`JointStateReader` reads the arrays of the expected names, with a fast path
-  when the names arrive as encoded at start-up.
+  for any message, :func:`decode_joint_states` for a recorded topic at once;
+  :class:`JointStateEncoder` writes a fixed layout (names, frame id and which arrays are
+  known once, the values change) into a template, and :class:`JointStateReader` reads
+  the arrays of the expected names, with a fast path when the names arrive as encoded
+  at start-up.
 * ``std_msgs/msg/Float64MultiArray``: :func:`encode_float64_array` /
   :func:`decode_float64_array`, and :class:`Float64ArrayEncoder` for a fixed layout.
 * written only: ``geometry_msgs/msg/PointStamped`` and ``WrenchStamped``
@@ -52,9 +53,11 @@ __all__ = [
     "JointStateData",
     "JointStateEncoder",
     "JointStateReader",
+    "JointStateSeries",
     "StampedVectorEncoder",
     "decode_float64_array",
     "decode_joint_state",
+    "decode_joint_states",
     "encode_clock",
     "encode_float64_array",
     "encode_joint_state",
@@ -232,6 +235,92 @@ def decode_joint_state(buf: bytes | bytearray | memoryview) -> JointStateData:
     names = tuple(r.string() for _ in range(r.count()))
     position, velocity, effort = r.doubles(), r.doubles(), r.doubles()
     return JointStateData(stamp, frame_id, names, position, velocity, effort)
+
+
+@dataclass(frozen=True)
+class JointStateSeries:
+    """Many JointStates of one topic as arrays: ``stamp_ns`` ``(k,)`` int64 and position,
+    velocity, effort ``(k, m)`` each (``(k, 0)`` where the messages leave one empty);
+    every message has the same ``names``."""
+
+    stamp_ns: NDArray[np.int64]
+    names: tuple[str, ...]
+    position: FloatArray
+    velocity: FloatArray
+    effort: FloatArray
+
+
+def decode_joint_states(buffers: Sequence[bytes | bytearray | memoryview]) -> JointStateSeries:
+    """Decode many serialised JointStates of one topic at once (a recorded bag).
+
+    When every buffer has the first one's layout (the same length, frame id, names and
+    array counts: what a flexlink node publishes), all values are read with one numpy
+    view of the joined buffers; otherwise message by message. Values are taken as they
+    are (NaN and inf included).
+
+    Raises:
+        ConversionError: no buffers, a malformed buffer, names that change between
+            messages, or arrays that are neither empty nor one value per name.
+    """
+    if not buffers:
+        raise ConversionError("no JointState messages")
+    datas = [bytes(b) for b in buffers]
+    first = decode_joint_state(datas[0])
+    m = len(first.names)
+    sizes = (first.position.size, first.velocity.size, first.effort.size)
+    if any(size not in (0, m) for size in sizes):
+        raise ConversionError(f"{m} names but arrays of {sizes} values")
+    length = len(datas[0])
+    slots = _joint_state_slots(datas[0])
+    if all(len(d) == length for d in datas):
+        rows = np.frombuffer(b"".join(datas), dtype=np.uint8).reshape(len(datas), length)
+        fixed = np.ones(length, dtype=bool)
+        fixed[_HEADER : _HEADER + 8] = False  # the stamp
+        for start, count in slots:
+            fixed[start : start + 8 * count] = False
+        if np.array_equal(rows[:, fixed], np.broadcast_to(rows[0, fixed], (len(datas), int(fixed.sum())))):
+            sec = rows[:, _HEADER : _HEADER + 4].copy().view("<i4").ravel().astype(np.int64)
+            nanosec = rows[:, _HEADER + 4 : _HEADER + 8].copy().view("<u4").ravel().astype(np.int64)
+            if np.any(nanosec >= _NS):
+                raise ConversionError("stamp nanosec >= 1e9")
+            arrays = [
+                rows[:, start : start + 8 * count].copy().view(_F8).reshape(len(datas), count)
+                for start, count in slots
+            ]
+            return JointStateSeries(sec * _NS + nanosec, first.names, *arrays)
+    decoded = [first, *(decode_joint_state(d) for d in datas[1:])]
+    for msg in decoded:
+        if msg.names != first.names:
+            raise ConversionError(f"names changed within the topic: {first.names} then {msg.names}")
+        got = (msg.position.size, msg.velocity.size, msg.effort.size)
+        if got != sizes:
+            raise ConversionError(f"array sizes changed within the topic: {sizes} then {got}")
+    stamps = np.array([msg.stamp_ns for msg in decoded], dtype=np.int64)
+    k = len(decoded)
+    return JointStateSeries(
+        stamps,
+        first.names,
+        np.array([msg.position for msg in decoded], dtype=float).reshape(k, sizes[0]),
+        np.array([msg.velocity for msg in decoded], dtype=float).reshape(k, sizes[1]),
+        np.array([msg.effort for msg in decoded], dtype=float).reshape(k, sizes[2]),
+    )
+
+
+def _joint_state_slots(data: bytes) -> list[tuple[int, int]]:
+    """(offset, count) of position, velocity and effort in the JointState ``data``."""
+    r = _Reader(data)
+    r.stamp()
+    r.string()
+    for _ in range(r.count()):
+        r.string()
+    slots = []
+    for _ in _ARRAYS:
+        count = r.u32()
+        if count:
+            r.align(8)
+        slots.append((r.pos, count))
+        r.pos += 8 * count
+    return slots
 
 
 class JointStateEncoder:
