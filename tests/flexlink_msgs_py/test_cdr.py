@@ -325,7 +325,7 @@ def test_a_recorded_topic_decodes_at_once_as_message_by_message() -> None:
             "array sizes changed",
         ),
         ([cdr.encode_joint_state(0, ["a", "b"], [1.0], [])], "2 names but arrays of"),
-        ([b"\x00\x01\x00\x00\x01"], ""),
+        ([b"\x00\x01\x00\x00\x01"], "truncated CDR buffer"),
     ],
 )
 def test_a_recorded_topic_that_is_not_one_series_is_refused(buffers: list[bytes], match: str) -> None:
