@@ -101,3 +101,22 @@ def test_bad_standby_and_contact_sections_are_clear_errors(tmp_path, change, mes
     bad.write_text(text.rstrip("\n") + "\n" + change)
     with pytest.raises(ExperimentError, match=message.replace("[", r"\[").replace("]", r"\]")):
         load_experiment(bad)
+
+
+def test_a_robot_file_path_is_taken_relative_to_the_experiment_and_checked(tmp_path, monkeypatch):
+    seed = (ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml").read_text()
+    robot = tmp_path / "robots" / "arm.yaml"
+    robot.parent.mkdir()
+    robot.write_text((ROOT / "src" / "flexlink_sim" / "flexlink_sim" / "presets" / "book.yaml").read_text())
+    exp = tmp_path / "exp" / "e.yaml"
+    exp.parent.mkdir()
+    monkeypatch.chdir(ROOT)  # not the experiment's folder
+    for given in ("../robots/arm.yaml", str(robot), "../robots/../robots/arm.yaml"):
+        exp.write_text(seed.replace("preset: book", f"preset: {given}"))
+        assert load_experiment(exp).preset == str(robot.resolve())
+    exp.write_text(seed.replace("preset: book", "preset: book"))
+    assert load_experiment(exp).preset == "book"  # a shipped name stays a name
+    robot.write_text("robot: [not, a, mapping")
+    exp.write_text(seed.replace("preset: book", "preset: ../robots/arm.yaml"))
+    with pytest.raises(ExperimentError, match=r"experiment\.preset: .*not valid YAML"):
+        load_experiment(exp)

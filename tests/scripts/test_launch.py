@@ -16,6 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from flexlink_msgs_py import proc_stats
 from flexlink_msgs_py.bagread import read_run
+from flexlink_sim.params import preset_path
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"
@@ -24,13 +25,14 @@ REQUIRED = ["/joint_states", "/strain", "/sim/true_state", "/joint_command", "/c
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 
 
-def launch(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+def launch(*args: str, timeout: float = 120.0, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, str(LAUNCH), *args, "--domain-id", str(fresh_domain_id())],
         capture_output=True,
         text=True,
         timeout=timeout,
         check=False,
+        cwd=cwd,
     )
 
 
@@ -97,6 +99,31 @@ def test_bad_experiment_files_are_clear_errors(tmp_path):
     assert "no such file" in missing.stderr
 
 
+@pytest.mark.parametrize("form", [(), ("--in-process",)], ids=["processes", "in-process"])
+def test_a_relative_robot_file_resolves_against_the_experiment_file(tmp_path, form):
+    """``preset: ../robots/arm.yaml`` is the file beside the experiment's folder, whatever
+    the current directory; a missing one is one line and exit 2 before anything starts."""
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "arm.yaml").write_text(preset_path("book").read_text())
+    (tmp_path / "experiments").mkdir()
+    exp = tmp_path / "experiments" / "arm.yaml"
+    exp.write_text(SEED.read_text().replace("preset: book", "preset: ../robots/arm.yaml"))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out = launch(str(exp), "--lockstep", "--duration", "0.2", *form, cwd=elsewhere)
+    assert out.returncode == 0, out.stderr
+    missing = tmp_path / "experiments" / "missing.yaml"
+    missing.write_text(SEED.read_text().replace("preset: book", "preset: ../robots/absent.yaml"))
+    out = launch(str(missing), "--lockstep", "--duration", "0.2", *form, cwd=elsewhere)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert "experiment.preset" in lines[0]
+    assert str(tmp_path / "robots" / "absent.yaml") in lines[0]
+    assert "no such preset or file" in lines[0]
+    assert "launch:" not in out.stdout  # nothing was started
+
+
 def _children_of_launch(marker: str) -> list[int]:
     pids = []
     for proc in Path("/proc").iterdir():
@@ -111,12 +138,14 @@ def _children_of_launch(marker: str) -> list[int]:
 
 
 def test_a_node_failing_at_start_stops_the_suite_with_a_nonzero_exit(tmp_path):
-    bad = tmp_path / "bad_preset.yaml"
-    bad.write_text(SEED.read_text().replace("preset: book", "preset: no_such_preset"))
+    # a value only the node's own table refuses (a bad preset file is refused by launch.py
+    # before anything starts: see the relative robot file test)
+    bad = tmp_path / "bad_parameter.yaml"
+    bad.write_text(SEED.read_text() + "  simulator:\n    max_abs_rate: -5.0\n")
     out = launch(str(bad), "--lockstep", "--duration", "1")
-    assert out.returncode == 1
+    assert out.returncode == 1, out.stderr
     assert "exited with 2" in out.stderr
-    assert "no_such_preset" in out.stderr
+    assert "max_abs_rate" in out.stderr
     assert _children_of_launch("flexlink_launch_") == []
 
 

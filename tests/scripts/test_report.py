@@ -22,6 +22,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from script_module import run_script
 
+from flexlink_sim.params import preset_path
+
 ROOT = Path(__file__).resolve().parents[2]
 
 TS = get_typestore(Stores.ROS2_KILTED)
@@ -391,6 +393,28 @@ def test_several_bags_give_overlays_one_style_per_controller(tmp_path):
     assert not (tmp_path / "r" / "b" / "model_term.png").exists()  # energy has no model term
     runs = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert [r["name"] for r in runs] == ["a", "b"]
+
+
+def test_bags_sharing_a_robot_file_overlay_under_its_stem(tmp_path):
+    """A preset given as a file path (as launch.py records it: absolute) names the overlays
+    by its stem; two files with one stem get two names, and nothing crashes."""
+    robots = tmp_path / "robots"
+    (robots / "other").mkdir(parents=True)
+    for folder in (robots, robots / "other"):
+        (folder / "my arm.yaml").write_text(preset_path("book").read_text())
+    bags = []
+    for name, folder in (("a", robots), ("b", robots), ("c", robots / "other"), ("d", robots / "other")):
+        write_bag(
+            tmp_path / name,
+            experiment=experiment(name, {"name": "energy"}, preset=str(folder / "my arm.yaml")),
+        )
+        bags.append(str(tmp_path / name))
+    out = run_report(*bags, "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    for label in ("my_arm", "my_arm_2"):
+        for kind in ("joint_error", "first_modes", "torques"):
+            assert (tmp_path / "r" / f"overlay_{label}_{kind}.png").is_file()
+    assert (tmp_path / "r" / "index.md").is_file()
 
 
 def test_a_bag_without_metadata_needs_the_setpoint_and_takes_it_from_the_command_line(tmp_path):

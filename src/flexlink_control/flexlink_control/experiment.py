@@ -34,6 +34,7 @@ import yaml
 
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.errors import ConfigurationError
+from flexlink_sim.params import PRESETS, PresetError, load_preset
 
 from .controller_spec import GAINS
 
@@ -91,6 +92,23 @@ _TOP_KEYS = {
     "estimator",
 }
 _CONTACT_FIELDS = {"point", "normal", "stiffness", "damping"}
+
+
+def _preset(value: str, path: Path, where: str) -> str:
+    """A shipped preset's name as given, or a robot file's absolute path: a relative one is
+    relative to the experiment file, not to the current directory. The file is loaded once
+    here, so a bad one is refused before any node starts."""
+    if value in PRESETS:
+        return value
+    file = Path(value).expanduser()
+    if not file.is_absolute():
+        file = path.parent / file
+    file = file.resolve()
+    try:
+        load_preset(file)
+    except PresetError as exc:
+        raise ExperimentError(f"{where}: experiment.preset: {exc}") from exc
+    return str(file)
 
 
 def load_experiment(path: Path) -> Experiment:
@@ -152,7 +170,7 @@ def load_experiment(path: Path) -> Experiment:
     estimator = dict(need("estimator", Mapping, {})) if "estimator" in e else {}
     return Experiment(
         name=str(need("name", str)),
-        preset=str(need("preset", str)),
+        preset=_preset(str(need("preset", str)), path, where),
         duration=duration,
         rate_hz=rate,
         state_source=source,

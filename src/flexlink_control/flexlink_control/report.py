@@ -14,8 +14,9 @@ Reads the bags with ``rosbags`` (no ROS graph needed) and writes, under ``--out`
   used, against the true f: Fig. 5.9b; inverse dynamics and sliding mode), ``force.png``
   and ``tip_path.png`` (force runs), ``arm.png`` (the deformed arm at chosen instants)
   and ``arm.gif`` (its animation);
-- ``overlay_<preset>_*.png`` when several runs share a preset: joint errors, first modes
-  and torques, one colour per run and one line style per controller.
+- ``overlay_<preset>_*.png`` when several runs share a preset (a robot file: its stem):
+  joint errors, first modes and torques, one colour per run and one line style per
+  controller.
 
 The experiment (preset, controller, gains, set-point, contact surface) comes from the
 bag's metadata, written there by the recorder; ``--preset`` and ``--setpoint`` stand in
@@ -38,6 +39,7 @@ import contextlib
 import datetime as _dt
 import json
 import math
+import re
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -667,10 +669,25 @@ def run_figures(
     return files
 
 
+def preset_labels(presets: Sequence[str]) -> dict[str, str]:
+    """A short name per preset for file names and titles: a shipped preset's name, or a
+    robot file's stem made file-name safe (``_2``, ``_3``… when two files share a stem)."""
+    labels: dict[str, str] = {}
+    for preset in presets:
+        stem = re.sub(r"[^A-Za-z0-9_.-]", "_", Path(preset).stem) or "preset"
+        label, k = stem, 1
+        while label in labels.values():
+            k += 1
+            label = f"{stem}_{k}"
+        labels[preset] = label
+    return labels
+
+
 def overlay_figures(runs: Sequence[Run], out: Path, svg: bool) -> list[Path]:
     """Per preset with two runs or more: joint errors, each link's first mode, torques."""
     files: list[Path] = []
     presets = sorted({r.preset for r in runs})
+    labels = preset_labels(presets)
     for preset in presets:
         group = [r for r in runs if r.preset == preset]
         if len(group) < 2:
@@ -720,9 +737,9 @@ def overlay_figures(runs: Sequence[Run], out: Path, svg: bool) -> list[Path]:
             axes[-1, 0].set_xlabel("t [s]")
             rows_of_legend = math.ceil(len(group) / 2)
             fig.legend(loc="lower center", ncol=2, fontsize=8, frameon=False)
-            axes[0, 0].set_title(f"{preset}: {kind.replace('_', ' ')}, every run")
+            axes[0, 0].set_title(f"{labels[preset]}: {kind.replace('_', ' ')}, every run")
             bottom = (0.25 + 0.22 * rows_of_legend) / fig.get_figheight()
-            files += _save(fig, out / f"overlay_{preset}_{kind}.png", svg, bottom)
+            files += _save(fig, out / f"overlay_{labels[preset]}_{kind}.png", svg, bottom)
     return files
 
 
