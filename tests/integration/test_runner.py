@@ -60,3 +60,57 @@ def test_each_node_refuses_a_bad_parameter_with_one_line(node):
         .splitlines()[-1]
         .endswith("parameter 'mode' must be one of realtime, lockstep, got 'fast'")
     )
+
+
+@pytest.mark.parametrize("node", sorted(NODES))
+def test_each_node_s_help_lists_its_parameters_and_exits_0(node):
+    """``--help`` (before ``--ros-args``) prints every parameter of the node's table with
+    its type and constraint, and starts nothing."""
+    info = NODES[node]
+    out = subprocess.run(
+        [sys.executable, "-m", info.module, "--help"], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("usage: ")
+    for param in info.table:
+        assert f"  {param.name}" in out.stdout, param.name
+        if param.constraint:
+            assert param.constraint in out.stdout, param.name
+    assert "[INFO]" not in out.stdout + out.stderr  # no node was made
+
+
+@pytest.mark.parametrize("node", ["simulator", "estimator", "sliding_mode_controller", "recorder"])
+def test_each_node_refuses_an_argument_outside_ros_args(node):
+    out = subprocess.run(
+        [sys.executable, "-m", NODES[node].module, "--rate", "500"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert out.returncode == 2
+    (line,) = out.stderr.strip().splitlines()
+    assert "unknown argument '--rate'" in line
+    assert "--ros-args" in line
+
+
+@pytest.mark.parametrize(
+    ("node", "param", "value", "rule"),
+    [
+        ("simulator", "rate_hz", "-5.0", "in [1, 20000], got -5.0"),
+        ("sliding_mode_controller", "lockstep_command_subscribers", "-3", "in [0, 100], got -3"),
+    ],
+)
+def test_a_value_outside_a_declared_range_is_one_line_and_exit_2(node, param, value, rule):
+    """rclpy refuses a value outside the descriptor's range before the table sees it; the
+    node says it the table's way, not with rclpy's 20-line traceback."""
+    out = subprocess.run(
+        [sys.executable, "-m", NODES[node].module, "--ros-args", "-p", f"{param}:={value}"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert out.returncode == 2, out.stderr
+    (line,) = out.stderr.strip().splitlines()
+    assert line.endswith(f"parameter '{param}' must be {rule}")

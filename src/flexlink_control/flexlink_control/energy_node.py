@@ -15,6 +15,7 @@ from typing import Any
 from flexlink_msgs_py.runner import run_node
 
 from .controller_node import ControllerNode
+from .controller_spec import table
 from .energy import EnergyController, EnergyGains
 
 __all__ = ["EnergyNode", "main"]
@@ -35,7 +36,7 @@ class EnergyNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(EnergyNode, "energy", args=args)
+    return run_node(EnergyNode, "energy", args=args, table=table("energy"))
 
 
 if __name__ == "__main__":

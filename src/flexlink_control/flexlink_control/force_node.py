@@ -22,6 +22,7 @@ from flexlink_msgs_py.runner import run_node
 from flexlink_sim.contact import ContactSurface
 
 from .controller_node import ControllerNode
+from .controller_spec import table
 from .force import ForceController, ForceGains
 
 __all__ = ["ForceNode", "main"]
@@ -76,7 +77,7 @@ class ForceNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(ForceNode, "force", args=args)
+    return run_node(ForceNode, "force", args=args, table=table("force"))
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from typing import Any
 from flexlink_msgs_py.runner import run_node
 
 from .controller_node import ControllerNode
+from .controller_spec import table
 from .inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
 
 __all__ = ["InverseDynamicsNode", "main"]
@@ -32,7 +33,7 @@ class InverseDynamicsNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(InverseDynamicsNode, "inverse_dynamics", args=args)
+    return run_node(InverseDynamicsNode, "inverse_dynamics", args=args, table=table("inverse_dynamics"))
 
 
 if __name__ == "__main__":

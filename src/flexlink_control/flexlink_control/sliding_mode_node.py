@@ -13,6 +13,7 @@ from typing import Any
 from flexlink_msgs_py.runner import run_node
 
 from .controller_node import ControllerNode
+from .controller_spec import table
 from .sliding_mode import SlidingModeController, SlidingModeGains
 
 __all__ = ["SlidingModeNode", "main"]
@@ -30,7 +31,7 @@ class SlidingModeNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(SlidingModeNode, "sliding_mode", args=args)
+    return run_node(SlidingModeNode, "sliding_mode", args=args, table=table("sliding_mode"))
 
 
 if __name__ == "__main__":

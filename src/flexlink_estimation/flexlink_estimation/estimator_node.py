@@ -227,7 +227,7 @@ class EstimatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(EstimatorNode, "estimator", args=args)
+    return run_node(EstimatorNode, "estimator", args=args, table=spec.PARAMETERS)
 
 
 if __name__ == "__main__":

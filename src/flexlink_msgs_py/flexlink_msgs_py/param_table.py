@@ -34,6 +34,7 @@ __all__ = [
     "ParameterError",
     "PerJoint",
     "Sizes",
+    "help_text",
     "markdown",
 ]
 
@@ -292,6 +293,29 @@ def markdown(tables: Iterable[ParamTable]) -> str:
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)
+
+
+def help_text(program: str, table: ParamTable) -> str:
+    """A node's ``--help``: how to give it parameters, then every parameter with its type,
+    default, units, constraint and description (the rows of ``docs/parameters.md``)."""
+    out = [
+        f"usage: {program} [--help] [--ros-args -p NAME:=VALUE ... | --params-file FILE]",
+        "",
+        f"The {table.node} node's parameters (n: the arm's joints, from the preset; *: may be",
+        "set while the node runs). A bad value is refused with the rule it breaks.",
+        "",
+    ]
+    for p in table:
+        default = p.default_text or (
+            p.default.text if isinstance(p.default, PerJoint) else repr(p.default_value({"n": 2}))
+        )
+        kind = p.kind.replace("_list", "[]")
+        units = f" [{p.units}]" if p.units else ""
+        out.append(f"  {p.name}{'*' if p.dynamic else ''} ({kind}{units}) = {default}")
+        if p.constraint:
+            out.append(f"      {p.constraint}")
+        out.append(f"      {p.description}")
+    return "\n".join(out) + "\n"
 
 
 #: the timing modes of DESIGN.md §4

@@ -131,7 +131,9 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(RecorderNode, "recorder", args=args, before_destroy=RecorderNode.close)
+    return run_node(
+        RecorderNode, "recorder", args=args, before_destroy=RecorderNode.close, table=recorder_spec.PARAMETERS
+    )
 
 
 if __name__ == "__main__":

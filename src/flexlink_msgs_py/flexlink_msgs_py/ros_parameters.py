@@ -12,10 +12,12 @@ Parameters are declared with dynamic typing, so YAML integers given for a float
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -49,9 +51,15 @@ def declare_table(node: Node, table: ParamTable, sizes: Sizes) -> dict[str, Any]
     Raises:
         ParameterError: a value given to the node (override, parameter file) is invalid.
     """
-    given = {
-        p.name: node.declare_parameter(p.name, p.default_value(sizes), descriptor(p)).value for p in table
-    }
+    given = {}
+    for p in table:
+        try:
+            given[p.name] = node.declare_parameter(p.name, p.default_value(sizes), descriptor(p)).value
+        except InvalidParameterValueException as exc:
+            # rclpy applies the descriptor's range first: say it as the table says it
+            found = re.match(r"Invalid parameter value \((.*)\) for parameter", str(exc.args[0]))
+            got = f", got {found.group(1)}" if found else ""
+            raise ParameterError(f"parameter {p.name!r} must be {p.constraint}{got}") from None
     return table.validate(given, sizes)
 
 

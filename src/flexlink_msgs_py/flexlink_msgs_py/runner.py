@@ -34,6 +34,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from .deadlines import DeadlineTimer
 from .errors import EXIT_CONFIG, ConfigurationError
+from .param_table import ParamTable, help_text
 
 __all__ = ["NodeLaunch", "Spinner", "freeze_heap", "run_in_process", "run_node"]
 
@@ -93,9 +94,29 @@ def run_node(
     args: list[str] | None = None,
     until: Callable[[N], bool] = lambda _node: False,
     before_destroy: Callable[[N], None] = lambda _node: None,
+    table: ParamTable | None = None,
 ) -> int:
     """Run one node on an EventsExecutor (always spun with a timeout) until a signal,
-    a ROS shutdown, or ``until(node)``. Returns the process exit code."""
+    a ROS shutdown, or ``until(node)``. Returns the process exit code.
+
+    The command line is ROS's (``--ros-args …``). Before it, ``--help`` (``-h``) prints
+    the node's parameter ``table`` and exits 0; any other argument is refused with one
+    line and exit 2 (it would be ignored, and ``--help`` used to start the node)."""
+    argv = list(sys.argv if args is None else args)
+    own = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "--help" in own or "-h" in own:
+        if table is not None:
+            print(help_text(program, table), end="")
+        else:
+            print(f"usage: {program} [--help] [--ros-args ...]")
+        return 0
+    if own:
+        print(
+            f"{program}: unknown argument {own[0]!r}: parameters go after --ros-args "
+            f"(-p NAME:=VALUE or --params-file FILE); --help lists them",
+            file=sys.stderr,
+        )
+        return EXIT_CONFIG
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = {"signal": 0}
 

@@ -242,6 +242,7 @@ def main(args: list[str] | None = None) -> int:
         args=args,
         until=lambda node: node.done,
         before_destroy=lambda node: node.flush(),
+        table=spec.PARAMETERS,
     )
 
 
