@@ -114,3 +114,31 @@ def test_a_value_outside_a_declared_range_is_one_line_and_exit_2(node, param, va
     assert out.returncode == 2, out.stderr
     (line,) = out.stderr.strip().splitlines()
     assert line.endswith(f"parameter '{param}' must be {rule}")
+
+
+def test_a_misspelled_parameter_is_warned_about_with_the_closest_name():
+    """ROS ignores an override nobody declares; the node says so, and what was meant.
+    The simulator runs 0.05 s alone (no controller) and ends by itself."""
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            NODES["simulator"].module,
+            "--ros-args",
+            "-p",
+            "ratehz:=500.0",
+            "-p",
+            "zzz:=1",
+            "-p",
+            "duration:=0.05",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr
+    log = out.stdout + out.stderr
+    assert "parameter 'ratehz' is not a parameter of this node and is ignored; did you mean 'rate_hz'?" in log
+    assert "parameter 'zzz' is not a parameter of this node and is ignored (see simulator --help)" in log
+    assert "no commands received" in log  # not "latency p50 None µs"

@@ -12,6 +12,7 @@ Parameters are declared with dynamic typing, so YAML integers given for a float
 
 from __future__ import annotations
 
+import difflib
 import re
 from collections.abc import Callable
 from typing import Any
@@ -63,6 +64,23 @@ def declare_table(node: Node, table: ParamTable, sizes: Sizes) -> dict[str, Any]
     return table.validate(given, sizes)
 
 
+def undeclared_overrides(node: Node) -> list[str]:
+    """A warning for each parameter given to ``node`` (``-p``, a parameter file) that it
+    does not declare, naming the closest declared one: ROS ignores them silently. Call it
+    once every parameter is declared. (rclpy keeps the overrides in a private attribute;
+    without it there is nothing to check.)"""
+    overrides = getattr(node, "_parameter_overrides", {})
+    declared = list(node.get_parameters_by_prefix(""))
+    out = []
+    for name in sorted(overrides):
+        if node.has_parameter(name):
+            continue
+        close = difflib.get_close_matches(name, declared, n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]!r}?" if close else f" (see {node.get_name()} --help)"
+        out.append(f"parameter {name!r} is not a parameter of this node and is ignored{hint}")
+    return out
+
+
 class NodeParameters:
     """The validated values of a node's table, kept valid on every set request.
 
@@ -83,6 +101,8 @@ class NodeParameters:
         self.values = declare_table(node, table, sizes)
         self._on_change = on_change
         node.add_on_set_parameters_callback(self.on_set_parameters)
+        for warning in undeclared_overrides(node):
+            node.get_logger().warning(warning)
 
     def __getitem__(self, name: str) -> Any:
         return self.values[name]

@@ -83,10 +83,15 @@ def done_text(values: dict[str, Any], lockstep: bool) -> str:
     timing = ""
     if not lockstep:
         lat = {k: values[f"command_latency_{k}"] for k in ("p50_us", "p99_us", "max_us", "count")}
+        latency = (
+            f"command latency p50 {lat['p50_us']} µs p99 {lat['p99_us']} µs max {lat['max_us']} µs "
+            f"({lat['count']} commands)"
+            if lat["count"]
+            else "no commands received"
+        )
         timing = (
             f", late commands {values['late_commands']} of {values['commanded_steps']} steps "
-            f"since the first, command latency p50 {lat['p50_us']} µs p99 {lat['p99_us']} µs "
-            f"max {lat['max_us']} µs ({lat['count']} commands)"
+            f"since the first, {latency}"
         )
     elif values["lockstep_resends"]:
         timing = f", lockstep re-sends {values['lockstep_resends']}"
