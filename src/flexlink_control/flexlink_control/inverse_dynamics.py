@@ -26,11 +26,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.linalg import LinAlgError
 from numpy.typing import NDArray
 
 from flexlink_sim.checks import InvalidValueError, gain_vectors
-from flexlink_sim.jit import KernelCompileError
 from flexlink_sim.model import ArmModel
 
 from . import kernels
@@ -112,15 +110,7 @@ class InverseDynamicsController:
     def __init__(self, model: ArmModel, gains: InverseDynamicsGains):
         self.model = model
         self.gains = gains
-        if model.compiled is not None:  # compile (or load) the law's kernel now, not on a step
-            n, N = model.n_links, model.n_coordinates
-            zero = np.zeros(n)
-            try:
-                inverse_dynamics_torque(model, np.zeros(N), np.zeros(N), zero, zero, zero, gains)
-            except LinAlgError:
-                pass  # the kernel ran; the model is singular at rest (reported on a step)
-            except Exception as exc:  # numba's errors have no common base a caller could name
-                raise KernelCompileError(str(exc)) from exc
+        kernels.warm_up_law(inverse_dynamics_torque, model, gains)
 
     def reset(self) -> None:
         """Stateless: nothing to clear."""

@@ -13,14 +13,16 @@ loop (the sliding-mode law alone added ~140 µs to the loop's median latency).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.linalg import LinAlgError
 
-from flexlink_sim.jit import njit
+from flexlink_sim.jit import KernelCompileError, njit
 from flexlink_sim.kernels import lu_solve
 
-__all__ = ["BOUNDARY_CODES", "inverse_dynamics_torque", "sliding_mode_torque"]
+__all__ = ["BOUNDARY_CODES", "inverse_dynamics_torque", "sliding_mode_torque", "warm_up_law"]
 
 #: the boundary-layer functions by code: sign, sat, tanh
 BOUNDARY_CODES = {"sign": 0, "sat": 1, "tanh": 2}
@@ -113,3 +115,23 @@ def inverse_dynamics_torque(
             elastic += M[i, n + k] * sol[k, n]
         tau[i] = (pd + h[i]) - elastic
     return tau
+
+
+def warm_up_law(torque: Callable[..., Any], model: Any, gains: Any) -> None:
+    """Compile (or load) a law's kernel when the law is built, not on a control step: one
+    call of ``torque(model, q, q̇, θ_d, θ̇_d, θ̈_d, gains)`` at rest, if the model's kernels
+    are attached (else the law runs its numpy form and there is nothing to compile).
+
+    Raises:
+        KernelCompileError: numba could not compile the kernel.
+    """
+    if model.compiled is None:
+        return
+    n, N = model.n_links, model.n_coordinates
+    zero = np.zeros(n)
+    try:
+        torque(model, np.zeros(N), np.zeros(N), zero, zero, zero, gains)
+    except LinAlgError:
+        pass  # the kernel ran; the model is singular at rest (reported on a step)
+    except Exception as exc:  # numba's errors have no common base a caller could name
+        raise KernelCompileError(str(exc)) from exc

@@ -22,13 +22,11 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numpy.linalg import LinAlgError
 from numpy.typing import NDArray
 
 from flexlink_msgs_py.param_table import POSITIVE, Bound
 from flexlink_sim.checks import InvalidValueError, check_scalars, gain_vectors
 from flexlink_sim.expansion import cholesky_solve
-from flexlink_sim.jit import KernelCompileError
 from flexlink_sim.model import ArmModel, joint_dynamics
 
 from . import kernels
@@ -138,15 +136,7 @@ class SlidingModeController:
     def __init__(self, model: ArmModel, gains: SlidingModeGains):
         self.model = model
         self.gains = gains
-        if model.compiled is not None:  # compile (or load) the law's kernel now, not on a step
-            n, N = model.n_links, model.n_coordinates
-            zero = np.zeros(n)
-            try:
-                sliding_mode_torque(model, np.zeros(N), np.zeros(N), zero, zero, zero, gains)
-            except LinAlgError:
-                pass  # the kernel ran; the model is singular at rest (reported on a step)
-            except Exception as exc:  # numba's errors have no common base a caller could name
-                raise KernelCompileError(str(exc)) from exc
+        kernels.warm_up_law(sliding_mode_torque, model, gains)
 
     def reset(self) -> None:
         """Stateless: nothing to clear."""
