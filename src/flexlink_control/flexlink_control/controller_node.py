@@ -49,7 +49,7 @@ class ControllerNode(LifecycleNode):
     def __init__(self, name: str, **kwargs: Any):
         super().__init__(name, **kwargs)
         table = spec.table(self.controller)
-        self.model, mode = declare_model(self, table, kernels=spec.KERNELS)
+        self.model, mode, self.robot_origin = declare_model(self, table, kernels=spec.KERNELS)
         self.lockstep = mode == "lockstep"
         sizes = {"n": self.model.n_links, "lockstep": int(self.lockstep)}
         self.params = NodeParameters(self, table.without(*FIRST), sizes, self.on_parameters)
@@ -68,8 +68,7 @@ class ControllerNode(LifecycleNode):
     @property
     def lifecycle_state(self) -> tuple[int, str]:
         """(id, label) of the primary state, e.g. ``(3, "active")``; rclpy has no getter."""
-        state_id, label = self._state_machine.current_state
-        return int(state_id), str(label)
+        return int(self._state_machine.current_state[0]), str(self._state_machine.current_state[1])
 
     def make_law(self, gains: Any) -> Controller:
         raise NotImplementedError
@@ -83,6 +82,7 @@ class ControllerNode(LifecycleNode):
 
     def start(self) -> None:
         """Reach ``initial_state``; call at the end of the subclass's ``__init__``."""
+        self.get_logger().info(self.robot_origin)
         initial = self.params["initial_state"]
         if initial != "unconfigured":
             self._configure_error: Exception | None = None

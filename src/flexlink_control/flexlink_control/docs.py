@@ -7,6 +7,7 @@ disagree, so the documented parameters are the declared ones.
 from __future__ import annotations
 
 from flexlink_msgs_py.param_table import markdown
+from flexlink_sim.params import robot_keys
 
 from .registry import NODES
 
@@ -26,6 +27,21 @@ description and constraint.
 """
 
 
+_ROBOT = """
+## `robot.*`: the robot (every node with a `preset`)
+
+The simulator, the estimator and the controllers take their robot from `preset` or from
+these parameters, given as a robot file's `robot:` block with `--params-file` (the
+layout of the shipped presets); both at once is an error. Whichever way, the node
+declares the robot's keys read-only under `robot.` (`ros2 param dump` gives the robot
+file back). Keys marked per link or per joint have one entry each.
+
+| name | meaning |
+|---|---|
+"""
+
+
 def parameters_markdown() -> str:
-    """The whole file: one section per node, in the suite's start order."""
-    return _HEADER + markdown(info.table for info in NODES.values())
+    """The whole file: one section per node, in the suite's start order, then the robot."""
+    rows = "".join(f"| `robot.{k}` | {v} |\n" for k, v in robot_keys().items())
+    return _HEADER + markdown(info.table for info in NODES.values()) + _ROBOT + rows

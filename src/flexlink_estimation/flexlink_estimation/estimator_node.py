@@ -51,7 +51,7 @@ __all__ = ["EstimatorNode", "main"]
 class EstimatorNode(Node):
     def __init__(self, name: str = "estimator", **kwargs: Any):
         super().__init__(name, **kwargs)
-        self.model, mode = declare_model(self, spec.PARAMETERS, kernels=("mass_matrix_and_bias",))
+        self.model, mode, origin = declare_model(self, spec.PARAMETERS, kernels=("mass_matrix_and_bias",))
         self.lockstep = mode == "lockstep"
         self.params = NodeParameters(self, spec.PARAMETERS.without(*FIRST), {"n": self.model.n_links})
         values = self.params.values
@@ -100,6 +100,7 @@ class EstimatorNode(Node):
         window_s = spec.MAX_BRIDGED_PERIODS * self.config.dt
         self.clock_jumps = watch_clock_jumps(self, self.on_clock_jump, window_s)
         self.create_timer(1.0, self.on_status_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(origin)
 
     # -- inputs ---------------------------------------------------------------------
     def on_joint_states(self, data: bytes) -> None:

@@ -25,7 +25,14 @@ from rclpy.parameter import Parameter
 from .errors import ConfigurationError
 from .param_table import Param, ParameterError, ParamTable, Sizes
 
-__all__ = ["NodeParameters", "ParameterError", "declare_table", "descriptor"]
+__all__ = [
+    "NodeParameters",
+    "ParameterError",
+    "declare_table",
+    "descriptor",
+    "given_parameters",
+    "undeclared_overrides",
+]
 
 
 def descriptor(param: Param) -> ParameterDescriptor:
@@ -64,12 +71,23 @@ def declare_table(node: Node, table: ParamTable, sizes: Sizes) -> dict[str, Any]
     return table.validate(given, sizes)
 
 
+def given_parameters(node: Node) -> dict[str, Any]:
+    """The values given to ``node`` at start (``-p``, parameter files), by name, declared
+    or not; lists as lists. (rclpy keeps them in a private attribute, which public API
+    does not expose before a parameter is declared; without it the result is empty.)"""
+    overrides = getattr(node, "_parameter_overrides", {})
+    out = {}
+    for name, param in overrides.items():
+        value = param.value if isinstance(param, Parameter) else param
+        out[name] = value if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") else list(value)
+    return out
+
+
 def undeclared_overrides(node: Node) -> list[str]:
     """A warning for each parameter given to ``node`` (``-p``, a parameter file) that it
     does not declare, naming the closest declared one: ROS ignores them silently. Call it
-    once every parameter is declared. (rclpy keeps the overrides in a private attribute;
-    without it there is nothing to check.)"""
-    overrides = getattr(node, "_parameter_overrides", {})
+    once every parameter is declared."""
+    overrides = given_parameters(node)
     declared = list(node.get_parameters_by_prefix(""))
     out = []
     for name in sorted(overrides):

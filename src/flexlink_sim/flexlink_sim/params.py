@@ -41,7 +41,9 @@ __all__ = [
     "RobotParams",
     "load_preset",
     "params_from_mapping",
+    "preset_mapping",
     "preset_path",
+    "robot_keys",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -189,6 +191,11 @@ _KEYS = {
 }
 
 
+def robot_keys() -> dict[str, str]:
+    """Every key a ``robot:`` block may hold, with its meaning and units."""
+    return dict(_KEYS)
+
+
 def preset_path(name: str) -> Path:
     """Path of a shipped preset file (``book``, ``deluca``, ``single``)."""
     if name not in PRESETS:
@@ -198,6 +205,12 @@ def preset_path(name: str) -> Path:
 
 def load_preset(name_or_path: str | Path) -> RobotParams:
     """Load a shipped preset by name, or any parameter YAML file by path."""
+    return params_from_mapping(*preset_mapping(name_or_path))
+
+
+def preset_mapping(name_or_path: str | Path) -> tuple[dict[str, Any], str]:
+    """The ``robot.*`` keys (without the prefix) of a shipped preset or a parameter file,
+    unvalidated, and the file they came from."""
     text_name = str(name_or_path)
     path = preset_path(text_name) if text_name in PRESETS else Path(text_name)
     source = str(path)
@@ -213,7 +226,7 @@ def load_preset(name_or_path: str | Path) -> RobotParams:
         document = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise PresetError(f"not valid YAML: {exc}", source=source) from exc
-    return params_from_mapping(_robot_section(document, source), source=source)
+    return _robot_section(document, source), source
 
 
 def _robot_section(document: Any, source: str) -> dict[str, Any]:
@@ -330,8 +343,12 @@ class _Reader:
         return out
 
 
-def params_from_mapping(values: Mapping[str, Any], source: str | None = None) -> RobotParams:
-    """Build validated :class:`RobotParams` from the ``robot.*`` keys (without the prefix)."""
+def params_from_mapping(
+    values: Mapping[str, Any], source: str | None = None, default_name: str | None = None
+) -> RobotParams:
+    """Build validated :class:`RobotParams` from the ``robot.*`` keys (without the prefix).
+
+    ``name`` defaults to ``default_name``, else the stem of the ``source`` file."""
     r = _Reader(values, source)
     model = ModelKind(r.string("model", MODELS))
     mode_shapes = r.string("mode_shapes", MODE_SHAPES)
@@ -387,7 +404,7 @@ def params_from_mapping(values: Mapping[str, Any], source: str | None = None) ->
             if r.has(key):
                 raise r.error(key, "only for model: constant_inertia")
     return RobotParams(
-        name=r.string("name", default=Path(source).stem if source else "custom"),
+        name=r.string("name", default=default_name or (Path(source).stem if source else "custom")),
         model=model,
         mode_shapes=mode_shapes,
         links=links,

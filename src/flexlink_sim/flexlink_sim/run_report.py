@@ -56,14 +56,11 @@ def status_values(
     }
 
 
-def start_text(params: Any, mode: str, values: dict[str, Any]) -> str:
-    """The start-up log line: the arm (a :class:`~flexlink_sim.params.RobotParams`), the
-    mode, the rate and the duration."""
+def start_text(origin: str, mode: str, values: dict[str, Any]) -> str:
+    """The start-up log line: the arm and where it came from
+    (:func:`flexlink_sim.node_model.declare_model`), the mode, the rate and the duration."""
     duration = f", {values['duration']:g} s" if values["duration"] else ""
-    return (
-        f"{params.name}: {params.n_links} links, modes {list(params.modes_per_link)}, "
-        f"{mode} at {values['rate_hz']:g} Hz{duration}"
-    )
+    return f"{origin}; {mode} at {values['rate_hz']:g} Hz{duration}"
 
 
 def progress_text(values: dict[str, Any]) -> str:

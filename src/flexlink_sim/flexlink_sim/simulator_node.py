@@ -52,7 +52,7 @@ class SimulatorNode(Node):
 
     def __init__(self, name: str = "simulator", **kwargs: Any):
         super().__init__(name, **kwargs)
-        self.model, self.mode = declare_model(self, spec.PARAMETERS, True, ("rk4", "tip"))
+        self.model, self.mode, origin = declare_model(self, spec.PARAMETERS, True, ("rk4", "tip"))
         self.lockstep = self.mode == "lockstep"
         rest = spec.PARAMETERS.without(*FIRST)
         self.params = NodeParameters(self, rest, spec.sizes(self.model), self.on_parameters)
@@ -84,7 +84,7 @@ class SimulatorNode(Node):
         self.deadline_timers = [] if self.lockstep else [DeadlineTimer(self.config.dt, self.on_realtime_tick)]
         for timer in self.deadline_timers:  # run by the spin loop (flexlink_msgs_py.runner.Spinner)
             timer.start(time.monotonic())
-        self.get_logger().info(run_report.start_text(self.model.params, self.mode, values))
+        self.get_logger().info(run_report.start_text(origin, self.mode, values))
 
     @property
     def started(self) -> bool:

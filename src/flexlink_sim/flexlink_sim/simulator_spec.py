@@ -42,7 +42,13 @@ def _zeros(key: str) -> Any:
 
 
 #: the ``preset`` parameter of every node that holds a model
-PRESET = Param("preset", "str", "deluca", "robot preset name or parameter file path")
+PRESET = Param(
+    "preset",
+    "str",
+    "deluca",
+    "robot preset name (book, deluca, single) or robot file path; not given when the node is "
+    "given a robot file's robot.* parameters with --params-file (both is an error)",
+)
 
 _DISTURBANCE = (
     ("constant", "constant part c", "N m", Bound()),
