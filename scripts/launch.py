@@ -90,6 +90,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "CAP_SYS_NICE or an rtprio limit)",
     )
     parser.add_argument(
+        "--print-params",
+        type=Path,
+        metavar="DIR",
+        help="write each node's parameter file into DIR, print the commands that run the same "
+        "suite by hand (ros2 run, or the venv's scripts) and exit without starting anything",
+    )
+    parser.add_argument(
         "--progress-json",
         action="store_true",
         help="the simulator prints its progress as JSON lines (flexlink_msgs_py.progress), for scripts",
@@ -139,6 +146,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"launch: {exc}", file=sys.stderr)
         return EXIT_CONFIG
     env = environment(args.domain_id, args.network)
+    if args.print_params is not None:
+        files = suite.write_parameter_files(params, args.print_params.resolve())
+        print(suite.command_lines(params, files, env, args.namespace), end="")
+        return 0
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "FASTDDS_"))})
     mode = "lockstep" if args.lockstep else "real time"
     form = "in one process" if args.in_process else "as separate processes"

@@ -18,12 +18,24 @@ ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
 
 
-def test_every_controller_has_an_experiment_on_book_or_deluca():
+def test_every_controller_has_an_experiment_on_book_deluca_and_single():
     used = {(load_experiment(p).controller["name"], load_experiment(p).preset) for p in EXPERIMENTS}
     for name in CONTROLLERS:
         assert (name, "deluca") in used, name
+        assert (name, "single") in used, name
     for name in ("inverse_dynamics", "sliding_mode", "energy"):
         assert (name, "book") in used, name
+
+
+def test_a_three_link_robot_file_ships_with_an_experiment():
+    """A robot file that is not a preset, named relative to the experiment file."""
+    arms = [
+        p
+        for p in EXPERIMENTS
+        if load_experiment(p).preset == str(ROOT / "experiments" / "robots" / "arm3.yaml")
+    ]
+    assert [p.stem for p in arms] == ["arm3_energy"]
+    assert "preset: robots/arm3.yaml" in arms[0].read_text()
 
 
 @pytest.mark.parametrize("path", EXPERIMENTS, ids=lambda p: p.stem)

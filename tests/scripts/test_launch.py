@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -14,6 +16,7 @@ from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
+from flexlink_control import suite
 from flexlink_msgs_py import proc_stats
 from flexlink_msgs_py.bagread import read_run
 from flexlink_sim.params import preset_path
@@ -357,3 +360,44 @@ def test_only_refuses_a_part_the_suite_does_not_have():
     assert out.returncode == 2
     assert "--only estimator: not part of this suite" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_print_params_runs_the_same_suite_by_hand(multi_process_bag, tmp_path):
+    """--print-params writes the parameter files and prints commands; run as printed (the
+    venv form, each its own process), they record the bag launch.py records."""
+    bag, files = tmp_path / "bag", tmp_path / "params"
+    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(bag), "--print-params", str(files))
+    assert out.returncode == 0, out.stderr
+    assert not bag.exists()  # nothing started
+    assert sorted(p.name for p in files.iterdir()) == [
+        "inverse_dynamics_controller.yaml",
+        "recorder.yaml",
+        "simulator.yaml",
+    ]
+    lines = out.stdout.splitlines()
+    (export,) = [line for line in lines if line.startswith("export ")]
+    env = dict(os.environ, **dict(item.split("=", 1) for item in shlex.split(export)[1:]))
+    ros2 = [line for line in lines if line.startswith("ros2 run ")]
+    assert [line.split()[2:4] for line in ros2] == [
+        ["flexlink_msgs_py", "recorder"],
+        ["flexlink_control", "inverse_dynamics"],
+        ["flexlink_sim", "simulator"],
+    ]
+    scripts = str(Path(sys.executable).parent)
+    commands = [shlex.split(line) for line in lines if line.startswith(scripts)]
+    assert [Path(c[0]).name for c in commands] == ["recorder", "inverse_dynamics", "simulator"]
+    children = [
+        subprocess.Popen(c, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for c in commands
+    ]
+    try:
+        assert children[-1].wait(timeout=120) == 0, children[-1].stderr.read()
+        suite.drain(children[0])
+        for child in children[:-1]:
+            child.send_signal(signal.SIGINT)
+            assert child.wait(timeout=30) == 0
+    finally:
+        for child in children:
+            if child.poll() is None:
+                child.kill()
+                child.wait()
+    assert bag_data(bag) == bag_data(multi_process_bag)

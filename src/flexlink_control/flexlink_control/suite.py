@@ -13,10 +13,13 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import importlib.metadata
 import os
+import shlex
 import signal
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import time
 from collections.abc import Mapping
@@ -41,11 +44,16 @@ __all__ = [
     "TRANSPORT_ENV",
     "Scheduling",
     "check_scheduling",
+    "command_lines",
+    "drain",
+    "executable",
     "node_parameters",
+    "ros_arguments",
     "run_in_process",
     "run_processes",
     "select_nodes",
     "topologies",
+    "write_parameter_files",
 ]
 
 EXIT_NODE_FAILED = 1
@@ -165,6 +173,59 @@ def node_parameters(
     return params
 
 
+def write_parameter_files(params: Mapping[str, Mapping[str, Any]], directory: Path) -> dict[str, Path]:
+    """Each node's parameters as a ROS parameter file ``<directory>/<node>.yaml``, in start order."""
+    directory.mkdir(parents=True, exist_ok=True)
+    files = {}
+    for node, values in params.items():
+        files[node] = directory / f"{node}.yaml"
+        files[node].write_text(yaml.safe_dump({"/**": {"ros__parameters": dict(values)}}), encoding="utf-8")
+    return files
+
+
+def ros_arguments(node: str, file: Path, namespace: str = "/") -> list[str]:
+    """The ``--ros-args`` of a node of the suite: its name, the namespace remaps, its file."""
+    remaps = [arg for rule in namespace_remaps(namespace) for arg in ("-r", rule)]
+    return ["--ros-args", "-r", f"__node:={node}", *remaps, "--params-file", str(file)]
+
+
+def executable(node: str) -> tuple[str, str]:
+    """(package, executable) of a node of the suite: what ``ros2 run`` takes, found among the
+    installed console scripts (``<venv>/bin/<executable>`` in the pip venv)."""
+    target = f"{NODES[node].module}:main"
+    for entry in importlib.metadata.entry_points(group="console_scripts"):
+        if entry.value == target:
+            return NODES[node].module.split(".")[0], entry.name
+    raise LookupError(f"no console script runs {target}; is the package installed?")
+
+
+def command_lines(
+    params: Mapping[str, Mapping[str, Any]],
+    files: Mapping[str, Path],
+    env: Mapping[str, str],
+    namespace: str = "/",
+) -> str:
+    """How to run the suite by hand (``launch.py --print-params``): the environment, then one
+    command per node in start order (the simulator last), for ``ros2 run`` and for the venv."""
+    scripts = Path(sysconfig.get_path("scripts"))
+    names = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", *TRANSPORT_ENV)
+    exports = " ".join(f"{k}={shlex.quote(env[k])}" for k in names if k in env)
+    out = [
+        "# Each command in its own terminal, in this order (consumers first, the simulator last),",
+        "# with this environment in each. The run ends when the simulator exits; then stop the",
+        "# others with Ctrl-C (the recorder closes its bag).",
+        f"export {exports}" if exports else "# (no variables needed)",
+        "",
+        "# with a ROS 2 Kilted install and the workspace sourced:",
+    ]
+    runs = {node: executable(node) for node in params}
+    args = {node: shlex.join(ros_arguments(node, files[node], namespace)) for node in params}
+    out += [f"ros2 run {runs[n][0]} {runs[n][1]} {args[n]}" for n in params]
+    out += ["", "# or from this pip venv, without a ROS 2 install:"]
+    out += [f"{shlex.quote(str(scripts / runs[n][1]))} {args[n]}" for n in params]
+    return "\n".join(out) + "\n"
+
+
 def _die_with_parent() -> None:  # runs in the child before exec
     libc = ctypes.CDLL("libc.so.6", use_errno=True)
     libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
@@ -242,7 +303,6 @@ def run_processes(
         if signal.getsignal(sig) is not signal.SIG_IGN:
             signal.signal(sig, lambda signum, _f: stop.update(signal=signum))
     partial = "simulator" not in params  # runs until a signal: its normal end
-    remaps = [arg for rule in namespace_remaps(namespace) for arg in ("-r", rule)]
 
     def prepare() -> None:  # in the child, before exec
         _die_with_parent()
@@ -250,11 +310,8 @@ def run_processes(
 
     with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
         try:
-            for node in params:
-                file = Path(tmp) / f"{node}.yaml"
-                file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params[node]}}))
-                cmd = [sys.executable, "-m", NODES[node].module, "--ros-args", "-r", f"__node:={node}"]
-                cmd += [*remaps, "--params-file", str(file)]
+            for node, file in write_parameter_files(params, Path(tmp)).items():
+                cmd = [sys.executable, "-m", NODES[node].module, *ros_arguments(node, file, namespace)]
                 children[node] = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=prepare)
             while not stop["signal"]:
                 sim_rc = children["simulator"].poll() if not partial else None
@@ -269,7 +326,7 @@ def run_processes(
                     if sim_rc != 0:
                         print(f"launch: simulator exited with {sim_rc}; stopping", file=sys.stderr)
                         return EXIT_NODE_FAILED
-                    _drain(children.get("recorder"))
+                    drain(children.get("recorder"))
                     return _stop_all(children, expect_clean=True)
                 time.sleep(0.05)
             print(f"launch: signal {stop['signal']}, stopping", file=sys.stderr)
@@ -278,7 +335,7 @@ def run_processes(
             _stop_all(children, expect_clean=False)
 
 
-def _drain(recorder: subprocess.Popen[bytes] | None, quiet_s: float = 0.5, limit_s: float = 10.0) -> None:
+def drain(recorder: subprocess.Popen[bytes] | None, quiet_s: float = 0.5, limit_s: float = 10.0) -> None:
     """Let the recorder take what is still in flight: wait until its CPU time stops
     growing for ``quiet_s`` (at most ``limit_s``). A fixed 0.5 s lost the last ~90
     estimates of a split-host lockstep run under load: they come over the link from the
