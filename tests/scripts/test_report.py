@@ -155,11 +155,14 @@ def write_bag(
     amp: float = AMP,
     force_reference: float | None = None,
     wall=None,
+    logged=None,
 ) -> None:
     """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
     simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
     force 0.5 + 0.01 sin(2πt) N along the normal after t = 2 s; with ``wall`` (sim time →
-    wall time), stamped and logged in wall time with a /clock, as a real-time run is."""
+    wall time), stamped and logged in wall time with a /clock, as a real-time run is;
+    ``logged(topic, t, log)`` moves a message's log time (a recorder that stalls). Messages
+    are written in log-time order, as a recorder writes them."""
     wanted = topics or [
         "/sim/true_state",
         "/joint_states",
@@ -188,18 +191,23 @@ def write_bag(
         writer.set_custom_data("flexlink/experiment", yaml.safe_dump(experiment))
     conns = {topic: writer.add_connection(topic, types[topic], typestore=TS) for topic in wanted}
 
+    pending = []
+
     def put(topic, t, msg):
         if topic in conns:
-            writer.write(conns[topic], round(t * 1e9), TS.serialize_cdr(msg, types[topic]))
+            if wall is not None and topic != "/clock":
+                t += 2e-6  # logged after the step's /clock, which is sent after the stamp
+            log = t if logged is None else logged(topic, k * DT, t)
+            pending.append((round(log * 1e9), len(pending), topic, TS.serialize_cdr(msg, types[topic])))
 
     for k in range(round(DURATION / DT) + 1):
         t = k * DT
         ts = t if wall is None else wall(t)  # stamps and log times
-        if wall is not None:  # the simulator's /clock, logged just before the step's state
+        if wall is not None:  # the step's /clock: stamped states first, then the clock, sent and logged
             sim = T_["builtin_interfaces/msg/Time"](
                 sec=round(t * 1e9) // 10**9, nanosec=round(t * 1e9) % 10**9
             )
-            put("/clock", ts - 1e-6, T_["rosgraph_msgs/msg/Clock"](clock=sim))
+            put("/clock", ts + 1e-6, T_["rosgraph_msgs/msg/Clock"](clock=sim))
         theta = [s * (1 - math.exp(-t / TAU)) for s in SETPOINT]
         theta_dot = [s / TAU * math.exp(-t / TAU) for s in SETPOINT]
         v = [amp * math.sin(OMEGA * t)] * 4
@@ -253,6 +261,8 @@ def write_bag(
                 ts,
                 T_["diagnostic_msgs/msg/DiagnosticArray"](header=header(ts), status=[status]),
             )
+    for log, _, topic, data in sorted(pending):
+        writer.write(conns[topic], log, data)
     writer.close()
 
 
@@ -358,6 +368,41 @@ def test_a_real_time_bag_is_put_on_simulated_time_through_the_recorded_clock(tmp
     assert m["torque"]["control_energy_N2m2s"] == pytest.approx(
         [5 - math.sin(20) / 4, 4 * (5 + math.sin(20) / 4)], rel=1e-4
     )
+
+
+def test_a_real_time_bag_from_a_stalling_recorder_has_no_steps_in_time(tmp_path):
+    """A loaded machine (issue 17, item 7): the simulator misses periods (wall stamps 2 s
+    per simulated s) and the recorder stalls three times (60, 25 and 200 ms of sim time);
+    when it resumes it logs the stall's true states first, then their clocks, as a
+    recorder taking per-topic batches does. Every true state keeps its own step's time:
+    200 Hz, strictly increasing, no sample twice, θ(t) the simulated curve."""
+    from flexlink_msgs_py.bagread import read_run
+
+    def wall(t: float) -> float:
+        return 1.8e9 + 2.0 * t
+
+    stalls = [(2.0, 2.06), (5.0, 5.025), (7.5, 7.7)]
+
+    def logged(topic: str, t: float, log: float) -> float:
+        for start, end in stalls:
+            if start <= t < end:  # queued until the recorder resumes: states, then clocks
+                return wall(end) - (5e-5 if topic == "/clock" else 1e-4) + (t - start) * 1e-7
+        return log
+
+    bag = tmp_path / "bag"
+    exp = {**experiment("rt", {"name": "sliding_mode"}), "mode": "realtime"}
+    write_bag(bag, experiment=exp, wall=wall, logged=logged)
+    run = read_run(bag)
+    t = run.true_state.t
+    assert t.size == round(DURATION / DT) + 1
+    np.testing.assert_allclose(np.diff(t), DT, atol=1e-9)
+    theta = run.true_state.position[:, :2]
+    expected = np.outer(1 - np.exp(-t / TAU), SETPOINT)
+    np.testing.assert_allclose(theta, expected, atol=1e-12)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert m["joints"]["settling_time_s"] == pytest.approx([TAU * math.log(50)] * 2, abs=DT)
 
 
 def test_synthetic_force_run_gives_force_figures_and_error(tmp_path):

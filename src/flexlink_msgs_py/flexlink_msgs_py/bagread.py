@@ -130,12 +130,18 @@ class _Clock:
 
     In lockstep every stamp and log time is sim time already. In real time they are wall
     time, and a simulator that misses periods simulates less than the wall clock shows.
-    The recorded ``/clock`` (reliable, one message per step, published just before the
-    step's state) gives each step's sim time: a true state is the step of the last
-    ``/clock`` logged before it, and a message stamped like a true state (the
-    measurements, the estimate of that measurement, the tip) is that step. Unstamped
-    messages (commands, references, diagnostics) are the step of the last ``/clock``
-    logged before them."""
+    The recorded ``/clock`` (reliable, one message per step, in order) gives each step's
+    sim time. The simulator stamps a step's state, then publishes its ``/clock``, so the
+    step's ``/clock`` is logged after the state's stamp (one host clock). A true state is
+    the first ``/clock`` logged at or after its stamp, and later than the previous true
+    state's: log times alone do not do, because a recorder that stalls takes what queued
+    in per-topic batches (a loaded machine logged tens of true states before their
+    clocks, which put them all on one old step: flat runs, then a jump in θ(t)). This is
+    exact unless true states were lost while the recorder stalled (then the survivors
+    sit up to that many steps early, until the next step logged on time). A message
+    stamped like a true state (the measurements, the estimate of that measurement, the
+    tip) is that step; commands, references and diagnostics are the step of the last
+    ``/clock`` logged before them (a command is applied when it arrives)."""
 
     def __init__(self, truth: _Series, clock: list[tuple[int, Any]]):
         first = int(truth.data.stamp_ns[0])
@@ -144,10 +150,21 @@ class _Clock:
         if self.mapped:
             self.clock_log = np.array([log for log, _ in clock], dtype=np.int64)
             self.clock_sim = np.array([_clock_ns(m) for _, m in clock], dtype=np.int64)
-            sims = self._logs_to_sim(truth.logs)
+            sims = self._match_stamps(truth.data.stamp_ns)
             self.stamp_sim = dict(zip(truth.data.stamp_ns.tolist(), sims.tolist(), strict=True))
             first = self.stamp_sim[first]
         self.origin = first
+
+    def _match_stamps(self, stamps: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Sim time [ns] of each true state (wall ``stamps``, increasing): step k_j =
+        max(k_{j-1} + 1, first clock logged at or after s_j); past the last clock, on
+        at the clocks' median step."""
+        first = np.searchsorted(self.clock_log, stamps, side="left")
+        j = np.arange(len(stamps))
+        k = j + np.maximum.accumulate(first - j)
+        last = len(self.clock_sim) - 1
+        step = int(np.median(np.diff(self.clock_sim)))
+        return np.asarray(self.clock_sim[np.minimum(k, last)] + np.maximum(k - last, 0) * step)
 
     def _logs_to_sim(self, logs: NDArray[np.int64]) -> NDArray[np.int64]:
         idx = np.clip(np.searchsorted(self.clock_log, logs, side="right") - 1, 0, None)

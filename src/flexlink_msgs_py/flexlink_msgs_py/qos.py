@@ -13,6 +13,7 @@ __all__ = [
     "COMMAND_QOS",
     "HANDOFF_QOS",
     "LOCKSTEP_QOS",
+    "RECORD_SENSOR_QOS",
     "SENSOR_QOS",
     "STATUS_QOS",
     "marker_qos",
@@ -27,6 +28,15 @@ SENSOR_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+#: the recorder's reader of real-time state data: best effort (what the writers offer)
+#: but KEEP_ALL, so a recorder that stalls for a moment still gets every sample that
+#: reached it (KEEP_LAST(5) would keep the last 5 of a longer stall's states)
+RECORD_SENSOR_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    depth=1000,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
 #: effort commands and references (both modes)
 COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

@@ -76,7 +76,7 @@ class RecorderNode(Node):
         for topic in wanted:
             profile = qos.STATUS_QOS
             if topic in _STATE_TOPICS:
-                profile = qos.state_qos(lockstep)
+                profile = qos.LOCKSTEP_QOS if lockstep else qos.RECORD_SENSOR_QOS
             elif topic in (
                 topics.JOINT_COMMAND,
                 topics.EFFORT_COMMANDS,
