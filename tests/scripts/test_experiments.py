@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -132,3 +133,45 @@ def test_a_robot_file_path_is_taken_relative_to_the_experiment_and_checked(tmp_p
     exp.write_text(seed.replace("preset: book", "preset: ../robots/arm.yaml"))
     with pytest.raises(ExperimentError, match=r"experiment\.preset: .*not valid YAML"):
         load_experiment(exp)
+
+
+@pytest.mark.parametrize(
+    ("stem", "joints"), [("single_energy", "joint 1"), ("arm3_energy", "joint 1, joint 2, joint 3")]
+)
+def test_the_report_of_a_run_is_right_for_its_number_of_links(tmp_path, stem, joints):
+    """Through the real command lines: a 0.3 s lockstep run, then report.py on its bag
+    (the report once said "per joint (joint 1, joint 2)" of a 3-link run)."""
+    bag, out = tmp_path / "bag", tmp_path / "report"
+    run = subprocess.run(
+        [
+            *(
+                sys.executable,
+                str(ROOT / "scripts" / "launch.py"),
+                str(ROOT / "experiments" / f"{stem}.yaml"),
+            ),
+            *("--lockstep", "--in-process", "--duration", "0.3", "--bag", str(bag)),
+            *("--domain-id", str(fresh_domain_id())),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    report = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "report.py"), str(bag), "--out", str(out), "--no-animation"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert report.returncode == 0, report.stderr
+    index = (out / "index.md").read_text()
+    assert f"per joint ({joints}) against" in index
+    assert "| 0–0.3 |" in index  # "last 5 s" of a 0.3 s run is the whole run, and says so
+    (m,) = json.loads((out / "metrics.json").read_text())["runs"]
+    n = joints.count("joint")
+    assert len(m["joints"]["final_error_rad"]) == n
+    assert len(m["torque"]["peak_Nm"]) == n
+    for name in ("joints.png", "modes.png", "torques.png"):
+        assert (out / stem / name).stat().st_size > 1000

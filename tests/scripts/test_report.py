@@ -156,12 +156,14 @@ def write_bag(
     force_reference: float | None = None,
     wall=None,
     logged=None,
+    switch_at: float | None = None,
 ) -> None:
     """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
     simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
     force 0.5 + 0.01 sin(2πt) N along the normal after t = 2 s; with ``wall`` (sim time →
     wall time), stamped and logged in wall time with a /clock, as a real-time run is;
-    ``logged(topic, t, log)`` moves a message's log time (a recorder that stalls). Messages
+    ``logged(topic, t, log)`` moves a message's log time (a recorder that stalls); with
+    ``switch_at``, a live hand-over from sliding mode to inverse dynamics then. Messages
     are written in log-time order, as a recorder writes them."""
     wanted = topics or [
         "/sim/true_state",
@@ -185,6 +187,9 @@ def write_bag(
         wanted = [*wanted, "/force_reference"]
     if wall is not None:
         wanted = [*wanted, "/clock"]
+    if switch_at is not None:
+        wanted = [*wanted, "/controller_handoff"]
+    types["/controller_handoff"] = "diagnostic_msgs/msg/DiagnosticStatus"
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     if experiment is not None:
@@ -234,6 +239,44 @@ def write_bag(
                 T_["geometry_msgs/msg/WrenchStamped"](header=header(ts), wrench=wrench),
             )
         kv = T_["diagnostic_msgs/msg/KeyValue"]
+        if switch_at is not None and k in (0, round(switch_at / DT)):
+            status = T_["diagnostic_msgs/msg/DiagnosticStatus"]
+            last = kv(key="last_answered_ns", value="-1")
+            if k == 0:
+                put(
+                    "/controller_handoff",
+                    ts,
+                    status(
+                        level=0,
+                        name="/sliding_mode_controller",
+                        message="active",
+                        hardware_id="",
+                        values=[last],
+                    ),
+                )
+            else:
+                put(
+                    "/controller_handoff",
+                    ts,
+                    status(
+                        level=0,
+                        name="/sliding_mode_controller",
+                        message="inactive",
+                        hardware_id="",
+                        values=[last],
+                    ),
+                )
+                put(
+                    "/controller_handoff",
+                    ts,
+                    status(
+                        level=0,
+                        name="/inverse_dynamics_controller",
+                        message="active",
+                        hardware_id="",
+                        values=[last],
+                    ),
+                )
         if diverge_at is not None and abs(t - diverge_at) < DT / 2:
             # as the simulator does: stamped with its own (wall) clock, sim time in the values
             status = T_["diagnostic_msgs/msg/DiagnosticStatus"](
@@ -403,6 +446,34 @@ def test_a_real_time_bag_from_a_stalling_recorder_has_no_steps_in_time(tmp_path)
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert m["joints"]["settling_time_s"] == pytest.approx([TAU * math.log(50)] * 2, abs=DT)
+
+
+def test_a_live_switch_is_read_and_named_in_the_report(tmp_path):
+    from flexlink_msgs_py.bagread import read_run
+
+    bag = tmp_path / "bag"
+    write_bag(bag, experiment=experiment("swap", {"name": "sliding_mode"}), switch_at=4.0)
+    assert read_run(bag).switches() == [(pytest.approx(4.0), "/inverse_dynamics_controller")]
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    assert (
+        "Live controller switches are marked on every time plot" in (tmp_path / "r" / "index.md").read_text()
+    )
+
+
+def test_a_short_run_states_the_window_its_metrics_used(tmp_path):
+    """A 10 s run: the last 5 s; the force over the last 2 s; both in the tables."""
+    bag = tmp_path / "bag"
+    exp = experiment("press", {"name": "force", "force_setpoint": 0.5}, contact={"point": [0.8, 0.0]})
+    write_bag(bag, experiment=exp, force=True)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert m["windows"]["steady_s"] == pytest.approx([5.0, 10.0])
+    assert m["windows"]["force_s"] == pytest.approx([8.0, 10.0])
+    index = (tmp_path / "r" / "index.md").read_text()
+    assert "| 5–10 |" in index
+    assert "N over 8–10 s" in index
 
 
 def test_synthetic_force_run_gives_force_figures_and_error(tmp_path):

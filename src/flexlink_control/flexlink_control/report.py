@@ -9,7 +9,8 @@ Reads the bags with ``rosbags`` (no ROS graph needed) and writes, under ``--out`
 - ``metrics.json``: the same metrics, per run, with units in the key names;
 - ``<run>/``: per run, in the manner of the seed's Figs. 5.3–5.9: ``joints.png`` (θ, θ̇
   against the set-point), ``modes.png`` (each link's vibration modes; Kalman estimates
-  dashed), ``estimates.png`` (estimate against truth, when an estimator ran),
+  dashed), ``estimates.png`` (estimate, dashed, over the truth, wide and pale, when an
+  estimator ran),
   ``torques.png``, ``model_term.png`` (f̂ of θ̈ = f + N11 τ on the state the controller
   used, against the true f: Fig. 5.9b; inverse dynamics and sliding mode), ``force.png``
   and ``tip_path.png`` (force runs), ``arm.png`` (the deformed arm at chosen instants)
@@ -22,6 +23,11 @@ The experiment (preset, controller, gains, set-point, contact surface) comes fro
 bag's metadata, written there by the recorder; ``--preset`` and ``--setpoint`` stand in
 for bags recorded otherwise. A missing, empty or corrupt bag, or one without the
 topics a report needs, is an error that names what is wrong (exit status 2).
+
+Every time plot marks a live controller switch (``controller_handoff``: a vertical
+line, "→ the node that took over"); the torque figure's title names each controller.
+Windows shorter than stated (a run shorter than 5 s) fall back to the whole run, and
+``metrics.json`` (``windows``) and ``index.md`` give the window used.
 
 Metrics (per joint unless said): settling time into a 2 % band of the step, overshoot
 [% of the step], final error and its RMS over the last 5 s, IAE ∫|e| dt, RMS of each
@@ -252,6 +258,8 @@ def compute_metrics(run: Run) -> dict[str, Any]:
     }
     modes = run.data.true_state.position[:, n:]
     out["vibration"] = {"names": run.mode_names(), "rms_last_5s": _floats(metrics.rms(modes[last]))}
+    # the windows actually used: "last 5 s" of a 2 s run is the whole run
+    out["windows"] = {"steady_s": [float(t[last][0] - t[0]), float(t[-1] - t[0])], "force_s": None}
     out["model_validity"] = None
     if _physical(run):  # the book's (5.86) coordinates are not deflections: no slope bound
         assert run.model is not None
@@ -291,6 +299,7 @@ def compute_metrics(run: Run) -> dict[str, Any]:
         touching = np.flatnonzero(fn > 0.0)
         fd = run.force_target()
         mean = float(np.mean(fn[w]))
+        out["windows"]["force_s"] = [float(run.data.contact_t[w][0]), float(run.data.contact_t[w][-1])]
         out["force"] = {
             "setpoint_N": fd,
             "mean_last_2s_N": mean,
@@ -338,6 +347,28 @@ def _mark_divergence(run: Run, axes: Sequence[Any]) -> None:
         )
 
 
+def _mark_switches(run: Run, axes: Sequence[Any]) -> None:
+    """A vertical line at every live controller switch, named on the top panel."""
+    for t, name in run.data.switches():
+        for ax in axes:
+            ax.axvline(t, color="purple", lw=0.9, ls="-.", alpha=0.8)
+        axes[0].annotate(
+            f"→ {name.rsplit('/', 1)[-1]}",
+            (t, 0.02),
+            xycoords=("data", "axes fraction"),
+            ha="left",
+            va="bottom",
+            color="purple",
+            fontsize=8,
+        )
+
+
+def mode_unit(run: Run) -> str:
+    """Unit of the modal coordinates: tip deflection [m] for the assumed-modes model; the
+    book's (5.86) coordinates have none stated."""
+    return "[m]" if _physical(run) else "[(5.86) units]"
+
+
 def _save(fig: Any, path: Path, svg: bool, bottom: float = 0.0) -> list[Path]:
     fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
     fig.savefig(path, dpi=110)
@@ -366,6 +397,7 @@ def _finish(
     panels[-1].set_xlabel("t [s]")
     panels[0].set_title(_title(run, title))
     _mark_divergence(run, panels)
+    _mark_switches(run, panels)
     return _save(fig, path, svg)
 
 
@@ -406,8 +438,7 @@ def fig_modes(run: Run, path: Path, svg: bool) -> list[Path]:
                 label=f"{name.split('_')[1]} estimate",
             )
     for link, ax in by_link.items():
-        unit = "" if run.preset == "book" else " [m]"
-        ax.set_ylabel(f"{link} modes{unit}")
+        ax.set_ylabel(f"{link} modes {mode_unit(run)}")
     return _finish(run, fig, axes, path, svg, "vibration modes (cf. Figs. 5.3b–5.8b)")
 
 
@@ -421,11 +452,12 @@ def fig_estimates(run: Run, path: Path, svg: bool) -> list[Path]:
     for j, name in enumerate(run.mode_names()):
         truth = run.data.true_state.position[i_true][s, run.n + j]
         estimate = est.position[i_est][s, est.column(name)]
-        (line,) = axes[0].plot(t, estimate, lw=1.2, label=f"{name} estimate")
-        axes[0].plot(t, truth, color=line.get_color(), ls=":", lw=1.0)
+        # truth wide and pale underneath, the estimate thin and dashed on top: both visible
+        (line,) = axes[0].plot(t, truth, lw=3.0, alpha=0.35, label=f"{name} truth")
+        axes[0].plot(t, estimate, color=line.get_color(), ls="--", lw=1.0, label=f"{name} estimate")
         axes[1].plot(t, estimate - truth, color=line.get_color(), label=name)
-    axes[0].set_ylabel("v̂ (solid), v (dotted)")
-    axes[1].set_ylabel("v̂ − v")
+    axes[0].set_ylabel(f"v (wide), v̂ (dashed) {mode_unit(run)}")
+    axes[1].set_ylabel(f"v̂ − v {mode_unit(run)}")
     title = "Kalman estimates of the modes against truth (cf. Fig. 5.9a)"
     return _finish(run, fig, axes, path, svg, title, legend_size=7)
 
@@ -438,7 +470,8 @@ def fig_torques(run: Run, path: Path, svg: bool) -> list[Path]:
         ax = axes[i, 0]
         ax.plot(ct[s], tau[s, i], lw=1.0)
         ax.set_ylabel(f"T{i + 1} [N·m]")
-    title = f"joint torques commanded by {run.controller} (cf. Fig. 5.9b top)"
+    then = "".join(f", then {name.rsplit('/', 1)[-1]} from {t:.2f} s" for t, name in run.data.switches())
+    title = f"joint torques commanded by {run.controller}{then} (cf. Fig. 5.9b top)"
     return _finish(run, fig, axes, path, svg, title, legend_size=None)
 
 
@@ -494,6 +527,7 @@ def fig_force(run: Run, path: Path, svg: bool) -> list[Path]:
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title(_title(run, "contact force against F_d (5.55)"))
+    _mark_switches(run, [ax])
     return _save(fig, path, svg)
 
 
@@ -696,7 +730,7 @@ def overlay_figures(runs: Sequence[Run], out: Path, svg: bool) -> list[Path]:
         colours = plt.get_cmap("tab10")(np.arange(len(group)) % 10)
         panels = {
             "joint_error": (n, "e{} = θ{} − θd{} [rad]"),
-            "first_modes": (n, "link{} mode 1"),
+            "first_modes": (n, "link{} mode 1 " + mode_unit(group[0])),
             "torques": (n, "T{} [N·m]"),
         }
         for kind, (rows, ylabel) in panels.items():
@@ -783,23 +817,24 @@ def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
                 "settling 2 % [s]",
                 "overshoot [%]",
                 "final error [rad]",
-                "error RMS, last 5 s [rad]",
+                "window [s]",
+                "error RMS, window [rad]",
                 "IAE [rad·s]",
                 "result",
             ]
         )
     ]
-    track.append("|" + "---|" * 10)
+    track.append("|" + "---|" * 11)
     other = [
         _row(
             [
                 "run",
-                "vibration RMS, last 5 s",
+                "vibration RMS, window",
                 "peak τ [N·m]",
                 "RMS τ [N·m]",
                 "∫τ² dt [N²·m²·s]",
                 "mode estimate error",
-                "contact force, last 2 s",
+                "contact force (window)",
                 "missed periods / watchdog trips",
             ]
         )
@@ -809,13 +844,18 @@ def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
         j, tq, d, est, force = m["joints"], m["torque"], m["diagnostics"], m["estimation"], m["force"]
         result = outcome(m)
         force_txt = "—"
+        fw = m["windows"]["force_s"]
+        over = f" over {fw[0]:.3g}–{fw[1]:.3g} s" if fw else ""
         if force and force["error_N"] is None:
-            force_txt = f"{force['mean_last_2s_N']:.4g} ± {force['std_last_2s_N']:.2g} N (F_d not recorded)"
+            force_txt = (
+                f"{force['mean_last_2s_N']:.4g} ± {force['std_last_2s_N']:.2g} N{over} (F_d not recorded)"
+            )
         elif force:
             force_txt = (
-                f"{force['mean_last_2s_N']:.4g} ± {force['std_last_2s_N']:.2g} N "
+                f"{force['mean_last_2s_N']:.4g} ± {force['std_last_2s_N']:.2g} N{over} "
                 f"(F_d {force['setpoint_N']:g} N, {force['error_percent']:+.2g} %)"
             )
+        sw = m["windows"]["steady_s"]
         track.append(
             _row(
                 [
@@ -826,6 +866,7 @@ def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
                     _fmt(j["settling_time_s"]),
                     _fmt(j["overshoot_percent"], 2),
                     _fmt(j["final_error_rad"], 2),
+                    f"{sw[0]:.3g}–{sw[1]:.3g}",
                     _fmt(j["steady_state_error_rms_rad"], 2),
                     _fmt(j["iae_rad_s"]),
                     result,
@@ -849,6 +890,12 @@ def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
     return "\n".join(track) + "\n\n" + "\n".join(other)
 
 
+def _joint_list(runs: Sequence[Run]) -> str:
+    n = max((r.n for r in runs), default=0)
+    names = [f"joint {i + 1}" for i in range(n)]
+    return ", ".join(names) if n <= 3 else f"joint 1 … joint {n}"
+
+
 def write_index(
     runs: Sequence[Run], all_metrics: Sequence[dict[str, Any]], figures: dict[str, list[Path]], out: Path
 ) -> Path:
@@ -858,9 +905,14 @@ def write_index(
         f"From {len(runs)} bag(s), written by `scripts/report.py` on "
         f"{_dt.datetime.now(_dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}. Metrics: `metrics.json`.",
         "",
-        "Joint metrics are per joint (joint 1, joint 2) against the set-point, on the true state; "
-        "settling is into a 2 % band of the step; vibration is the RMS of each mode "
-        "(link 1's, then link 2's); the mode estimate error is ‖v̂ − v‖/‖v‖ (RMS) over t ≥ 5 s.",
+        f"Joint metrics are per joint ({_joint_list(runs)}) against the set-point, on the true "
+        "state; settling is into a 2 % band of the step; vibration is the RMS of each mode "
+        "(link 1's, then link 2's, …). Windowed metrics use the last "
+        f"{LAST_WINDOW_S:g} s of a run (the contact force the last {FORCE_WINDOW_S:g} s), or the "
+        "whole run when it is shorter: each run's window is in the tables. The mode estimate "
+        f"error is ‖v̂ − v‖/‖v‖ (RMS) over t ≥ {ESTIMATE_FROM_S:g} s (from the start on a run "
+        f"shorter than {2 * ESTIMATE_FROM_S:g} s). Live controller switches are marked on "
+        "every time plot (→ the node that took over).",
         "",
         metrics_table(all_metrics),
         "",

@@ -115,6 +115,20 @@ class RunData:
     reference_t: FloatArray | None = None
     reference: FloatArray | None = None  # (k, n) θ_d of joint_reference [rad]
     diagnostics: list[Diagnostic] = field(default_factory=list)
+    #: ``controller_handoff`` statuses: (t [s], node name, active) in recorded order
+    handoffs: list[tuple[float, str, bool]] = field(default_factory=list)
+
+    def switches(self) -> list[tuple[float, str]]:
+        """Live controller switches: (t [s], the node that took over), for every
+        activation after the first (the first is the controller active at start)."""
+        out: list[tuple[float, str]] = []
+        current = None
+        for t, name, on in self.handoffs:
+            if on and name != current:
+                if current is not None:
+                    out.append((t, name))
+                current = name
+        return out
 
     @property
     def n_joints(self) -> int:
@@ -254,6 +268,7 @@ def read_run(
         topics.STATE_ESTIMATE,
         topics.JOINT_REFERENCE,
         topics.DIAGNOSTICS,
+        topics.CONTROLLER_HANDOFF,
         *require,
     }
     if measurements:
@@ -352,6 +367,9 @@ def read_run(
                 level = st.level if isinstance(st.level, int) else int.from_bytes(bytes(st.level), "little")
                 values = {kv.key: kv.value for kv in st.values}
                 run.diagnostics.append(Diagnostic(t, st.name, level, st.message, values))
+        for log_ns, st in rows[topics.CONTROLLER_HANDOFF]:
+            if st.message in ("active", "inactive"):
+                run.handoffs.append((float(clock.logs([log_ns])[0]), str(st.name), st.message == "active"))
     except (AttributeError, TypeError, ValueError) as exc:
         if isinstance(exc, BagError):
             raise
