@@ -39,3 +39,22 @@ def test_mypy_checks_every_source_and_script_file():
     for package in ("flexlink_sim", "flexlink_control", "flexlink_estimation", "flexlink_msgs_py"):
         assert f"src/{package}/{package}" in covered
     assert "scripts" in covered
+
+
+def test_docs_interface_md_lists_every_topic_with_its_type():
+    from flexlink_msgs_py.topics import TOPIC_TYPES
+
+    rows = [
+        line
+        for line in (ROOT / "docs" / "interface.md").read_text(encoding="utf-8").splitlines()
+        if line.startswith("| `")
+    ]
+    by_topic = {line.split("|")[1].strip().strip("`"): line.split("|")[2].strip() for line in rows}
+    for topic, msg_type in TOPIC_TYPES.items():
+        assert by_topic.get(topic) == msg_type, f"docs/interface.md: {topic} ({msg_type})"
+
+
+def test_the_readme_links_the_contract_in_the_repository():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "(docs/interface.md)" in readme
+    assert "../shared/" not in readme  # a clone does not have it
