@@ -55,6 +55,19 @@ def test_each_node_declares_the_robot_of_its_preset_read_only(ros, node):
     assert not result.successful
 
 
+def test_a_dump_of_a_node_started_with_a_preset_is_taken_back(ros):
+    """``ros2 param dump`` of such a node has ``preset`` and the preset's robot.* keys:
+    they agree, so it is no conflict; a dump of a node given a robot file has preset ''."""
+    from flexlink_sim.params import preset_path
+
+    agreeing = {**robot_block(preset_path("single")), "preset": "single", "mode": "lockstep"}
+    n = ros.add(node_class("simulator"), agreeing)
+    assert n.model.n_links == 1
+    dumped = {**robot_block(ARM3), "preset": "", "mode": "lockstep"}
+    n = ros.add(node_class("estimator"), dumped)
+    assert n.model.n_links == 3
+
+
 def rclpy_parameter(name: str, value: object) -> object:
     from rclpy.parameter import Parameter
 
@@ -97,7 +110,7 @@ def test_a_robot_file_and_a_preset_together_is_one_line_and_exit_2(node):
     (line,) = out.stderr.strip().splitlines()
     assert line.endswith(
         ": the robot is given twice: preset 'single' and 14 robot.* parameters "
-        "(robot.name 'arm3'; a robot file's robot: block); give one of them"
+        "(robot.name 'arm3'; a robot file's robot: block) that are not that preset's; give one of them"
     )
 
 

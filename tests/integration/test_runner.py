@@ -142,3 +142,17 @@ def test_a_misspelled_parameter_is_warned_about_with_the_closest_name():
     assert "parameter 'ratehz' is not a parameter of this node and is ignored; did you mean 'rate_hz'?" in log
     assert "parameter 'zzz' is not a parameter of this node and is ignored (see simulator --help)" in log
     assert "no commands received" in log  # not "latency p50 None µs"
+
+
+def test_the_recorder_warns_about_a_misspelled_parameter_too(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", NODES["recorder"].module, "--ros-args", "-p", "storag:=mcap"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert out.returncode == 2  # no bag given
+    log = out.stdout + out.stderr
+    assert "parameter 'storag' is not a parameter of this node and is ignored; did you mean 'storage'?" in log
+    assert log.strip().splitlines()[-1].endswith("parameter 'bag' is required")

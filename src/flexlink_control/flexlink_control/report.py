@@ -17,7 +17,7 @@ Reads the bags with ``rosbags`` (no ROS graph needed) and writes, under ``--out`
   and ``arm.gif`` (its animation);
 - ``overlay_<preset>_*.png`` when several runs share a preset (a robot file: its stem):
   joint errors, first modes and torques, one colour per run and one line style per
-  controller.
+  controller (a run's live switches: dash-dotted lines in its colour).
 
 The experiment (preset, controller, gains, set-point, contact surface) comes from the
 bag's metadata, written there by the recorder; ``--preset`` and ``--setpoint`` stand in
@@ -755,6 +755,8 @@ def overlay_figures(runs: Sequence[Run], out: Path, svg: bool) -> list[Path]:
                     ax.plot(t, y, color=colour, ls=style, lw=1.1, label=label if i == 0 else None)
                     ax.set_ylabel(ylabel.format(i + 1, i + 1, i + 1))
                     ax.grid(alpha=0.3)
+                    for t_switch, _ in run.data.switches():  # in the run's colour
+                        ax.axvline(t_switch, color=colour, lw=0.9, ls="-.", alpha=0.8)
             finite = [r for r in group if r.divergence() is None]
             if kind != "torques" and finite and len(finite) < len(group):
                 # a diverged run would set the scale: zoom to the runs that stayed in range

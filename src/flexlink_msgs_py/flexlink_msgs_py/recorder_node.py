@@ -22,7 +22,7 @@ from rosbags.typesys import Stores, get_typestore
 from . import qos, recorder_spec, topics
 from .bagread import EXPERIMENT_KEY
 from .param_table import ParameterError
-from .ros_parameters import declare_table
+from .ros_parameters import declare_table, undeclared_overrides
 from .runner import run_node
 
 __all__ = ["RecorderNode", "main"]
@@ -49,6 +49,8 @@ class RecorderNode(Node):
     def __init__(self, name: str = "recorder", **kwargs: Any):
         super().__init__(name, **kwargs)
         values = declare_table(self, recorder_spec.PARAMETERS, {})
+        for warning in undeclared_overrides(self):
+            self.get_logger().warning(warning)
         if not values["bag"]:
             raise ParameterError("parameter 'bag' is required")
         bag, storage, mode, experiment = (

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import warnings
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -34,19 +35,29 @@ GIVEN = "robot.* parameters given to the node"
 
 def robot_source(given: Mapping[str, Any]) -> tuple[dict[str, Any] | None, str | None]:
     """Which robot the parameters ``given`` to a node (by name) ask for: the ``robot.*``
-    keys (prefix removed) or None, and the explicit ``preset`` or None.
+    keys (prefix removed) or None, and the ``preset`` or None (an empty one, as
+    ``ros2 param dump`` writes for a node that had a robot file, is none).
 
     Raises:
-        PresetError: both were given (which one should win is the user's call, not ours).
+        PresetError: both were given and the ``robot.*`` keys are not the preset's own
+            (a dump of a node started with a preset has both, and agrees with itself).
     """
     robot = {k[len(ROBOT_PREFIX) :]: v for k, v in given.items() if k.startswith(ROBOT_PREFIX)}
-    preset = given.get("preset")
+    preset = str(given["preset"]) if given.get("preset") not in (None, "") else None
     if robot and preset is not None:
-        raise PresetError(
-            f"the robot is given twice: preset {preset!r} and {len(robot)} robot.* parameters "
-            f"(robot.name {robot.get('name', '(none)')!r}; a robot file's robot: block); give one of them"
-        )
-    return (robot or None), (None if preset is None else str(preset))
+        try:
+            own, source = preset_mapping(preset)
+            own.setdefault("name", Path(source).stem)  # as declared (:func:`_declare_robot`)
+        except PresetError:
+            own = None
+        if own is None or _normalised(own) != _normalised(robot):
+            raise PresetError(
+                f"the robot is given twice: preset {preset!r} and {len(robot)} robot.* parameters "
+                f"(robot.name {robot.get('name', '(none)')!r}; a robot file's robot: block) that "
+                "are not that preset's; give one of them"
+            )
+        return None, preset
+    return (robot or None), preset
 
 
 def declare_model(
@@ -61,13 +72,14 @@ def declare_model(
     (:class:`~flexlink_msgs_py.ros_parameters.NodeParameters`).
 
     The robot comes from the ``robot.*`` parameters when the node was given them (a robot
-    file with ``--params-file``), else from ``preset``. Both is an
-    error (:func:`robot_source`).
+    file with ``--params-file``), else from ``preset``. Both is an error, unless the
+    ``robot.*`` keys are the preset's own (:func:`robot_source`).
 
     A non-physical model (the book's M) is logged as a warning when ``report_warnings``
     (the simulator does it); other nodes load it silently, the simulator having said so.
     """
-    robot, explicit = robot_source(given_parameters(node))
+    given = given_parameters(node)
+    robot, explicit = robot_source(given)
     first_table = table.select(*FIRST)
     if robot is not None:  # ``preset`` reads empty: it is not where the robot came from
         rows = (dataclasses.replace(p, default="") if p.name == "preset" else p for p in first_table)
@@ -77,6 +89,8 @@ def declare_model(
         robot, source = preset_mapping(first["preset"])
         params = params_from_mapping(robot, source)
         origin = f"preset {first['preset']!r}" + ("" if explicit is not None else " (the default)")
+        if any(name.startswith(ROBOT_PREFIX) for name in given):
+            origin += " (the robot.* parameters given agree with it)"
     else:
         params = params_from_mapping(robot, GIVEN, default_name="custom")
         origin = f"its robot.* parameters ({len(robot)} keys)"
@@ -103,6 +117,10 @@ def _declare_robot(node: Any, robot: Mapping[str, Any], params: RobotParams) -> 
             dynamic_typing=True,
         )
         node.declare_parameter(ROBOT_PREFIX + key, _ros_value(value), d)
+
+
+def _normalised(robot: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _ros_value(list(v) if isinstance(v, (list, tuple)) else v) for k, v in robot.items()}
 
 
 def _ros_value(value: Any) -> Any:
