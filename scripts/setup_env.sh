@@ -41,7 +41,11 @@ echo "setup_env: building $venv"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$root/requirements.lock"
 editables=()
 for p in "${packages[@]}"; do editables+=(-e "$root/src/$p"); done
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+# compat: a plain path entry per package (as a colcon --symlink-install workspace
+# imports), no import hook; 'lenient' installs a finder hook and still warns. setuptools
+# calls compat transitional in a 14-line warning per package: silenced here, by its text.
+PYTHONWARNINGS="ignore:Compat editable installs" \
+  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
   --config-settings editable_mode=compat "${editables[@]}"
 "$venv/bin/python" -m pip check
 # compile the numba kernels once into their cache, so no node compiles them at start-up
