@@ -49,15 +49,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--bag", type=Path, help="record a rosbag2 into this new directory")
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage")
     parser.add_argument("--in-process", action="store_true", help="all nodes in one process")
+    known = ", ".join(sorted(CONTROLLERS))
     parser.add_argument(
         "--controller",
-        choices=sorted(CONTROLLERS),
-        help="the controller active at start (default: the experiment's)",
+        metavar="NAME",
+        help=f"the controller active at start (default: the experiment's); a registered plugin: {known}",
     )
     parser.add_argument(
         "--standby",
         nargs="+",
-        choices=sorted(CONTROLLERS),
         default=[],
         metavar="NAME",
         help="controllers loaded inactive, ready for scripts/switch_controller.py",

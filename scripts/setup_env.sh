@@ -16,7 +16,7 @@ packages=(flexlink_msgs_py flexlink_sim flexlink_estimation flexlink_control)
 
 inputs_hash() {
   (cd "$root" && cat requirements.lock scripts/setup_env.sh \
-     src/*/setup.py src/*/setup.cfg src/*/package.xml) | sha256sum | cut -d' ' -f1
+     src/*/setup.py src/*/setup.cfg src/*/package.xml examples/*/pyproject.toml) | sha256sum | cut -d' ' -f1
 }
 
 stamp="$venv/.flexlink-setup"
@@ -41,6 +41,8 @@ echo "setup_env: building $venv"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$root/requirements.lock"
 editables=()
 for p in "${packages[@]}"; do editables+=(-e "$root/src/$p"); done
+# the example controller plugin (docs/writing_a_controller.md): the tests run it
+for p in "$root"/examples/*/pyproject.toml; do editables+=(-e "$(dirname "$p")"); done
 # compat: a plain path entry per package (as a colcon --symlink-install workspace
 # imports), no import hook; 'lenient' installs a finder hook and still warns. setuptools
 # calls compat transitional in a 14-line warning per package: silenced here, by its text.

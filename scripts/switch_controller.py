@@ -22,7 +22,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--to", required=True, choices=sorted(CONTROLLERS), help="the controller to activate")
+    parser.add_argument(
+        "--to",
+        required=True,
+        metavar="NAME",
+        help=f"the controller to activate ({', '.join(sorted(CONTROLLERS))})",
+    )
     parser.add_argument("--namespace", default="/", help="the suite's namespace (default /)")
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the suite (0-232)")
     parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for each service")

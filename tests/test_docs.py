@@ -6,8 +6,9 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+from flexlink_control import plugins
 from flexlink_control.docs import parameters_markdown
-from flexlink_control.registry import NODES
+from flexlink_control.registry import NODES, ControllerInfo
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -19,7 +20,11 @@ def test_docs_parameters_md_is_generated_from_the_tables():
 
 def test_every_parameter_has_a_description_and_every_node_is_documented():
     text = parameters_markdown()
+    own = plugins.builtin()
     for info in NODES.values():
+        if isinstance(info, ControllerInfo) and info.name not in own:
+            assert f"## `{info.table.node}`" not in text  # an installed plugin documents itself
+            continue
         assert f"## `{info.table.node}`" in text
         for row in info.table:
             assert row.description, f"{info.node}.{row.name} has no description"

@@ -24,6 +24,14 @@ setup(
             "sliding_mode = flexlink_control.sliding_mode_node:main",
             "energy = flexlink_control.energy_node:main",
             "force = flexlink_control.force_node:main",
+            "controller = flexlink_control.plugin_node:main",
+        ],
+        # the built-in laws are controller plugins like any other package's
+        "flexlink.controllers": [
+            "inverse_dynamics = flexlink_control.controller_spec:INVERSE_DYNAMICS",
+            "energy = flexlink_control.controller_spec:ENERGY",
+            "sliding_mode = flexlink_control.controller_spec:SLIDING_MODE",
+            "force = flexlink_control.controller_spec:FORCE",
         ],
     },
 )

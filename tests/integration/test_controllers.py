@@ -1,4 +1,5 @@
-"""The four controller nodes as managed nodes, in lockstep with the simulator, in-process.
+"""The controller nodes (the built-in four and the example plugin) as managed nodes, in
+lockstep with the simulator, in-process.
 
 Each node is checked against its pure law fed the same measurements in the same order:
 the node adds nothing but transport, joining, saturation and lifecycle.
@@ -38,6 +39,8 @@ CASES = {
         {"contact_enabled": True, "contact_damping": 2.0, "initial_positions": [0.8, -1.6], **WALL},
         {"force_setpoint": 0.5, **WALL},
     ),
+    # the example plugin (examples/flexlink_example_pd), hosted by the generic plugin node
+    "example_pd": ("deluca", {}, {"setpoint": [0.2, 0.3], "kp": [0.5, 0.05], "kd": [0.3, 0.01]}),
 }
 
 
@@ -48,6 +51,7 @@ def node_class(name: str):
 
 def add_controller(ros, name: str, preset: str, params: dict, **extra):
     base = {"preset": preset, "mode": "lockstep", "state_source": "truth", "lockstep_command_subscribers": 2}
+    base["controller"] = name
     return ros.add(node_class(name), {**base, **params, **extra})
 
 

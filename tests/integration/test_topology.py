@@ -31,7 +31,7 @@ CASES: list[tuple[str, dict[str, Any]]] = [
     ("estimator", {"measurements": "joints+strain", "use_sim_time": True, "mode": "lockstep"}),
     ("recorder", {"topics": ["joint_states", "/clock", "state_estimate"], "use_sim_time": True}),
     *[
-        (info.node, {"state_source": source, "use_sim_time": sim_time})
+        (info.node, {"controller": info.name, "state_source": source, "use_sim_time": sim_time})
         for info in CONTROLLERS.values()
         for source, sim_time in (("truth", False), ("estimate", True))
     ],

@@ -11,9 +11,8 @@ from pathlib import Path
 import pytest
 from ros_harness import fresh_domain_id
 
-from flexlink_control import suite
+from flexlink_control import plugins, suite
 from flexlink_control.experiment import ExperimentError, load_experiment
-from flexlink_control.registry import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
@@ -21,7 +20,7 @@ EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
 
 def test_every_controller_has_an_experiment_on_book_deluca_and_single():
     used = {(load_experiment(p).controller["name"], load_experiment(p).preset) for p in EXPERIMENTS}
-    for name in CONTROLLERS:
+    for name in plugins.builtin():
         assert (name, "deluca") in used, name
         assert (name, "single") in used, name
     for name in ("inverse_dynamics", "sliding_mode", "energy"):

@@ -50,12 +50,18 @@ def read_bag(path: Path) -> dict[str, list[tuple[int, object]]]:
 
 
 def run_with_switch(
-    tmp_path: Path, lockstep: bool, duration: float, in_process: bool = False, rate_hz: float = 1000.0
+    tmp_path: Path,
+    lockstep: bool,
+    duration: float,
+    in_process: bool = False,
+    rate_hz: float = 1000.0,
+    experiment: str = EXPERIMENT,
+    to: str = "sliding_mode",
 ) -> tuple[dict, str]:
     """Launch the suite, switch once it is stepping (the simulator has logged progress),
     and return the bag and what the script printed."""
     exp = tmp_path / "switch.yaml"
-    exp.write_text(EXPERIMENT.format(duration=duration, rate_hz=rate_hz))
+    exp.write_text(experiment.format(duration=duration, rate_hz=rate_hz))
     bag, domain = tmp_path / "bag", str(fresh_domain_id())
     args = [str(exp), "--bag", str(bag), "--domain-id", domain, "--progress-json"]
     args += ["--lockstep"] if lockstep else []
@@ -77,7 +83,7 @@ def run_with_switch(
             assert suite.poll() is None, "".join(lines)
             time.sleep(0.05)
         switched = subprocess.run(
-            [sys.executable, str(SWITCH), "--to", "sliding_mode", "--domain-id", domain, "--timeout", "30"],
+            [sys.executable, str(SWITCH), "--to", to, "--domain-id", domain, "--timeout", "30"],
             capture_output=True,
             text=True,
             timeout=60,
@@ -184,3 +190,31 @@ def test_bad_arguments_are_usage_errors(bad):
     out = subprocess.run([sys.executable, str(SWITCH), *bad], capture_output=True, text=True, check=False)
     assert out.returncode == 2
     assert "error" in out.stderr
+
+
+PLUGIN_EXPERIMENT = """
+experiment:
+  name: plugin_switch
+  preset: deluca
+  duration: {duration}
+  rate_hz: {rate_hz}
+  setpoint: [0.2, 0.3]
+  controller: {{name: example_pd, kp: [1.9, 0.3], kd: [1.5, 0.08]}}
+  standby:
+    - {{name: inverse_dynamics, kp: [10.5, 15.5], kd: [10.9, 15.0]}}
+"""
+
+
+def test_a_plugin_controller_swaps_live_with_a_built_in_law_in_lockstep(tmp_path):
+    """The example plugin (examples/flexlink_example_pd), hosted by the generic node in
+    its own process, hands over to inverse dynamics: every step answered once."""
+    data, printed = run_with_switch(
+        tmp_path, lockstep=True, duration=6.0, experiment=PLUGIN_EXPERIMENT, to="inverse_dynamics"
+    )
+    assert "example_pd → inverse_dynamics" in printed
+    assert len(data["/sim/true_state"]) == len(data["/joint_command"]) == 6001
+    assert sim_counters(data)["unexpected_commands"] == "0"
+    statuses = [convert.read_controller_status(m) for _, m in data["/controller_handoff"]]
+    assert any(
+        s.name == "/example_pd_controller" and not s.active and s.last_answered_ns > 0 for s in statuses
+    )

@@ -13,7 +13,7 @@ that fails commands zero torque, reported. docs/controllers.md has the whole pro
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from rclpy.clock import Clock
@@ -24,11 +24,12 @@ from flexlink_msgs_py import convert, names
 from flexlink_msgs_py.clock_jumps import describe_jump, watch_clock_jumps
 from flexlink_msgs_py.errors import ConfigurationError
 from flexlink_msgs_py.param_table import ParameterError
-from flexlink_msgs_py.ros_parameters import NodeParameters
+from flexlink_msgs_py.ros_parameters import NodeParameters, given_parameters
 from flexlink_msgs_py.status import ControllerStatus
 from flexlink_sim.node_model import FIRST, declare_model
 
 from . import controller_spec as spec
+from . import plugins
 from .command import InputTracker, command_torque
 from .controller_io import ControllerIO
 from .handover import HandoverLedger
@@ -40,14 +41,16 @@ _CLOCK_JUMP_FORWARD_S = 0.1  # a forward jump of sim time larger than this reset
 
 
 class ControllerNode(LifecycleNode):
-    """Base class: a subclass names its controller (:attr:`controller`, a key of
-    :data:`~flexlink_control.controller_spec.GAINS`), builds its law in :meth:`make_law`
-    and calls :meth:`start` at the end of its ``__init__``."""
+    """Base class: hosts a controller plugin (:mod:`flexlink_control.plugins`) named by
+    :attr:`controller`, else by the node's ``controller`` parameter; calls :meth:`start`
+    at the end of a subclass's ``__init__``; :meth:`make_law` may be overridden."""
 
-    controller: ClassVar[str]
+    controller: str = ""
 
     def __init__(self, name: str, **kwargs: Any):
         super().__init__(name, **kwargs)
+        self.plugin = plugins.get(self.controller or str(given_parameters(self).get("controller", "")))
+        self.controller = self.plugin.name
         table = spec.table(self.controller)
         self.model, mode, self.robot_origin = declare_model(self, table, kernels=spec.KERNELS)
         self.lockstep = mode == "lockstep"
@@ -71,14 +74,15 @@ class ControllerNode(LifecycleNode):
         return int(self._state_machine.current_state[0]), str(self._state_machine.current_state[1])
 
     def make_law(self, gains: Any) -> Controller:
-        raise NotImplementedError
+        assert self.plugin.make_law is not None
+        return self.plugin.make_law(self.model, gains, self.params.values)
 
     def configure_extra(self) -> None:
         """Extra subscriptions of a subclass (created on configure, handed to ``io.add``)."""
 
-    def strain_gauges(self) -> list[str]:
-        """Names of the gauge used for each joint's strain (laws that use strain)."""
-        return names.gauge_names(range(self.model.n_links))
+    def strain_gauges(self) -> list[str]:  # each joint's gauge: the plugin's row, else each base
+        named = self.plugin.strain_gauges
+        return list(self.params[named]) if named else names.gauge_names(range(self.model.n_links))
 
     def start(self) -> None:
         """Reach ``initial_state``; call at the end of the subclass's ``__init__``."""
@@ -225,7 +229,7 @@ class ControllerNode(LifecycleNode):
     def on_parameters(self, changes: dict[str, Any]) -> None:
         """Run-time changes, validated by the table; new gains are built (and checked by
         the law's own gains class) before anything is accepted."""
-        if spec.GAIN_NAMES[self.controller] & set(changes) and self.law is not None:
+        if self.plugin.gain_names and self.plugin.gain_names & set(changes) and self.law is not None:
             self.law.gains = spec.make_gains(self.controller, {**self.params.values, **changes})  # type: ignore[attr-defined]
         if "setpoint" in changes:
             self._setpoint = Reference.setpoint(np.array(changes["setpoint"]))
@@ -238,11 +242,7 @@ class ControllerNode(LifecycleNode):
     @property
     def counters(self) -> dict[str, int]:
         """Every counter by name (those of ``/diagnostics``)."""
-        return {
-            **self._counts,
-            "activations": self.ledger.activations,
-            "double_answers": self.ledger.double_answers,
-        }
+        return {**self._counts, **self.ledger.counters}
 
     def on_status_timer(self) -> None:
         latest = self.inputs.latest if self.inputs is not None else None

@@ -1,16 +1,20 @@
 """The controller nodes' parameters and topology, as data (pure: no ROS import).
 
 Every controller node has the :data:`COMMON` rows (preset, mode, state source, set-point,
-limits, the lockstep and hand-over settings) and its law's own rows: :data:`GAINS` by
-controller name. A row marked dynamic is re-validated on every set and, for a gain, the
-law's gains are rebuilt from the table (:func:`make_gains`). :func:`topology` says what a
-controller subscribes and publishes: the inputs its law declares
-(:attr:`~flexlink_control.interface.Controller.inputs`) and nothing else.
+limits, the lockstep and hand-over settings), a read-only ``controller`` (its plugin's
+name) and its law's own rows: the ``parameters`` of its
+:class:`~flexlink_control.plugins.ControllerPlugin`. The four built-in laws are plugins
+defined here (:data:`INVERSE_DYNAMICS`, :data:`ENERGY`, :data:`SLIDING_MODE`,
+:data:`FORCE`) and registered through the entry-point group, as any other package's are.
+A row marked dynamic is re-validated on every set and, for a gain, the law's gains are
+rebuilt from the table (:func:`make_gains`). :func:`topology` says what a controller
+subscribes and publishes: the inputs its law declares
+(:attr:`~flexlink_control.interface.Controller.inputs`) and what its plugin adds.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -23,13 +27,25 @@ from flexlink_sim.checks import gain_bound
 from flexlink_sim.contact import ContactSurface
 from flexlink_sim.simulator_spec import PRESET
 
+from . import plugins
 from .energy import EnergyController, EnergyGains
 from .force import ForceController, ForceGains
-from .interface import Controller
 from .inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
+from .plugins import ControllerPlugin
 from .sliding_mode import BOUNDARIES, SlidingModeController, SlidingModeGains
 
-__all__ = ["COMMON", "GAINS", "INITIAL_STATES", "KERNELS", "LAWS", "make_gains", "table", "topology"]
+__all__ = [
+    "COMMON",
+    "ENERGY",
+    "FORCE",
+    "INITIAL_STATES",
+    "INVERSE_DYNAMICS",
+    "KERNELS",
+    "SLIDING_MODE",
+    "make_gains",
+    "table",
+    "topology",
+]
 
 INITIAL_STATES = ("active", "inactive", "unconfigured")
 
@@ -111,138 +127,143 @@ def _scalar(cls: Any, name: str, kind: Kind, text: str, units: str = "") -> Para
     return Param(name, kind, getattr(cls, name), text, units, cls.SCALAR_BOUNDS[name], dynamic=True)
 
 
-GAINS: dict[str, ParamTable] = {
-    "inverse_dynamics": ParamTable(
-        "inverse_dynamics_controller",
-        (
-            _gain("kp", PerJoint((10.5, 15.5), 10.0), "K_p of (5.10)", "1/s^2"),
-            _gain("kd", PerJoint((10.9, 15.0), 10.0), "K_d of (5.10)", "1/s"),
-        ),
-    ),
-    "energy": ParamTable(
-        "energy_controller",
-        (
-            _gain("kp", PerJoint((1.9, 5.6), 1.0), "K_p of (5.23)", "N m/rad"),
-            _gain("kd", PerJoint((7.2, 23.3), 1.0), "K_d of (5.23)", "N m s/rad"),
-            _gain("ki", PerJoint((0.1,)), "K_i of (5.23)", "N m^3 s"),
-            Param(
-                "strain_gauges",
-                "str_list",
-                lambda s: names.gauge_names(range(s["n"])),
-                "strain gauge used for each joint (names on the strain topic)",
-                length="n",
-                default_text="[link1_gauge0, link2_gauge0, …]",
-            ),
-        ),
-    ),
-    "sliding_mode": ParamTable(
-        "sliding_mode_controller",
-        (
-            _gain("lam", PerJoint((2.0,)), "Λ of the surfaces s = ė + Λ e (5.69)", "1/s"),
-            _gain("eta", PerJoint((1.0,)), "η of the reaching condition (5.70)", "rad/s^2"),
-            _gain(
-                "delta_f",
-                PerJoint((0.0,)),
-                "ΔF, bound on |f − f̂| (5.77)",
-                "rad/s^2",
-                SlidingModeGains.NONNEGATIVE_GAINS,
-            ),
-            Param("boundary", "str", "sat", "switching function", choices=BOUNDARIES, dynamic=True),
-            _scalar(SlidingModeGains, "phi", "float", "boundary-layer width φ (sat, tanh)", "rad/s"),
-        ),
-    ),
-    "force": ParamTable(
-        "force_controller",
-        (
-            _gain("k1", PerJoint((2.0, 0.5), 1.0), "K_1 of (5.57)", "N m/rad"),
-            _gain("k2", PerJoint((0.5, 0.05), 0.1), "K_2 of (5.57), as −K_2 θ̇", "N m s/rad"),
-            _scalar(ForceGains, "ik_gain", "float", "K_P of the inverse kinematics (5.58)", "1/(m^2 s)"),
-            _scalar(ForceGains, "ik_iterations", "int", "inverse-kinematics iterations per sample"),
-            _scalar(ForceGains, "approach_speed", "float", "speed of the approach to the surface", "m/s"),
-            _scalar(ForceGains, "contact_tolerance", "float", "distance that counts as contact", "m"),
-            Param(
-                "force_setpoint",
-                "float",
-                0.5,
-                "desired normal force F_d (force_reference overrides it)",
-                "N",
-                NONNEGATIVE,
-                dynamic=True,
-            ),
-            Param(
-                "contact_point",
-                "float_list",
-                (0.6, 0.0),
-                "a point p_e of the surface (the simulator's)",
-                "m",
-                length=2,
-            ),
-            Param("contact_normal", "float_list", (1.0, 0.0), "inward normal η of the surface", length=2),
-            Param(
-                "contact_stiffness", "float", 1000.0, "surface stiffness K_e", "N/m", ContactSurface.STIFFNESS
-            ),
-            Param(
-                "contact_target",
-                "float_list",
-                (),
-                "contact point on the surface; [] = the point nearest the tip at activation",
-                "m",
-            ),
-            Param("rate_hz", "float", 1000.0, "sampling rate T_s⁻¹ of (5.58)", "Hz", Bound(1.0, 1e5)),
-        ),
-    ),
-}
+def _vector(values: Mapping[str, Any], name: str) -> Any:
+    return np.array(values[name])
 
-#: the law class of each controller (its ``inputs`` say what the node subscribes)
-LAWS: dict[str, type[Controller]] = {
-    "inverse_dynamics": InverseDynamicsController,
-    "energy": EnergyController,
-    "sliding_mode": SlidingModeController,
-    "force": ForceController,
-}
 
-_GAIN_BUILDERS: dict[str, Callable[[Mapping[str, Any]], Any]] = {
-    "inverse_dynamics": lambda v: InverseDynamicsGains(np.array(v["kp"]), np.array(v["kd"])),
-    "energy": lambda v: EnergyGains(np.array(v["kp"]), np.array(v["kd"]), np.array(v["ki"])),
-    "sliding_mode": lambda v: SlidingModeGains(
-        np.array(v["lam"]), np.array(v["eta"]), np.array(v["delta_f"]), boundary=v["boundary"], phi=v["phi"]
+INVERSE_DYNAMICS = ControllerPlugin(
+    name="inverse_dynamics",
+    law=InverseDynamicsController,
+    parameters=(
+        _gain("kp", PerJoint((10.5, 15.5), 10.0), "K_p of (5.10)", "1/s^2"),
+        _gain("kd", PerJoint((10.9, 15.0), 10.0), "K_d of (5.10)", "1/s"),
     ),
-    "force": lambda v: ForceGains(
-        np.array(v["k1"]),
-        np.array(v["k2"]),
+    make_gains=lambda v: InverseDynamicsGains(_vector(v, "kp"), _vector(v, "kd")),
+    module="flexlink_control.inverse_dynamics_node",
+    cls="InverseDynamicsNode",
+)
+
+ENERGY = ControllerPlugin(
+    name="energy",
+    law=EnergyController,
+    parameters=(
+        _gain("kp", PerJoint((1.9, 5.6), 1.0), "K_p of (5.23)", "N m/rad"),
+        _gain("kd", PerJoint((7.2, 23.3), 1.0), "K_d of (5.23)", "N m s/rad"),
+        _gain("ki", PerJoint((0.1,)), "K_i of (5.23)", "N m^3 s"),
+        Param(
+            "strain_gauges",
+            "str_list",
+            lambda s: names.gauge_names(range(s["n"])),
+            "strain gauge used for each joint (names on the strain topic)",
+            length="n",
+            default_text="[link1_gauge0, link2_gauge0, …]",
+        ),
+    ),
+    make_gains=lambda v: EnergyGains(_vector(v, "kp"), _vector(v, "kd"), _vector(v, "ki")),
+    module="flexlink_control.energy_node",
+    cls="EnergyNode",
+    strain_gauges="strain_gauges",
+)
+
+SLIDING_MODE = ControllerPlugin(
+    name="sliding_mode",
+    law=SlidingModeController,
+    parameters=(
+        _gain("lam", PerJoint((2.0,)), "Λ of the surfaces s = ė + Λ e (5.69)", "1/s"),
+        _gain("eta", PerJoint((1.0,)), "η of the reaching condition (5.70)", "rad/s^2"),
+        _gain(
+            "delta_f",
+            PerJoint((0.0,)),
+            "ΔF, bound on |f − f̂| (5.77)",
+            "rad/s^2",
+            SlidingModeGains.NONNEGATIVE_GAINS,
+        ),
+        Param("boundary", "str", "sat", "switching function", choices=BOUNDARIES, dynamic=True),
+        _scalar(SlidingModeGains, "phi", "float", "boundary-layer width φ (sat, tanh)", "rad/s"),
+    ),
+    make_gains=lambda v: SlidingModeGains(
+        _vector(v, "lam"), _vector(v, "eta"), _vector(v, "delta_f"), boundary=v["boundary"], phi=v["phi"]
+    ),
+    module="flexlink_control.sliding_mode_node",
+    cls="SlidingModeNode",
+)
+
+FORCE = ControllerPlugin(
+    name="force",
+    law=ForceController,
+    parameters=(
+        _gain("k1", PerJoint((2.0, 0.5), 1.0), "K_1 of (5.57)", "N m/rad"),
+        _gain("k2", PerJoint((0.5, 0.05), 0.1), "K_2 of (5.57), as −K_2 θ̇", "N m s/rad"),
+        _scalar(ForceGains, "ik_gain", "float", "K_P of the inverse kinematics (5.58)", "1/(m^2 s)"),
+        _scalar(ForceGains, "ik_iterations", "int", "inverse-kinematics iterations per sample"),
+        _scalar(ForceGains, "approach_speed", "float", "speed of the approach to the surface", "m/s"),
+        _scalar(ForceGains, "contact_tolerance", "float", "distance that counts as contact", "m"),
+        Param(
+            "force_setpoint",
+            "float",
+            0.5,
+            "desired normal force F_d (force_reference overrides it)",
+            "N",
+            NONNEGATIVE,
+            dynamic=True,
+        ),
+        Param(
+            "contact_point",
+            "float_list",
+            (0.6, 0.0),
+            "a point p_e of the surface (the simulator's)",
+            "m",
+            length=2,
+        ),
+        Param("contact_normal", "float_list", (1.0, 0.0), "inward normal η of the surface", length=2),
+        Param("contact_stiffness", "float", 1000.0, "surface stiffness K_e", "N/m", ContactSurface.STIFFNESS),
+        Param(
+            "contact_target",
+            "float_list",
+            (),
+            "contact point on the surface; [] = the point nearest the tip at activation",
+            "m",
+        ),
+        Param("rate_hz", "float", 1000.0, "sampling rate T_s⁻¹ of (5.58)", "Hz", Bound(1.0, 1e5)),
+    ),
+    make_gains=lambda v: ForceGains(
+        _vector(v, "k1"),
+        _vector(v, "k2"),
         ik_gain=v["ik_gain"],
         ik_iterations=v["ik_iterations"],
         approach_speed=v["approach_speed"],
         contact_tolerance=v["contact_tolerance"],
     ),
-}
-
-#: the rows of each law's table that its gains object is built from
-GAIN_NAMES: dict[str, frozenset[str]] = {
-    "inverse_dynamics": frozenset({"kp", "kd"}),
-    "energy": frozenset({"kp", "kd", "ki"}),
-    "sliding_mode": frozenset({"lam", "eta", "delta_f", "boundary", "phi"}),
-    "force": frozenset({"k1", "k2", "ik_gain", "ik_iterations", "approach_speed", "contact_tolerance"}),
-}
+    gain_names=frozenset({"k1", "k2", "ik_gain", "ik_iterations", "approach_speed", "contact_tolerance"}),
+    module="flexlink_control.force_node",
+    cls="ForceNode",
+    subscribes=(topics.FORCE_REFERENCE,),
+)
 
 
 def table(controller: str) -> ParamTable:
-    """The whole table of one controller node: its law's rows, then the common ones."""
-    gains = GAINS[controller]
-    return ParamTable(gains.node, COMMON.params + gains.params)
+    """The whole table of one controller node (a registered plugin's name): the common
+    rows, then its law's."""
+    plugin = plugins.get(controller)
+    return ParamTable(plugin.node, (*COMMON.params, _controller_row(plugin.name), *plugin.parameters))
+
+
+def _controller_row(name: str) -> Param:
+    return Param("controller", "str", name, "the controller plugin this node runs", choices=(name,))
 
 
 def make_gains(controller: str, values: Mapping[str, Any]) -> Any:
-    """The law's gains object from validated values (the core checks its own invariants
+    """The law's gains object from validated values (the law checks its own invariants
     and raises a ConfigurationError)."""
-    return _GAIN_BUILDERS[controller](values)
+    return plugins.get(controller).gains(values)
 
 
 def topology(controller: str, values: Mapping[str, Any], sim_time: bool = False) -> Topology:
     """What a controller node subscribes and publishes: its law's inputs (the state from
-    ``state_source``), the references, and the hand-over ledger of its peers; it publishes
-    its ``command_topic``."""
-    inputs = LAWS[controller].inputs
+    ``state_source``), the references, the hand-over ledger of its peers and what its
+    plugin adds; it publishes its ``command_topic``."""
+    plugin = plugins.get(controller)
+    inputs = plugin.inputs
     source = values.get("state_source", COMMON["state_source"].default)
     subscribes = []
     if "state" in inputs:
@@ -251,9 +272,7 @@ def topology(controller: str, values: Mapping[str, Any], sim_time: bool = False)
         subscribes.append(topics.JOINT_STATES)
     if "strain" in inputs:
         subscribes.append(topics.STRAIN)
-    subscribes += [topics.JOINT_REFERENCE, topics.CONTROLLER_HANDOFF]
-    if controller == "force":
-        subscribes.append(topics.FORCE_REFERENCE)
+    subscribes += [topics.JOINT_REFERENCE, topics.CONTROLLER_HANDOFF, *plugin.subscribes]
     command = values.get("command_topic", COMMON["command_topic"].default)
     publishes = (command, topics.CONTROLLER_HANDOFF, topics.DIAGNOSTICS)
     return Topology(tuple(subscribes), publishes, sim_time)

@@ -9,7 +9,8 @@ from __future__ import annotations
 from flexlink_msgs_py.param_table import markdown
 from flexlink_sim.params import robot_keys
 
-from .registry import NODES
+from . import plugins
+from .registry import NODES, ControllerInfo
 
 __all__ = ["parameters_markdown"]
 
@@ -44,4 +45,6 @@ file back). Keys marked per link or per joint have one entry each.
 def parameters_markdown() -> str:
     """The whole file: one section per node, in the suite's start order, then the robot."""
     rows = "".join(f"| `robot.{k}` | {v} |\n" for k, v in robot_keys().items())
-    return _HEADER + markdown(info.table for info in NODES.values()) + _ROBOT + rows
+    own = plugins.builtin()  # an installed plugin documents itself
+    tables = (i.table for i in NODES.values() if not isinstance(i, ControllerInfo) or i.name in own)
+    return _HEADER + markdown(tables) + _ROBOT + rows

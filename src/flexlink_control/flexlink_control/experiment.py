@@ -36,7 +36,7 @@ from flexlink_msgs_py import topics
 from flexlink_msgs_py.errors import ConfigurationError
 from flexlink_sim.params import PRESETS, PresetError, load_preset
 
-from .controller_spec import GAINS
+from . import plugins
 
 __all__ = [
     "CONTACT_KEYS",
@@ -47,7 +47,8 @@ __all__ = [
     "with_overrides",
 ]
 
-CONTROLLER_NAMES = tuple(GAINS)
+#: every registered controller plugin's name (:mod:`flexlink_control.plugins`)
+CONTROLLER_NAMES = plugins.names()
 #: experiment ``contact:`` keys → the simulator's and the force controller's parameters
 CONTACT_KEYS = {"point": "contact_point", "normal": "contact_normal", "stiffness": "contact_stiffness"}
 
@@ -188,10 +189,10 @@ def load_experiment(path: Path) -> Experiment:
 def _controller(where: str, key: str, value: Any) -> dict[str, Any]:
     if not isinstance(value, Mapping):
         raise ExperimentError(f"{where}: {key}: expected a mapping with a 'name', got {value!r}")
-    if value.get("name") not in CONTROLLER_NAMES:
-        raise ExperimentError(
-            f"{where}: {key}.name: {value.get('name')!r} is not one of {', '.join(CONTROLLER_NAMES)}"
-        )
+    try:  # unknown, or a plugin that did not load: the reason, with its package
+        plugins.get(str(value.get("name")))
+    except plugins.PluginError as exc:
+        raise ExperimentError(f"{where}: {key}.name: {exc}") from None
     source = value.get("state_source")
     if source is not None and source not in topics.STATE_SOURCES:
         raise ExperimentError(f"{where}: {key}.state_source: must be truth or estimate, got {source!r}")
@@ -211,8 +212,15 @@ def with_overrides(
     standby controllers, another state source.
 
     Raises:
-        ExperimentError: the force controller is asked for without a contact surface.
+        ExperimentError: a controller is not a registered plugin, or did not load (the
+            reason, with its package); the force controller without a contact surface.
     """
+    for name in [controller, *standby]:
+        if name:
+            try:
+                plugins.get(name)
+            except plugins.PluginError as exc:
+                raise ExperimentError(str(exc)) from None
     changes: dict[str, Any] = {}
     if duration is not None:
         changes["duration"] = duration

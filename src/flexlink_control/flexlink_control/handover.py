@@ -36,6 +36,11 @@ class HandoverLedger:
         self.activations = 0
         self.double_answers = 0
 
+    @property
+    def counters(self) -> dict[str, int]:
+        """Activations and double answers, by name (for ``/diagnostics``)."""
+        return {"activations": self.activations, "double_answers": self.double_answers}
+
     # -- the floor --------------------------------------------------------------------
     @property
     def handoff_stamp(self) -> int | None:

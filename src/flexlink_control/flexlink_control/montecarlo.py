@@ -22,15 +22,15 @@ from typing import Any
 import numpy as np
 
 from flexlink_msgs_py.errors import ConfigurationError
-from flexlink_msgs_py.param_table import ParameterError
+from flexlink_msgs_py.param_table import ParameterError, ParamTable
 from flexlink_sim import simulator_spec
 from flexlink_sim.model import ArmModel, AssumedModesModel, NonPhysicalModelWarning, build_model
 from flexlink_sim.params import PresetError, load_preset
 from flexlink_sim.population import ArmPopulation, SineDisturbance
 from flexlink_sim.simulator import diverged
 
-from . import metrics
-from .controller_spec import GAINS, make_gains
+from . import metrics, plugins
+from .controller_spec import make_gains
 from .energy import EnergyController
 from .experiment import Experiment, load_experiment
 from .sliding_mode import sliding_mode_torque
@@ -68,7 +68,7 @@ PERCENTILES = (5, 50, 95)
 def controller_values(name: str, given: Mapping[str, Any], n: int) -> dict[str, Any]:
     """The law's gains from an experiment's controller entry, validated by its table (every
     gain must be given: the Monte Carlo question is about those gains)."""
-    table = GAINS[name]
+    table = ParamTable(name, plugins.get(name).parameters)
     missing = [p.name for p in table if p.dynamic and p.name not in given]
     if missing:
         raise MonteCarloError(f"experiment.controller.{missing[0]}: missing (give every gain)")

@@ -18,7 +18,7 @@ from flexlink_msgs_py.param_table import ParamTable
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim import simulator_spec
 
-from . import controller_spec
+from . import controller_spec, plugins
 
 __all__ = ["CONTROLLERS", "NODES", "ControllerInfo", "NodeInfo"]
 
@@ -49,26 +49,22 @@ class ControllerInfo(NodeInfo):
 
     @property
     def inputs(self) -> frozenset[str]:
-        return controller_spec.LAWS[self.name].inputs
+        return plugins.get(self.name).inputs
 
 
-def _controller(name: str, cls: str) -> ControllerInfo:
+def _controller(plugin: plugins.ControllerPlugin) -> ControllerInfo:
     return ControllerInfo(
-        node=controller_spec.GAINS[name].node,
-        module=f"flexlink_control.{name}_node",
-        cls=cls,
-        table=controller_spec.table(name),
-        topology=partial(controller_spec.topology, name),
-        name=name,
+        node=plugin.node,
+        module=plugin.module,
+        cls=plugin.cls,
+        table=controller_spec.table(plugin.name),
+        topology=partial(controller_spec.topology, plugin.name),
+        name=plugin.name,
     )
 
 
-CONTROLLERS: dict[str, ControllerInfo] = {
-    "inverse_dynamics": _controller("inverse_dynamics", "InverseDynamicsNode"),
-    "energy": _controller("energy", "EnergyNode"),
-    "sliding_mode": _controller("sliding_mode", "SlidingModeNode"),
-    "force": _controller("force", "ForceNode"),
-}
+#: every controller plugin that loaded (:mod:`flexlink_control.plugins`), by name
+CONTROLLERS: dict[str, ControllerInfo] = {name: _controller(p) for name, p in plugins.plugins().items()}
 
 NODES: dict[str, NodeInfo] = {
     "recorder": NodeInfo(

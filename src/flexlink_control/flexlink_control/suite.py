@@ -31,11 +31,14 @@ import yaml
 
 from flexlink_msgs_py import proc_stats, topics
 from flexlink_msgs_py.commands import COMMAND_TOPICS
+from flexlink_msgs_py.errors import ConfigurationError
 from flexlink_msgs_py.namespaces import namespace_remaps
 from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
+from flexlink_sim.params import load_preset
 
+from . import plugins
 from .experiment import CONTACT_KEYS, Experiment, ExperimentError
-from .registry import CONTROLLERS, NODES
+from .registry import CONTROLLERS, NODES, ControllerInfo
 
 __all__ = [
     "EXIT_NODE_FAILED",
@@ -78,6 +81,7 @@ def _controller_parameters(
     exp: Experiment, spec: Mapping[str, Any], mode: str, active: bool
 ) -> dict[str, Any]:
     ctrl = {k: v for k, v in spec.items() if k != "name"}
+    ctrl["controller"] = spec["name"]  # the plugin a node hosts (a built-in node checks it is its own)
     ctrl.setdefault("preset", exp.preset)
     ctrl.setdefault("state_source", exp.state_source)
     ctrl.setdefault("setpoint", exp.setpoint)
@@ -170,7 +174,28 @@ def node_parameters(
         params["simulator"]["lockstep_command_publishers"] = sum(publishers.get(t, 0) for t in COMMAND_TOPICS)
     if progress_json:
         params["simulator"]["progress_json"] = True
+    check_parameters(params, exp.preset, lockstep)
     return params
+
+
+def check_parameters(params: Mapping[str, Mapping[str, Any]], preset: str, lockstep: bool) -> None:
+    """Every node's values against its table, before anything starts (a node would refuse
+    them at start: in one process with a traceback, as processes after the others began).
+
+    Raises:
+        ExperimentError: one line naming the node, the parameter and the rule.
+    """
+    robot = load_preset(preset)
+    sizes = {"n": robot.n_links, "modes": robot.n_modes, "lockstep": int(lockstep)}
+    for node, values in params.items():
+        table = NODES[node].table
+        info = NODES[node]
+        try:
+            valid = table.validate({k: v for k, v in values.items() if k in table}, sizes)
+            if isinstance(info, ControllerInfo):  # and the plugin's own verdict on its gains
+                plugins.get(info.name).gains(valid)
+        except ConfigurationError as exc:
+            raise ExperimentError(f"{node}: {exc}") from None
 
 
 def write_parameter_files(params: Mapping[str, Mapping[str, Any]], directory: Path) -> dict[str, Path]:

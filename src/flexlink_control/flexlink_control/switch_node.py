@@ -31,6 +31,7 @@ from rclpy.experimental.events_executor import EventsExecutor
 
 from flexlink_msgs_py.errors import FlexlinkError
 
+from . import plugins
 from .registry import CONTROLLERS
 
 __all__ = ["EXIT_FAILED", "EXIT_USAGE", "SwitchError", "switch"]
@@ -54,8 +55,11 @@ def _join(namespace: str, node: str) -> str:
 
 def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = print) -> float:
     """Make ``to`` the only active controller; returns the stop→start time [s]."""
-    if to not in CONTROLLERS:
-        raise SwitchError(f"unknown controller {to!r} (one of {', '.join(CONTROLLERS)})", EXIT_USAGE)
+    if to not in CONTROLLERS:  # unknown, or a plugin that did not load: say which and why
+        try:
+            plugins.get(to)
+        except plugins.PluginError as exc:
+            raise SwitchError(str(exc), EXIT_USAGE) from None
     rclpy.init(args=[])
     node = rclpy.create_node(f"switch_controller_{os.getpid()}")
     executor = EventsExecutor()

@@ -1,0 +1,200 @@
+"""Control laws as plugins: the Python entry-point group ``flexlink.controllers`` (pure:
+no ROS import).
+
+A package makes a law a controller of the suite by declaring, in its packaging::
+
+    [project.entry-points."flexlink.controllers"]
+    my_pd = "my_package:PLUGIN"
+
+where ``PLUGIN`` is a :class:`ControllerPlugin` (or a function of no arguments that
+returns one). The built-in laws register the same way (``flexlink_control``'s own
+``setup.py``); there is no other list. ``launch.py --controller NAME``, ``standby:``,
+``switch_controller.py --to NAME`` and the node that hosts a plugin
+(:mod:`flexlink_control.plugin_node`) all look names up here.
+
+A plugin that cannot be loaded (its import fails, it is not a :class:`ControllerPlugin`,
+its law declares no ``inputs``, two packages claim one name) does not stop the others:
+it is kept with the reason, and asking for it raises :class:`PluginError` naming the
+package and the reason.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import keyword
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any
+
+from flexlink_msgs_py.errors import ConfigurationError
+from flexlink_msgs_py.param_table import Param
+from flexlink_sim.model import ArmModel
+
+from .interface import INPUTS, Controller
+
+__all__ = [
+    "GROUP",
+    "ControllerPlugin",
+    "PluginError",
+    "broken",
+    "builtin",
+    "get",
+    "names",
+    "plugins",
+]
+
+#: the entry-point group a controller plugin is registered in
+GROUP = "flexlink.controllers"
+#: the distribution of the built-in laws
+BUILTIN_PACKAGE = "flexlink_control"
+
+LawFactory = Callable[[ArmModel, Any, Mapping[str, Any]], Controller]
+
+
+class PluginError(ConfigurationError):
+    """A controller plugin is unknown, cannot be loaded, or is malformed."""
+
+
+def _law_of_gains(law: type[Controller]) -> LawFactory:
+    return lambda model, gains, values: law(gains)  # type: ignore[call-arg]
+
+
+@dataclass(frozen=True)
+class ControllerPlugin:
+    """What the suite needs to know about a control law.
+
+    Attributes:
+        name: what experiments, ``--controller`` and ``switch_controller.py`` call it (an
+            identifier).
+        law: the law's class; its ``inputs`` (a subset of ``state``, ``joints``,
+            ``strain``: :mod:`flexlink_control.interface`) say what the node subscribes.
+        parameters: the law's own parameter rows (gains …), declared on the node with
+            type, units, range and description, besides the rows every controller has
+            (:data:`flexlink_control.controller_spec.COMMON`).
+        make_gains: validated parameter values (by name) → the law's gains object; it
+            raises a ``ConfigurationError`` (or ``ValueError``) for values it refuses.
+        make_law: (model, gains, values) → a fresh law; default ``law(gains)``.
+        gain_names: the rows that rebuild the gains when set at run time (default: the
+            dynamic ones of ``parameters``).
+        node: the node's default name (default ``<name>_controller``).
+        module, cls: the node class that hosts the law (default: the generic host,
+            :class:`flexlink_control.plugin_node.PluginControllerNode`).
+        subscribes: topics the host subscribes besides the law's inputs (the force law:
+            ``force_reference``).
+        strain_gauges: the row naming each joint's gauge, for a law with ``strain``.
+    """
+
+    name: str
+    law: type[Controller]
+    parameters: tuple[Param, ...]
+    make_gains: Callable[[Mapping[str, Any]], Any]
+    make_law: LawFactory | None = None
+    gain_names: frozenset[str] | None = None
+    node: str = ""
+    module: str = "flexlink_control.plugin_node"
+    cls: str = "PluginControllerNode"
+    subscribes: tuple[str, ...] = ()
+    strain_gauges: str = ""
+    package: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.name.isidentifier() or keyword.iskeyword(self.name):
+            raise PluginError(f"name {self.name!r} is not an identifier")
+        inputs = getattr(self.law, "inputs", None)
+        if not isinstance(inputs, frozenset) or not inputs or not inputs <= set(INPUTS):
+            raise PluginError(
+                f"law {getattr(self.law, '__name__', self.law)!r} must declare inputs: a non-empty "
+                f"frozenset of {', '.join(INPUTS)} (got {inputs!r})"
+            )
+        if not all(isinstance(p, Param) for p in self.parameters):
+            raise PluginError("parameters must be flexlink_msgs_py.param_table.Param rows")
+        if not callable(self.make_gains):
+            raise PluginError("make_gains must be callable")
+        if self.strain_gauges and "strain" not in inputs:
+            raise PluginError("strain_gauges is for a law with the strain input")
+        object.__setattr__(self, "node", self.node or f"{self.name}_controller")
+        if self.make_law is None:
+            object.__setattr__(self, "make_law", _law_of_gains(self.law))
+        if self.gain_names is None:
+            object.__setattr__(self, "gain_names", frozenset(p.name for p in self.parameters if p.dynamic))
+
+    @property
+    def inputs(self) -> frozenset[str]:
+        return frozenset(self.law.inputs)
+
+    def build_law(self, model: ArmModel, values: Mapping[str, Any]) -> Controller:
+        """The law for validated ``values``: gains first (the plugin checks them)."""
+        assert self.make_law is not None
+        return self.make_law(model, self.gains(values), values)
+
+    def gains(self, values: Mapping[str, Any]) -> Any:
+        """The gains object, a refusal said as the plugin's ``ConfigurationError``."""
+        try:
+            return self.make_gains(values)
+        except ConfigurationError:
+            raise
+        except (ValueError, TypeError) as exc:
+            raise PluginError(f"controller {self.name!r} ({self.package}): bad gains: {exc}") from exc
+
+
+@cache
+def _load() -> tuple[dict[str, ControllerPlugin], dict[str, str]]:
+    good: dict[str, ControllerPlugin] = {}
+    bad: dict[str, str] = {}
+    for entry in sorted(importlib.metadata.entry_points(group=GROUP), key=lambda e: e.name):
+        package = entry.dist.name if entry.dist is not None else "an unknown package"
+        where = f"controller plugin {entry.name!r} of package {package} ({entry.value})"
+        if entry.name in good or entry.name in bad:
+            bad[entry.name] = f"{where}: the name is registered twice"
+            good.pop(entry.name, None)
+            continue
+        try:
+            obj = entry.load()
+            plugin = obj if isinstance(obj, ControllerPlugin) else obj() if callable(obj) else obj
+            if not isinstance(plugin, ControllerPlugin):
+                raise PluginError(f"is a {type(plugin).__name__}, not a ControllerPlugin")
+            if plugin.name != entry.name:
+                raise PluginError(f"is named {plugin.name!r}; the entry point must carry its name")
+        except Exception as exc:  # a plugin's own bug must not take the suite down: kept, reported
+            bad[entry.name] = f"{where} cannot be loaded: {type(exc).__name__}: {exc}"
+            continue
+        object.__setattr__(plugin, "package", package)
+        good[entry.name] = plugin
+    return good, bad
+
+
+def plugins() -> dict[str, ControllerPlugin]:
+    """Every controller that loaded, by name (sorted)."""
+    return dict(_load()[0])
+
+
+def broken() -> dict[str, str]:
+    """Every registered controller that did not load, by name: the reason."""
+    return dict(_load()[1])
+
+
+def builtin() -> dict[str, ControllerPlugin]:
+    """The suite's own controllers (what its docs, experiments and study cover)."""
+    return {k: p for k, p in plugins().items() if p.package == BUILTIN_PACKAGE}
+
+
+def names() -> tuple[str, ...]:
+    return tuple(plugins())
+
+
+def get(name: str) -> ControllerPlugin:
+    """The plugin called ``name``.
+
+    Raises:
+        PluginError: it is unknown (the message lists the known ones) or did not load
+            (the message names its package and the reason).
+    """
+    good, bad = _load()
+    if not name:
+        raise PluginError(f"parameter 'controller' is required: a controller plugin ({', '.join(good)})")
+    if name in good:
+        return good[name]
+    if name in bad:
+        raise PluginError(bad[name])
+    raise PluginError(f"unknown controller {name!r} (registered: {', '.join(good) or 'none'})")
