@@ -12,8 +12,9 @@ run, simulated time, speed) is printed as it goes. Then ``scripts/report.py`` tu
 bags into ``<out>/index.md``, ``metrics.json`` and the figures. A run that fails is
 reported and the others still run; the exit status is then 1.
 
-The default study is the seed's §5.2.5 and §5.3.4 runs on ``book`` and the four
-controllers on ``deluca`` under the same 0.01 cos t joint disturbance (STUDY).
+The default study is the seed's §5.2.5 and §5.3.4 runs on ``book``, and the four
+controllers and two baselines (joint PD, LQR on the Kalman estimate) on ``deluca`` under
+the same 0.01 cos t joint disturbance (STUDY).
 """
 
 from __future__ import annotations
@@ -45,6 +46,9 @@ STUDY = [
     "deluca_energy_disturbed",
     "deluca_sliding_mode",
     "deluca_force_disturbed",
+    # the baselines (plugins): the rigid-arm PD and LQR on the Kalman estimate
+    "deluca_joint_pd_disturbed",
+    "deluca_lqr_kf_disturbed",
 ]
 
 

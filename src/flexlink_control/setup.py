@@ -32,6 +32,9 @@ setup(
             "energy = flexlink_control.controller_spec:ENERGY",
             "sliding_mode = flexlink_control.controller_spec:SLIDING_MODE",
             "force = flexlink_control.controller_spec:FORCE",
+            # baselines, written through the public plugin interface only
+            "joint_pd = flexlink_control.baselines:JOINT_PD",
+            "lqr = flexlink_control.baselines:LQR",
         ],
     },
 )

@@ -41,6 +41,13 @@ CASES = {
     ),
     # the example plugin (examples/flexlink_example_pd), hosted by the generic plugin node
     "example_pd": ("deluca", {}, {"setpoint": [0.2, 0.3], "kp": [0.5, 0.05], "kd": [0.3, 0.01]}),
+    # the baselines (flexlink_control.baselines); joint PD with its strain-rate damping on
+    "joint_pd": (
+        "deluca",
+        {},
+        {"setpoint": [0.2, 0.3], "kp": [1.9, 0.3], "kd": [1.5, 0.08], "ks": [0.01, 0.001]},
+    ),
+    "lqr": ("deluca", {}, {"setpoint": [0.2, 0.3]}),
 }
 
 
@@ -78,12 +85,21 @@ def samples(probe: Probe, node, inputs: frozenset[str]) -> list[Sample]:
             out.append(Sample.from_state(s.stamp_ns * 1e-9, s.position, s.velocity, n))
         return out
     strain = {
-        convert.time_to_ns(m.header.stamp): convert.read_joint_state(m, node.strain_gauges()).position
+        convert.time_to_ns(m.header.stamp): convert.read_joint_state(m, node.strain_gauges())
         for m in probe.got[topics.STRAIN]
     }
     for msg in probe.got[topics.JOINT_STATES]:
         s = convert.read_joint_state(msg, names.joint_names(n))
-        out.append(Sample(s.stamp_ns * 1e-9, s.position, s.velocity, strain=strain[s.stamp_ns]))
+        w = strain.get(s.stamp_ns)
+        out.append(
+            Sample(
+                s.stamp_ns * 1e-9,
+                s.position,
+                s.velocity,
+                strain=None if w is None else w.position,
+                strain_rate=None if w is None else w.velocity,
+            )
+        )
     return out
 
 

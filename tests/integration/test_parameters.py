@@ -17,7 +17,7 @@ from flexlink_sim.node_model import FIRST
 
 def make(ros, node: str, tmp_path: Path):
     info = NODES[node]
-    params: dict[str, object] = {"preset": "deluca"}
+    params: dict[str, object] = {"preset": "deluca", **info.identity}
     if node == "recorder":
         params = {"bag": str(tmp_path / "bag")}
     return ros.add(getattr(importlib.import_module(info.module), info.cls), params)

@@ -36,7 +36,7 @@ def test_only_the_recorder_holds_no_model():
 
 @pytest.mark.parametrize("node", MODEL_NODES)
 def test_each_node_takes_the_robot_from_its_robot_parameters(ros, node):
-    n = ros.add(node_class(node), {**robot_block(ARM3), "mode": "lockstep"})
+    n = ros.add(node_class(node), {**robot_block(ARM3), "mode": "lockstep", **NODES[node].identity})
     assert n.model.n_links == 3
     assert n.model.params.modes_per_link == (2, 2, 1)
     assert n.get_parameter("robot.name").value == "arm3"
@@ -46,7 +46,7 @@ def test_each_node_takes_the_robot_from_its_robot_parameters(ros, node):
 @pytest.mark.parametrize("node", MODEL_NODES)
 def test_each_node_declares_the_robot_of_its_preset_read_only(ros, node):
     """So ``ros2 param dump`` of any node gives a robot file back."""
-    n = ros.add(node_class(node), {"preset": "single", "mode": "lockstep"})
+    n = ros.add(node_class(node), {"preset": "single", "mode": "lockstep", **NODES[node].identity})
     assert n.get_parameter("robot.name").value == "single"
     assert n.get_parameter("robot.link_length").value == [0.419]
     assert n.get_parameter("robot.modes_per_link").value == [2]
@@ -75,8 +75,9 @@ def rclpy_parameter(name: str, value: object) -> object:
 
 
 def run_node(node: str, *ros_args: str) -> subprocess.CompletedProcess[str]:
+    identity = [arg for k, v in NODES[node].identity.items() for arg in ("-p", f"{k}:={v}")]
     return subprocess.run(
-        [sys.executable, "-m", NODES[node].module, "--ros-args", *ros_args],
+        [sys.executable, "-m", NODES[node].module, "--ros-args", *identity, *ros_args],
         capture_output=True,
         text=True,
         timeout=120,

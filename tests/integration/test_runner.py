@@ -67,8 +67,13 @@ def test_each_node_s_help_lists_its_parameters_and_exits_0(node):
     """``--help`` (before ``--ros-args``) prints every parameter of the node's table with
     its type and constraint, and starts nothing."""
     info = NODES[node]
+    identity = [arg for k, v in info.identity.items() for arg in ("-p", f"{k}:={v}")]  # the plugin host's
     out = subprocess.run(
-        [sys.executable, "-m", info.module, "--help"], capture_output=True, text=True, timeout=60, check=False
+        [sys.executable, "-m", info.module, "--help", "--ros-args", *identity],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("usage: ")

@@ -18,7 +18,7 @@ def run_compare(*args: str) -> subprocess.CompletedProcess[str]:
     return run_script("compare", *args, timeout=400, domain_id=fresh_domain_id())
 
 
-def test_the_study_is_the_seeds_book_runs_and_four_controllers_on_disturbed_deluca():
+def test_the_study_is_the_seeds_book_runs_and_six_controllers_on_disturbed_deluca():
     seen = {}
     for name in compare.STUDY:
         exp = yaml.safe_load((ROOT / "experiments" / f"{name}.yaml").read_text())["experiment"]
@@ -27,7 +27,7 @@ def test_the_study_is_the_seeds_book_runs_and_four_controllers_on_disturbed_delu
     assert {"seed_5_2_5_1_inverse_dynamics", "seed_5_2_5_2_energy", "seed_5_3_4_2_sliding_mode"} <= book
     assert any(n.startswith("seed_5_3_4_1") for n in book)
     deluca = {e["controller"]["name"]: e for e in seen.values() if e["preset"] == "deluca"}
-    assert set(deluca) == {"inverse_dynamics", "energy", "sliding_mode", "force"}
+    assert set(deluca) == {"inverse_dynamics", "energy", "sliding_mode", "force", "joint_pd", "lqr"}
     for e in deluca.values():  # the same disturbance on every deluca run
         assert e["simulator"]["disturbance_amplitude"] == [0.01, 0.01], e["name"]
 

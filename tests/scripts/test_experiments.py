@@ -18,10 +18,16 @@ ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
 
 
+SEED_LAWS = ("energy", "force", "inverse_dynamics", "sliding_mode")
+
+
 def test_every_controller_has_an_experiment_on_book_deluca_and_single():
+    """The seed's laws on every shipped arm that suits them; the baselines on deluca."""
     used = {(load_experiment(p).controller["name"], load_experiment(p).preset) for p in EXPERIMENTS}
+    assert sorted(plugins.builtin()) == sorted([*SEED_LAWS, "joint_pd", "lqr"])
     for name in plugins.builtin():
         assert (name, "deluca") in used, name
+    for name in SEED_LAWS:
         assert (name, "single") in used, name
     for name in ("inverse_dynamics", "sliding_mode", "energy"):
         assert (name, "book") in used, name

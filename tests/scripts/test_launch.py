@@ -141,14 +141,16 @@ def _children_of_launch(marker: str) -> list[int]:
 
 
 def test_a_node_failing_at_start_stops_the_suite_with_a_nonzero_exit(tmp_path):
-    # a value only the node's own table refuses (a bad preset file is refused by launch.py
-    # before anything starts: see the relative robot file test)
+    # a value only the node's core refuses (what a table refuses, launch.py refuses before
+    # anything starts: test_a_bad_table_value_is_refused_before_anything_starts)
     bad = tmp_path / "bad_parameter.yaml"
-    bad.write_text(SEED.read_text() + "  simulator:\n    max_abs_rate: -5.0\n")
+    bad.write_text(
+        SEED.read_text() + "  simulator:\n    contact_enabled: true\n    contact_normal: [0.0, 0.0]\n"
+    )
     out = launch(str(bad), "--lockstep", "--duration", "1")
     assert out.returncode == 1, out.stderr
     assert "exited with 2" in out.stderr
-    assert "max_abs_rate" in out.stderr
+    assert "contact normal must be a finite non-zero 2-vector" in out.stderr
     assert _children_of_launch("flexlink_launch_") == []
 
 
@@ -401,3 +403,15 @@ def test_print_params_runs_the_same_suite_by_hand(multi_process_bag, tmp_path):
                 child.kill()
                 child.wait()
     assert bag_data(bag) == bag_data(multi_process_bag)
+
+
+@pytest.mark.parametrize("form", [[], ["--in-process"]], ids=["processes", "in-process"])
+def test_a_bad_table_value_is_refused_before_anything_starts(tmp_path, form):
+    """Every node's values are checked against its table first: one line, exit 2 (in one
+    process the node used to raise its ParameterError as a traceback)."""
+    bad = tmp_path / "bad_parameter.yaml"
+    bad.write_text(SEED.read_text() + "  simulator:\n    max_abs_rate: -5.0\n")
+    out = launch(str(bad), "--lockstep", "--duration", "1", *form)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip() == "launch: simulator: parameter 'max_abs_rate' must be > 0, got -5.0"
+    assert out.stdout == ""  # nothing started

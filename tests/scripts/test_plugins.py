@@ -35,7 +35,14 @@ def launch(*args: str, env: dict[str, str] | None = None) -> subprocess.Complete
 
 
 def test_the_built_in_laws_and_the_example_are_registered_the_same_way():
-    assert sorted(plugins.builtin()) == ["energy", "force", "inverse_dynamics", "sliding_mode"]
+    assert sorted(plugins.builtin()) == [
+        "energy",
+        "force",
+        "inverse_dynamics",
+        "joint_pd",
+        "lqr",
+        "sliding_mode",
+    ]
     assert {p.package for p in plugins.builtin().values()} == {"flexlink_control"}
     example = plugins.get("example_pd")
     assert example.package == "flexlink-example-pd"

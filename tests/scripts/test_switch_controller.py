@@ -185,11 +185,17 @@ def test_switching_to_a_controller_that_is_not_loaded_is_a_clear_error():
     assert "no controller /force_controller" in out.stderr
 
 
-@pytest.mark.parametrize("bad", [["--to", "pid"], ["--to", "energy", "--domain-id", "300"]])
-def test_bad_arguments_are_usage_errors(bad):
+@pytest.mark.parametrize(
+    ("bad", "says"),
+    [
+        (["--to", "pid"], "unknown controller 'pid' (registered: energy, "),
+        (["--to", "energy", "--domain-id", "300"], "error"),
+    ],
+)
+def test_bad_arguments_are_usage_errors(bad, says):
     out = subprocess.run([sys.executable, str(SWITCH), *bad], capture_output=True, text=True, check=False)
     assert out.returncode == 2
-    assert "error" in out.stderr
+    assert says in out.stderr
 
 
 PLUGIN_EXPERIMENT = """

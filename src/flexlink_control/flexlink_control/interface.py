@@ -64,7 +64,8 @@ class Sample:
         theta, theta_dot: joint angles [rad] and rates [rad/s], ``(n,)``.
         q, qd: the full generalised state [θ, v] and its rate, ``(N,)``, when the law
             needs ``"state"``; θ and θ̇ are then q[:n], q̇[:n].
-        strain: curvature w″ [1/m] at one gauge per link, ``(n,)``, when it needs ``"strain"``.
+        strain: curvature w″ [1/m] at one gauge per link, ``(n,)``, when it needs ``"strain"``;
+            ``strain_rate`` its rate [1/(m·s)].
     """
 
     t: float
@@ -73,6 +74,7 @@ class Sample:
     q: FloatArray | None = None
     qd: FloatArray | None = None
     strain: FloatArray | None = None
+    strain_rate: FloatArray | None = None
 
     @classmethod
     def from_state(cls, t: float, q: FloatArray, qd: FloatArray, n: int) -> Sample:
@@ -84,11 +86,12 @@ class Sample:
         ``velocity`` arrays: the full state (``"state"``: q, q̇ in the coordinate order)
         or the joints (``"joints"``: θ, θ̇), and the strain (``"strain"``: w″ per gauge)."""
         strain = inputs["strain"].position if "strain" in inputs else None
+        rate = inputs["strain"].velocity if "strain" in inputs else None
         if "state" in inputs:
             q, qd = inputs["state"].position, inputs["state"].velocity
-            return cls(t, q[:n], qd[:n], q=q, qd=qd, strain=strain)
+            return cls(t, q[:n], qd[:n], q=q, qd=qd, strain=strain, strain_rate=rate)
         joints = inputs["joints"]
-        return cls(t, joints.position, joints.velocity, strain=strain)
+        return cls(t, joints.position, joints.velocity, strain=strain, strain_rate=rate)
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,11 @@ class NodeInfo:
     table: ParamTable
     topology: Callable[[Mapping[str, Any], bool], Topology]
 
+    @property
+    def identity(self) -> dict[str, Any]:
+        """Parameters the node needs to know what it is (a controller: its plugin's name)."""
+        return {}
+
 
 @dataclass(frozen=True)
 class ControllerInfo(NodeInfo):
@@ -50,6 +55,10 @@ class ControllerInfo(NodeInfo):
     @property
     def inputs(self) -> frozenset[str]:
         return plugins.get(self.name).inputs
+
+    @property
+    def identity(self) -> dict[str, Any]:
+        return {"controller": self.name}
 
 
 def _controller(plugin: plugins.ControllerPlugin) -> ControllerInfo:

@@ -71,7 +71,13 @@ LAST_WINDOW_S = 5.0  # steady-state and residual-vibration window
 FORCE_WINDOW_S = 2.0
 ESTIMATE_FROM_S = 5.0  # the filter's start-up is excluded from its error
 MAX_PLOT_POINTS = 4000
-LINE_STYLES = {"inverse_dynamics": "-", "sliding_mode": "--", "energy": "-.", "force": ":"}
+LINE_STYLES = {
+    "inverse_dynamics": "-",
+    "sliding_mode": "--",
+    "energy": "-.",
+    "force": ":",
+    "joint_pd": (0, (5, 1, 1, 1)),
+}
 MODEL_BASED = ("inverse_dynamics", "sliding_mode")
 
 

@@ -89,6 +89,7 @@ def _controller_parameters(
         for k, v in exp.contact.items():
             if k in CONTACT_KEYS:
                 ctrl.setdefault(CONTACT_KEYS[k], v)
+    if "rate_hz" in CONTROLLERS[spec["name"]].table:  # a law designed or sampled at the rate
         ctrl.setdefault("rate_hz", exp.rate_hz)
     lockstep = mode == "lockstep"
     ctrl.update(mode=mode, use_sim_time=lockstep, initial_state="active" if active else "inactive")
