@@ -53,7 +53,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--controller",
         metavar="NAME",
-        help=f"the controller active at start (default: the experiment's); a registered plugin: {known}",
+        help=f"the controller active at start (default: the experiment's); a registered plugin: {known}; "
+        "or external: a node of your own commands the arm (none is started for it)",
     )
     parser.add_argument(
         "--standby",

@@ -41,6 +41,7 @@ from . import plugins
 __all__ = [
     "CONTACT_KEYS",
     "CONTROLLER_NAMES",
+    "EXTERNAL",
     "Experiment",
     "ExperimentError",
     "load_experiment",
@@ -49,6 +50,9 @@ __all__ = [
 
 #: every registered controller plugin's name (:mod:`flexlink_control.plugins`)
 CONTROLLER_NAMES = plugins.names()
+#: the controller name of a suite commanded by a node of the user's own (no node is started
+#: for it; it subscribes ``joint_states`` and publishes ``joint_command``: docs/interface.md)
+EXTERNAL = "external"
 #: experiment ``contact:`` keys → the simulator's and the force controller's parameters
 CONTACT_KEYS = {"point": "contact_point", "normal": "contact_normal", "stiffness": "contact_stiffness"}
 
@@ -189,6 +193,10 @@ def load_experiment(path: Path) -> Experiment:
 def _controller(where: str, key: str, value: Any) -> dict[str, Any]:
     if not isinstance(value, Mapping):
         raise ExperimentError(f"{where}: {key}: expected a mapping with a 'name', got {value!r}")
+    if value.get("name") == EXTERNAL and key == "controller":
+        if set(value) != {"name"}:
+            raise ExperimentError(f"{where}: {key}: an external controller takes no parameters here")
+        return dict(value)
     try:  # unknown, or a plugin that did not load: the reason, with its package
         plugins.get(str(value.get("name")))
     except plugins.PluginError as exc:
@@ -216,7 +224,7 @@ def with_overrides(
             reason, with its package); the force controller without a contact surface.
     """
     for name in [controller, *standby]:
-        if name:
+        if name and name != EXTERNAL:
             try:
                 plugins.get(name)
             except plugins.PluginError as exc:
@@ -236,6 +244,11 @@ def with_overrides(
             standby_specs.append({"name": name})
     if standby:
         changes["standby"] = standby_specs
+    if active_spec["name"] == EXTERNAL and standby_specs:
+        raise ExperimentError(
+            f"{exp.source}: an external controller cannot be run with standby controllers "
+            "(it does not take part in the hand-over); drop them or --standby"
+        )
     if "force" in [active_spec["name"], *[c["name"] for c in standby_specs]] and not exp.contact:
         raise ExperimentError(f"{exp.source}: the force controller needs the experiment's 'contact' surface")
     if state_source:

@@ -37,7 +37,7 @@ from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_cou
 from flexlink_sim.params import load_preset
 
 from . import plugins
-from .experiment import CONTACT_KEYS, Experiment, ExperimentError
+from .experiment import CONTACT_KEYS, EXTERNAL, Experiment, ExperimentError
 from .registry import CONTROLLERS, NODES, ControllerInfo
 
 __all__ = [
@@ -102,11 +102,12 @@ def _base_parameters(
     """Each node's parameters before the lockstep counts, keyed by node name, in start order."""
     mode = "lockstep" if lockstep else "realtime"
     params: dict[str, dict[str, Any]] = {}
-    for i, spec in enumerate([exp.controller, *exp.standby]):
+    ours = [c for c in [exp.controller, *exp.standby] if c["name"] != EXTERNAL]  # no node for it
+    for i, spec in enumerate(ours):
         params[CONTROLLERS[spec["name"]].node] = _controller_parameters(exp, spec, mode, active=i == 0)
     on_estimate = any(
         "state" in CONTROLLERS[spec["name"]].inputs and ctrl["state_source"] == "estimate"
-        for spec, ctrl in zip([exp.controller, *exp.standby], params.values(), strict=True)
+        for spec, ctrl in zip(ours, params.values(), strict=True)
     )
     if on_estimate:
         est = dict(exp.estimator)
@@ -158,6 +159,8 @@ def node_parameters(
     progress as JSON lines (:mod:`flexlink_msgs_py.progress`), for scripts that follow it."""
     params = _base_parameters(exp, lockstep, bag, storage, namespace)
     io = list(topologies(params).values())
+    if exp.controller["name"] == EXTERNAL:  # the outside node, as docs/interface.md asks of it
+        io.append(EXTERNAL_TOPOLOGY)
     counts = subscriber_counts(io)
     if "estimator" in params and lockstep:
         params["estimator"]["lockstep_output_subscribers"] = counts.get(topics.STATE_ESTIMATE, 0)
@@ -177,6 +180,11 @@ def node_parameters(
         params["simulator"]["progress_json"] = True
     check_parameters(params, exp.preset, lockstep)
     return params
+
+
+#: what a suite counts on from an outside controller (``--controller external``): it
+#: subscribes ``joint_states`` and publishes ``joint_command`` (docs/writing_a_controller.md)
+EXTERNAL_TOPOLOGY = Topology((topics.JOINT_STATES,), (topics.JOINT_COMMAND,), False)
 
 
 def check_parameters(params: Mapping[str, Mapping[str, Any]], preset: str, lockstep: bool) -> None:

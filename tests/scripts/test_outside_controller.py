@@ -1,0 +1,94 @@
+"""A controller of the user's own, outside the suite (issue 18): a plain rclpy node with
+standard messages only (examples/outside_controller.py), in its own process, drives the
+simulator that ``launch.py --controller external`` starts, in lockstep and real time."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ros_harness import fresh_domain_id
+
+from flexlink_msgs_py.bagread import read_run
+
+ROOT = Path(__file__).resolve().parents[2]
+LAUNCH = ROOT / "scripts" / "launch.py"
+OUTSIDE = ROOT / "examples" / "outside_controller.py"
+EXPERIMENT = ROOT / "experiments" / "deluca_energy.yaml"
+KP, KD, SETPOINT = np.array([1.9, 0.3]), np.array([1.5, 0.08]), np.array([0.2, 0.3])
+
+
+def run_suite(tmp_path: Path, lockstep: bool, duration: float) -> Path:
+    domain = fresh_domain_id()
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(domain),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
+    }
+    bag = tmp_path / "bag"
+    mode = ["--lockstep"] if lockstep else []
+    outside = subprocess.Popen(
+        [sys.executable, str(OUTSIDE), *mode],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        suite = subprocess.run(
+            [
+                *(sys.executable, str(LAUNCH), str(EXPERIMENT), "--controller", "external", *mode),
+                *("--duration", str(duration), "--bag", str(bag), "--domain-id", str(domain)),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=180,
+            check=False,
+        )
+        assert suite.returncode == 0, suite.stdout + suite.stderr
+        assert outside.poll() is None, outside.stderr.read() if outside.stderr else ""
+    finally:
+        outside.send_signal(signal.SIGINT)
+        try:
+            assert outside.wait(timeout=30) == 0
+        finally:
+            if outside.poll() is None:
+                outside.kill()
+                outside.wait()
+    return bag
+
+
+def test_an_outside_node_answers_every_lockstep_step_with_its_own_law(tmp_path):
+    run = read_run(run_suite(tmp_path, lockstep=True, duration=1.0), measurements=True)
+    assert run.experiment["controller"] == {"name": "external"}  # the bag says who commanded
+    assert run.command.shape == (1001, 2)  # every step answered once, the last one too
+    measured = run.joint_states
+    assert measured is not None
+    expected = KP * (SETPOINT - measured.position) - KD * measured.velocity
+    np.testing.assert_allclose(run.command, expected, rtol=0, atol=1e-12)
+    assert np.all(np.abs(run.true_state.position[-1, :2] - SETPOINT) < SETPOINT)  # on its way
+
+
+def test_an_outside_node_drives_the_arm_in_real_time(tmp_path):
+    run = read_run(run_suite(tmp_path, lockstep=False, duration=2.0))
+    assert run.experiment["controller"] == {"name": "external"}
+    assert run.command.shape[0] > 1000  # of 2001 steps; the node starts while the suite does
+
+
+@pytest.mark.parametrize("extra", [["--standby", "energy"]])
+def test_external_refuses_what_it_cannot_take_part_in(extra):
+    out = subprocess.run(
+        [sys.executable, str(LAUNCH), str(EXPERIMENT), "--controller", "external", "--lockstep", *extra],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert out.returncode == 2
+    assert "an external controller cannot be run with standby controllers" in out.stderr
