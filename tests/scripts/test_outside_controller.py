@@ -76,9 +76,12 @@ def test_an_outside_node_answers_every_lockstep_step_with_its_own_law(tmp_path):
 
 
 def test_an_outside_node_drives_the_arm_in_real_time(tmp_path):
-    run = read_run(run_suite(tmp_path, lockstep=False, duration=2.0))
+    """8 s: in real time nothing waits for discovery (up to ~3 s here), so the recorder
+    and the outside node join while the arm already runs."""
+    run = read_run(run_suite(tmp_path, lockstep=False, duration=8.0))
     assert run.experiment["controller"] == {"name": "external"}
-    assert run.command.shape[0] > 1000  # of 2001 steps; the node starts while the suite does
+    assert run.command.shape[0] > 2000  # of 8001 steps
+    assert run.command_t[-1] - run.command_t[0] > 2.0
 
 
 @pytest.mark.parametrize("extra", [["--standby", "energy"]])
