@@ -40,9 +40,15 @@ class Suite:
         exp = load_experiment(ROOT / "experiments" / f"{experiment}.yaml")
         self.params = suite.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
         self.params["simulator"]["duration"] = 0.0  # run until stopped
-        self.env = dict(
-            os.environ, ROS_DOMAIN_ID=str(ros.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
-        )
+        # the transport launch.py gives a suite (UDP unless the caller set one): without it
+        # the node processes ran over shared memory, where a killed controller can freeze
+        # the simulator for 1.0 s (a CI run failed so: zero torque after 1.054 s)
+        self.env = {
+            **{k: v for k, v in suite.TRANSPORT_ENV.items() if k not in os.environ},
+            **os.environ,
+            "ROS_DOMAIN_ID": str(ros.domain_id),
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        }
         self.tmp = tmp
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
 
