@@ -148,9 +148,10 @@ class _Clock:
     sim time. The simulator stamps a step's state, then publishes its ``/clock``, so the
     step's ``/clock`` is logged after the state's stamp (one host clock). A true state is
     the first ``/clock`` logged at or after its stamp, and later than the previous true
-    state's: log times alone do not do, because a recorder that stalls takes what queued
-    in per-topic batches (a loaded machine logged tens of true states before their
-    clocks, which put them all on one old step: flat runs, then a jump in θ(t)). This is
+    state's. Log times alone do not do: a recorder that stalls and then takes what queued
+    in per-topic batches logs a stall's true states before their clocks, which put them
+    all on one old step (flat runs, then a jump: the steps seen in θ(t) of a real-time
+    run on a loaded machine; tests/scripts/test_report.py reproduces them). This is
     exact unless true states were lost while the recorder stalled (then the survivors
     sit up to that many steps early, until the next step logged on time). A message
     stamped like a true state (the measurements, the estimate of that measurement, the
