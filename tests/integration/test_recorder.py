@@ -168,3 +168,41 @@ def test_a_killed_recorder_leaves_what_it_wrote_recoverable(tmp_path):
     again = run_script("recover_bag", str(bag), str(tmp_path / "recovered"))
     assert again.returncode == 2  # never overwrites
     assert "exists already" in again.stderr
+
+
+def test_in_lockstep_a_stamped_message_is_logged_at_its_stamp(ros, tmp_path):
+    """A sample repaired late by the reliable protocol arrives after later ones; logged
+    at its stamp (the step's sim time) it keeps its place. The stamps here are sent out
+    of order, and far from the recorder's own clock; the covariance has no stamp."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from flexlink_msgs_py import convert, qos
+
+    bag = tmp_path / "bag"
+    rec = ros.add(
+        RecorderNode,
+        {"bag": str(bag), "mode": "lockstep", "topics": [topics.JOINT_COMMAND, topics.STATE_COVARIANCE]},
+    )
+    sender = Node("sender", context=ros.context)
+    ros.nodes.append(sender)
+    ros.executor.add_node(sender)
+    pub = sender.create_publisher(JointState, topics.JOINT_COMMAND, qos.LOCKSTEP_QOS)
+    cov = sender.create_publisher(Float64MultiArray, topics.STATE_COVARIANCE, qos.LOCKSTEP_QOS)
+    ros.spin_until(
+        lambda: bool(pub.get_subscription_count() and cov.get_subscription_count()),
+        DISCOVERY_TIMEOUT,
+        "the recorder",
+    )
+    for stamp_s in (7.0, 5.0, 6.0):
+        msg = JointState(name=["joint1"], effort=[stamp_s])
+        msg.header.stamp = convert.ns_to_time(round(stamp_s * 1e9))
+        pub.publish(msg)
+    cov.publish(Float64MultiArray(data=[1.0]))
+    ros.spin_until(lambda: sum(rec.counts.values()) == 4, DISCOVERY_TIMEOUT, "four messages")
+    rec.close()
+    with Reader(bag) as reader:
+        logged = {c.topic: [t for _, t, _ in reader.messages(connections=[c])] for c in reader.connections}
+    assert logged["/joint_command"] == [5_000_000_000, 6_000_000_000, 7_000_000_000]
+    assert len(logged["/state_covariance"]) == 1  # at its arrival: it has no stamp

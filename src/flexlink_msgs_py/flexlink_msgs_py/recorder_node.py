@@ -11,6 +11,7 @@ of an MCAP bag up to the kill remain readable with the ``mcap`` package (see REA
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,23 @@ _STATE_TOPICS = {
 #: to that repeated stamp: in lockstep the recorder keeps one copy
 _RESENT_TOPICS = _STATE_TOPICS | {topics.CLOCK, topics.ARM_MARKER, topics.JOINT_COMMAND}
 
+#: lockstep: topics whose stamp (header-first messages, and /clock) is the sim time of
+#: their step, logged at it rather than when they arrive. A sample repaired late by the
+#: reliable protocol arrived after later ones: a CI run's bag had inverse dynamics' last
+#: 131 answers logged after sliding mode's first, 131 steps out of place in log order.
+_LOGGED_AT_STAMP = (_STATE_TOPICS - {topics.STATE_COVARIANCE}) | {  # a Float64MultiArray: no stamp
+    topics.CLOCK,
+    topics.ARM_MARKER,
+    topics.JOINT_COMMAND,
+}
+
+
+def cdr_stamp_ns(data: bytes) -> int:
+    """The stamp of a little-endian CDR message that begins with a builtin Time (a
+    ``std_msgs/Header``, or ``rosgraph_msgs/Clock``) [ns]."""
+    sec, nanosec = struct.unpack_from("<iI", data, 4)
+    return int(sec) * 1_000_000_000 + int(nanosec)
+
 
 class RecorderNode(Node):
     def __init__(self, name: str = "recorder", **kwargs: Any):
@@ -71,7 +89,7 @@ class RecorderNode(Node):
             self.writer.set_custom_data(EXPERIMENT_KEY, experiment)
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
-        lockstep = mode == "lockstep"
+        lockstep = self.lockstep = mode == "lockstep"
         self._last: dict[str, bytes] = {}  # lockstep: the last message of each re-sent topic
         self._dedupe = _RESENT_TOPICS if lockstep else set()
         self.repeats_dropped = 0
@@ -101,6 +119,7 @@ class RecorderNode(Node):
         type_name = topics.TOPIC_TYPES[topic]
 
         dedupe = topic in self._dedupe
+        at_stamp = self.lockstep and topic in _LOGGED_AT_STAMP
 
         def on_message(data: bytes) -> None:
             if self.closed:
@@ -116,7 +135,8 @@ class RecorderNode(Node):
                 self.connections[topic] = conn
                 self.counts[topic] = 0
                 self.get_logger().info(f"recording {resolved} ({type_name})")
-            self.writer.write(conn, self.get_clock().now().nanoseconds, data)  # type: ignore[arg-type]
+            log_ns = cdr_stamp_ns(data) if at_stamp else self.get_clock().now().nanoseconds
+            self.writer.write(conn, log_ns, data)  # type: ignore[arg-type]
             self.counts[topic] += 1
 
         return on_message
