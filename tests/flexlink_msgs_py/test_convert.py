@@ -155,3 +155,17 @@ def test_diagnostics():
     assert array.status[0].level == c.WARN
     assert array.status[0].values[0].key == "rejected"
     assert array.status[0].values[0].value == "3"
+
+
+def test_controller_status_round_trip_with_and_without_the_plugin_name():
+    from flexlink_msgs_py.status import ControllerStatus
+
+    for status in (
+        ControllerStatus("/energy_controller", True, 5, "energy"),
+        ControllerStatus("/someone", False, -1),  # a node that does not say its plugin
+    ):
+        assert c.read_controller_status(c.controller_status(status)) == status
+    msg = c.controller_status(ControllerStatus("/x", True, 1))
+    msg.values[0].value = "-2"
+    with pytest.raises(c.ConversionError, match="last_answered_ns -2 < -1"):
+        c.read_controller_status(msg)

@@ -206,3 +206,41 @@ def test_in_lockstep_a_stamped_message_is_logged_at_its_stamp(ros, tmp_path):
         logged = {c.topic: [t for _, t, _ in reader.messages(connections=[c])] for c in reader.connections}
     assert logged["/joint_command"] == [5_000_000_000, 6_000_000_000, 7_000_000_000]
     assert len(logged["/state_covariance"]) == 1  # at its arrival: it has no stamp
+
+
+def test_the_bag_names_the_node_behind_each_command(ros, tmp_path):
+    """Each command's publisher (its GID, named by the graph) is kept as spans in the
+    bag's metadata: here a controller, a second node commanding at the same time, and
+    the controller again."""
+    import yaml
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from flexlink_msgs_py import qos
+    from flexlink_msgs_py.sources import SOURCES_KEY, load_spans
+
+    bag = tmp_path / "bag"
+    rec = ros.add(RecorderNode, {"bag": str(bag), "topics": [topics.EFFORT_COMMANDS]})
+    pubs = {}
+    for name in ("my_controller", "intruder"):
+        node = Node(name, context=ros.context)
+        ros.nodes.append(node)
+        ros.executor.add_node(node)
+        pubs[name] = node.create_publisher(Float64MultiArray, topics.EFFORT_COMMANDS, qos.COMMAND_QOS)
+    ros.spin_until(
+        lambda: all(p.get_subscription_count() for p in pubs.values()), DISCOVERY_TIMEOUT, "the recorder"
+    )
+    sent = 0
+    for who, count in (("my_controller", 3), ("intruder", 2), ("my_controller", 1)):
+        for _ in range(count):
+            pubs[who].publish(Float64MultiArray(data=[0.1, 0.2]))
+        sent += count
+        ros.spin_until(lambda s=sent: sum(rec.counts.values()) == s, DISCOVERY_TIMEOUT, f"{sent} commands")
+    rec.close()
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    spans = load_spans(meta["custom_data"][SOURCES_KEY])
+    assert [(s.topic, s.publisher, s.count) for s in spans] == [
+        (topics.EFFORT_COMMANDS, "/my_controller", 4),
+        (topics.EFFORT_COMMANDS, "/intruder", 2),
+    ]
+    assert spans[1].first_ns <= spans[0].last_ns  # the intruder commanded while the controller did

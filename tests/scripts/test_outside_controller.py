@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from ros_harness import fresh_domain_id
 
+from flexlink_control.report import commanded_by, compute_metrics, describe
 from flexlink_msgs_py.bagread import read_run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -68,6 +69,11 @@ def test_an_outside_node_answers_every_lockstep_step_with_its_own_law(tmp_path):
     run = read_run(run_suite(tmp_path, lockstep=True, duration=1.0), measurements=True)
     assert run.experiment["controller"] == {"name": "external"}  # the bag says who commanded
     assert run.command.shape == (1001, 2)  # every step answered once, the last one too
+    # the recorder names the node behind the commands; an outside node announces no plugin
+    [only] = run.commanders()
+    assert (only.node, only.controller, only.commands) == ("/outside_pd", "", 1001)
+    assert (only.t_from, only.t_to) == pytest.approx((0.0, 1.0))
+    assert commanded_by(compute_metrics(describe(run))) == "/outside_pd"
     measured = run.joint_states
     assert measured is not None
     expected = KP * (SETPOINT - measured.position) - KD * measured.velocity
@@ -81,6 +87,7 @@ def test_an_outside_node_drives_the_arm_in_real_time(tmp_path):
     run = read_run(run_suite(tmp_path, lockstep=False, duration=8.0))
     assert run.experiment["controller"] == {"name": "external"}
     assert run.command.shape[0] > 2000  # of 8001 steps
+    assert [c.node for c in run.commanders()] == ["/outside_pd"]
     assert run.command_t[-1] - run.command_t[0] > 2.0
 
 

@@ -593,3 +593,21 @@ def test_broken_bags_give_a_clear_message_and_exit_2(tmp_path, make, message):
     assert out.returncode == 2, out.stdout + out.stderr
     assert message in out.stderr, out.stderr
     assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize(
+    ("spans", "text"),
+    [
+        ([], "energy"),  # a bag without the recorder's spans: the experiment's controller
+        ([("inverse_dynamics", 0.0, 2.0), ("sliding_mode", 2.001, 6.0)], "inverse_dynamics → sliding_mode"),
+        ([("energy", 0.0, 8.0), ("/intruder", 1.0, 6.0)], "energy + /intruder"),
+        ([("energy", 0.0, 3.0), ("energy", 4.0, 8.0)], "energy"),  # silent a while, then again
+        ([("a", 0.0, 2.0), ("b", 1.99, 6.0), ("a", 6.0, 8.0)], "a → b → a"),  # a hand-over's overlap
+    ],
+)
+def test_the_controller_column_names_who_commanded(spans, text):
+    from flexlink_control.report import commanded_by
+
+    keys = ("controller", "from_s", "to_s")
+    rows = [{**dict(zip(keys, s, strict=True)), "node": "/n", "commands": 1} for s in spans]
+    assert commanded_by({"controller": "energy", "commanded_by": rows}) == text

@@ -16,8 +16,10 @@ from rosbags.typesys import Stores, get_typestore
 
 from flexlink_control.interface import Reference, Sample
 from flexlink_control.inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
+from flexlink_control.report import commanded_by, compute_metrics, describe
 from flexlink_control.sliding_mode import SlidingModeController, SlidingModeGains
 from flexlink_msgs_py import convert, progress
+from flexlink_msgs_py.bagread import read_run
 from flexlink_sim.model import build_model
 from flexlink_sim.params import load_preset
 
@@ -141,6 +143,16 @@ def test_lockstep_switch_answers_every_step_once_with_the_right_law(tmp_path, in
         law = idc if s.stamp_ns <= stop else smc
         expected = law.compute(Sample.from_state(s.stamp_ns * 1e-9, s.position, s.velocity, 2), reference).tau
         np.testing.assert_allclose(cmd.effort, expected, rtol=1e-12, atol=1e-15)
+    # the report names who commanded each interval, from each command's publisher
+    metrics = compute_metrics(describe(read_run(tmp_path / "bag")))
+    assert commanded_by(metrics) == "inverse_dynamics → sliding_mode"
+    first, second = metrics["commanded_by"]
+    assert (first["node"], second["node"]) == ("/inverse_dynamics_controller", "/sliding_mode_controller")
+    t0 = states[0][1].header.stamp.sec + states[0][1].header.stamp.nanosec * 1e-9
+    assert first["from_s"] == 0.0
+    assert first["to_s"] == pytest.approx(stop * 1e-9 - t0, abs=1e-9)  # its last answer
+    assert second["from_s"] == pytest.approx(first["to_s"] + 1e-3, abs=1e-9)  # the next step
+    assert first["commands"] + second["commands"] == len(cmds)
 
 
 def test_realtime_switch_hands_the_commands_over(tmp_path):
@@ -218,6 +230,8 @@ def test_a_plugin_controller_swaps_live_with_a_built_in_law_in_lockstep(tmp_path
         tmp_path, lockstep=True, duration=6.0, experiment=PLUGIN_EXPERIMENT, to="inverse_dynamics"
     )
     assert "example_pd → inverse_dynamics" in printed
+    metrics = compute_metrics(describe(read_run(tmp_path / "bag")))
+    assert commanded_by(metrics) == "example_pd → inverse_dynamics"
     assert len(data["/sim/true_state"]) == len(data["/joint_command"]) == 6001
     assert sim_counters(data)["unexpected_commands"] == "0"
     statuses = [convert.read_controller_status(m) for _, m in data["/controller_handoff"]]

@@ -56,7 +56,7 @@ class ControllerNode(LifecycleNode):
         self.lockstep = mode == "lockstep"
         sizes = {"n": self.model.n_links, "lockstep": int(self.lockstep)}
         self.params = NodeParameters(self, table.without(*FIRST), sizes, self.on_parameters)
-        self.ledger = HandoverLedger(self.get_fully_qualified_name())
+        self.ledger = HandoverLedger(self.get_fully_qualified_name(), self.controller)
         self.io = ControllerIO(self, self.lockstep, Clock(clock_type=ClockType.STEADY_TIME))
         self.law: Controller | None = None
         self.inputs: InputTracker | None = None  # both built on configure

@@ -26,8 +26,9 @@ __all__ = ["HandoverLedger"]
 class HandoverLedger:
     """One controller's answers and its peers' latched statuses (stamps in ns)."""
 
-    def __init__(self, name: str):
+    def __init__(self, name: str, controller: str = ""):
         self.name = name
+        self.controller = controller  # the plugin's name, latched with the status
         self.active = False
         self.awaiting_handoff = False  # active, holding until the active peer says it stopped
         self.last_answered: int | None = None
@@ -109,4 +110,4 @@ class HandoverLedger:
     def status(self) -> ControllerStatus:
         """What we latch on ``controller_handoff``."""
         last = self.last_answered if self.last_answered is not None else -1
-        return ControllerStatus(self.name, self.active, last)
+        return ControllerStatus(self.name, self.active, last, self.controller)

@@ -25,7 +25,10 @@ for bags recorded otherwise. A missing, empty or corrupt bag, or one without the
 topics a report needs, is an error that names what is wrong (exit status 2).
 
 Every time plot marks a live controller switch (``controller_handoff``: a vertical
-line, "→ the node that took over"); the torque figure's title names each controller.
+line, "→ the node that took over"); the torque figure's title, the table's controller
+column and ``metrics.json`` (``commanded_by``) name who actually commanded each interval:
+the recorder keeps each command publisher's spans (:mod:`flexlink_msgs_py.sources`), and
+a controller's hand-over status names the plugin it hosts (an outside node: its name).
 Windows shorter than stated (a run shorter than 5 s) fall back to the whole run, and
 ``metrics.json`` (``windows``) and ``index.md`` give the window used.
 
@@ -59,7 +62,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from PIL import Image
 
-from flexlink_msgs_py.bagread import RunData, read_run
+from flexlink_msgs_py.bagread import Commander, RunData, read_run
 from flexlink_msgs_py.errors import InputError
 from flexlink_sim.kinematics import MAX_TIP_SLOPE
 from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, joint_dynamics
@@ -233,6 +236,16 @@ def _int(values: dict[str, str], key: str) -> int | None:
         return None
 
 
+def _commander(c: Commander) -> dict[str, Any]:
+    return {
+        "from_s": c.t_from,
+        "to_s": c.t_to,
+        "controller": c.label,
+        "node": c.node,
+        "commands": c.commands,
+    }
+
+
 def compute_metrics(run: Run) -> dict[str, Any]:
     """Every metric of one run (see the module docstring), JSON-ready."""
     t, n = run.t, run.n
@@ -245,6 +258,7 @@ def compute_metrics(run: Run) -> dict[str, Any]:
         "bag": str(run.data.path),
         "preset": run.preset,
         "controller": run.controller,
+        "commanded_by": [_commander(c) for c in run.data.commanders()],
         "state_source": run.state_source,
         "mode": run.data.experiment.get("mode"),
         "duration_s": float(t[-1] - t[0]),
@@ -468,6 +482,27 @@ def fig_estimates(run: Run, path: Path, svg: bool) -> list[Path]:
     return _finish(run, fig, axes, path, svg, title, legend_size=7)
 
 
+#: spans of two command publishers that overlap by more than this [s] commanded at once
+#: (a switch's real-time hand-over overlaps by a period or two, not 50 ms)
+AT_ONCE_S = 0.05
+
+
+def commanded_by(m: dict[str, Any]) -> str:
+    """Who commanded the run, from its metrics: the controllers (else nodes) whose command
+    spans the recorder kept, "a → b" one after the other, "a + b" at the same time; the
+    experiment's controller for a bag without spans."""
+    spans = sorted(m.get("commanded_by") or [], key=lambda c: c["from_s"])
+    if not spans:
+        return str(m["controller"])
+    text, end, last = str(spans[0]["controller"]), spans[0]["to_s"], spans[0]["controller"]
+    for c in spans[1:]:
+        at_once = c["from_s"] < end - AT_ONCE_S
+        if c["controller"] != last or at_once:
+            text += (" + " if at_once else " → ") + c["controller"]
+        end, last = max(end, c["to_s"]), c["controller"]
+    return text
+
+
 def fig_torques(run: Run, path: Path, svg: bool) -> list[Path]:
     ct, tau = run.data.command_t, run.data.command
     s = _decimate(ct.size)
@@ -476,8 +511,15 @@ def fig_torques(run: Run, path: Path, svg: bool) -> list[Path]:
         ax = axes[i, 0]
         ax.plot(ct[s], tau[s, i], lw=1.0)
         ax.set_ylabel(f"T{i + 1} [N·m]")
-    then = "".join(f", then {name.rsplit('/', 1)[-1]} from {t:.2f} s" for t, name in run.data.switches())
-    title = f"joint torques commanded by {run.controller}{then} (cf. Fig. 5.9b top)"
+    spans = sorted(run.data.commanders(), key=lambda c: c.t_from)
+    if spans:
+        who = ", then ".join(
+            c.label if i == 0 else f"{c.label} from {c.t_from:.2f} s" for i, c in enumerate(spans)
+        )
+    else:  # a bag from before the recorder kept the command spans
+        then = "".join(f", then {name.rsplit('/', 1)[-1]} from {t:.2f} s" for t, name in run.data.switches())
+        who = f"{run.controller}{then}"
+    title = f"joint torques commanded by {who} (cf. Fig. 5.9b top)"
     return _finish(run, fig, axes, path, svg, title, legend_size=None)
 
 
@@ -869,7 +911,7 @@ def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
                 [
                     m["name"],
                     m["preset"],
-                    m["controller"],
+                    commanded_by(m),
                     m["state_source"],
                     _fmt(j["settling_time_s"]),
                     _fmt(j["overshoot_percent"], 2),
@@ -920,7 +962,9 @@ def write_index(
         "whole run when it is shorter: each run's window is in the tables. The mode estimate "
         f"error is ‖v̂ − v‖/‖v‖ (RMS) over t ≥ {ESTIMATE_FROM_S:g} s (from the start on a run "
         f"shorter than {2 * ESTIMATE_FROM_S:g} s). Live controller switches are marked on "
-        "every time plot (→ the node that took over).",
+        "every time plot (→ the node that took over). The controller column names who "
+        "actually commanded the arm, from the publisher of each command (a → b: one after "
+        "the other; a + b: at the same time).",
         "",
         metrics_table(all_metrics),
         "",
@@ -936,6 +980,14 @@ def write_index(
         if run.description:
             lines += [run.description, ""]
         lines += [f"Bag `{run.data.path}`; {run.preset}, {run.controller} on the {run.state_source}."]
+        spans = m["commanded_by"]
+        if spans:
+            lines += ["", "Commanded by (the recorder's record of each command's publisher):", ""]
+            lines += [
+                f"- {c['controller']} (`{c['node']}`): {c['from_s']:.3f}–{c['to_s']:.3f} s, "
+                f"{c['commands']} commands"
+                for c in spans
+            ]
         if m["diverged"]:
             lines += ["", f"**Diverged** at t = {m['diverged']['t_s']:.2f} s: {m['diverged']['reason']}."]
         elif outcome(m) != "ran":

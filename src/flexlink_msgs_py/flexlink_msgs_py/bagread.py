@@ -7,7 +7,9 @@ sim clock of the step they answer. In real time, stamps and log times are wall t
 and the recorded ``/clock`` maps them to sim time (see ``_Clock``).
 
 The recorder stores the experiment that produced the bag in the bag's metadata
-(``custom_data[EXPERIMENT_KEY]``, YAML), so a report needs nothing but the bag.
+(``custom_data[EXPERIMENT_KEY]``, YAML), so a report needs nothing but the bag, and the
+spans of each command publisher (``custom_data[SOURCES_KEY]``): :meth:`RunData.commanders`
+says which node, and which controller plugin (from its hand-over status), commanded when.
 """
 
 from __future__ import annotations
@@ -27,11 +29,13 @@ from rosbags.typesys import Stores, get_typestore
 from . import cdr, topics
 from .errors import ConversionError, InputError
 from .recorder_spec import EXPERIMENT_KEY
+from .sources import SOURCES_KEY, SourcesError, load_spans
 
 __all__ = [
     "EXPERIMENT_KEY",
     "REQUIRED_TOPICS",
     "BagError",
+    "Commander",
     "Diagnostic",
     "MissingTopicsError",
     "RunData",
@@ -92,6 +96,25 @@ class Diagnostic:
     values: Mapping[str, str]
 
 
+@dataclass(frozen=True)
+class Commander:
+    """A node that commanded the arm from ``t_from`` to ``t_to`` [s] (its first and last
+    command, without a silence over the recorder's gap): its fully qualified name, the
+    controller plugin it hosts ('' for a node that does not say, e.g. an outside
+    controller), and how many commands it sent in that span."""
+
+    t_from: float
+    t_to: float
+    node: str
+    controller: str
+    commands: int
+
+    @property
+    def label(self) -> str:
+        """The plugin's name, else the node's."""
+        return self.controller or self.node
+
+
 @dataclass
 class RunData:
     """One recorded run. Arrays ``(k, ·)`` per topic; ``None`` for a topic not recorded."""
@@ -117,6 +140,19 @@ class RunData:
     diagnostics: list[Diagnostic] = field(default_factory=list)
     #: ``controller_handoff`` statuses: (t [s], node name, active) in recorded order
     handoffs: list[tuple[float, str, bool]] = field(default_factory=list)
+    #: node name → the controller plugin it hosts, from its hand-over statuses
+    handoff_controllers: dict[str, str] = field(default_factory=dict)
+    #: who sent the commands read into ``command``, in the order they started; empty for
+    #: a bag recorded before the recorder kept them
+    command_sources: list[Commander] = field(default_factory=list)
+
+    def commanders(self) -> list[Commander]:
+        """:attr:`command_sources`, each named by the plugin its node announced."""
+        named = self.handoff_controllers
+        return [
+            Commander(c.t_from, c.t_to, c.node, c.controller or named.get(c.node, ""), c.commands)
+            for c in self.command_sources
+        ]
 
     def switches(self) -> list[tuple[float, str]]:
         """Live controller switches: (t [s], the node that took over), for every
@@ -371,6 +407,17 @@ def read_run(
         for log_ns, st in rows[topics.CONTROLLER_HANDOFF]:
             if st.message in ("active", "inactive"):
                 run.handoffs.append((float(clock.logs([log_ns])[0]), str(st.name), st.message == "active"))
+                plugin = next((kv.value for kv in st.values if kv.key == "controller"), "")
+                if plugin:
+                    run.handoff_controllers[str(st.name)] = str(plugin)
+        if SOURCES_KEY in custom:
+            used = topics.JOINT_COMMAND if stamped else topics.EFFORT_COMMANDS
+            spans = [s for s in load_spans(custom[SOURCES_KEY]) if _relative(s.topic) == used]
+            for s in spans:
+                t_from, t_to = clock.logs([s.first_ns, s.last_ns])
+                run.command_sources.append(Commander(float(t_from), float(t_to), s.publisher, "", s.count))
+    except SourcesError as exc:
+        raise BagError(f"{path}: metadata {exc}") from exc
     except (AttributeError, TypeError, ValueError) as exc:
         if isinstance(exc, BagError):
             raise

@@ -313,6 +313,8 @@ def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> Dia
 def controller_status(status: ControllerStatus) -> DiagnosticStatus:
     msg = DiagnosticStatus(level=OK, name=status.name, message="active" if status.active else "inactive")
     msg.values = [KeyValue(key="last_answered_ns", value=str(status.last_answered_ns))]
+    if status.controller:
+        msg.values.append(KeyValue(key="controller", value=status.controller))
     return msg
 
 
@@ -328,4 +330,4 @@ def read_controller_status(msg: DiagnosticStatus) -> ControllerStatus:
         raise ConversionError("controller_handoff: 'last_answered_ns' must be an integer") from None
     if last < -1:
         raise ConversionError(f"controller_handoff: last_answered_ns {last} < -1")
-    return ControllerStatus(msg.name, msg.message == "active", last)
+    return ControllerStatus(msg.name, msg.message == "active", last, values.get("controller", ""))

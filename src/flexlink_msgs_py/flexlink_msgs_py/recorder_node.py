@@ -4,7 +4,9 @@ Subscriptions are raw (serialized CDR bytes), written as received, with the node
 clock as the log time (sim time when ``use_sim_time`` is set). A topic enters the bag
 when its first message arrives, so the bag holds the topics that exist. MCAP storage by
 default, sqlite3 on request. The ``experiment`` parameter (YAML text, set by
-``scripts/launch.py``) goes into the bag's metadata, so a report needs only the bag.
+``scripts/launch.py``) goes into the bag's metadata, so a report needs only the bag, and
+so do the spans of every command publisher (:mod:`flexlink_msgs_py.sources`: which node
+commanded when, from each command's publisher GID).
 SIGINT and SIGTERM close the bag cleanly (see ``runner``); after a SIGKILL the messages
 of an MCAP bag up to the kill remain readable with the ``mcap`` package (see README).
 """
@@ -23,8 +25,10 @@ from rosbags.typesys import Stores, get_typestore
 from . import qos, recorder_spec, topics
 from .bagread import EXPERIMENT_KEY
 from .param_table import ParameterError
+from .publishers import PublisherDirectory, gid_key, with_message_info
 from .ros_parameters import declare_table, undeclared_overrides
 from .runner import run_node
+from .sources import SOURCES_KEY, CommandSources, dump_spans
 
 __all__ = ["RecorderNode", "main"]
 
@@ -49,6 +53,9 @@ _RESENT_TOPICS = _STATE_TOPICS | {topics.CLOCK, topics.ARM_MARKER, topics.JOINT_
 #: their step, logged at it rather than when they arrive. A sample repaired late by the
 #: reliable protocol arrived after later ones: a CI run's bag had inverse dynamics' last
 #: 131 answers logged after sliding mode's first, 131 steps out of place in log order.
+#: topics whose publishers are told apart (:mod:`flexlink_msgs_py.sources`)
+_COMMAND_TOPICS = (topics.JOINT_COMMAND, topics.EFFORT_COMMANDS)
+
 _LOGGED_AT_STAMP = (_STATE_TOPICS - {topics.STATE_COVARIANCE}) | {  # a Float64MultiArray: no stamp
     topics.CLOCK,
     topics.ARM_MARKER,
@@ -93,6 +100,8 @@ class RecorderNode(Node):
         self._last: dict[str, bytes] = {}  # lockstep: the last message of each re-sent topic
         self._dedupe = _RESENT_TOPICS if lockstep else set()
         self.repeats_dropped = 0
+        self.sources = CommandSources()
+        self.directory = PublisherDirectory(self)
         for topic in wanted:
             profile = qos.STATUS_QOS
             if topic in _STATE_TOPICS:
@@ -111,23 +120,43 @@ class RecorderNode(Node):
             elif topic == topics.CONTROLLER_HANDOFF:
                 profile = qos.HANDOFF_QOS
             msg_type = topics.message_class(topics.TOPIC_TYPES[topic])
-            self.create_subscription(msg_type, topic, self._make_callback(topic), profile, raw=True)
+            log = self._make_callback(topic)
+            callback = self._with_source(topic, log) if topic in _COMMAND_TOPICS else log
+            self.create_subscription(msg_type, topic, callback, profile, raw=True)  # type: ignore[arg-type]
         self.closed = False
 
-    def _make_callback(self, topic: str) -> Callable[[bytes], None]:
+    def _with_source(self, topic: str, log: Callable[[bytes], int | None]) -> Callable[..., None]:
+        sources, directory = self.sources, self.directory
+
+        def on_command(data: bytes, info: dict[str, Any]) -> None:
+            log_ns = log(data)
+            if log_ns is None:  # closed, or a re-sent repeat
+                return
+            key = gid_key(info)
+            sources.observe(topic, key, log_ns)
+            if not sources.named(key):
+                node = directory.lookup(topic, key)
+                if node is not None:
+                    sources.name(key, node)
+                    self.get_logger().info(f"{topic}: commands from {node}")
+
+        return with_message_info(on_command)
+
+    def _make_callback(self, topic: str) -> Callable[[bytes], int | None]:
         resolved = self.resolve_topic_name(topic)
         type_name = topics.TOPIC_TYPES[topic]
 
         dedupe = topic in self._dedupe
         at_stamp = self.lockstep and topic in _LOGGED_AT_STAMP
 
-        def on_message(data: bytes) -> None:
+        def on_message(data: bytes) -> int | None:
+            """Log ``data``; its log time [ns], or None if it was not logged."""
             if self.closed:
-                return
+                return None
             if dedupe:
                 if self._last.get(topic) == data:
                     self.repeats_dropped += 1
-                    return
+                    return None
                 self._last[topic] = data
             conn = self.connections.get(topic)
             if conn is None:
@@ -138,12 +167,15 @@ class RecorderNode(Node):
             log_ns = cdr_stamp_ns(data) if at_stamp else self.get_clock().now().nanoseconds
             self.writer.write(conn, log_ns, data)  # type: ignore[arg-type]
             self.counts[topic] += 1
+            return log_ns
 
         return on_message
 
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            if self.sources.spans:
+                self.writer.set_custom_data(SOURCES_KEY, dump_spans(self.sources.resolved()))
             self.writer.close()
             total = sum(self.counts.values())
             repeats = f" ({self.repeats_dropped} re-sent repeats left out)" if self.repeats_dropped else ""

@@ -13,9 +13,11 @@ __all__ = ["ControllerStatus"]
 
 @dataclass(frozen=True)
 class ControllerStatus:
-    """A controller's latched status: its node name, whether it is active, and the last
-    state stamp it answered [ns] (−1: none yet)."""
+    """A controller's latched status: its node name, whether it is active, the last state
+    stamp it answered [ns] (−1: none yet), and the controller plugin it hosts ('' from a
+    node that does not say: the recorder and report then name the node)."""
 
     name: str
     active: bool
     last_answered_ns: int
+    controller: str = ""
