@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ from flexlink_control import plugins
 from flexlink_control.energy import EnergyController
 from flexlink_control.plugins import ControllerPlugin, PluginError
 from flexlink_msgs_py.bagread import read_run
-from flexlink_msgs_py.param_table import Param
+from flexlink_msgs_py.param_table import NONNEGATIVE, POSITIVE, Param
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"
@@ -60,6 +61,54 @@ def test_the_example_plugin_is_about_thirty_lines():
     assert len(code) <= 30, len(code)
 
 
+def test_a_gains_dataclass_gives_the_parameters_with_their_descriptors_and_builds_the_gains():
+    from flexlink_example_pd import PDGains
+
+    example = plugins.get("example_pd")
+    assert example.gains_type is PDGains
+    kp, kd = example.parameters
+    assert (kp.name, kp.kind, kp.units, kp.description) == (
+        "kp",
+        "float_list",
+        "N m/rad",
+        "K_p of the joint PD",
+    )
+    assert (kd.name, kd.units, kd.bound) == ("kd", "N m s/rad", POSITIVE)
+    assert kp.dynamic
+    assert kp.length == "n"
+    assert kp.default_value({"n": 3}) == [1.0, 1.0, 1.0]
+    gains = example.gains({"kp": [1.9, 0.3], "kd": [1.5, 0.08]})
+    assert isinstance(gains, PDGains)
+    np.testing.assert_array_equal(gains.kd, [1.5, 0.08])
+
+
+@dataclass(frozen=True)
+class _Checked:
+    k: np.ndarray = plugins.gain((1.0, 2.0), "1/s", "a gain", NONNEGATIVE)
+    limit: float = plugins.gain(3.0, "N m", "a scalar", per_joint=False)
+
+    def __post_init__(self):
+        if self.limit > 10.0:
+            raise ValueError(f"limit {self.limit} > 10")
+
+
+def test_a_gains_dataclass_may_refuse_values_and_scalars_are_floats():
+    plugin = ControllerPlugin(
+        name="checked", law=type("L", (), {"inputs": frozenset({"joints"})}), gains_type=_Checked
+    )
+    k, limit = plugin.parameters
+    assert (k.bound, k.default_value({"n": 3})) == (NONNEGATIVE, [1.0, 2.0, 2.0])
+    assert (limit.kind, limit.default, limit.length) == ("float", 3.0, None)
+    assert plugin.gains({"k": [0.0, 1.0], "limit": 4}).limit == 4.0
+    with pytest.raises(PluginError, match=r"controller 'checked' \(\): bad gains: limit 11.0 > 10"):
+        plugin.gains({"k": [0.0, 1.0], "limit": 11.0})
+
+
+@dataclass
+class _Plain:
+    k: float = 1.0
+
+
 class _NoInputs:
     def __init__(self, gains: object):
         self.gains = gains
@@ -71,6 +120,13 @@ class _NoInputs:
         ({"law": _NoInputs}, "must declare inputs"),
         ({"name": "my-pd"}, "is not an identifier"),
         ({"parameters": ("kp",)}, "must be flexlink_msgs_py.param_table.Param rows"),
+        ({"make_gains": None}, r"make_gains must be callable \(or give gains_type\)"),
+        ({"gains_type": int}, "gains_type must be a dataclass"),
+        ({"gains_type": _Plain}, r"_Plain.k is not declared with flexlink_control.plugins.gain\(\)"),
+        (
+            {"gains_type": _Checked, "parameters": (Param("k", "float", 1.0, "k"),)},
+            "are fields of gains_type too",
+        ),
         (
             {"strain_gauges": "gauges", "law": type("J", (), {"inputs": frozenset({"joints"})})},
             "strain input",

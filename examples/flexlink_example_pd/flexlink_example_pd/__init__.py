@@ -1,35 +1,32 @@
 """Independent joint PD, τ = K_p (θ_d − θ) + K_d (θ̇_d − θ̇): a flexlink controller plugin."""
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from flexlink_control.interface import ControlOutput
-from flexlink_control.plugins import ControllerPlugin
-from flexlink_msgs_py.param_table import POSITIVE, Param, PerJoint
+from flexlink_control.plugins import ControllerPlugin, gain
+
+
+@dataclass(frozen=True)
+class PDGains:  # each field is a parameter of the node: kp, kd, one value per joint
+    kp: np.ndarray = gain(1.0, "N m/rad", "K_p of the joint PD")
+    kd: np.ndarray = gain(0.5, "N m s/rad", "K_d of the joint PD")
 
 
 class JointPD:
     inputs = frozenset({"joints"})  # measured θ, θ̇ from joint_states
 
-    def __init__(self, gains):
-        self.gains = gains  # (kp, kd), each (n,); the node replaces them on a valid set
+    def __init__(self, gains: PDGains):
+        self.gains = gains  # the node replaces them on a valid parameter set
 
     def reset(self):  # on every activation
         pass
 
     def compute(self, sample, reference):
-        kp, kd = self.gains
+        g = self.gains
         e, e_dot = reference.theta - sample.theta, reference.theta_dot - sample.theta_dot
-        return ControlOutput(kp * e + kd * e_dot)
+        return ControlOutput(g.kp * e + g.kd * e_dot)
 
 
-def gain(name, default, units):
-    text = f"{name} of the joint PD"
-    return Param(name, "float_list", PerJoint((default,)), text, units, POSITIVE, length="n", dynamic=True)
-
-
-PLUGIN = ControllerPlugin(
-    name="example_pd",
-    law=JointPD,
-    parameters=(gain("kp", 1.0, "N m/rad"), gain("kd", 0.5, "N m s/rad")),
-    make_gains=lambda v: (np.array(v["kp"]), np.array(v["kd"])),
-)
+PLUGIN = ControllerPlugin(name="example_pd", law=JointPD, gains_type=PDGains)

@@ -32,11 +32,11 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from flexlink_msgs_py.param_table import NONNEGATIVE, POSITIVE, Bound, Param, PerJoint
+from flexlink_msgs_py.param_table import NONNEGATIVE, POSITIVE, Bound, Param
 from flexlink_sim.model import ArmModel, dynamics
 
 from .interface import ControlOutput, LawError, Reference, Sample
-from .plugins import ControllerPlugin
+from .plugins import ControllerPlugin, gain
 
 __all__ = ["JOINT_PD", "LQR", "JointPD", "JointPDGains", "LQRController", "LQRWeights", "lqr_design"]
 
@@ -48,9 +48,11 @@ FloatArray = NDArray[np.float64]
 class JointPDGains:
     """K_p [N·m/rad] > 0, K_d [N·m·s/rad] > 0, K_s [N·m·s·m] ≥ 0, each ``(n,)``."""
 
-    kp: FloatArray
-    kd: FloatArray
-    ks: FloatArray
+    kp: FloatArray = gain(1.0, "N m/rad", "K_p: proportional gain")
+    kd: FloatArray = gain(0.5, "N m s/rad", "K_d: derivative gain")
+    ks: FloatArray = gain(
+        0.0, "N m s m", "K_s: damping on the link's base strain rate (0: none)", NONNEGATIVE
+    )
 
     def __post_init__(self) -> None:
         if not (self.kp.shape == self.kd.shape == self.ks.shape and self.kp.ndim == 1):
@@ -80,34 +82,23 @@ class JointPD:
         return ControlOutput(pd - g.ks * sample.strain_rate, {"strain_damping": -g.ks * sample.strain_rate})
 
 
-def _per_joint(name: str, default: float, text: str, units: str, bound: Bound) -> Param:
-    return Param(name, "float_list", PerJoint((default,)), text, units, bound, length="n", dynamic=True)
-
-
-JOINT_PD = ControllerPlugin(
-    name="joint_pd",
-    law=JointPD,
-    parameters=(
-        _per_joint("kp", 1.0, "K_p: proportional gain", "N m/rad", POSITIVE),
-        _per_joint("kd", 0.5, "K_d: derivative gain", "N m s/rad", POSITIVE),
-        _per_joint(
-            "ks", 0.0, "K_s: damping on the link's base strain rate (0: none)", "N m s m", NONNEGATIVE
-        ),
-    ),
-    make_gains=lambda v: JointPDGains(np.array(v["kp"]), np.array(v["kd"]), np.array(v["ks"])),
-)
+JOINT_PD = ControllerPlugin(name="joint_pd", law=JointPD, gains_type=JointPDGains)
 
 
 # -- LQR --------------------------------------------------------------------------------
+def _weight(default: float, units: str, text: str, bound: Bound = NONNEGATIVE) -> Any:
+    return gain(default, units, text, bound, per_joint=False)
+
+
 @dataclass(frozen=True)
 class LQRWeights:
     """Diagonal weights: Q on θ, v, θ̇, v̇ (each block the same), R on τ; Q ≥ 0, R > 0."""
 
-    q_theta: float
-    q_modes: float
-    q_theta_dot: float
-    q_modes_dot: float
-    r: float
+    q_theta: float = _weight(100.0, "1/rad^2", "Q weight on each joint error θ − θ_d")
+    q_modes: float = _weight(0.0, "1/m^2", "Q weight on each modal coordinate v − v*")
+    q_theta_dot: float = _weight(1.0, "s^2/rad^2", "Q weight on each joint rate")
+    q_modes_dot: float = _weight(1.0, "s^2/m^2", "Q weight on each modal rate")
+    r: float = _weight(1.0, "1/(N m)^2", "R weight on each torque", POSITIVE)
 
     def __post_init__(self) -> None:
         q = (self.q_theta, self.q_modes, self.q_theta_dot, self.q_modes_dot)
@@ -211,10 +202,6 @@ class LQRController:
         return ControlOutput(self.u_star - self.K @ dx)
 
 
-def _weight(name: str, default: float, text: str, bound: Bound = NONNEGATIVE) -> Param:
-    return Param(name, "float", default, text, "", bound, dynamic=True)
-
-
 def _make_lqr(model: ArmModel, weights: Any, values: Mapping[str, Any]) -> LQRController:
     return LQRController(model, weights, np.array(values["setpoint"]), 1.0 / values["rate_hz"])
 
@@ -222,14 +209,9 @@ def _make_lqr(model: ArmModel, weights: Any, values: Mapping[str, Any]) -> LQRCo
 LQR = ControllerPlugin(
     name="lqr",
     law=LQRController,
+    gains_type=LQRWeights,
     parameters=(
-        _weight("q_theta", 100.0, "Q weight on each joint error θ − θ_d [1/rad²]"),
-        _weight("q_modes", 0.0, "Q weight on each modal coordinate v − v* [1/m²]"),
-        _weight("q_theta_dot", 1.0, "Q weight on each joint rate [s²/rad²]"),
-        _weight("q_modes_dot", 1.0, "Q weight on each modal rate [s²/m²]"),
-        _weight("r", 1.0, "R weight on each torque [1/(N m)²]", POSITIVE),
         Param("rate_hz", "float", 1000.0, "control rate the design is discretised at", "Hz", Bound(1.0, 1e5)),
     ),
-    make_gains=lambda v: LQRWeights(v["q_theta"], v["q_modes"], v["q_theta_dot"], v["q_modes_dot"], v["r"]),
     make_law=_make_lqr,
 )

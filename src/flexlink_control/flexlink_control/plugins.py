@@ -12,6 +12,13 @@ returns one). The built-in laws register the same way (``flexlink_control``'s ow
 ``switch_controller.py --to NAME`` and the node that hosts a plugin
 (:mod:`flexlink_control.plugin_node`) all look names up here.
 
+The law's parameters come from its gains type: a dataclass whose fields are declared
+with :func:`gain` (default, units, description, bound) is the plugin's ``gains_type``;
+each field becomes a parameter declared on the node with those descriptors, and the
+validated values build the gains object (``gains_type(**values)``, which may refuse
+them). A plugin may give its rows and ``make_gains`` by hand instead (the built-in laws
+do, with bounds taken from their gains classes).
+
 A plugin that cannot be loaded (its import fails, it is not a :class:`ControllerPlugin`,
 its law declares no ``inputs``, two packages claim one name) does not stop the others:
 it is kept with the reason, and asking for it raises :class:`PluginError` naming the
@@ -20,15 +27,18 @@ package and the reason.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata
 import keyword
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
+import numpy as np
+
 from flexlink_msgs_py.errors import ConfigurationError
-from flexlink_msgs_py.param_table import Param
+from flexlink_msgs_py.param_table import POSITIVE, Bound, Param, PerJoint
 from flexlink_sim.model import ArmModel
 
 from .interface import INPUTS, Controller
@@ -39,8 +49,10 @@ __all__ = [
     "PluginError",
     "broken",
     "builtin",
+    "gain",
     "get",
     "names",
+    "parameters_of",
     "plugins",
 ]
 
@@ -56,8 +68,72 @@ class PluginError(ConfigurationError):
     """A controller plugin is unknown, cannot be loaded, or is malformed."""
 
 
+_PARAM = "flexlink.parameter"  # the key of a gains field's parameter in its metadata
+
+
 def _law_of_gains(law: type[Controller]) -> LawFactory:
     return lambda model, gains, values: law(gains)  # type: ignore[call-arg]
+
+
+def gain(
+    default: float | Sequence[float],
+    units: str,
+    description: str,
+    bound: Bound = POSITIVE,
+    *,
+    per_joint: bool = True,
+) -> Any:
+    """A field of a gains dataclass that is a parameter of the node, settable at run time.
+
+    Args:
+        default: per joint, a value or the values of the first joints (the last one
+            repeats for the others); else one float.
+        units: e.g. ``"N m/rad"``; description: what ``ros2 param describe`` says.
+        bound: the valid range of each value (default: positive).
+        per_joint: a float list with one value per joint (``(n,)`` array in the gains),
+            else a float.
+    """
+    row: tuple[str, Any, str, str, Bound]
+    if per_joint:
+        values = tuple(float(v) for v in np.atleast_1d(np.asarray(default, dtype=float)))
+        row = ("float_list", PerJoint(values), description, units, bound)
+    else:
+        row = ("float", float(default), description, units, bound)  # type: ignore[arg-type]
+    return field(metadata={_PARAM: row})
+
+
+def parameters_of(gains_type: type) -> tuple[Param, ...]:
+    """The parameter rows of a gains dataclass whose fields are declared with :func:`gain`.
+
+    Raises:
+        PluginError: it is not a dataclass, or a field is not declared with :func:`gain`.
+    """
+    if not (isinstance(gains_type, type) and dataclasses.is_dataclass(gains_type)):
+        raise PluginError(f"gains_type must be a dataclass, got {gains_type!r}")
+    rows = []
+    for f in dataclasses.fields(gains_type):
+        if _PARAM not in f.metadata:
+            raise PluginError(
+                f"{gains_type.__name__}.{f.name} is not declared with flexlink_control.plugins.gain()"
+            )
+        kind, default, text, units, bound = f.metadata[_PARAM]
+        length = "n" if kind == "float_list" else None
+        rows.append(Param(f.name, kind, default, text, units, bound, length=length, dynamic=True))
+    return tuple(rows)
+
+
+def _gains_of(gains_type: type) -> Callable[[Mapping[str, Any]], Any]:
+    kinds = {f.name: f.metadata[_PARAM][0] for f in dataclasses.fields(gains_type)}
+
+    def make(values: Mapping[str, Any]) -> Any:
+        return gains_type(
+            **{
+                k: np.array(values[k], dtype=float) if kind == "float_list" else float(values[k])
+                for k, kind in kinds.items()
+            }
+        )
+
+    return make
 
 
 @dataclass(frozen=True)
@@ -69,11 +145,16 @@ class ControllerPlugin:
             identifier).
         law: the law's class; its ``inputs`` (a subset of ``state``, ``joints``,
             ``strain``: :mod:`flexlink_control.interface`) say what the node subscribes.
+        gains_type: the law's gains, a dataclass of :func:`gain` fields: its fields are
+            the law's parameters and it builds the gains (then leave out ``parameters``'
+            gains and ``make_gains``).
         parameters: the law's own parameter rows (gains …), declared on the node with
             type, units, range and description, besides the rows every controller has
-            (:data:`flexlink_control.controller_spec.COMMON`).
+            (:data:`flexlink_control.controller_spec.COMMON`); with ``gains_type``, rows
+            besides its fields.
         make_gains: validated parameter values (by name) → the law's gains object; it
             raises a ``ConfigurationError`` (or ``ValueError``) for values it refuses.
+            Default, with ``gains_type``: ``gains_type(**values)``.
         make_law: (model, gains, values) → a fresh law; default ``law(gains)``.
         gain_names: the rows that rebuild the gains when set at run time (default: the
             dynamic ones of ``parameters``).
@@ -87,8 +168,9 @@ class ControllerPlugin:
 
     name: str
     law: type[Controller]
-    parameters: tuple[Param, ...]
-    make_gains: Callable[[Mapping[str, Any]], Any]
+    parameters: tuple[Param, ...] = ()
+    make_gains: Callable[[Mapping[str, Any]], Any] | None = None
+    gains_type: type | None = None
     make_law: LawFactory | None = None
     gain_names: frozenset[str] | None = None
     node: str = ""
@@ -109,8 +191,16 @@ class ControllerPlugin:
             )
         if not all(isinstance(p, Param) for p in self.parameters):
             raise PluginError("parameters must be flexlink_msgs_py.param_table.Param rows")
+        if self.gains_type is not None:
+            rows = parameters_of(self.gains_type)
+            clash = {p.name for p in rows} & {p.name for p in self.parameters}
+            if clash:
+                raise PluginError(f"parameters {sorted(clash)} are fields of gains_type too")
+            object.__setattr__(self, "parameters", rows + tuple(self.parameters))
+            if self.make_gains is None:
+                object.__setattr__(self, "make_gains", _gains_of(self.gains_type))
         if not callable(self.make_gains):
-            raise PluginError("make_gains must be callable")
+            raise PluginError("make_gains must be callable (or give gains_type)")
         if self.strain_gauges and "strain" not in inputs:
             raise PluginError("strain_gauges is for a law with the strain input")
         object.__setattr__(self, "node", self.node or f"{self.name}_controller")
@@ -130,6 +220,7 @@ class ControllerPlugin:
 
     def gains(self, values: Mapping[str, Any]) -> Any:
         """The gains object, a refusal said as the plugin's ``ConfigurationError``."""
+        assert self.make_gains is not None
         try:
             return self.make_gains(values)
         except ConfigurationError:
