@@ -226,7 +226,9 @@ def test_bad_commands_from_another_process_are_rejected_counted_and_never_applie
 
     arm = Arm(ros)
     suite = suite_factory("seed_5_2_5_1_inverse_dynamics")
-    suite.start("simulator", command_timeout=5.0)
+    # a simulator on its own, commanded by this test's probe: the first node to command holds
+    # the claim (the suite's own would take commands only from a hand-over controller)
+    suite.start("simulator", command_timeout=5.0, command_source="")
     ros.spin_until(lambda: arm.probe.commands.get_subscription_count() >= 1, START_TIMEOUT, "the simulator")
 
     def applied() -> bool:  # resent until it arrives: discovery is not symmetric

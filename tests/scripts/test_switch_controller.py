@@ -125,7 +125,11 @@ def test_lockstep_switch_answers_every_step_once_with_the_right_law(tmp_path, in
     assert "inverse_dynamics → sliding_mode" in printed
     states, cmds = data["/sim/true_state"], data["/joint_command"]
     assert len(states) == len(cmds) == round(duration * 1000) + 1
-    assert sim_counters(data)["unexpected_commands"] == "0"
+    counters = sim_counters(data)
+    assert counters["unexpected_commands"] == "0"
+    # the switch moved the command claim, once, and refused nothing on the way
+    assert (counters["command_claim"], counters["claim_moves"]) == ("/sliding_mode_controller", "1")
+    assert counters["refused_commands"] == "0"
     stop = handoff(data)
     assert 0 < stop < (duration - 0.1) * 1e9, "the switch happened mid-run"
     model = build_model(load_preset("book"))
@@ -169,6 +173,7 @@ def test_realtime_switch_hands_the_commands_over(tmp_path):
     }
     assert latest == {"/sliding_mode_controller": True, "/inverse_dynamics_controller": False}
     counters = sim_counters(data)
+    assert (counters["command_claim"], counters["refused_commands"]) == ("/sliding_mode_controller", "0")
     assert int(counters["watchdog_trips"]) <= 1
     assert counters["watchdog_tripped"] == "False"  # commands flow again at the end
     times = np.array([t for t, _ in data["/joint_command"]])

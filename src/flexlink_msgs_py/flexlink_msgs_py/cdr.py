@@ -61,6 +61,7 @@ __all__ = [
     "encode_clock",
     "encode_float64_array",
     "encode_joint_state",
+    "leading_stamp_ns",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -74,6 +75,16 @@ _STAMP = struct.Struct("<iI")
 _F8 = np.dtype("<f8")
 _ARRAYS = ("position", "velocity", "effort")
 _MAX_SEQUENCE = 1 << 24  # far beyond any arm; a count above it is a corrupt buffer
+
+
+def leading_stamp_ns(data: bytes | bytearray | memoryview) -> int:
+    """The stamp [ns] of a little-endian CDR message that begins with a builtin Time (a
+    ``std_msgs/Header``, or ``rosgraph_msgs/Clock``).
+
+    Raises:
+        struct.error: the buffer is shorter than the encapsulation and a Time."""
+    sec, nanosec = _STAMP.unpack_from(data, _HEADER)
+    return int(sec) * _NS + int(nanosec)
 
 
 def _stamp(stamp_ns: int) -> tuple[int, int]:

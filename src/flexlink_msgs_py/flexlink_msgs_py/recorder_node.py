@@ -13,7 +13,6 @@ of an MCAP bag up to the kill remain readable with the ``mcap`` package (see REA
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,7 +21,7 @@ from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from . import qos, recorder_spec, topics
+from . import cdr, qos, recorder_spec, topics
 from .bagread import EXPERIMENT_KEY
 from .param_table import ParameterError
 from .publishers import PublisherDirectory, gid_key, with_message_info
@@ -61,13 +60,6 @@ _LOGGED_AT_STAMP = (_STATE_TOPICS - {topics.STATE_COVARIANCE}) | {  # a Float64M
     topics.ARM_MARKER,
     topics.JOINT_COMMAND,
 }
-
-
-def cdr_stamp_ns(data: bytes) -> int:
-    """The stamp of a little-endian CDR message that begins with a builtin Time (a
-    ``std_msgs/Header``, or ``rosgraph_msgs/Clock``) [ns]."""
-    sec, nanosec = struct.unpack_from("<iI", data, 4)
-    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 class RecorderNode(Node):
@@ -164,7 +156,7 @@ class RecorderNode(Node):
                 self.connections[topic] = conn
                 self.counts[topic] = 0
                 self.get_logger().info(f"recording {resolved} ({type_name})")
-            log_ns = cdr_stamp_ns(data) if at_stamp else self.get_clock().now().nanoseconds
+            log_ns = cdr.leading_stamp_ns(data) if at_stamp else self.get_clock().now().nanoseconds
             self.writer.write(conn, log_ns, data)  # type: ignore[arg-type]
             self.counts[topic] += 1
             return log_ns

@@ -1,0 +1,57 @@
+"""A node that fights the suite's controller (issue 19's test): it answers every
+joint_states message with its own torque on joint_command (the same stamp) and on
+effort_controller/commands, as a forgotten test node or a second launcher would.
+
+    python tests/scripts/intruder.py [--lockstep]
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from flexlink_msgs_py import qos, topics
+
+TORQUE = [3.0, -3.0]
+
+
+class Intruder(Node):
+    def __init__(self, lockstep: bool):
+        super().__init__("intruder")
+        command_qos = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
+        self.stamped = self.create_publisher(JointState, topics.JOINT_COMMAND, command_qos)
+        self.effort = self.create_publisher(Float64MultiArray, topics.EFFORT_COMMANDS, command_qos)
+        self.create_subscription(
+            JointState, topics.JOINT_STATES, self.on_joint_states, qos.state_qos(lockstep)
+        )
+        self.sent = 0
+
+    def on_joint_states(self, msg: JointState) -> None:
+        self.stamped.publish(JointState(header=msg.header, name=list(msg.name), effort=TORQUE))
+        self.effort.publish(Float64MultiArray(data=TORQUE))
+        self.sent += 1
+
+
+def main() -> int:
+    rclpy.init()
+    node = Intruder("--lockstep" in sys.argv)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,150 @@
+"""Only the claimed controller commands the arm (issue 19), through real processes: an
+intruder that answers every state with its own torque on both command topics is refused,
+reported by name, and changes nothing (lockstep: the trajectory is the same to the bit);
+the claim of an outside controller named at launch; a bad name refused before start."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ros_harness import fresh_domain_id
+
+from flexlink_msgs_py.bagread import read_run
+
+ROOT = Path(__file__).resolve().parents[2]
+LAUNCH = ROOT / "scripts" / "launch.py"
+INTRUDER = Path(__file__).resolve().parent / "intruder.py"
+OUTSIDE = ROOT / "examples" / "outside_controller.py"
+EXPERIMENT = ROOT / "experiments" / "deluca_energy.yaml"
+
+
+def env_for(domain: int) -> dict[str, str]:
+    return {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(domain),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
+    }
+
+
+def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list[Path], *extra: str):
+    """launch.py with ``beside`` (scripts) running in the same domain; the bag, and what
+    launch printed."""
+    domain = fresh_domain_id()
+    mode = ["--lockstep"] if lockstep else []
+    others = [
+        subprocess.Popen(
+            [sys.executable, str(p), *mode], env=env_for(domain), stderr=subprocess.PIPE, text=True
+        )
+        for p in beside
+    ]
+    bag = tmp_path / name
+    try:
+        out = subprocess.run(
+            [
+                *(sys.executable, str(LAUNCH), str(EXPERIMENT), *mode, *extra),
+                *("--duration", str(duration), "--bag", str(bag), "--domain-id", str(domain)),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=180,
+            check=False,
+        )
+        assert out.returncode == 0, out.stdout + out.stderr
+        for p in others:
+            assert p.poll() is None, p.stderr.read() if p.stderr else ""
+    finally:
+        for p in others:
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(timeout=30)
+            finally:
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
+    return read_run(bag, measurements=True), out.stdout + out.stderr
+
+
+def simulator_totals(run) -> dict[str, str]:
+    return [d for d in run.diagnostics if d.name == "/simulator"][-1].values
+
+
+def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_path):
+    clean, _ = run(tmp_path, "clean", True, 1.0, [])
+    fought, printed = run(tmp_path, "fought", True, 1.0, [INTRUDER])
+    # the arm did exactly what the controller alone made it do
+    np.testing.assert_array_equal(fought.true_state.position, clean.true_state.position)
+    np.testing.assert_array_equal(fought.true_state.velocity, clean.true_state.velocity)
+    totals = simulator_totals(fought)
+    assert totals["command_claim"] == "/energy_controller"
+    refused = int(totals["refused_commands"])
+    assert refused >= 1000, totals  # 1001 steps, on two topics: most of them reached it
+    assert totals["refused_by_node"] == f"/intruder {refused}"
+    assert simulator_totals(clean)["refused_commands"] == "0"
+    warnings = [d for d in fought.diagnostics if d.name == "/simulator" and d.level == 1]
+    assert any(
+        d.message.startswith("refused commands on ")
+        and " from /intruder: " in d.message
+        and "commanded by /energy_controller (the active controller of the hand-over)" in d.message
+        for d in warnings
+    ), [d.message for d in warnings]
+    assert f"refused commands {refused} (/intruder {refused})" in printed  # the final line
+    # the recorder saw both publishers; the report says so
+    assert sorted(c.node for c in fought.commanders()) == ["/energy_controller", "/intruder"]
+
+
+def test_an_intruder_is_refused_in_real_time_while_the_controller_keeps_control(tmp_path):
+    fought, _ = run(tmp_path, "fought", False, 6.0, [INTRUDER])
+    totals = simulator_totals(fought)
+    assert totals["command_claim"] == "/energy_controller"
+    assert int(totals["refused_commands"]) > 500
+    assert totals["refused_by_node"].startswith("/intruder ")
+    # its 3 N·m never reached the arm: every applied torque (joint_states' effort) is the
+    # controller's; the recorded joint_command mixes both publishers
+    assert fought.joint_states is not None
+    applied = fought.joint_states.effort
+    assert applied is not None
+    assert not np.any(np.all(np.isclose(applied, [3.0, -3.0]), axis=1))
+
+
+def test_an_outside_controller_named_at_launch_holds_the_claim(tmp_path):
+    named, _ = run(
+        tmp_path,
+        "named",
+        True,
+        1.0,
+        [OUTSIDE, INTRUDER],
+        "--controller",
+        "external",
+        "--external-node",
+        "/outside_pd",
+    )
+    totals = simulator_totals(named)
+    assert totals["command_claim"] == "/outside_pd"
+    assert totals["refused_by_node"].startswith("/intruder ")
+    assert named.command_t.size >= 1001
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (["--controller", "external", "--external-node", "outside_pd"], "must be fully qualified"),
+        (["--external-node", "/outside_pd"], "--external-node goes with --controller external"),
+    ],
+)
+def test_bad_claims_are_refused_before_anything_starts(extra, says):
+    out = subprocess.run(
+        [sys.executable, str(LAUNCH), str(EXPERIMENT), "--lockstep", *extra],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert out.returncode == 2
+    assert says in out.stderr
