@@ -28,11 +28,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 from flexlink_control import suite
-from flexlink_control.experiment import ExperimentError, load_experiment, with_overrides
+from flexlink_control.experiment import EXTERNAL, ExperimentError, load_experiment, with_overrides
 from flexlink_control.registry import CONTROLLERS
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
@@ -55,6 +56,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         metavar="NAME",
         help=f"the controller active at start (default: the experiment's); a registered plugin: {known}; "
         "or external: a node of your own commands the arm (none is started for it)",
+    )
+    parser.add_argument(
+        "--external-node",
+        default="",
+        metavar="/NS/NODE",
+        help="with --controller external: the only node whose commands the simulator applies, by "
+        "its full name (default: the first node that commands)",
     )
     parser.add_argument(
         "--standby",
@@ -98,6 +106,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "suite by hand (ros2 run, or the venv's scripts) and exit without starting anything",
     )
     parser.add_argument(
+        "--print-policy",
+        type=Path,
+        metavar="FILE",
+        help="write the suite's SROS2 access-control policy (who may publish and subscribe "
+        "what, docs/security.md) into FILE and exit without starting anything",
+    )
+    parser.add_argument(
         "--progress-json",
         action="store_true",
         help="the simulator prints its progress as JSON lines (flexlink_msgs_py.progress), for scripts",
@@ -107,6 +122,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("--duration must be > 0")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         parser.error("--domain-id must be in 0..232")
+    if args.external_node and args.controller != EXTERNAL:
+        parser.error("--external-node goes with --controller external")
     return args
 
 
@@ -137,7 +154,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.bag is not None and args.bag.exists():
             raise ExperimentError(f"--bag {args.bag} exists already; give a new directory")
         params = suite.node_parameters(
-            exp, args.lockstep, args.bag, args.storage, args.namespace, progress_json=args.progress_json
+            exp,
+            args.lockstep,
+            args.bag,
+            args.storage,
+            args.namespace,
+            progress_json=args.progress_json,
+            external_node=args.external_node,
         )
         if args.only:
             params = {n: params[n] for n in suite.select_nodes(params, args.only)}
@@ -147,6 +170,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"launch: {exc}", file=sys.stderr)
         return EXIT_CONFIG
     env = environment(args.domain_id, args.network)
+    if args.print_policy is not None:
+        args.print_policy.write_text(suite.policy(params, args.namespace), encoding="utf-8")
+        print(f"launch: wrote {args.print_policy}")
+        return 0
     if args.print_params is not None:
         files = suite.write_parameter_files(params, args.print_params.resolve())
         print(suite.command_lines(params, files, env, args.namespace), end="")
@@ -164,10 +191,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     sched = suite.Scheduling(args.sched_fifo)
     start = time.monotonic()
-    if args.in_process:
-        rc = suite.run_in_process(params, sched, args.namespace)
-    else:
-        rc = suite.run_processes(params, env, sched, args.namespace)
+    with tempfile.TemporaryDirectory(prefix="flexlink_run_") as tmp:
+        summary = Path(tmp) / "summary.json"
+        if "simulator" in params:
+            params["simulator"]["run_summary"] = str(summary)
+        if args.in_process:
+            rc = suite.run_in_process(params, sched, args.namespace)
+        else:
+            rc = suite.run_processes(params, env, sched, args.namespace)
+        warning = suite.load_warning(summary) if rc == 0 and summary.exists() else None
     wall = time.monotonic() - start
     if rc == 0:
         where = f"; bag: {args.bag}" if "recorder" in params else ""
@@ -177,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
             )
         else:
             print(f"launch: stopped after {wall:.1f} s wall{where}", flush=True)
+    if warning:
+        print(f"launch: WARNING: {warning}", file=sys.stderr, flush=True)
     return rc
 
 

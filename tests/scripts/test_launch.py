@@ -415,3 +415,40 @@ def test_a_bad_table_value_is_refused_before_anything_starts(tmp_path, form):
     assert out.returncode == 2, out.stderr
     assert out.stderr.strip() == "launch: simulator: parameter 'max_abs_rate' must be > 0, got -5.0"
     assert out.stdout == ""  # nothing started
+
+
+def test_a_run_that_does_not_keep_real_time_ends_with_a_warning(tmp_path):
+    """20 kHz in real time: no Python loop here keeps that. The simulator says so on
+    /diagnostics every second and at the end, and launch.py ends with the figures."""
+    exp = tmp_path / "fast.yaml"
+    exp.write_text(
+        (ROOT / "experiments" / "deluca_energy.yaml")
+        .read_text()
+        .replace("rate_hz: 1000.0", "rate_hz: 20000.0")
+    )
+    bag = tmp_path / "bag"
+    out = launch(str(exp), "--duration", "1", "--bag", str(bag))
+    assert out.returncode == 0, out.stdout + out.stderr
+    (line,) = [x for x in out.stderr.splitlines() if x.startswith("launch: WARNING: ")]
+    assert line.startswith("launch: WARNING: the run was not real time: 0.")
+    assert " periods missed (" in line
+    assert " overloaded seconds; " in line
+    warnings = [d.message for d in read_run(bag).diagnostics if d.name == "/simulator" and d.level == 1]
+    assert any(m.startswith("not keeping real time: ") for m in warnings), warnings
+    assert any(m.startswith("the run did not keep real time: ") for m in warnings), warnings
+
+
+def test_a_run_that_keeps_real_time_has_no_warning(tmp_path):
+    summary = tmp_path / "summary.json"
+    summary.write_text(
+        '{"real_time_kept": true, "steps": 1000, "missed_periods": 0, "real_time_factor": 1.0}'
+    )
+    assert suite.load_warning(summary) is None
+    summary.write_text(
+        '{"real_time_kept": false, "steps": 600, "missed_periods": 400, "real_time_factor": 0.6}'
+    )
+    text = suite.load_warning(summary)
+    assert text is not None
+    assert text.startswith("the run was not real time: 0.60× real time, 400 of 1000 periods missed (40 %)")
+    summary.write_text("{")
+    assert "unreadable" in (suite.load_warning(summary) or "")

@@ -15,6 +15,7 @@ answer it did not get) is answered again with the same bytes.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -26,6 +27,7 @@ from flexlink_msgs_py import cdr, convert, names, qos, topics
 from flexlink_msgs_py.commands import CommandWriter
 from flexlink_msgs_py.errors import FlexlinkError
 from flexlink_msgs_py.lockstep import MatchGate
+from flexlink_msgs_py.overload import ComputeLoad
 from flexlink_msgs_py.status import ControllerStatus
 from flexlink_msgs_py.topology import Topology
 
@@ -53,6 +55,7 @@ class ControllerIO:
         self.last_command: tuple[int, bytes] | None = None  # (stamp answered, bytes sent)
         self.input_subs: list[Any] = []
         self._entities: list[Any] = []
+        self.load = ComputeLoad()  # real time: each answer's computation against the period
 
     def configure(
         self,
@@ -175,11 +178,22 @@ class ControllerIO:
             self._timer = None
 
     def drop_pending(self) -> None:
-        """Forget an answer held for the command subscribers to match, and the last one
-        sent (time jumped, or the controller stopped answering)."""
+        """Forget an answer held for the command subscribers to match, the last one sent,
+        and the input period learnt (time jumped, or the controller stopped answering)."""
         self.last_command = None
+        self.load.forget()
         if self.gate is not None:
             self.gate.pending = None
+
+    def status(self, text: str) -> tuple[bytes, str]:
+        """The status level and text: in real time, WARN while the answers take longer than
+        the period (:attr:`load`), logged when that starts."""
+        if self.lockstep:
+            return convert.OK, text
+        warn, text, started = self.load.status(time.monotonic(), text)
+        if started:
+            self.node.get_logger().warning(text)
+        return (convert.WARN if warn else convert.OK), text
 
     def status_text(
         self, configured: bool, active: bool, commands: int, latest: tuple[int, Sample] | None

@@ -1,18 +1,18 @@
-"""Lifecycle glue shared by every controller node (the ros2_control way).
-
-**configure** builds the pure law (:mod:`flexlink_control.interface`) from the table
+"""Lifecycle glue shared by every controller node (the ros2_control way). **configure**
+builds the pure law (:mod:`flexlink_control.interface`) from the table
 (:mod:`flexlink_control.controller_spec`) and creates what its topology names
 (:class:`~flexlink_control.controller_io.ControllerIO`), so an inactive controller follows
 the inputs. **activate** resets the law, then every new input stamp (joined by
-:class:`~flexlink_control.command.InputTracker`) gets one command, starting with the newest
-one nobody answered (:class:`~flexlink_control.handover.HandoverLedger` judges a switch).
-**deactivate** stops the answers. A jump of ``/clock`` forgets the old time's stamps and
-resets the law. Invalid messages and parameter changes are refused with a reason; a law
-that fails commands zero torque, reported. docs/controllers.md has the whole protocol.
-"""
+:class:`~flexlink_control.command.InputTracker`) gets one command, from the newest one
+nobody answered (:class:`~flexlink_control.handover.HandoverLedger` judges a switch).
+**deactivate** stops the answers. A jump of ``/clock`` forgets the old stamps and resets
+the law. Bad messages and parameter changes are refused with a reason; a law that fails
+commands zero torque; answers slower than the period in real time are a WARN, all
+reported on /diagnostics. docs/controllers.md has the whole protocol."""
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -162,19 +162,17 @@ class ControllerNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self._teardown()
+        self.io.teardown()
+        self.law, self.inputs = None, None
         return super().on_cleanup(state)
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         if self.ledger.active:
             self.ledger.deactivate()
             self.publish_status()
-        self._teardown()
-        return super().on_shutdown(state)
-
-    def _teardown(self) -> None:
         self.io.teardown()
         self.law, self.inputs = None, None
+        return super().on_shutdown(state)
 
     def reject(self, counter: str, reason: str) -> None:
         """An input message could not be read (``io`` says which and why)."""
@@ -213,6 +211,7 @@ class ControllerNode(LifecycleNode):
     def answer(self, stamp: int, sample: Sample) -> None:
         if not self.ledger.active or not self.ledger.unanswered(stamp) or self.law is None:
             return
+        started = time.perf_counter()
         reference = self.reference or self._setpoint
         command = command_torque(self.law, sample, reference, self._limit)
         if command.error is not None:
@@ -224,6 +223,7 @@ class ControllerNode(LifecycleNode):
         self._counts["commands"] += 1
         self.io.publish_command(stamp, command.tau)
         self.ledger.answered(stamp)
+        self.io.load.record(stamp, time.perf_counter() - started)
 
     # -- parameters and status --------------------------------------------------------
     def on_parameters(self, changes: dict[str, Any]) -> None:
@@ -247,4 +247,4 @@ class ControllerNode(LifecycleNode):
     def on_status_timer(self) -> None:
         latest = self.inputs.latest if self.inputs is not None else None
         text = self.io.status_text(self.law is not None, self.ledger.active, self._counts["commands"], latest)
-        self.publish_diagnostics(convert.OK, text)
+        self.publish_diagnostics(*self.io.status(text))

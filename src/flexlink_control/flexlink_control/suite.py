@@ -14,6 +14,7 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import importlib.metadata
+import json
 import os
 import shlex
 import signal
@@ -34,9 +35,11 @@ from flexlink_msgs_py.commands import COMMAND_TOPICS
 from flexlink_msgs_py.errors import ConfigurationError
 from flexlink_msgs_py.namespaces import namespace_remaps
 from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
+from flexlink_sim.claim import HANDOFF
+from flexlink_sim.command_gate import check_source
 from flexlink_sim.params import load_preset
 
-from . import plugins
+from . import plugins, security
 from .experiment import CONTACT_KEYS, EXTERNAL, Experiment, ExperimentError
 from .registry import CONTROLLERS, NODES, ControllerInfo
 
@@ -147,6 +150,7 @@ def node_parameters(
     storage: str,
     namespace: str = "/",
     progress_json: bool = False,
+    external_node: str = "",
 ) -> dict[str, dict[str, Any]]:
     """ROS parameters of each node of the suite, keyed by node name, in start order
     (consumers first: in lockstep the simulator waits for them).
@@ -156,7 +160,9 @@ def node_parameters(
     estimator for its outputs, each controller for its commands; and the simulator waits
     for every controller's command publisher (``lockstep_command_publishers``). The counts are the
     subscriptions over the suite's topologies. ``progress_json``: the simulator prints its
-    progress as JSON lines (:mod:`flexlink_msgs_py.progress`), for scripts that follow it."""
+    progress as JSON lines (:mod:`flexlink_msgs_py.progress`), for scripts that follow it.
+    ``external_node``: with an external controller, the only node the simulator takes
+    commands from (its ``command_source``)."""
     params = _base_parameters(exp, lockstep, bag, storage, namespace)
     io = list(topologies(params).values())
     if exp.controller["name"] == EXTERNAL:  # the outside node, as docs/interface.md asks of it
@@ -178,8 +184,38 @@ def node_parameters(
         params["simulator"]["lockstep_command_publishers"] = sum(publishers.get(t, 0) for t in COMMAND_TOPICS)
     if progress_json:
         params["simulator"]["progress_json"] = True
+    # who may command: the hand-over's active controller, or the outside node (if named)
+    external = exp.controller["name"] == EXTERNAL
+    params["simulator"]["command_source"] = check_source(external_node) if external else HANDOFF
     check_parameters(params, exp.preset, lockstep)
     return params
+
+
+def policy(params: Mapping[str, Mapping[str, Any]], namespace: str = "/") -> str:
+    """The suite's SROS2 policy (:func:`flexlink_control.security.policy_xml`): each
+    node's topology, the controllers' lifecycle services, the resets."""
+    own = {node: ("~/reset",) for node in ("simulator", "estimator") if node in params}
+    managed = [c.node for c in CONTROLLERS.values() if c.node in params]
+    return security.policy_xml(topologies(params), managed, own, namespace)
+
+
+def load_warning(summary: Path) -> str | None:
+    """What launch.py warns of when the simulator's run summary (its ``run_summary``
+    file, JSON) says the run did not keep real time; None if it did, or in lockstep."""
+    try:
+        values = json.loads(summary.read_text(encoding="utf-8"))
+        if values.get("real_time_kept", True):
+            return None
+        steps, missed = int(values["steps"]), int(values["missed_periods"])
+        rtf = float(values["real_time_factor"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        return f"the simulator's run summary {summary} is unreadable: {exc}"
+    share = 100.0 * missed / (steps + missed) if steps + missed else 0.0
+    return (
+        f"the run was not real time: {rtf:.2f}× real time, {missed} of {steps + missed} periods "
+        f"missed ({share:.0f} %), {values.get('overloaded_windows', '?')} overloaded seconds; "
+        "fewer processes, --in-process or a lower rate_hz keep up (docs/performance.md)"
+    )
 
 
 #: what a suite counts on from an outside controller (``--controller external``): it

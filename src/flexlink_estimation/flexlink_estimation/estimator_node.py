@@ -17,11 +17,14 @@ backwards resets the filter (so does ``~/reset``); a gap of up to 100 periods is
 by as many predictions, a longer one resets. On sim time, a jump of ``/clock`` itself
 (backwards, or forwards by more than 100 periods) resets the filter at once and drops
 the half-joined measurements of the old time. A joint or strain message whose other
-half never comes is dropped once 100 newer ones wait (``unpaired_dropped``).
+half never comes is dropped once 100 newer ones wait (``unpaired_dropped``). In real
+time, a step that takes longer than the measurement period is an overrun: a WARN while
+they exceed 1 % of a second's steps (:class:`~flexlink_msgs_py.overload.ComputeLoad`).
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -36,6 +39,7 @@ from std_srvs.srv import Trigger
 from flexlink_msgs_py import cdr, convert, names, qos, topics
 from flexlink_msgs_py.clock_jumps import describe_jump, watch_clock_jumps
 from flexlink_msgs_py.lockstep import MatchGate
+from flexlink_msgs_py.overload import ComputeLoad
 from flexlink_msgs_py.ros_parameters import NodeParameters
 from flexlink_msgs_py.runner import run_node
 from flexlink_msgs_py.stamp_join import StampJoin
@@ -94,6 +98,7 @@ class EstimatorNode(Node):
         )
         self.stream = MeasurementStream(round(self.config.dt * 1e9), spec.MAX_BRIDGED_PERIODS)
         self.last_output: list[tuple[Any, Any]] = []  # lockstep: the last step's messages
+        self.load = ComputeLoad()
         self._counts = dict.fromkeys(
             ("estimates", "rejected_measurements", "gated", "resets", "filter_failures"), 0
         )
@@ -130,6 +135,7 @@ class EstimatorNode(Node):
 
     # -- the filter step ----------------------------------------------------------------
     def step(self, joint: convert.JointSample, strain: convert.JointSample | None) -> None:
+        started = time.perf_counter()
         decision = self.stream.classify(joint.stamp_ns)
         if decision.action is Action.DUPLICATE:
             if self.lockstep:  # the simulator re-sent a step nobody answered: so do we
@@ -163,11 +169,13 @@ class EstimatorNode(Node):
             self.restart(joint)
         self.stream.stepped(joint.stamp_ns)
         self.publish(joint.stamp_ns)
+        self.load.record(joint.stamp_ns, time.perf_counter() - started)
 
     def on_clock_jump(self, delta_s: float) -> None:
         """Sim time jumped (backwards, or forwards past the bridged window): restart the
         filter from the next measurement rather than predict across the jump."""
         dropped = self.join.drop_far_from(self.get_clock().now().nanoseconds, self.stream.window_ns)
+        self.load.forget()
         if self.stream.clock_jumped(had_pending=dropped > 0):
             self.publish_diagnostics(convert.WARN, f"{describe_jump(delta_s)}: filter reset")
 
@@ -216,9 +224,13 @@ class EstimatorNode(Node):
         self.diag_pub.publish(convert.diagnostic_array(self.get_clock().now().nanoseconds, [status]))
 
     def on_status_timer(self) -> None:
-        self.publish_diagnostics(
-            convert.OK, "running" if self._counts["estimates"] else "waiting for measurements"
-        )
+        text = "running" if self._counts["estimates"] else "waiting for measurements"
+        warn, started = False, False
+        if not self.lockstep:  # real time: WARN while a step takes longer than the period
+            warn, text, started = self.load.status(time.monotonic(), text)
+        if started:
+            self.get_logger().warning(text)
+        self.publish_diagnostics(convert.WARN if warn else convert.OK, text)
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.stream.reset()

@@ -16,6 +16,7 @@ __all__ = [
     "RECORD_SENSOR_QOS",
     "SENSOR_QOS",
     "STATUS_QOS",
+    "clock_qos",
     "marker_qos",
     "state_qos",
 ]
@@ -80,6 +81,24 @@ def marker_qos(lockstep: bool) -> QoSProfile:
     """QoS of arm_marker: reliable (what RViz subscribes with); in lockstep it is recorded
     data like the rest, so KEEP_ALL (a shallow history dropped markers under load)."""
     return LOCKSTEP_QOS if lockstep else STATUS_QOS
+
+
+#: the simulator's /clock writer in real time: reliable, but KEEP_LAST, so a reader that
+#: falls behind loses old clocks instead of blocking the loop. With KEEP_ALL a 20 kHz run
+#: in one process blocked 100 ms a step on a full history (Fast DDS's max blocking time),
+#: then failed ("cannot publish data").
+REALTIME_CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def clock_qos(lockstep: bool) -> QoSProfile:
+    """QoS of the simulator's /clock writer: every step's clock in lockstep, the newest
+    ones in real time (:data:`REALTIME_CLOCK_QOS`)."""
+    return LOCKSTEP_QOS if lockstep else REALTIME_CLOCK_QOS
 
 
 def state_qos(lockstep: bool) -> QoSProfile:

@@ -22,6 +22,10 @@ COUNTERS = (
     "unexpected_commands",
     "stale_commands",
     "lockstep_resends",
+    "refused_commands",  # from nodes that do not hold the command claim (flexlink_sim.claim)
+    "superseded_commands",
+    "claim_moves",
+    "publish_failures",  # messages the middleware refused, dropped (flexlink_sim.sim_publisher)
 )
 
 
@@ -96,5 +100,11 @@ def done_text(values: dict[str, Any], lockstep: bool) -> str:
         f"done: {values['sim_time_s']:g} s simulated in {values['wall_s']:.2f} s wall "
         f"({values['real_time_factor']:.2f}× real time); steps {values['steps']}, "
         f"missed periods {values['missed_periods']}, watchdog trips {values['watchdog_trips']}, "
-        f"rejected commands {values['rejected_commands']}{timing}"
+        f"rejected commands {values['rejected_commands']}{_refused(values)}{timing}"
     )
+
+
+def _refused(values: dict[str, Any]) -> str:
+    """``, refused commands 1750 (/intruder 1750)``: commands from nodes without the claim."""
+    refused = values.get("refused_commands", 0)
+    return f", refused commands {refused} ({values['refused_by_node']})" if refused else ""

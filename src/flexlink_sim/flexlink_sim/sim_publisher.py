@@ -11,12 +11,12 @@ re-send.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from functools import partial
+from collections.abc import Mapping
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
@@ -26,7 +26,7 @@ from flexlink_msgs_py import cdr, convert, names, qos, topics
 from .model import ArmModel
 from .simulator import Simulator
 
-__all__ = ["SimPublisher", "subscribe_commands"]
+__all__ = ["SimPublisher"]
 
 _NS = 1_000_000_000
 
@@ -53,12 +53,17 @@ class SimPublisher:
         self.pub[topics.ARM_MARKER] = node.create_publisher(
             Marker, topics.ARM_MARKER, qos.marker_qos(lockstep)
         )
-        self.pub[topics.CLOCK] = node.create_publisher(Clock, topics.CLOCK, qos.LOCKSTEP_QOS)
+        self.pub[topics.CLOCK] = node.create_publisher(Clock, topics.CLOCK, qos.clock_qos(lockstep))
         self.pub[topics.DIAGNOSTICS] = node.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS
         )
         self.model = model
         self.lockstep = lockstep
+        self.logger = node.get_logger()
+        #: messages the middleware refused (a reliable writer whose history stayed full for
+        #: its blocking time: a subscriber not keeping up), dropped rather than let the loop
+        #: die; lockstep re-sends what went unanswered
+        self.publish_failures = 0
         self.frame_id: str = values["frame_id"]
         # 0: about 30 Hz (a view needs no more, and each marker costs ~0.2 ms of the step)
         self.marker_decimation: int = values["marker_decimation"] or max(1, round(values["rate_hz"] / 30.0))
@@ -89,9 +94,9 @@ class SimPublisher:
         sent: list[tuple[str, object]] = []
 
         def send(topic: str, msg: object) -> None:
-            pub[topic].publish(msg)
-            if self.lockstep:
+            if self.lockstep:  # kept for a re-send, sent or not
                 sent.append((topic, msg))
+            self._put(topic, msg)
 
         joints = self.encode_joints(stamp, meas.position, meas.velocity, sim.applied_effort)
         if not self.lockstep:
@@ -121,30 +126,21 @@ class SimPublisher:
         """Lockstep: the step out, again, the same messages (its subscribers take each
         stamp once: see DESIGN.md §4)."""
         for topic, msg in self._last_step:
+            self._put(topic, msg)
+
+    def _put(self, topic: str, msg: object) -> None:
+        try:
             self.pub[topic].publish(msg)
+        except _rclpy.RCLError as exc:  # seen at 20 kHz: /clock to an in-process recorder
+            self.publish_failures += 1
+            if self.publish_failures == 1:
+                self.logger.warning(f"dropped a message on {topic}, the transport refused it: {exc}")
 
     def diagnostics(self, name: str, level: bytes, message: str, values: dict[str, Any], clock: Any) -> None:
         status = convert.diagnostic_status(name, level, message, values, hardware_id=self.model.params.name)
-        self.pub[topics.DIAGNOSTICS].publish(convert.diagnostic_array(clock.now().nanoseconds, [status]))
+        self._put(topics.DIAGNOSTICS, convert.diagnostic_array(clock.now().nanoseconds, [status]))
 
     def flush(self, timeout: Any) -> None:
         """Wait until reliable subscribers have acknowledged everything published."""
         for pub in self.pub.values():
             pub.wait_for_all_acked(timeout)
-
-
-def subscribe_commands(
-    node: Any, command_topics: Sequence[str], callback: Callable[[str, bytes], None]
-) -> list[Any]:
-    """The simulator's command subscriptions, raw: ``callback(topic, bytes)``."""
-    profile = qos.LOCKSTEP_QOS if node.lockstep else qos.COMMAND_QOS
-    return [
-        node.create_subscription(
-            topics.message_class(topics.TOPIC_TYPES[topic]),
-            topic,
-            partial(callback, topic),
-            profile,
-            raw=True,
-        )
-        for topic in command_topics
-    ]

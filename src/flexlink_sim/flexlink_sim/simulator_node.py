@@ -16,14 +16,18 @@ Publishes joint_states, strain, sim/true_state, end_effector, contact_wrench, ar
   command publishers and every topic in ``lockstep_subscribers`` are matched; a step
   unanswered for ``lockstep_resend_s`` is re-sent, the same messages.
 
-A rejected command (malformed, wrong length, non-finite) is never applied: the last valid
-one stays held, the rejection counted and reported. A diverging state stops the
+Commands count only from the node that holds the command claim
+(:mod:`flexlink_sim.command_gate`): those of any other node are refused, counted per node
+and reported. A rejected command (malformed, wrong length, non-finite) is never applied:
+the last valid one stays held, the rejection counted and reported. In real time a second
+that is not kept (:mod:`flexlink_sim.sim_status`) is a WARN with its figures. A diverging state stops the
 integration with an ERROR diagnostic; the node stays up and ``~/reset`` restores x0.
 """
 
 from __future__ import annotations
 
 import time
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -31,16 +35,18 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from flexlink_msgs_py import convert, progress
-from flexlink_msgs_py.commands import CommandReader
+from flexlink_msgs_py import convert
+from flexlink_msgs_py.commands import COMMAND_TOPICS, CommandReader
 from flexlink_msgs_py.deadlines import DeadlineTimer
 from flexlink_msgs_py.ros_parameters import NodeParameters
 from flexlink_msgs_py.runner import run_node
 
 from . import run_report
 from . import simulator_spec as spec
+from .command_gate import CommandGate
 from .node_model import FIRST, declare_model
-from .sim_publisher import SimPublisher, subscribe_commands
+from .sim_publisher import SimPublisher
+from .sim_status import SimStatus
 from .simulator import Simulator
 from .stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
 
@@ -61,7 +67,6 @@ class SimulatorNode(Node):
         self.sim = Simulator(self.model, self.config)
         self.duration: float = values["duration"]
         self.required_subscribers = spec.lockstep_requirements(values["lockstep_subscribers"])
-        self.progress_json: bool = values["progress_json"]
         self.realtime = RealTimeStepping(self.model.n_links, self.config.dt, values["command_timeout"])
         commanders = values["lockstep_command_publishers"]
         self.lockstep_stepping = LockstepStepping(
@@ -69,13 +74,14 @@ class SimulatorNode(Node):
         )
         self.out = SimPublisher(self, self.model, self.lockstep, values)
         self.commands = CommandReader(self.model.n_links)
-        self.command_subs = subscribe_commands(self, spec.topology(values).subscribes, self.on_command)
+        self.status = SimStatus(self, values)
+        self.publish_diagnostics = self.status.publish
+        warn = partial(self.publish_diagnostics, convert.WARN)  # a refused command's report
+        self.gate = CommandGate(self, COMMAND_TOPICS, values["command_source"], self.on_command, warn)
         self.create_service(Trigger, "~/reset", self.on_reset)
-        self._counts = {"steps": 0, "rejected_commands": 0}
-        self.last_rejection = ""
+        self.counts = {"steps": 0, "rejected_commands": 0}
         self.done = False
         self.finishing: float | None = None  # wall time the last step was published
-        self._wall_start = time.monotonic()
         self.create_timer(1.0, self.on_status_timer)
         if self.lockstep:
             self._start_timer = self.create_timer(0.01, self.on_lockstep_start)
@@ -96,8 +102,8 @@ class SimulatorNode(Node):
         try:
             tau, stamp = self.commands.read(topic, data)
         except convert.ConversionError as exc:
-            self._counts["rejected_commands"] += 1
-            self.last_rejection = f"{topic}: {exc}"
+            self.counts["rejected_commands"] += 1
+            self.status.last_rejection = f"{topic}: {exc}"
             self.publish_diagnostics(convert.WARN, f"rejected command on {topic}: {exc}")
         action = self.lockstep_stepping.on_command(stamp) if self.lockstep else None
         if tau is not None and action is not LockstepAction.IGNORE:  # lockstep: only the step's answer
@@ -110,7 +116,9 @@ class SimulatorNode(Node):
     # -- lockstep -----------------------------------------------------------------
     def on_lockstep_start(self) -> None:
         matched = self.out.subscribers_matched(self.required_subscribers)
-        commanders = sum(sub.get_publisher_count() for sub in self.command_subs)
+        commanders = sum(sub.get_publisher_count() for sub in self.gate.subscriptions)
+        if not self.gate.claim.ready:  # a hand-over suite: no active controller has said so yet
+            return
         if self.lockstep_stepping.try_start(commanders, matched, time.monotonic()):
             self._start_timer.cancel()
             self.get_logger().info("lockstep: controller matched, starting")
@@ -147,7 +155,7 @@ class SimulatorNode(Node):
             return
         was_diverged = self.sim.diverged is not None
         self.sim.step(tau)
-        self._counts["steps"] += 1
+        self.counts["steps"] += 1
         if self.sim.diverged is not None and not was_diverged:
             self.get_logger().error(f"integration stopped: {self.sim.diverged}")
             self.publish_diagnostics(convert.ERROR, f"integration stopped: {self.sim.diverged}")
@@ -169,51 +177,22 @@ class SimulatorNode(Node):
 
     def _finish(self) -> None:
         self.done = True
-        values = self.status_values()
-        self.get_logger().info(run_report.done_text(values, self.lockstep))
-        self._print_progress(progress.DONE, values)
-        self.publish_diagnostics(convert.OK, "done")  # the run's totals, for the bag
+        self.status.finish()
 
     # -- status, reset, parameters --------------------------------------------------
     def status_values(self) -> dict[str, Any]:
-        extra = {"last_rejection": self.last_rejection, "mode": self.mode}
-        wall = time.monotonic() - self._wall_start
-        return run_report.status_values(
-            self.sim, self.realtime, self.lockstep_stepping, self._counts, wall, extra
-        )
+        return self.status.values()
 
     @property
     def counters(self) -> dict[str, int]:
         """Every counter of the run by name (those of ``/diagnostics``)."""
         return {k: v for k, v in self.status_values().items() if k in run_report.COUNTERS}
 
-    def publish_diagnostics(self, level: bytes, message: str) -> None:
-        values = {k: "" if v is None else v for k, v in self.status_values().items()}
-        self.out.diagnostics(self.get_fully_qualified_name(), level, message, values, self.get_clock())
-
     def on_status_timer(self) -> None:
         if self.finishing is not None and not self.done and time.monotonic() - self.finishing > 2.0:
             self.get_logger().warning("no answer to the last step within 2 s")
             self._finish()
-        if self.sim.diverged is not None:
-            self.publish_diagnostics(convert.ERROR, f"integration stopped: {self.sim.diverged}")
-        elif self.realtime.watchdog_tripped:
-            self.publish_diagnostics(convert.WARN, "watchdog tripped: zero torque")
-        else:
-            self.publish_diagnostics(convert.OK, "running" if self.started else "waiting for a controller")
-        if self.started and not self.done:
-            values = self.status_values()
-            if not self.lockstep:  # this period's late steps and command latency: a trend
-                late, p99 = self.realtime.take_window()
-                p99_us = None if p99 is None else round(p99 * 1e6)
-                values["window"] = {"late_steps": late, "latency_p99_us": p99_us}
-            self.get_logger().info(run_report.progress_text(values))
-            self._print_progress(progress.PROGRESS, values)
-
-    def _print_progress(self, event: str, values: dict[str, Any]) -> None:
-        if self.progress_json:
-            record = {"node": self.get_fully_qualified_name(), "wall_time": time.time(), **values}
-            print(progress.format_line(event, record), flush=True)
+        self.status.on_timer()
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait until reliable subscribers have acknowledged everything published."""

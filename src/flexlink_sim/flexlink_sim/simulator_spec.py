@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from flexlink_msgs_py import topics
+from flexlink_msgs_py.overload import MAX_MISSED_FRACTION, MIN_REAL_TIME_FACTOR
 from flexlink_msgs_py.param_table import MODE, NONNEGATIVE, POSITIVE, Bound, Param, ParameterError, ParamTable
 from flexlink_msgs_py.topology import Topology
 
@@ -276,6 +277,37 @@ PARAMETERS = ParamTable(
             bound=Bound(1, 100),
         ),
         Param(
+            "command_source",
+            "str",
+            "",
+            "whose commands are applied (flexlink_sim.claim): handoff: the active controller of the "
+            "hand-over (launch.py's suites); /ns/node: only that node (launch.py --external-node); "
+            "'': the hand-over's active controller, else the first node to command",
+        ),
+        Param(
+            "overload_min_real_time_factor",
+            "float",
+            MIN_REAL_TIME_FACTOR,
+            "real time: a second simulated slower than this is overloaded, a WARN on /diagnostics "
+            "(20 ms lost a second; a healthy 1 kHz suite keeps 1.00)",
+            bound=Bound(0.0, 1.0, lo_open=True),
+        ),
+        Param(
+            "overload_max_missed_fraction",
+            "float",
+            MAX_MISSED_FRACTION,
+            "real time: a second that misses more than this fraction of its periods is overloaded, "
+            "a WARN on /diagnostics (1 %: 10 periods a second at 1 kHz)",
+            bound=Bound(0.0, 1.0, hi_open=True),
+        ),
+        Param(
+            "run_summary",
+            "str",
+            "",
+            "a file the totals of the run are written to, as JSON, when it ends (launch.py reads "
+            "it); '': none",
+        ),
+        Param(
             "progress_json",
             "bool",
             False,
@@ -349,9 +381,11 @@ def lockstep_requirements(entries: list[str]) -> dict[str, int]:
 
 def topology(values: Mapping[str, Any]) -> Topology:
     """What the simulator subscribes (both command topics: joint_command from the suite's
-    controllers, effort_controller/commands from ros2_control-style senders) and publishes;
-    the same in every configuration."""
+    controllers, effort_controller/commands from ros2_control-style senders, and the
+    controllers' controller_handoff statuses, which say who holds the command claim) and
+    publishes; the same in every configuration."""
     del values
     return Topology(
-        subscribes=(topics.JOINT_COMMAND, topics.EFFORT_COMMANDS), publishes=topics.SIMULATOR_TOPICS
+        subscribes=(topics.JOINT_COMMAND, topics.EFFORT_COMMANDS, topics.CONTROLLER_HANDOFF),
+        publishes=topics.SIMULATOR_TOPICS,
     )
