@@ -95,7 +95,9 @@ class CommandGate:
         node.create_subscription(
             DiagnosticStatus, topics.CONTROLLER_HANDOFF, self.on_handoff, qos.HANDOFF_QOS
         )
-        node.create_timer(0.01, self.on_hold_timer)
+        # runs only while a command is held: an idle 100 Hz timer woke the real-time loop
+        self._hold_timer = node.create_timer(0.01, self.on_hold_timer)
+        self._hold_timer.cancel()
 
     def on_raw_command(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         gid = bytes((info.get("publisher_gid") or {}).get("data") or b"")
@@ -132,6 +134,8 @@ class CommandGate:
                 self._refuse(topic, who or f"an unnamed publisher (GID {gid.hex()})")
             else:
                 self._held[gid] = (topic, data, since)
+                if self._hold_timer.is_canceled():
+                    self._hold_timer.reset()
         elif verdict is Verdict.SUPERSEDED:
             self._held.pop(gid, None)
             self.claim.superseded += 1
@@ -168,6 +172,8 @@ class CommandGate:
         for gid, (topic, data, since) in sorted(self._held.items(), key=lambda kv: kv[1][2]):
             self._held.pop(gid, None)
             self._judge(topic, data, gid, since)
+        if not self._held:
+            self._hold_timer.cancel()
 
     def status(self) -> dict[str, Any]:
         """What the simulator's diagnostics add: the holder and the refusals."""
