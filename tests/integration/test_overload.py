@@ -110,3 +110,62 @@ def test_a_controller_slower_than_the_period_warns_and_says_ok_when_it_keeps_up(
     ctrl.slow = False
     ok = wait_for(ros, listener, "/slow_pd", 0, "keeping up again: ")
     assert ok[0] > warn[0]
+
+
+def test_in_separate_processes_a_slow_controller_warns_then_says_ok(ros):
+    """The simulator and a controller each in its own process (real time, 500 Hz); the
+    controller's law takes 3 ms from 2 s to 4.5 s after its start."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(ros.domain_id),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
+    }
+    listener = ros.add(Listener)
+    base = ["--ros-args", "-p", "preset:=deluca"]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                str(Path(__file__).parent / "slow_controller.py"),
+                *base,
+                "-p",
+                "controller:=joint_pd",
+            ],
+            env=env,
+        ),
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "flexlink_sim.simulator_node",
+                *base,
+                "-p",
+                "rate_hz:=500.0",
+                "-p",
+                "command_source:=handoff",
+            ],
+            env=env,
+        ),
+    ]
+    try:
+        warn = wait_for(ros, listener, "/slow_pd", 1, "not keeping up: ", timeout=30.0)
+        ok = wait_for(ros, listener, "/slow_pd", 0, "keeping up again: ", timeout=15.0)
+        assert ok[0] > warn[0]
+        assert " computations longer than their period (" in warn[3]
+        assert [g for g in listener.of("/simulator") if g[3].startswith("refused")] == []
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            finally:
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
