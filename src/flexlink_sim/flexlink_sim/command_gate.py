@@ -6,8 +6,10 @@ Each command's publisher is told by its GID (rclpy's message info,
 controllers' latched ``controller_handoff`` statuses. A command of the holder goes on to
 the simulator (``on_command(topic, data)``); a held one waits, the newest per publisher,
 for the status that may make its node the holder, at most :data:`GRACE_S`; a refused one
-is counted per node and reported: a WARN naming the node on its first refusal, and again
-at most every :data:`REPORT_EVERY_S` while it goes on.
+is counted per node and reported (a WARN on /diagnostics and in the log) naming the node
+on its first refusal, and again at most every :data:`REPORT_EVERY_S` while it goes on. A
+command without a publisher GID (a middleware that gives none) is applied and counted
+(``unidentified_commands``): there is nothing to judge it by.
 """
 
 from __future__ import annotations
@@ -151,10 +153,12 @@ class CommandGate:
             self._reported[who] = now
             holder = self.claim.holder or "nobody"
             count = self.claim.refused[who]
-            self.warn(
+            text = (
                 f"refused commands on {topic} from {who}: {count} so far; "
                 f"the arm is commanded by {holder} ({self.claim.how})"
             )
+            self.node.get_logger().warning(text)  # the terminal too, not only /diagnostics
+            self.warn(text)
 
     def on_handoff(self, msg: DiagnosticStatus) -> None:
         try:
@@ -185,4 +189,5 @@ class CommandGate:
             "refused_by_node": by_node,
             "superseded_commands": claim.superseded,
             "claim_moves": claim.moves,
+            "unidentified_commands": self.unidentified,
         }
