@@ -102,7 +102,8 @@ def test_a_controller_slower_than_the_period_warns_and_says_ok_when_it_keeps_up(
     listener = ros.add(Listener)
     ctrl = ros.add(SlowPD, {"preset": "deluca", "controller": "joint_pd", "setpoint": [0.2, 0.3]})
     ros.add(SimulatorNode, {"preset": "deluca", "rate_hz": 500.0})
-    ros.spin_until(lambda: ctrl.counters["commands"] > 200, 10.0, "the controller keeping up")
+    # 2 s at 500 Hz to learn the period (the median gap): the slow answers come later
+    ros.spin_until(lambda: ctrl.counters["commands"] > 1000, 10.0, "the controller keeping up")
     ctrl.slow = True  # from now on each answer takes longer than the period it has seen
     warn = wait_for(ros, listener, "/slow_pd", 1, "not keeping up: ")
     assert " computations longer than their period (" in warn[3]

@@ -103,15 +103,16 @@ class ComputeLoad:
     """A node's computation per input against the input period (a controller's answer,
     the estimator's step), judged once per status period (:meth:`tick`).
 
-    The period is learnt from the inputs' stamps: the 10th percentile of the times between
-    consecutive stamps since the start (or the last :meth:`forget`). Not the last
-    spacing, which is short after a publisher catches up on missed periods, nor the
-    median, which a node that falls behind and takes only the newest input sees doubled.
-    A node slower than the period from its very first input learns a longer one; the
-    simulator's late commands still show that. An overrun is a computation longer than
+    The period is learnt from the inputs' stamps: the median of the times between
+    consecutive stamps since the start (or the last :meth:`forget`). Not the shortest,
+    which a publisher catching up on missed periods makes short (a 1 kHz suite here gave
+    0.81 ms as its 10th percentile), nor the last. A node that falls behind works off its
+    subscription's queue, so most gaps it sees are still the period; one slower than the
+    period from its very first input, and dropping most inputs, learns a longer one (the
+    simulator's late commands still show that). An overrun is a computation longer than
     the period."""
 
-    PERCENTILE = 0.1
+    PERCENTILE = 0.5
 
     def __init__(self, watch: OverloadWatch | None = None) -> None:
         self.watch = watch or OverloadWatch()
