@@ -6,10 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlink_sim.params import PRESETS
 from flexlink_sim.population import ArmPopulation, SineDisturbance
 
-from .test_kernels import model_of, vertical
+from .test_kernels import VARIANTS, model_of, vertical
 
 RTOL = 1e-12
 B = 37  # not a multiple of any block size below
@@ -49,7 +48,7 @@ def populations(
 
 @pytest.mark.parametrize("chunk", [1, 8, 64])
 @pytest.mark.parametrize("varied", [False, True])
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", VARIANTS)
 def test_the_compiled_step_equals_the_numpy_step(preset: str, varied: bool, chunk: int) -> None:
     compiled, reference = populations(preset, varied, chunk)
     model = compiled.model

@@ -12,9 +12,12 @@ from flexlink_sim.model import AssumedModesModel, build_model, dynamics
 from flexlink_sim.params import load_preset
 
 
-def arm(name: str, gravity: float = 0.0, links: int | None = None) -> AssumedModesModel:
+def arm(
+    name: str, gravity: float = 0.0, links: int | None = None, geometric: bool = False
+) -> AssumedModesModel:
     """A preset, optionally with gravity, or extended to ``links`` links (copies of the
-    last link and hub), so pairs of frames beyond (1, 2) are exercised."""
+    last link and hub), so pairs of frames beyond (1, 2) are exercised; the geometric
+    stiffness off unless ``geometric``."""
     p = load_preset(name)
     if links is not None:
         extra = links - p.n_links
@@ -24,7 +27,7 @@ def arm(name: str, gravity: float = 0.0, links: int | None = None) -> AssumedMod
             hub_inertia=p.hub_inertia + (p.hub_inertia[-1],) * extra,
             hub_mass=p.hub_mass + (p.hub_mass[-1],) * extra,
         )
-    model = build_model(dataclasses.replace(p, gravity=gravity))
+    model = build_model(dataclasses.replace(p, gravity=gravity, geometric_stiffness=geometric))
     assert isinstance(model, AssumedModesModel)
     return model
 
@@ -34,7 +37,10 @@ ARMS = {
     "deluca_gravity": lambda: arm("deluca", 9.81),
     "single_gravity": lambda: arm("single", 9.81),
     "three_links_gravity": lambda: arm("deluca", 9.81, links=3),
+    "three_links_geometric": lambda: arm("deluca", links=3, geometric=True),
 }
+#: the point-mass sums are of the linear-deformation kinematics (no foreshortening)
+LINEAR = [name for name in ARMS if "geometric" not in name]
 
 
 def states(model, rng, count, deflection=0.05):
@@ -45,7 +51,7 @@ def states(model, rng, count, deflection=0.05):
     return q, rng.normal(size=(N, count))
 
 
-@pytest.mark.parametrize("name", list(ARMS))
+@pytest.mark.parametrize("name", LINEAR)
 def test_tensor_form_equals_the_point_mass_sums(name):
     model = ARMS[name]()
     rng = np.random.default_rng(21)
@@ -62,7 +68,7 @@ def test_tensor_form_equals_the_point_mass_sums(name):
         )
 
 
-@pytest.mark.parametrize("name", ["deluca_gravity", "three_links_gravity"])
+@pytest.mark.parametrize("name", ["deluca_gravity", "three_links_gravity", "three_links_geometric"])
 def test_a_batch_equals_each_arm_alone(name):
     model = ARMS[name]()
     Q, QD = states(model, np.random.default_rng(22), 5)

@@ -12,7 +12,10 @@ KEYS = {
     "preset",
     "n_links",
     "modes_per_link",
-    "modal_frequencies_hz",
+    "link_frequencies_hz",
+    "link_damping_ratios",
+    "geometric_stiffness",
+    "assembled_modes",
     "mass_matrix_eigenvalues",
     "positive_definite",
     "warnings",
@@ -36,8 +39,13 @@ def test_json_has_the_documented_keys(preset):
     info = json.loads(out.stdout)
     assert set(info) >= KEYS
     assert info["preset"] == preset
-    assert len(info["modal_frequencies_hz"]) == info["n_links"] == len(info["modes_per_link"])
-    assert [len(f) for f in info["modal_frequencies_hz"]] == info["modes_per_link"]
+    assert len(info["link_frequencies_hz"]) == info["n_links"] == len(info["modes_per_link"])
+    assert [len(f) for f in info["link_frequencies_hz"]] == info["modes_per_link"]
+    arm = info["assembled_modes"]
+    assert set(arm) == {"joint_angles_rad", "joints_locked", "joints_free", "joints_locked_spinning"}
+    for key in ("joints_locked", "joints_free", "joints_locked_spinning"):
+        assert set(arm[key]) >= {"frequencies_hz", "damping_ratios", "unstable_growth_rates_1_s", "stable"}
+    assert len(arm["joints_locked"]["frequencies_hz"]) == sum(info["modes_per_link"])
     assert len(info["mass_matrix_eigenvalues"]) == info["n_links"] + sum(info["modes_per_link"])
 
 
@@ -53,7 +61,7 @@ def test_deluca_frequencies_are_the_published_ones():
     info = json.loads(run_info("--preset", "deluca", "--json").stdout)
     assert info["positive_definite"] is True
     assert info["warnings"] == []
-    f = info["modal_frequencies_hz"]
+    f = info["link_frequencies_hz"]
     assert f[0] == pytest.approx([0.48, 1.80], abs=0.005)
     assert f[1] == pytest.approx([2.18, 15.91], abs=0.005)
 
@@ -80,3 +88,39 @@ def test_bad_preset_is_a_clear_error_and_nonzero_exit(tmp_path):
     missing = run_info("--preset", "nonexistent")
     assert missing.returncode == 2
     assert "book, deluca, single" in missing.stderr
+
+
+def test_spin_rate_and_joint_angles_set_the_assembled_analysis():
+    """deluca's linear model turns unstable between 4.0 and 4.4 rad/s; with the joints
+    locked at rest it has 0.438 Hz first (issue 20's independent evaluation)."""
+    info = json.loads(run_info("--preset", "deluca", "--json", "--spin-rate", "4.4").stdout)
+    arm = info["assembled_modes"]
+    assert info["geometric_stiffness"] is False
+    assert arm["joints_locked"]["frequencies_hz"][0] == pytest.approx(0.438, abs=1e-3)
+    spinning = arm["joints_locked_spinning"]
+    assert spinning["spin_rate_rad_s"] == 4.4
+    assert spinning["stable"] is False
+    assert spinning["unstable_growth_rates_1_s"][0] > 0.5
+    bent = json.loads(run_info("--preset", "deluca", "--json", "--joint-angles", "0,1.5").stdout)
+    assert bent["assembled_modes"]["joint_angles_rad"] == [0.0, 1.5]
+    assert bent["assembled_modes"]["joints_free"]["frequencies_hz"] != arm["joints_free"]["frequencies_hz"]
+    text = run_info("--preset", "single", "--spin-rate", "5")
+    assert "joint 1 spinning" in text.stdout
+    assert "Ω = 5 rad/s" in text.stdout
+    assert "geometric stiff.  on" in text.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--spin-rate", "nan"], "--spin-rate must be finite"),
+        (["--spin-rate", "fast"], "invalid float value"),
+        (["--joint-angles", "0"], "--joint-angles needs 2 finite values"),
+        (["--joint-angles", "0,x"], "not a comma-separated list"),
+    ],
+)
+def test_bad_analysis_arguments_are_clear_errors(args, message):
+    out = run_info("--preset", "deluca", *args)
+    assert out.returncode == 2
+    assert message in out.stderr
+    assert "Traceback" not in out.stderr

@@ -4,7 +4,6 @@ disturbances, substeps (≤ 1e-12 relative), and the simulator on either."""
 from __future__ import annotations
 
 import dataclasses
-import warnings
 
 import numpy as np
 import pytest
@@ -12,29 +11,35 @@ import pytest
 from flexlink_sim.contact import ContactSurface
 from flexlink_sim.integrators import rk4_step
 from flexlink_sim.kernels import CompiledDynamics, pack_contact
-from flexlink_sim.model import NonPhysicalModelWarning, build_model, dynamics
+from flexlink_sim.model import build_model, dynamics
 from flexlink_sim.params import PRESETS, load_preset
 from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
+
+from ..conftest import model_of as shared_model_of
 
 RTOL = 1e-12
 
 
+#: every preset, and the physical ones with the geometric stiffness switched the other way
+VARIANTS = (*PRESETS, "deluca+geometric", "single-geometric")
+
+
 def model_of(preset: str):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", NonPhysicalModelWarning)
-        return build_model(load_preset(preset))
+    return shared_model_of(preset)
 
 
 def vertical(preset: str):
-    """The preset's arm in a vertical plane (g = 9.81 m/s²): the presets are horizontal."""
-    return build_model(dataclasses.replace(load_preset(preset), gravity=9.81))
+    """The preset's arm in a vertical plane (g = 9.81 m/s²): the presets are horizontal.
+    The geometric stiffness is not implemented with gravity: ``name-geometric`` is off."""
+    params = load_preset(preset.partition("-")[0].partition("+")[0])
+    return build_model(dataclasses.replace(params, gravity=9.81, geometric_stiffness=False))
 
 
 def relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
 
 
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", VARIANTS)
 def test_one_rk4_step_equals_the_numpy_form(preset: str) -> None:
     model = model_of(preset)
     compiled = CompiledDynamics(model)
@@ -60,7 +65,7 @@ def test_one_rk4_step_equals_the_numpy_form(preset: str) -> None:
 
 
 @pytest.mark.parametrize("gravity", [False, True])
-@pytest.mark.parametrize("preset", [p for p in PRESETS if model_of(p).params.physical])
+@pytest.mark.parametrize("preset", [p for p in VARIANTS if model_of(p).params.physical])
 def test_mass_matrix_and_bias_equal_the_expansion(preset: str, gravity: bool) -> None:
     model = vertical(preset) if gravity else model_of(preset)
     assert (model.expansion.gravity != 0.0) == gravity
@@ -92,7 +97,7 @@ def test_a_state_that_is_not_finite_fails_the_solve_and_diverges_the_simulator()
     assert sim.diverged == "state is not finite"
 
 
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", VARIANTS)
 def test_the_simulator_steps_alike_compiled_and_in_numpy(preset: str) -> None:
     model = model_of(preset)
     n, N = model.n_links, model.n_coordinates
@@ -117,7 +122,7 @@ def surface_through_tip(model, q: np.ndarray, depth: float, damping: float) -> C
     return ContactSurface(p - np.array([depth, 0.0]), np.array([1.0, 0.0]), 2000.0, damping)
 
 
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", VARIANTS)
 def test_the_tip_kernel_equals_the_kinematics(preset: str) -> None:
     model = model_of(preset)
     compiled = CompiledDynamics(model, ("tip",))
@@ -132,7 +137,7 @@ def test_the_tip_kernel_equals_the_kinematics(preset: str) -> None:
 
 
 @pytest.mark.parametrize("damping", [0.0, 5.0])
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", VARIANTS)
 def test_one_rk4_step_in_contact_equals_the_numpy_form(preset: str, damping: float) -> None:
     model = model_of(preset)
     compiled = CompiledDynamics(model, ("rk4",))
@@ -151,7 +156,7 @@ def test_one_rk4_step_in_contact_equals_the_numpy_form(preset: str, damping: flo
             assert relative(free, want) > 1e-9
 
 
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", VARIANTS)
 def test_the_simulator_in_contact_steps_alike_compiled_and_in_numpy(preset: str) -> None:
     model = model_of(preset)
     n, N = model.n_links, model.n_coordinates
@@ -185,7 +190,7 @@ def test_the_simulator_in_contact_steps_alike_compiled_and_in_numpy(preset: str)
     assert relative(fast.x, slow.x) <= 1e-9
 
 
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", VARIANTS)
 def test_joint_dynamics_of_one_arm_equal_the_batched_reference(preset: str) -> None:
     """θ̈ = f + g τ: compiled (assumed modes) or from M⁻¹ formed once (constant M), against
     the batch form's Cholesky solve, which has neither fast path."""
@@ -194,10 +199,14 @@ def test_joint_dynamics_of_one_arm_equal_the_batched_reference(preset: str) -> N
     model = model_of(preset)
     N = model.n_coordinates
     if model.params.physical:
-        model = build_model(load_preset(preset))  # a model of its own: compile() attaches
+        model = build_model(model.params)  # a model of its own: compile() attaches
         model.compile()
     rng = np.random.default_rng(8)
     q, qd = rng.normal(size=(N, 3)) * 0.5, rng.normal(size=(N, 3))
+    if model.params.geometric_stiffness:
+        # M keeps the foreshortening to second order in v: positive definite up to tip
+        # slopes of ~1 rad (far outside the model's range), not at modal amplitudes of 0.5
+        q[model.n_links :] *= 0.1
     f_ref, g_ref = joint_dynamics(model, q, qd)
     for b in range(3):
         f, g = joint_dynamics(model, q[:, b], qd[:, b])

@@ -19,10 +19,10 @@ def random_state(model, rng, deflection=0.02):
     return q, rng.normal(size=N)
 
 
-def undamped(name, gravity=0.0):
+def undamped(name, gravity=0.0, geometric=False):
     p = load_preset(name)
     links = tuple(dataclasses.replace(link, damping_ratio=0.0) for link in p.links)
-    return build_model(dataclasses.replace(p, links=links, gravity=gravity))
+    return build_model(dataclasses.replace(p, links=links, gravity=gravity, geometric_stiffness=geometric))
 
 
 def mass_matrix_derivatives(model, q, h=1e-6):
@@ -40,9 +40,15 @@ def christoffel_matrix(dM, qd):
 
 
 def test_mass_matrix_symmetric_positive_definite(physical_model):
+    """With the geometric stiffness M keeps the foreshortening to second order in v, and is
+    positive definite up to tip slopes of ~1 rad (single's second mode at v = 0.05 is
+    already ~1.1 rad): there the states are drawn with tip slopes up to 0.5 rad."""
     rng = np.random.default_rng(0)
     for _ in range(50):
         q, _ = random_state(physical_model, rng, deflection=0.05)
+        if physical_model.params.geometric_stiffness:
+            slope = np.abs(physical_model.kinematics.tip_slopes(q)).max()
+            q[physical_model.n_links :] *= min(1.0, 0.5 / slope)
         M = physical_model.mass_matrix(q)
         np.testing.assert_allclose(M, M.T, atol=1e-15)
         assert np.linalg.eigvalsh(M)[0] > 0.0
@@ -116,20 +122,24 @@ DELUCA_X0 = np.array([0.3, -0.5, 0.01, -0.002, 0.005, 0.001, 2.0, -3.0, 0.0, 0.0
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("gravity", "duration"), [(0.0, 10.0), (9.81, 2.0)])
-def test_energy_drift_shrinks_at_rk4_order(gravity, duration):
+@pytest.mark.parametrize(
+    ("gravity", "duration", "geometric"), [(0.0, 10.0, False), (9.81, 2.0, False), (0.0, 10.0, True)]
+)
+def test_energy_drift_shrinks_at_rk4_order(gravity, duration, geometric):
     """Damping and input off: drift → 0 at least as fast as dt⁴ (16× per halving; RK4's
     energy error on an oscillatory system is in fact O(dt⁵), ~32×). An inexact Coriolis
-    or gravity term would leave a drift that does not shrink."""
-    model = undamped("deluca", gravity)
+    or gravity term, or a geometric stiffness that is not the kinetic energy's, would
+    leave a drift that does not shrink."""
+    model = undamped("deluca", gravity, geometric)
     drifts = [energy_drift(model, DELUCA_X0, dt, duration) for dt in (1.6e-3, 8e-4, 4e-4)]
     ratios = np.array(drifts[:-1]) / np.array(drifts[1:])
     assert np.all(ratios > 14.0), (drifts, ratios)
 
 
 @pytest.mark.slow
-def test_energy_drift_below_1e_minus_6_at_0_1_ms_over_10_s():
-    model = undamped("deluca")
+@pytest.mark.parametrize("geometric", [False, True])
+def test_energy_drift_below_1e_minus_6_at_0_1_ms_over_10_s(geometric):
+    model = undamped("deluca", geometric=geometric)
     assert energy_drift(model, DELUCA_X0, 1e-4, 10.0) < 1e-6
 
 

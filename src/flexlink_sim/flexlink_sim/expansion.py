@@ -42,6 +42,35 @@ __all__ = ["InertiaExpansion", "cholesky_solve"]
 FloatArray = NDArray[np.float64]
 
 
+# a frame-local factor Λ: its affine part (U, 2, N) and its quadratic part (U, U, 2, N) or None
+Local = tuple[FloatArray, FloatArray | None]
+
+
+def _squeeze(local: Local) -> Local:
+    """The one point of a factor evaluated at a single abscissa."""
+    L, Q = local
+    return L[0], None if Q is None else Q[0]
+
+
+def _scaled(local: Local, mass: float) -> Local:
+    L, Q = local
+    return mass * L, None if Q is None else mass * Q
+
+
+def _product(left: Local, rotation: FloatArray, right: Local) -> FloatArray:
+    """Λᵀ R Λ′ as coefficients of u_a u_b, shape (U, U, N, N), to second order in v: the
+    affine parts' product and each quadratic part against the other's constant part
+    (the dropped products are O(v³))."""
+    L, Q = left
+    Lr, Qr = right
+    out = np.einsum("axn,xy,byk->abnk", L, rotation, Lr)
+    if Qr is not None:
+        out += np.einsum("xn,xy,abyk->abnk", L[0], rotation, Qr)
+    if Q is not None:
+        out += np.einsum("abxn,xy,yk->abnk", Q, rotation, Lr[0])
+    return np.asarray(out, dtype=float)
+
+
 class InertiaExpansion:
     """Precomputed tensors of M, F, G for point masses ``weights`` at ``points``.
 
@@ -62,6 +91,7 @@ class InertiaExpansion:
         weights: Sequence[FloatArray],
         rotary_inertia: FloatArray,
         gravity: float,
+        foreshortening: Sequence[FloatArray] | None = None,
     ):
         kin = kinematics
         n, N = kin.n_links, kin.n_coordinates
@@ -70,42 +100,69 @@ class InertiaExpansion:
         self.pairs = [(j, k) for j in range(n) for k in range(j + 1, n)]
         self.n_groups = G = 1 + 2 * len(self.pairs)
         self.gravity = float(gravity)
+        self.foreshortening = foreshortening is not None
+        if self.foreshortening and self.gravity != 0.0:
+            raise ValueError("the foreshortening terms are not implemented with gravity")
         A = kin.angle_map[:n]
 
-        # Λ_j^a(x) for a point x of link j: shape (P, U, 2, N)
-        def local(j: int, x: FloatArray, phi: FloatArray) -> FloatArray:
+        # Λ_j(x) for points x of link j: the affine part Σ_a u_a Λ^a, shape (P, U, 2, N),
+        # and with foreshortening the quadratic part Σ_ab u_a u_b Λ^ab, (P, U, U, 2, N)
+        def local(j: int, x: FloatArray, phi: FloatArray, gram: FloatArray | None) -> Local:
             vs = kin.v_slices[j]
             L = np.zeros((x.shape[0], U, 2, N))
             L[:, 0, 1, :] = x[:, None] * A[j]
             L[:, 0, 1, vs] += phi
+            first = 1 + vs.start - n
             for k in range(phi.shape[1]):
-                L[:, 1 + vs.start - n + k, 0, :] = -phi[:, k, None] * A[j]
-            return L
+                L[:, first + k, 0, :] = -phi[:, k, None] * A[j]
+            if gram is None:
+                return L, None
+            # y = [x − ½ vᵀ S(x) v, φ·v]: ∂y₀/∂v = −(S v)ᵀ in row 0 (affine in u), and
+            # row 1's x A_j becomes (x − ½ vᵀ S v) A_j (quadratic in u)
+            Q = np.zeros((x.shape[0], U, U, 2, N))
+            m = phi.shape[1]
+            for k in range(m):
+                L[:, first + k, 0, vs] -= gram[:, :, k]
+                for r in range(m):
+                    Q[:, first + k, first + r, 1, :] = -0.5 * gram[:, k, r, None] * A[j]
+            return L, Q
 
+        grams: list[FloatArray | None] = list(foreshortening) if foreshortening is not None else [None] * n
+        tips = []
+        for j, gram in enumerate(grams):
+            tip_gram = None if gram is None else gram[-1:]  # the tip is each link's last point
+            tips.append(_squeeze(local(j, np.array([kin.lengths[j]]), kin.tip_phi[j][None, :], tip_gram)))
         S = np.array([[0.0, -1.0], [1.0, 0.0]])
-        tips = [local(j, np.array([kin.lengths[j]]), kin.tip_phi[j][None, :])[0] for j in range(n)]
+        I2 = np.eye(2)
         T = np.zeros((G, U, U, N, N))
         W = np.zeros((n, 2, U, N))
         for i in range(n):
-            Li = local(i, points.x[i], points.phi[i])  # (P, U, 2, N)
+            Li, Qi = local(i, points.x[i], points.phi[i], grams[i])  # (P, U, 2, N)
             m = np.asarray(weights[i], dtype=float)
-            chain_sum = [m.sum() * tips[j] for j in range(i)] + [np.einsum("p,paxn->axn", m, Li)]
+            point_sum = (
+                np.einsum("p,paxn->axn", m, Li),
+                None if Qi is None else np.einsum("p,pabxn->abxn", m, Qi),
+            )
+            chain_sum = [_scaled(tips[j], m.sum()) for j in range(i)] + [point_sum]
             # same-frame terms (cos 0 = 1, the sin term vanishes): Σ_p m_p Λ_jᵀ Λ_j
             T[0] += np.einsum("p,paxn,pbxk->abnk", m, Li, Li)
+            if Qi is not None:
+                mixed = np.einsum("p,pxn,pabxk->abnk", m, Li[:, 0], Qi)
+                T[0] += mixed + mixed.transpose(0, 1, 3, 2)
             for j in range(i):
-                T[0] += m.sum() * np.einsum("axn,bxk->abnk", tips[j], tips[j])
+                T[0] += m.sum() * _product(tips[j], I2, tips[j])
             # Σ_p m_p Λ_jᵀ R(Δ_jk) Λ_k + its transpose (the (k, j) term), j < k ≤ i: Λ_j is
             # link j's tip for every point, Λ_k a tip (k < i) or the point itself (k = i)
             for j in range(i):
                 for k in range(j + 1, i + 1):
                     g = 1 + 2 * self.pairs.index((j, k))
-                    cross_c = np.einsum("axn,bxk->abnk", tips[j], chain_sum[k])
-                    cross_s = np.einsum("axn,xy,byk->abnk", tips[j], S, chain_sum[k])
+                    cross_c = _product(tips[j], I2, chain_sum[k])
+                    cross_s = _product(tips[j], S, chain_sum[k])
                     T[g] += cross_c + cross_c.transpose(1, 0, 3, 2)
                     T[g + 1] += cross_s + cross_s.transpose(1, 0, 3, 2)
             # gravity: row 1 of R_j Λ_j = sin α_j Λ_j[0] + cos α_j Λ_j[1], summed over points
             for j in range(i + 1):
-                W[j] += chain_sum[j].transpose(1, 0, 2)
+                W[j] += chain_sum[j][0].transpose(1, 0, 2)
         T[0, 0, 0] += rotary_inertia
         self._compile(T, W, A)
 

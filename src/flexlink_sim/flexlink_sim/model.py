@@ -362,7 +362,13 @@ class AssumedModesModel(ArmModel):
             rot += params.hub_inertia[i] * np.outer(A[i], A[i])
         rot += params.payload_inertia * np.outer(A[n], A[n])
         self._rotary_inertia = rot
-        self.expansion = InertiaExpansion(kin, self._points, self._weights, rot, params.gravity)
+        #: per link, ∫₀ˣ φ′φ′ᵀ at its points (tip last), with the geometric stiffness
+        self._grams: tuple[FloatArray, ...] | None = None
+        if params.geometric_stiffness:
+            self._grams = tuple(
+                s.slope_gram(x, n_quad) for s, x in zip(self.shapes, self._points.x, strict=True)
+            )
+        self.expansion = InertiaExpansion(kin, self._points, self._weights, rot, params.gravity, self._grams)
         self._omega = []
         for i, (link, shape, (x, w)) in enumerate(zip(params.links, self.shapes, rules, strict=True)):
             assert link.density is not None
@@ -384,7 +390,9 @@ class AssumedModesModel(ArmModel):
         weights = [np.zeros_like(w) for w in self._weights]
         weights[-1][-1] = 1.0
         N = self.n_coordinates
-        return InertiaExpansion(self.kinematics, self._points, weights, np.zeros((N, N)), self.params.gravity)
+        return InertiaExpansion(
+            self.kinematics, self._points, weights, np.zeros((N, N)), self.params.gravity, self._grams
+        )
 
     def point_sums(
         self, q: FloatArray, qd: FloatArray | None, mass: bool, bias: bool, gravity: bool

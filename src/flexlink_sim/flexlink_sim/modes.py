@@ -153,6 +153,18 @@ class ModeShapes:
             self._cache[key] = cached
         return cached
 
+    def slope_gram(self, x: ArrayLikeFloat, n_quad: int) -> FloatArray:
+        """``∫₀ˣ φ′(ξ) φ′(ξ)ᵀ dξ`` at each abscissa, shape ``(len(x), n_modes, n_modes)``
+        [1/m]: with it the axial shortening of the link's centreline at x due to bending
+        is ``½ vᵀ S(x) v`` (the foreshortening the geometric stiffness comes from).
+        Gauss–Legendre with ``n_quad`` nodes on each [0, x]."""
+        xs = np.atleast_1d(np.asarray(x, dtype=float))
+        t, w = np.polynomial.legendre.leggauss(n_quad)
+        nodes = 0.5 * xs[:, None] * (t[None, :] + 1.0)  # (P, n_quad)
+        d1 = self.evaluate(nodes.ravel(), 1).reshape(xs.shape[0], n_quad, self.n_modes)
+        weights = 0.5 * xs[:, None] * w[None, :]
+        return np.asarray(np.einsum("pq,pqi,pqj->pij", weights, d1, d1), dtype=float)
+
     def frequencies_rad_s(self, density: float, flexural_rigidity: float) -> FloatArray:
         """Natural frequencies ω_k = λ_k² / L² · sqrt(EI/ρ) [rad/s]."""
         return np.asarray(

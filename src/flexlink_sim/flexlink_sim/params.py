@@ -130,6 +130,10 @@ class RobotParams:
         payload_inertia: tip payload inertia about its centre [kg·m²].
         gravity: gravitational acceleration along −y of the base frame [m/s²]
             (0 for an arm moving in a horizontal plane).
+        geometric_stiffness: the assumed-modes model keeps each link's axial
+            foreshortening to second order in v, which adds the geometric (centrifugal)
+            stiffness of the axial load (see :mod:`flexlink_sim.model`); off is the
+            linear-deformation model of De Luca & Siciliano.
         constant: the published matrices of a constant-inertia model.
         description: free text from the file.
     """
@@ -143,6 +147,7 @@ class RobotParams:
     payload_mass: float = 0.0
     payload_inertia: float = 0.0
     gravity: float = 0.0
+    geometric_stiffness: bool = False
     constant: ConstantInertia | None = None
     description: str = ""
 
@@ -185,6 +190,7 @@ _KEYS = {
     "payload_mass": "kg",
     "payload_inertia": "kg m^2",
     "gravity": "m/s^2 along -y",
+    "geometric_stiffness": "true/false, assumed_modes only: centrifugal stiffening (needs gravity 0)",
     "inertia_matrix": "row-major N*N, constant_inertia only",
     "damping_matrix_diagonal": "per mode, constant_inertia only",
     "stiffness_matrix_diagonal": "per mode, constant_inertia only",
@@ -281,6 +287,14 @@ class _Reader:
             raise self.error(key, f"must be a string, got {value!r}")
         if choices is not None and value not in choices:
             raise self.error(key, f"must be one of {', '.join(choices)}, got {value!r}")
+        return value
+
+    def flag(self, key: str, default: bool) -> bool:
+        if key not in self.values:
+            return default
+        value = self.values[key]
+        if not isinstance(value, bool):
+            raise self.error(key, f"must be true or false, got {value!r}")
         return value
 
     def number(
@@ -384,6 +398,11 @@ def params_from_mapping(
     payload_mass = r.number("payload_mass", 0.0, minimum=0.0)
     payload_inertia = r.number("payload_inertia", 0.0, minimum=0.0)
     gravity = r.number("gravity", 0.0, minimum=0.0)
+    geometric = r.flag("geometric_stiffness", False)
+    if geometric and not physical:
+        raise r.error("geometric_stiffness", "only for model: assumed_modes")
+    if geometric and gravity != 0.0:
+        raise r.error("geometric_stiffness", "is not implemented with gravity (set gravity: 0)")
     n_coord = n + sum(modes)
     n_modes = sum(modes)
     constant = None
@@ -413,6 +432,7 @@ def params_from_mapping(
         payload_mass=payload_mass,
         payload_inertia=payload_inertia,
         gravity=gravity,
+        geometric_stiffness=geometric,
         constant=constant,
         description=r.string("description", default=""),
     )

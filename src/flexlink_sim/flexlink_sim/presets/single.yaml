@@ -1,5 +1,8 @@
 # One flexible link on a hub (n = 1): the common rotary flexible-link teaching rig,
 # a 20.8 x 0.81 mm steel strip, 0.419 m long, no payload.
+# Geometric stiffness on: a real strip stiffens as it spins (centrifugal tension); the
+# linear-deformation model softens instead (docs/model_validity.md). No published model
+# is reproduced here, so the preset takes the better physics.
 /**:
   ros__parameters:
     robot:
@@ -17,3 +20,4 @@
       payload_mass: 0.0
       payload_inertia: 0.0
       gravity: 0.0
+      geometric_stiffness: true           # centrifugal stiffening (flexlink_sim.model)
