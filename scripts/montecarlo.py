@@ -46,7 +46,7 @@ import numpy as np
 
 from flexlink_control.montecarlo import PERCENTILES, arm_metrics, sample, setup, simulate, summary
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
-from flexlink_sim.kinematics import MAX_TIP_SLOPE
+from flexlink_sim.validity import ValidityBound
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_EXPERIMENT = ROOT / "experiments" / "deluca_energy_disturbed.yaml"
@@ -98,7 +98,7 @@ def markdown(result: dict[str, Any]) -> str:
         f"{exp['description']}. Preset `{exp['preset']}`, controller `{exp['controller']}`, "
         f"{result['duration_s']:g} s at {exp['rate_hz']:g} Hz, seed {result['seed']}. "
         f"Arm 0 is the nominal experiment. Diverged: {result['diverged']} of {result['arms']}; "
-        f"left the small-deflection model (tip slope > {MAX_TIP_SLOPE} rad): {result['left_model']}.",
+        f"left the small-deflection model ({ValidityBound().text()}): {result['left_model']}.",
         "",
         "| metric | joint/link | nominal | p5 | p50 | p95 | max | arms |",
         "|---|---|---|---|---|---|---|---|",
@@ -126,8 +126,14 @@ def run(args: argparse.Namespace) -> int:
     out = simulate(s, p, duration, args.record_every, chunk=args.chunk, progress=True)
     values = arm_metrics(s, out)
     diverged = int(np.isfinite(out["diverged_at"]).sum())
-    slopes = values["max_tip_slope_rad"]
-    left = int(np.sum(np.nanmax(np.where(np.isfinite(slopes), slopes, -1.0), axis=0) > MAX_TIP_SLOPE))
+    bound = ValidityBound()
+    worst_slope = np.nanmax(
+        np.where(np.isfinite(values["max_tip_slope_rad"]), values["max_tip_slope_rad"], -1.0), axis=0
+    )
+    worst_ratio = np.nanmax(
+        np.where(np.isfinite(values["max_deflection_ratio"]), values["max_deflection_ratio"], -1.0), axis=0
+    )
+    left = int(np.sum((worst_slope > bound.max_tip_slope) | (worst_ratio > bound.max_deflection_ratio)))
     exp = s.experiment
     result: dict[str, Any] = {
         "experiment": {

@@ -7,7 +7,8 @@ uses it, and writes ``report/study/metrics.{json,md}`` and one figure per run. T
 runs use the seed's step set-point; on deluca a step makes the links bend beyond the
 small-deflection model within 0.5 s, so the deluca runs also track a 10 s quintic (five
 periods of its 0.48 Hz mode) to the same set-point. A physical run whose link-tip slope
-exceeds MAX_TIP_SLOPE is stopped and reported as diverged.
+exceeds LOST_TIP_SLOPE (0.5 rad) is stopped and reported as diverged; the metrics say
+when a run left the validity bound (flexlink_sim.validity, 0.15 rad and w/L 0.1).
 
 Findings this reproduces (README, "What the study shows"): inverse dynamics makes each
 joint behave like the Schur complement S = M11 − M12 M22⁻¹ M21, and deluca's S22 is
@@ -33,9 +34,9 @@ from pathlib import Path
 import numpy as np
 
 from flexlink_control.model_study import CASES, THETA_D, RunResult, StudyCase, metrics, run
-from flexlink_sim.kinematics import MAX_TIP_SLOPE
 from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model
 from flexlink_sim.params import load_preset
+from flexlink_sim.validity import LOST_TIP_SLOPE
 
 
 def plot(exp: StudyCase, model: ArmModel, result: RunResult, out: Path) -> Path:
@@ -88,7 +89,7 @@ def markdown(rows: list[dict[str, object]]) -> str:
     lines = []
     for r in rows:
         if r["diverged_at_s"] is not None:
-            lost = f"left the model (tip slope > {MAX_TIP_SLOPE} rad) at t = {r['diverged_at_s']:.2f} s"
+            lost = f"lost the model (tip slope > {LOST_TIP_SLOPE} rad) at t = {r['diverged_at_s']:.2f} s"
             lines.append(
                 f"| {r['experiment']} | {r['seed']} | {r['disturbance_Nm']} | {lost} | | | "
                 f"| {fmt(r['peak_torque_Nm'])} |"

@@ -3,6 +3,7 @@
 import dataclasses
 import warnings
 
+import numpy as np
 import pytest
 
 from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model
@@ -27,6 +28,19 @@ def model_of(name: str) -> ArmModel:
             warnings.simplefilter("ignore", NonPhysicalModelWarning)
             _MODELS[name] = build_model(params)
     return _MODELS[name]
+
+
+def within_range(model: ArmModel, q: np.ndarray, max_tip_slope: float = 0.5) -> np.ndarray:
+    """q with its modal part scaled so that no link-tip slope exceeds ``max_tip_slope``
+    [rad], for a model with the geometric stiffness: its M keeps the foreshortening to
+    second order in v and is positive definite up to slopes of ~1 rad (random modal
+    amplitudes of 0.3 are several radians on ``single``); other models: q unchanged."""
+    if not model.params.geometric_stiffness:
+        return q
+    q = np.array(q, dtype=float)
+    slope = float(np.abs(model.kinematics.tip_slopes(q[: model.n_coordinates])).max())
+    q[model.n_links : model.n_coordinates] *= min(1.0, max_tip_slope / max(slope, 1e-300))
+    return q
 
 
 @pytest.fixture(params=PRESETS)

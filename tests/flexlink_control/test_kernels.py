@@ -12,6 +12,8 @@ from flexlink_control.sliding_mode import BOUNDARIES, SlidingModeGains, sliding_
 from flexlink_sim.model import NonPhysicalModelWarning, build_model
 from flexlink_sim.params import PRESETS, load_preset
 
+from ..conftest import within_range
+
 RTOL = 1e-12
 
 
@@ -36,7 +38,7 @@ def test_sliding_mode_torque_equals_the_reference(preset: str, boundary: str) ->
     rng = np.random.default_rng(4)
     gains = SlidingModeGains(np.full(n, 2.0), np.full(n, 0.5), np.full(n, 0.3), boundary, 0.05)
     for _ in range(20):
-        q, qd = rng.normal(size=N) * 0.3, rng.normal(size=N)
+        q, qd = within_range(reference, rng.normal(size=N) * 0.3), rng.normal(size=N)
         ref = [rng.normal(size=n) for _ in range(3)]
         want = sliding_mode_torque(reference, q, qd, *ref, gains)
         got = sliding_mode_torque(compiled, q, qd, *ref, gains)
@@ -51,7 +53,7 @@ def test_inverse_dynamics_torque_equals_the_reference(preset: str) -> None:
     rng = np.random.default_rng(6)
     gains = InverseDynamicsGains(np.full(n, 10.0), np.full(n, 4.0))
     for _ in range(20):
-        q, qd = rng.normal(size=N) * 0.3, rng.normal(size=N)
+        q, qd = within_range(reference, rng.normal(size=N) * 0.3), rng.normal(size=N)
         ref = [rng.normal(size=n) for _ in range(3)]
         want = inverse_dynamics_torque(reference, q, qd, *ref, gains)
         got = inverse_dynamics_torque(compiled, q, qd, *ref, gains)

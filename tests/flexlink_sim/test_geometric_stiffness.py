@@ -5,6 +5,7 @@ the model's own code."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -217,3 +218,13 @@ def test_the_option_is_read_from_a_robot_file_and_refused_where_it_does_not_appl
     book, book_source = preset_mapping("book")
     with pytest.raises(PresetError, match=r"geometric_stiffness.*assumed_modes"):
         params_from_mapping({**book, "geometric_stiffness": True}, book_source)
+
+
+def test_the_shipped_stiffened_deluca_is_the_preset_with_the_option_on():
+    path = Path(__file__).resolve().parents[2] / "experiments" / "robots" / "deluca_geometric.yaml"
+    stiffened, base = load_preset(path), load_preset("deluca")
+    assert stiffened.geometric_stiffness is True
+    same = dataclasses.replace(
+        stiffened, geometric_stiffness=False, name=base.name, description=base.description
+    )
+    assert same == base

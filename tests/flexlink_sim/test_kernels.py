@@ -16,6 +16,7 @@ from flexlink_sim.params import PRESETS, load_preset
 from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
 from ..conftest import model_of as shared_model_of
+from ..conftest import within_range
 
 RTOL = 1e-12
 
@@ -203,10 +204,7 @@ def test_joint_dynamics_of_one_arm_equal_the_batched_reference(preset: str) -> N
         model.compile()
     rng = np.random.default_rng(8)
     q, qd = rng.normal(size=(N, 3)) * 0.5, rng.normal(size=(N, 3))
-    if model.params.geometric_stiffness:
-        # M keeps the foreshortening to second order in v: positive definite up to tip
-        # slopes of ~1 rad (far outside the model's range), not at modal amplitudes of 0.5
-        q[model.n_links :] *= 0.1
+    q = np.stack([within_range(model, q[:, b]) for b in range(3)], axis=1)
     f_ref, g_ref = joint_dynamics(model, q, qd)
     for b in range(3):
         f, g = joint_dynamics(model, q[:, b], qd[:, b])

@@ -12,6 +12,8 @@ from flexlink_sim.integrators import integrate_rk4, rk4_step
 from flexlink_sim.model import NonPhysicalModelWarning, build_model, dynamics
 from flexlink_sim.params import load_preset
 
+from ..conftest import within_range
+
 
 def random_state(model, rng, deflection=0.02):
     n, N = model.n_links, model.n_coordinates
@@ -40,16 +42,12 @@ def christoffel_matrix(dM, qd):
 
 
 def test_mass_matrix_symmetric_positive_definite(physical_model):
-    """With the geometric stiffness M keeps the foreshortening to second order in v, and is
-    positive definite up to tip slopes of ~1 rad (single's second mode at v = 0.05 is
-    already ~1.1 rad): there the states are drawn with tip slopes up to 0.5 rad."""
+    """With the geometric stiffness the states are drawn with tip slopes up to 0.5 rad
+    (:func:`within_range`: single's second mode at v = 0.05 is already ~1.1 rad)."""
     rng = np.random.default_rng(0)
     for _ in range(50):
         q, _ = random_state(physical_model, rng, deflection=0.05)
-        if physical_model.params.geometric_stiffness:
-            slope = np.abs(physical_model.kinematics.tip_slopes(q)).max()
-            q[physical_model.n_links :] *= min(1.0, 0.5 / slope)
-        M = physical_model.mass_matrix(q)
+        M = physical_model.mass_matrix(within_range(physical_model, q))
         np.testing.assert_allclose(M, M.T, atol=1e-15)
         assert np.linalg.eigvalsh(M)[0] > 0.0
 

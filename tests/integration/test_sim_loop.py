@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from probe import Probe, all_sim_topics
@@ -217,6 +219,43 @@ def test_divergence_stops_integration_and_reset_restores_x0(ros):
     np.testing.assert_array_equal(sim.sim.x[:6], np.zeros(6))
 
 
+def test_a_run_that_leaves_the_small_deflection_model_says_so_with_the_step_and_the_figures(ros):
+    """deluca starting with v₁₁ = 0.3 (link 1 tip slope 0.197 rad, w/L 0.112): outside the
+    default bound from the initial state, a WARN on /diagnostics that names the step, the
+    link and the figures, and the counts in the status values; a bound that holds the
+    deflection counts nothing."""
+    probe, sim = realtime(ros, preset="deluca", initial_modes=[0.3, 0.0, 0.0, 0.0], command_timeout=5.0)
+
+    def left() -> list:
+        return [s for s in probe.statuses() if "left the small-deflection model" in s.message]
+
+    ros.spin_until(lambda: bool(left()), DISCOVERY_TIMEOUT, "the WARN")
+    status = left()[0]
+    assert status.level == convert.WARN
+    assert re.search(r"at step 0 \(t = 0\.000 s\): link 1 tip slope 0\.197 rad, w/L 0\.112", status.message)
+    values = {kv.key: kv.value for kv in status.values}
+    assert int(values["validity_steps_outside"]) >= 1
+    assert int(values["validity_excursions"]) == 1
+    assert float(values["validity_bound_tip_slope_rad"]) == 0.15
+    assert float(values["validity_max_tip_slope_rad"]) > 0.15
+    assert sim.counters["validity_steps_outside"] >= 1
+
+
+def test_a_looser_validity_bound_counts_nothing(ros):
+    _probe, sim = realtime(
+        ros,
+        preset="deluca",
+        initial_modes=[0.3, 0.0, 0.0, 0.0],
+        command_timeout=5.0,
+        validity_max_tip_slope=0.5,
+        validity_max_deflection_ratio=0.5,
+    )
+    ros.spin_until(lambda: sim.counters["steps"] >= 200, DISCOVERY_TIMEOUT, "200 steps")
+    assert sim.sim.validity is not None
+    assert sim.sim.validity.steps_outside == 0
+    assert sim.sim.validity.max_tip_slope == pytest.approx(0.197, abs=0.01)
+
+
 def test_controller_refuses_invalid_gains_and_keeps_the_old_ones(ros):
     ctrl = ros.add(InverseDynamicsNode, {"preset": "book", "kp": [1.0, 2.0], "kd": [1.0, 1.0]})
     for bad in ([-1.0, 2.0], [1.0], [float("nan"), 1.0], [0.0, 1.0]):
@@ -237,6 +276,12 @@ def test_controller_refuses_invalid_gains_and_keeps_the_old_ones(ros):
         ({"preset": "book", "max_effort": [1.0, -1.0]}, ParameterError, "max_effort"),
         ({"preset": "book", "lockstep_subscribers": ["nowhere=1"]}, ParameterError, "lockstep_subscribers"),
         ({"preset": "book", "gauge_links": [5]}, ParameterError, "gauge_links"),
+        ({"preset": "deluca", "validity_max_tip_slope": 0.0}, ParameterError, "validity_max_tip_slope"),
+        (
+            {"preset": "deluca", "validity_max_deflection_ratio": 1.5},
+            ParameterError,
+            "validity_max_deflection",
+        ),
     ],
 )
 def test_bad_simulator_parameters_are_clear_errors(ros, params, error, message):

@@ -349,10 +349,12 @@ def test_a_diverged_run_is_reported_with_the_simulated_time_it_stopped(tmp_path)
     assert "**diverged** at 3.42 s" in (tmp_path / "r" / "index.md").read_text()
 
 
-@pytest.mark.parametrize("amp", [0.02, 0.5])
+@pytest.mark.parametrize("amp", [0.005, 0.02, 0.5])
 def test_a_run_beyond_the_small_deflection_bound_is_flagged(tmp_path, amp):
-    """On deluca (physical mode shapes) a link-tip slope w′(L) = Σ φ′_j(L) v_j above 0.5 rad
-    is outside the model; the first sample where it is, is the time reported."""
+    """On deluca (physical mode shapes) a link-tip slope w′(L) = Σ φ′_j(L) v_j above
+    0.15 rad or a deflection w(L)/L = Σ φ_j(L) v_j / L above 0.1 is outside the model (the
+    simulator's default bound, flexlink_sim.validity); the first sample where it is, is
+    the time reported."""
     from flexlink_sim import build_model, load_preset
 
     kin = build_model(load_preset("deluca")).kinematics
@@ -362,16 +364,19 @@ def test_a_run_beyond_the_small_deflection_bound_is_flagged(tmp_path, amp):
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     slope_per_amp = [float(np.sum(kin.shapes[i].at(kin.lengths[i], 1))) for i in (0, 1)]
-    assert m["model_validity"]["max_tip_slope_rad"] == pytest.approx(
-        [amp * abs(c) for c in slope_per_amp], rel=1e-4
-    )
-    worst = max(abs(c) for c in slope_per_amp)
-    if amp * worst <= 0.5:
-        assert m["model_validity"]["left_at_s"] is None
+    ratio_per_amp = [float(np.sum(kin.shapes[i].at(kin.lengths[i], 0))) / kin.lengths[i] for i in (0, 1)]
+    validity = m["model_validity"]
+    assert validity["max_tip_slope_rad"] == pytest.approx([amp * abs(c) for c in slope_per_amp], rel=1e-4)
+    assert validity["max_deflection_ratio"] == pytest.approx([amp * abs(c) for c in ratio_per_amp], rel=1e-4)
+    assert validity["bound"] == {"max_tip_slope_rad": 0.15, "max_deflection_ratio": 0.1}
+    # the figure over its bound, the worse of the two
+    worst = max(max(abs(c) for c in slope_per_amp) / 0.15, max(abs(c) for c in ratio_per_amp) / 0.1)
+    if amp * worst <= 1.0:
+        assert validity["left_at_s"] is None
     else:
         t = np.arange(0.0, DURATION + DT / 2, DT)
-        first = t[np.flatnonzero(amp * worst * np.abs(np.sin(OMEGA * t)) > 0.5)[0]]
-        assert m["model_validity"]["left_at_s"] == pytest.approx(first)
+        first = t[np.flatnonzero(amp * worst * np.abs(np.sin(OMEGA * t)) > 1.0)[0]]
+        assert validity["left_at_s"] == pytest.approx(first)
         assert "**left the model**" in (tmp_path / "r" / "index.md").read_text()
 
 

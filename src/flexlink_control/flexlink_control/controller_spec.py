@@ -149,7 +149,7 @@ ENERGY = ControllerPlugin(
     parameters=(
         _gain("kp", PerJoint((1.9, 5.6), 1.0), "K_p of (5.23)", "N m/rad"),
         _gain("kd", PerJoint((7.2, 23.3), 1.0), "K_d of (5.23)", "N m s/rad"),
-        _gain("ki", PerJoint((0.1,)), "K_i of (5.23)", "N m^3 s"),
+        _gain("ki", PerJoint((0.1,)), "K_i of (5.23)", "N m^3/rad"),
         Param(
             "strain_gauges",
             "str_list",

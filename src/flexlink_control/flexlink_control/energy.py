@@ -31,7 +31,8 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class EnergyGains:
-    """K_p [N·m/rad], K_d [N·m·s/rad], K_i [N·m·s·m²] per joint, shape ``(n,)``, all > 0."""
+    """K_p [N·m/rad], K_d [N·m·s/rad], K_i [N·m³/rad] per joint, shape ``(n,)``, all > 0
+    (w″ is a curvature [1/m] and I_i = ∫θ̇_i w″_i ds [rad/m], so K_i w″ I_i is in N·m)."""
 
     kp: FloatArray
     kd: FloatArray

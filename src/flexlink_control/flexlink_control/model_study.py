@@ -4,7 +4,10 @@ the metrics and plots; its docstring says what the study shows.
 
 Each case runs with full-state feedback, the control sampled at 1 kHz and held over each
 RK4 step, and the 0.3 cos t joint disturbance where the seed uses it. A physical run
-whose link-tip slope exceeds ``MAX_TIP_SLOPE`` is stopped and reported as diverged.
+whose link-tip slope exceeds :data:`flexlink_sim.validity.LOST_TIP_SLOPE` (0.5 rad, far
+outside the model) is stopped and reported as diverged; a run that only leaves the
+validity bound (:class:`flexlink_sim.validity.ValidityBound`) runs on and says when it
+left (``left_model_at_s``).
 """
 
 from __future__ import annotations
@@ -14,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexlink_sim.integrators import rk4_step
-from flexlink_sim.kinematics import MAX_TIP_SLOPE
 from flexlink_sim.model import ArmModel, dynamics
+from flexlink_sim.validity import LOST_TIP_SLOPE, ValidityBound, deflection_figures, outside
 
 from .inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
 
@@ -54,7 +57,16 @@ DT = 1e-3
 
 
 def tip_slopes(model: ArmModel, q: np.ndarray) -> np.ndarray:
-    return model.kinematics.tip_slopes(q)
+    """|w′_i(L_i)| per link (:func:`flexlink_sim.validity.deflection_figures`)."""
+    return deflection_figures(model.kinematics, q)[0]
+
+
+def left_model_at(model: ArmModel, t: np.ndarray, q: np.ndarray) -> float | None:
+    """The first time [s] the states q ``(T, N)`` leave the default validity bound."""
+    if not model.params.physical:
+        return None
+    left = np.flatnonzero(outside(ValidityBound(), *deflection_figures(model.kinematics, q)))
+    return float(t[left[0]]) if left.size else None
 
 
 def reference(exp: StudyCase, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -94,7 +106,7 @@ def run(exp: StudyCase, model: ArmModel, duration: float) -> RunResult:
         taus[k] = tau
         if k == n_steps:
             break
-        if not np.all(np.isfinite(x)) or (physical and np.abs(tip_slopes(model, q)).max() > MAX_TIP_SLOPE):
+        if not np.all(np.isfinite(x)) or (physical and tip_slopes(model, q).max() > LOST_TIP_SLOPE):
             return RunResult(t[: k + 1], xs[: k + 1], taus[: k + 1], diverged=True)
         applied = tau + exp.disturbance * np.cos(t[k])
         x = rk4_step(dynamics, t[k], x, DT, applied, model)
@@ -111,7 +123,7 @@ def metrics(exp: StudyCase, model: ArmModel, result: RunResult) -> dict[str, obj
             "preset": exp.preset,
             "disturbance_Nm": exp.disturbance,
             "diverged_at_s": float(t[-1]),
-            "max_abs_tip_slope_rad": float(np.abs(tip_slopes(model, xs[-1, model.index.q])).max()),
+            "max_abs_tip_slope_rad": float(tip_slopes(model, xs[-1, model.index.q]).max()),
             "peak_torque_Nm": [float(np.abs(tau[:, j]).max()) for j in range(2)],
         }
     theta, v = xs[:, model.index.theta], xs[:, model.index.v]
@@ -133,7 +145,8 @@ def metrics(exp: StudyCase, model: ArmModel, result: RunResult) -> dict[str, obj
         "final_joint_error_rad": [float(e) for e in err[-1]],
         "rms_joint_error_last5s_rad": [float(np.sqrt(np.mean(err[last, j] ** 2))) for j in range(2)],
         "rms_vibration_last5s": float(np.sqrt(np.mean(np.sum(v[last] ** 2, axis=1)))),
-        "max_abs_tip_slope_rad": float(max(np.abs(tip_slopes(model, q)).max() for q in xs[:, model.index.q])),
+        "max_abs_tip_slope_rad": float(tip_slopes(model, xs[:, model.index.q]).max()),
+        "left_model_at_s": left_model_at(model, t, xs[:, model.index.q]),
         "peak_torque_Nm": [float(np.abs(tau[:, j]).max()) for j in range(2)],
         "diverged_at_s": None,
     }

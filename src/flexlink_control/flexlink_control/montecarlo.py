@@ -28,6 +28,7 @@ from flexlink_sim.model import ArmModel, AssumedModesModel, NonPhysicalModelWarn
 from flexlink_sim.params import PresetError, load_preset
 from flexlink_sim.population import ArmPopulation, SineDisturbance
 from flexlink_sim.simulator import diverged
+from flexlink_sim.validity import deflection_figures
 
 from . import metrics, plugins
 from .controller_spec import make_gains
@@ -261,7 +262,7 @@ def arm_metrics(s: Setup, run: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         t, theta.reshape(len(t), n * B), np.repeat(target, B), theta[0].reshape(n * B)
     )
     settling = np.array([np.nan if v is None else v for v in settle]).reshape(n, B)
-    slopes = np.abs(model.kinematics.tip_slopes(np.moveaxis(q, 2, 1)))  # (T, B, n)
+    slopes, ratios = deflection_figures(model.kinematics, np.moveaxis(q, 2, 1))  # (T, B, n) each
     diverged = np.isfinite(run["diverged_at"])
     out = {
         "final_error_rad": np.abs(e[-1]),
@@ -273,6 +274,9 @@ def arm_metrics(s: Setup, run: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         "peak_torque_Nm": run["peak_torque"],
         "control_energy_N2m2s": run["control_energy"],
         "max_tip_slope_rad": np.nanmax(slopes, axis=0).T
+        if isinstance(model, AssumedModesModel)
+        else np.full((n, B), np.nan),
+        "max_deflection_ratio": np.nanmax(ratios, axis=0).T
         if isinstance(model, AssumedModesModel)
         else np.full((n, B), np.nan),
     }

@@ -38,7 +38,8 @@ vibration mode over the last 5 s, peak and RMS command torque, control energy âˆ
 the relative RMS error of the mode estimates over t â‰¥ 5 s, the contact force over the
 last 2 s against F_d, and the simulator's missed periods, watchdog trips, rejected
 commands and divergence from /diagnostics; and, on arms with physical mode shapes, the
-largest link-tip slope: a run beyond MAX_TIP_SLOPE (0.5 rad) has left the
+largest link-tip slope and deflection ratio w/L: a run beyond the simulator's validity
+bound (:mod:`flexlink_sim.validity`: 0.15 rad, w/L 0.1 by default) has left the
 small-deflection model, and the table says so.
 """
 
@@ -64,9 +65,9 @@ from PIL import Image
 
 from flexlink_msgs_py.bagread import Commander, RunData, read_run
 from flexlink_msgs_py.errors import InputError
-from flexlink_sim.kinematics import MAX_TIP_SLOPE
 from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model, joint_dynamics
 from flexlink_sim.params import PresetError, load_preset
+from flexlink_sim.validity import ValidityBound, deflection_figures, outside
 
 from . import metrics
 
@@ -283,12 +284,18 @@ def compute_metrics(run: Run) -> dict[str, Any]:
     out["model_validity"] = None
     if _physical(run):  # the book's (5.86) coordinates are not deflections: no slope bound
         assert run.model is not None
-        slopes = np.abs(run.model.kinematics.tip_slopes(run.data.true_state.position))
-        outside = np.flatnonzero(np.max(slopes, axis=1) > MAX_TIP_SLOPE)
+        bound = validity_bound(run)
+        slopes, ratios = deflection_figures(run.model.kinematics, run.data.true_state.position)
+        left = np.flatnonzero(outside(bound, slopes, ratios))
         out["model_validity"] = {
             "max_tip_slope_rad": _floats(np.max(slopes, axis=0)),
-            "bound_rad": MAX_TIP_SLOPE,
-            "left_at_s": float(t[outside[0]]) if outside.size else None,
+            "max_deflection_ratio": _floats(np.max(ratios, axis=0)),
+            "bound": {
+                "max_tip_slope_rad": bound.max_tip_slope,
+                "max_deflection_ratio": bound.max_deflection_ratio,
+            },
+            "left_at_s": float(t[left[0]]) if left.size else None,
+            "fraction_outside": float(left.size / max(len(t), 1)),
         }
     ct, tau = run.data.command_t, run.data.command
     out["torque"] = {
@@ -338,6 +345,7 @@ def compute_metrics(run: Run) -> dict[str, Any]:
         "watchdog_trips": _int(sim, "watchdog_trips"),
         "rejected_commands": _int(sim, "rejected_commands"),
         "steps": _int(sim, "steps"),
+        "validity_steps_outside": _int(sim, "validity_steps_outside"),
         "real_time_factor": float(rtf) if rtf else None,
         "nodes": nodes,
     }
@@ -625,6 +633,18 @@ def arm_shapes(run: Run, indices: np.ndarray, scale: float) -> list[np.ndarray]:
     return shapes
 
 
+def validity_bound(run: Run) -> ValidityBound:
+    """The bound the run's simulator watched (its status values), else the default."""
+    for diag in reversed(run.data.diagnostics):
+        if diag.name.rsplit("/", 1)[-1] == "simulator" and "validity_bound_tip_slope_rad" in diag.values:
+            with contextlib.suppress(ValueError):
+                return ValidityBound(
+                    float(diag.values["validity_bound_tip_slope_rad"]),
+                    float(diag.values["validity_bound_deflection_ratio"]),
+                )
+    return ValidityBound()
+
+
 def _physical(run: Run) -> bool:
     """Whether the modal coordinates are deflections (not the book's (5.86) coordinates)."""
     return run.model is not None and run.model.params.physical
@@ -851,7 +871,11 @@ def outcome(m: dict[str, Any]) -> str:
     validity = m.get("model_validity")
     if validity and validity["left_at_s"] is not None:
         worst = max(v for v in validity["max_tip_slope_rad"] if v is not None)
-        return f"**left the model** at {validity['left_at_s']:.2f} s (tip slope up to {worst:.2g} rad)"
+        ratio = max(v for v in validity["max_deflection_ratio"] if v is not None)
+        return (
+            f"**left the model** at {validity['left_at_s']:.2f} s "
+            f"(tip slope up to {worst:.2g} rad, w/L up to {ratio:.2g})"
+        )
     return "ran"
 
 
@@ -993,8 +1017,10 @@ def write_index(
         elif outcome(m) != "ran":
             lines += [
                 "",
-                f"{outcome(m)}: beyond the small-deflection bound {MAX_TIP_SLOPE} rad the "
-                "assumed-modes model no longer describes a real arm.",
+                f"{outcome(m)}: beyond the small-deflection bound (tip slope "
+                f"{m['model_validity']['bound']['max_tip_slope_rad']:g} rad, w/L "
+                f"{m['model_validity']['bound']['max_deflection_ratio']:g}) the assumed-modes model "
+                "no longer describes a real arm (docs/model_validity.md).",
             ]
         lines.append("")
         for p in figures.get(run.name, []):

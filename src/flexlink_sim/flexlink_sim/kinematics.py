@@ -29,13 +29,10 @@ from numpy.typing import NDArray
 from .checks import InvalidValueError
 from .modes import ModeShapes
 
-__all__ = ["MAX_TIP_SLOPE", "Evaluation", "Kinematics", "PointSet"]
+__all__ = ["Evaluation", "Kinematics", "PointSet"]
 
 FloatArray = NDArray[np.float64]
 
-#: The assumed-modes model is a small-deflection model (w′ ≪ 1): a state whose link-tip
-#: slope exceeds this [rad] is outside its range of validity.
-MAX_TIP_SLOPE = 0.5
 # per link: positions (P_i, 2), Jacobians (P_i, 2, N), velocity-product accelerations (P_i, 2)
 Evaluation = tuple[list[FloatArray], list[FloatArray], list[FloatArray] | None]
 

@@ -20,8 +20,17 @@ with ``q = [θ, v]`` (N = n + Σ m_i), ``B = [I_n; 0]``, D and K acting on v onl
   equals C(q, q̇) q̇ with C from the Christoffel symbols of M; tests check both). These
   sums are precomputed once into constant tensors (:mod:`flexlink_sim.expansion`), so
   one evaluation is a few array operations, for one arm or a batch of B arms.
-  K_i = EI ∫ φ_i''ᵀ φ_i'' dx and D_i = diag(2 ζ ω_k ρL) (modal damping, mode shapes
-  normalised to generalised mass ρL).
+  K_i = EI ∫ φ_i''ᵀ φ_i'' dx and D_i = diag(2 ζ ω_k ρL) (ω_k of link i alone, mode
+  shapes normalised to generalised mass ρL: ζ is the damping of each link's own modes,
+  not of the assembled arm's; :mod:`flexlink_sim.modal` gives what the arm gets).
+
+  With ``geometric_stiffness`` (an extension, not in the seed) each point sits at
+  ``r_i + R(α_i)[x − ½ v_iᵀ S_i(x) v_i, φ_i(x)·v_i]``, S_i(x) = ∫₀ˣ φ_i′φ_i′ᵀ dξ (the
+  axial foreshortening of the centreline), and M keeps every term of Σ m_p J_pᵀ J_p up
+  to second order in v (the expansion's tensors gain those terms; O(v³) is dropped).
+  Lagrange's equations then carry the geometric stiffness of the centrifugal load of
+  everything beyond each section, which the linear-deformation model lacks (it softens
+  as it spins); F, the energy and every kernel follow from M. Not with gravity.
 * :class:`ConstantInertiaModel` (``book``): the seed's constant M, D, K (5.86), F = G = 0.
 
 Errata handled here (see docs/errata.md): (5.42) prints the damping block as zero and

@@ -26,6 +26,8 @@ COUNTERS = (
     "superseded_commands",
     "claim_moves",
     "publish_failures",  # messages the middleware refused, dropped (flexlink_sim.sim_publisher)
+    "validity_steps_outside",  # steps outside the small-deflection model (flexlink_sim.validity)
+    "validity_excursions",
 )
 
 

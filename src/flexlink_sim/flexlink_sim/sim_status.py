@@ -8,6 +8,11 @@ periods against ``overload_min_real_time_factor`` and ``overload_max_missed_frac
 the WARN when a window is overloaded names the figures, and an OK says when it recovers.
 At the end: the final line, the totals on ``/diagnostics``, a WARN line if the whole run
 did not keep real time, and the totals as JSON in ``run_summary`` (for launch.py).
+
+A step that leaves the small-deflection model (:mod:`flexlink_sim.validity`) is a WARN on
+``/diagnostics`` and in the log with the step and the figures, and the return an OK; at
+most one of them a second (the counts keep every step), and every second's status is a
+WARN while the state is outside.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from flexlink_msgs_py import convert, progress
 from flexlink_msgs_py.overload import LoadWindow, OverloadWatch
 
 from . import run_report
+from .validity import Excursion
 
 if TYPE_CHECKING:
     from .simulator_node import SimulatorNode
@@ -47,11 +53,16 @@ class SimStatus:
         self.wall_start = time.monotonic()
         self.last_rejection = ""
         self.last_load: LoadWindow | None = None
+        self._excursion_reported = -1.0  # wall time of the last excursion report
+        self.last_excursion = ""
 
     def values(self) -> dict[str, Any]:
         n = self.node
         extra = {"last_rejection": self.last_rejection, "mode": n.mode, **n.gate.status()}
         extra["publish_failures"] = n.out.publish_failures
+        if n.sim.validity is not None:
+            extra.update(n.sim.validity.values())
+            extra["validity_last_change"] = self.last_excursion
         if self.last_load is not None:
             extra["load_last_window"] = self.last_load.text()
             extra["overloaded_windows"] = self.load.overloaded_windows
@@ -62,6 +73,19 @@ class SimStatus:
         n = self.node
         values = {k: "" if v is None else v for k, v in self.values().items()}
         n.out.diagnostics(n.get_fully_qualified_name(), level, message, values, n.get_clock())
+
+    def on_excursion(self, excursion: Excursion) -> None:
+        """The run left the validity range, or came back (at most one report a second)."""
+        n = self.node
+        assert n.sim.validity is not None
+        self.last_excursion = excursion.text(n.sim.validity.bound)
+        now = time.monotonic()
+        if now - self._excursion_reported < 1.0:
+            return
+        self._excursion_reported = now
+        if excursion.left:
+            n.get_logger().warning(self.last_excursion)
+        self.publish(convert.WARN if excursion.left else convert.OK, self.last_excursion)
 
     def on_timer(self) -> None:
         n = self.node
@@ -82,6 +106,8 @@ class SimStatus:
             self.publish(convert.WARN, f"not keeping real time: {self.last_load.text()}")
         elif change == "OK" and self.last_load is not None:
             self.publish(convert.OK, f"real time again: {self.last_load.text()}")
+        elif n.sim.validity is not None and not n.sim.validity.inside:
+            self.publish(convert.WARN, f"outside the small-deflection model: {self.last_excursion}")
         else:
             self.publish(convert.OK, "running" if n.started else "waiting for a controller")
         if change == "WARN" and self.last_load is not None:

@@ -24,6 +24,7 @@ from .contact import ContactSurface
 from .integrators import rk4_step
 from .kernels import CompiledDynamics, compiled_for, pack_contact
 from .model import ArmModel, StateIndex, dynamics
+from .validity import Excursion, ValidityBound, ValidityWatch
 
 __all__ = ["Disturbance", "Measurement", "MeasurementNoise", "SimConfig", "Simulator", "diverged"]
 
@@ -79,6 +80,8 @@ class SimConfig:
         gauges: (link index from 0, x [m]) of each strain gauge.
         max_abs_coordinate / max_abs_rate: divergence bounds on |q_k| and |q̇_k|.
         seed: seeds the disturbance and measurement noise.
+        validity: the small-deflection model's range, watched on every step of a physical
+            arm (:class:`flexlink_sim.validity.ValidityWatch`); None: not watched.
     """
 
     dt: float
@@ -92,6 +95,7 @@ class SimConfig:
     max_abs_coordinate: float = 1e3
     max_abs_rate: float = 1e4
     seed: int = 0
+    validity: ValidityBound | None = ValidityBound()
 
 
 @dataclass(frozen=True)
@@ -149,6 +153,14 @@ class Simulator:
         if compiled:
             self.compiled = compiled_for(model, "rk4", "tip")
         self._contact = None if config.contact is None else pack_contact(config.contact)
+        #: the validity watch (physical arms: the book's coordinates are not deflections)
+        self.validity: ValidityWatch | None = None
+        if config.validity is not None and model.params.physical:
+            self.validity = ValidityWatch(model.kinematics, config.validity)
+        #: the last step's change of side of the validity range (step 0: x0), else None
+        self.excursion: Excursion | None = None
+        if self.validity is not None:
+            self.excursion = self.validity.check(0, 0.0, self.x[: model.n_coordinates])
         d = config.disturbance
         self._disturbance_rows = np.array([d.constant, d.amplitude, d.frequency, d.phase], dtype=float)
 
@@ -173,6 +185,7 @@ class Simulator:
 
     def step(self, tau_command: FloatArray) -> bool:
         """Advance one period with the (saturated) command held. False if diverged."""
+        self.excursion = None
         if self.diverged is not None:
             self.step_index += 1
             return False
@@ -197,6 +210,8 @@ class Simulator:
             self.diverged = reason
             return False
         self.x = x
+        if self.validity is not None:
+            self.excursion = self.validity.check(self.step_index, self.time, x[: self.model.n_coordinates])
         return True
 
     def _divergence(self, x: FloatArray) -> str | None:

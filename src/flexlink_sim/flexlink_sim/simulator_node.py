@@ -80,6 +80,8 @@ class SimulatorNode(Node):
         self.gate = CommandGate(self, COMMAND_TOPICS, values["command_source"], self.on_command, warn)
         self.create_service(Trigger, "~/reset", self.on_reset)
         self.counts = {"steps": 0, "rejected_commands": 0}
+        if self.sim.excursion is not None:  # x0 is outside the small-deflection model
+            self.status.on_excursion(self.sim.excursion)
         self.done = False
         self.finishing: float | None = None  # wall time the last step was published
         self.create_timer(1.0, self.on_status_timer)
@@ -156,6 +158,8 @@ class SimulatorNode(Node):
         was_diverged = self.sim.diverged is not None
         self.sim.step(tau)
         self.counts["steps"] += 1
+        if self.sim.excursion is not None:
+            self.status.on_excursion(self.sim.excursion)
         if self.sim.diverged is not None and not was_diverged:
             self.get_logger().error(f"integration stopped: {self.sim.diverged}")
             self.publish_diagnostics(convert.ERROR, f"integration stopped: {self.sim.diverged}")

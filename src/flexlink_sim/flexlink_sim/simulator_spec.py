@@ -10,6 +10,7 @@ them from here.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -23,6 +24,7 @@ from flexlink_msgs_py.topology import Topology
 from .contact import ContactSurface
 from .model import ArmModel
 from .simulator import Disturbance, MeasurementNoise, SimConfig
+from .validity import DEFLECTION_RATIO_BOUND, TIP_SLOPE_BOUND, ValidityBound
 
 __all__ = [
     "GAUGE_LINKS",
@@ -250,6 +252,22 @@ PARAMETERS = ParamTable(
             bound=POSITIVE,
         ),
         Param("max_abs_rate", "float", SimConfig.max_abs_rate, "divergence bound on |q̇_k|", bound=POSITIVE),
+        Param(
+            "validity_max_tip_slope",
+            "float",
+            TIP_SLOPE_BOUND,
+            "rad: a link-tip slope beyond this leaves the small-deflection model, a WARN on "
+            "/diagnostics and a count (docs/model_validity.md); physical presets only",
+            bound=Bound(0.0, math.pi / 2, lo_open=True),
+        ),
+        Param(
+            "validity_max_deflection_ratio",
+            "float",
+            DEFLECTION_RATIO_BOUND,
+            "a link-tip deflection beyond this fraction of the link's length leaves the "
+            "small-deflection model (as validity_max_tip_slope)",
+            bound=Bound(0.0, 1.0, lo_open=True),
+        ),
         Param("seed", "int", SimConfig.seed, "seed of every noise source", bound=Bound(0, 2**63 - 1)),
         Param("frame_id", "str", "base_link", "frame of the arm's base"),
         Param(
@@ -353,6 +371,7 @@ def sim_config(values: Mapping[str, Any], model: ArmModel) -> SimConfig:
         max_abs_coordinate=values["max_abs_coordinate"],
         max_abs_rate=values["max_abs_rate"],
         seed=values["seed"],
+        validity=ValidityBound(values["validity_max_tip_slope"], values["validity_max_deflection_ratio"]),
     )
 
 
