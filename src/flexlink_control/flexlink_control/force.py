@@ -16,7 +16,8 @@ Errata and deviations, each checked by the tests:
 * (5.59) sets v_d(k+1) = −K⁻¹ K_e J_vn [p_n(k) − p_en] with the penetration of the
   iterate itself. When the surface is much stiffer than the link (deluca, K_e = 1000
   N/m: the loop gain K_e ηᵀJ_v K⁻¹ J_vᵀη is 42.9 at the force run's start pose
-  (0.8, −1.6) and 28.8 at its contact fixed point), that fixed-point iteration diverges. At the solution the penetration is F_d / K_e (5.55), so we use
+  (0.8, −1.6) and 28.8 at its contact fixed point), that fixed-point iteration
+  diverges. At the solution the penetration is F_d / K_e (5.55), so we use
   v_d = −K⁻¹ J_vᵀ(θ_d, v_d) η F_d, the same fixed point, contracting.
 * (5.49)–(5.53): (5.49)'s middle expression repeats the force term, and the J_f of
   (5.51) has mismatched K_e and K⁻¹ factors and differentiates p_e (a constant) instead
