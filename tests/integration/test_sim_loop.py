@@ -289,24 +289,91 @@ def test_bad_simulator_parameters_are_clear_errors(ros, params, error, message):
         ros.add(SimulatorNode, params)
 
 
-def test_joint_reference_overrides_the_setpoint_and_bad_ones_are_refused(ros):
+def trajectory_msg(names, stamp_s, points):
+    """A JointTrajectory: ``points`` of (time_from_start [s], positions, velocities)."""
+    from builtin_interfaces.msg import Duration as DurationMsg
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    msg = JointTrajectory(joint_names=list(names))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp_s), round((stamp_s % 1) * 1e9)
+    for t, p, v in points:
+        when = DurationMsg(sec=int(t), nanosec=round((t % 1) * 1e9))
+        msg.points.append(JointTrajectoryPoint(positions=p, velocities=v, time_from_start=when))
+    return msg
+
+
+def test_joint_reference_trajectories_replace_the_setpoint_and_bad_ones_are_refused(ros):
+    """Names in any order; a trajectory stamped 5 s starts then (the set-point before), is
+    cubic with velocities; a bad one is refused whole with its reason, the good one kept."""
+    from trajectory_msgs.msg import JointTrajectory
+
+    from flexlink_control.trajectory import Trajectory
 
     ctrl = ros.add(InverseDynamicsNode, {"preset": "book", "setpoint": [1.0, 1.4]})
     pub = ctrl.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
-    msg = JointTrajectory(joint_names=["joint2", "joint1"])
-    msg.points = [JointTrajectoryPoint(positions=[0.3, 0.2], velocities=[0.02, 0.01], accelerations=[])]
     ros.spin_until(lambda: pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    pub.publish(
+        trajectory_msg(
+            ["joint2", "joint1"], 5.0, [(1.0, [0.3, 0.2], [0.02, 0.01]), (2.0, [0.5, 0.4], [0.0, 0.0])]
+        )
+    )
+    ros.spin_until(lambda: isinstance(ctrl.schedule.latest, Trajectory), DISCOVERY_TIMEOUT, "the trajectory")
+    np.testing.assert_array_equal(ctrl.schedule.sample(4.0).theta, [1.0, 1.4])
+    at = ctrl.schedule.sample(6.0)
+    np.testing.assert_allclose(at.theta, [0.2, 0.3])
+    np.testing.assert_allclose(at.theta_dot, [0.01, 0.02])
+    np.testing.assert_allclose(ctrl.schedule.sample(9.0).theta, [0.4, 0.5])
+    kept = ctrl.schedule.latest
+    probe = ros.add(Probe, lockstep=False)  # hears the controller's reasons on /diagnostics
+    ros.spin_until(lambda: ctrl.io.diag_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "the probe")
+    bad = [
+        (["joint1", "joint2"], [(1.0, [float("nan"), 0.0], [])], "positions must be finite"),
+        (["joint1", "joint2"], [(2.0, [0.0, 0.0], []), (1.0, [0.0, 0.0], [])], "increase strictly"),
+        (["joint1", "joint9"], [(1.0, [0.0, 0.0], [])], "missing names"),
+        (["joint1", "joint2"], [(1.0, [0.0], [])], "2 joint names, but points have 1 positions"),
+    ]
+    name = ctrl.get_fully_qualified_name()
+    for count, (joints, points, reason) in enumerate(bad, start=1):
+        pub.publish(trajectory_msg(joints, 0.0, points))
+        ros.spin_until(
+            lambda c=count: ctrl.counters["rejected_references"] == c, DISCOVERY_TIMEOUT, "a rejection"
+        )
+        assert ctrl.schedule.latest is kept
+        ros.spin_until(
+            lambda r=reason: any(r in st.message for st in probe.statuses(name)), DISCOVERY_TIMEOUT, reason
+        )
+
+
+def test_a_trajectory_is_tracked_in_lockstep_as_inverse_dynamics_promises(ros):
+    """book, inverse dynamics on the true state, lockstep: a quintic rest-to-rest move sent
+    before the run, stamped to start at 0.2 s of sim time. The law makes the joint error
+    obey ë + K_d ė + K_p e = 0 from e = 0, so θ follows θ_d(t) (to the 1 ms hold)."""
+    from trajectory_msgs.msg import JointTrajectory
+
+    from flexlink_control.trajectory import Trajectory, quintic_rest_to_rest
+
+    ctrl = ros.add(InverseDynamicsNode, {**BOOK_ID, "setpoint": [0.0, 0.0], "use_sim_time": True})
+    pub = ctrl.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
+    ros.spin_until(lambda: pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    want = quintic_rest_to_rest(0.2, np.zeros(2), np.array([0.5, -0.3]), 1.0)
+    msg = trajectory_msg(["joint1", "joint2"], 0.2, [(1.0, [0.5, -0.3], [0.0, 0.0])])
+    msg.points[0].accelerations = [0.0, 0.0]
     pub.publish(msg)
-    ros.spin_until(lambda: ctrl.reference is not None, DISCOVERY_TIMEOUT, "the reference")
-    np.testing.assert_array_equal(ctrl.reference.theta, [0.2, 0.3])
-    np.testing.assert_array_equal(ctrl.reference.theta_dot, [0.01, 0.02])
-    np.testing.assert_array_equal(ctrl.reference.theta_ddot, [0.0, 0.0])
-    bad = JointTrajectory(joint_names=["joint1", "joint2"])
-    bad.points = [JointTrajectoryPoint(positions=[float("nan"), 0.0])]
-    pub.publish(bad)
-    ros.spin_until(lambda: ctrl.counters["rejected_references"] == 1, DISCOVERY_TIMEOUT, "the rejection")
-    np.testing.assert_array_equal(ctrl.reference.theta, [0.2, 0.3])  # the good one is kept
+    ros.spin_until(lambda: isinstance(ctrl.schedule.latest, Trajectory), DISCOVERY_TIMEOUT, "the trajectory")
+    probe = ros.add(Probe, lockstep=True)
+    sim = ros.add(
+        SimulatorNode,
+        {"preset": "book", "mode": "lockstep", "duration": 1.5, "lockstep_subscribers": all_sim_topics()},
+    )
+    ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_STATES]) > 1500, DISCOVERY_TIMEOUT, "the last step")
+    states = probe.got[topics.JOINT_STATES]
+    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in states])
+    theta = np.array([m.position for m in states])
+    desired = np.array([want.sample(tk).theta for tk in t])
+    assert np.abs(desired[-1] - [0.5, -0.3]).max() < 1e-12
+    assert np.abs(theta - desired).max() < 1e-3  # 4.4e-4 measured
+    assert np.abs(theta[-1] - [0.5, -0.3]).max() < 2e-4  # 8e-5 measured
 
 
 def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_deadlock(ros):

@@ -31,7 +31,7 @@ from flexlink_msgs_py.overload import ComputeLoad
 from flexlink_msgs_py.status import ControllerStatus
 from flexlink_msgs_py.topology import Topology
 
-from .interface import INPUTS, Reference, Sample
+from .interface import INPUTS, Sample
 
 __all__ = ["ControllerIO"]
 
@@ -92,12 +92,14 @@ class ControllerIO:
         joint_names = wanted["joints"][1]
 
         def on_reference(msg: JointTrajectory) -> None:
-            try:
-                reference = Reference(*convert.read_joint_reference(msg, joint_names))
-            except FlexlinkError as exc:
+            try:  # a header stamp of zero starts it at the newest input's time
+                stamp_ns, times, positions, velocities, accelerations = convert.read_joint_trajectory(
+                    msg, joint_names
+                )
+                start = stamp_ns * 1e-9 if stamp_ns else handler.reference_time
+                handler.schedule.follow(start, times, positions, velocities, accelerations)
+            except FlexlinkError as exc:  # refused whole: the current motion goes on
                 handler.reject("rejected_references", f"rejected joint_reference: {exc}")
-                return
-            handler.reference = reference  # overrides the setpoint from now on
 
         def on_handoff(msg: DiagnosticStatus) -> None:
             try:

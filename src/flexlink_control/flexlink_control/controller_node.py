@@ -60,8 +60,8 @@ class ControllerNode(LifecycleNode):
         self.io = ControllerIO(self, self.lockstep, Clock(clock_type=ClockType.STEADY_TIME))
         self.law: Controller | None = None
         self.inputs: InputTracker | None = None  # both built on configure
-        self.reference: Reference | None = None  # the newest joint_reference, else the setpoint
-        self._setpoint = Reference.setpoint(np.array(self.params["setpoint"]))  # built once: ~25 µs
+        self.schedule = spec.reference_schedule(self.model, self.params.values)  # set-point, trajectories
+        self.reference_time = 0.0  # the newest input's stamp [s]: "now" of a joint_reference stamped 0
         self._limit = np.array(self.params["max_effort"])
         keys = ("commands", "rejected_inputs", "rejected_references", "saturated", "law_errors", "time_jumps")
         self._counts = dict.fromkeys(keys, 0)
@@ -180,6 +180,7 @@ class ControllerNode(LifecycleNode):
         self.publish_diagnostics(convert.WARN, reason)
 
     def on_sample(self, kind: str, sample: convert.JointSample) -> None:
+        self.reference_time = sample.stamp_ns * 1e-9
         latest = None if self.inputs is None else self.inputs.offer(kind, sample.stamp_ns, sample)
         if latest is not None and self.ledger.may_answer(latest[0]) and self.io.gate is not None:
             # lockstep: the answer waits until every command subscriber is matched
@@ -212,8 +213,7 @@ class ControllerNode(LifecycleNode):
         if not self.ledger.active or not self.ledger.unanswered(stamp) or self.law is None:
             return
         started = time.perf_counter()
-        reference = self.reference or self._setpoint
-        command = command_torque(self.law, sample, reference, self._limit)
+        command = command_torque(self.law, sample, self.schedule.sample(sample.t), self._limit)
         if command.error is not None:
             self._counts["law_errors"] += 1
             self.publish_diagnostics(
@@ -232,7 +232,7 @@ class ControllerNode(LifecycleNode):
         if self.plugin.gain_names and self.plugin.gain_names & set(changes) and self.law is not None:
             self.law.gains = spec.make_gains(self.controller, {**self.params.values, **changes})  # type: ignore[attr-defined]
         if "setpoint" in changes:
-            self._setpoint = Reference.setpoint(np.array(changes["setpoint"]))
+            self.schedule.set_point(Reference.setpoint(np.array(changes["setpoint"])), self.reference_time)
         if "max_effort" in changes:
             self._limit = np.array(changes["max_effort"])
 

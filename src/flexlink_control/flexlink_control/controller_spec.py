@@ -21,18 +21,33 @@ import numpy as np
 
 from flexlink_msgs_py import names, topics
 from flexlink_msgs_py.commands import COMMAND_TOPICS
-from flexlink_msgs_py.param_table import MODE, NONNEGATIVE, POSITIVE, Bound, Kind, Param, ParamTable, PerJoint
+from flexlink_msgs_py.param_table import (
+    MODE,
+    NONNEGATIVE,
+    POSITIVE,
+    Bound,
+    Kind,
+    Param,
+    ParameterError,
+    ParamTable,
+    PerJoint,
+)
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.checks import gain_bound
 from flexlink_sim.contact import ContactSurface
+from flexlink_sim.modal import ModalAnalysisError, locked_joint_modes
+from flexlink_sim.model import ArmModel
 from flexlink_sim.simulator_spec import PRESET
 
 from . import plugins
 from .energy import EnergyController, EnergyGains
 from .force import ForceController, ForceGains
+from .interface import Reference
 from .inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
 from .plugins import ControllerPlugin
+from .shaping import SHAPERS, Shaper, design
 from .sliding_mode import BOUNDARIES, SlidingModeController, SlidingModeGains
+from .trajectory import ReferenceSchedule
 
 __all__ = [
     "COMMON",
@@ -68,10 +83,26 @@ COMMON = ParamTable(
             "setpoint",
             "float_list",
             PerJoint((0.0,)),
-            "θ_d when no joint_reference is received",
+            "θ_d when no joint_reference is received; a change is a step from the newest input's time",
             "rad",
             length="n",
             dynamic=True,
+        ),
+        Param(
+            "shaper",
+            "str",
+            "",
+            "input shaper in front of the law, on every reference (set-point steps and "
+            "joint_reference trajectories): zv, zvd, zvdd, or '' for none (flexlink_control.shaping)",
+            choices=("", *SHAPERS),
+        ),
+        Param(
+            "shaper_modes",
+            "int",
+            1,
+            "how many of the arm's lowest modes the shaper cancels: the modes with the joints "
+            "locked at the set-point, from the model (flexlink_sim.modal)",
+            bound=Bound(1, 16),
         ),
         Param(
             "max_effort",
@@ -276,3 +307,31 @@ def topology(controller: str, values: Mapping[str, Any], sim_time: bool = False)
     command = values.get("command_topic", COMMON["command_topic"].default)
     publishes = (command, topics.CONTROLLER_HANDOFF, topics.DIAGNOSTICS)
     return Topology(tuple(subscribes), publishes, sim_time)
+
+
+def shaper_for(model: ArmModel, values: Mapping[str, Any]) -> Shaper | None:
+    """The ``shaper`` of a controller's parameters, designed from the arm's lowest
+    ``shaper_modes`` modes with the joints locked at the ``setpoint``; None without one.
+
+    Raises:
+        ParameterError: the arm has fewer modes, or no stable ones, at that configuration.
+    """
+    if not values["shaper"]:
+        return None
+    try:
+        modes = locked_joint_modes(model, np.array(values["setpoint"]))
+    except ModalAnalysisError as exc:
+        raise ParameterError(f"shaper: {exc}") from exc
+    count = values["shaper_modes"]
+    if len(modes.frequencies_hz) < count or not modes.stable:
+        raise ParameterError(
+            f"shaper: {count} modes wanted, the arm has {len(modes.frequencies_hz)} "
+            f"({'stable' if modes.stable else 'not all stable'}) at the set-point"
+        )
+    pairs = list(zip(modes.frequencies_hz, modes.damping_ratios, strict=True))[:count]
+    return design(values["shaper"], pairs)
+
+
+def reference_schedule(model: ArmModel, values: Mapping[str, Any]) -> ReferenceSchedule:
+    """What a controller follows: the set-point, behind the shaper of its parameters."""
+    return ReferenceSchedule(Reference.setpoint(np.array(values["setpoint"])), shaper_for(model, values))

@@ -11,14 +11,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped, WrenchStamped
 from numpy.typing import NDArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker
 
 from .cdr import JointSample
@@ -42,6 +42,7 @@ __all__ = [
     "diagnostic_status",
     "effort_command",
     "joint_state",
+    "joint_trajectory",
     "ns_to_time",
     "point_stamped",
     "read_controller_status",
@@ -50,6 +51,7 @@ __all__ = [
     "read_force_reference",
     "read_joint_reference",
     "read_joint_state",
+    "read_joint_trajectory",
     "read_point",
     "read_wrench_force",
     "time_to_ns",
@@ -286,6 +288,63 @@ def read_joint_reference(
     if order is not None:
         pos, vel, acc = pos[order], vel[order], acc[order]
     return _finite("positions", pos), _finite("velocities", vel), _finite("accelerations", acc)
+
+
+def joint_trajectory(
+    names: Sequence[str],
+    stamp_ns: int,
+    times: Sequence[float],
+    positions: Sequence[Sequence[float]],
+    velocities: Sequence[Sequence[float]] | None = None,
+    accelerations: Sequence[Sequence[float]] | None = None,
+) -> JointTrajectory:
+    """A joint_reference message: header stamp ``stamp_ns`` (0: start on receipt) and one
+    point per time [s after the start] with its positions (and rates)."""
+    msg = JointTrajectory(joint_names=list(names))
+    msg.header.stamp = ns_to_time(stamp_ns)
+    for k, t in enumerate(times):
+        if not (np.isfinite(t) and t >= 0.0):
+            raise ConversionError(f"time_from_start must be finite and >= 0, got {t}")
+        ns = round(float(t) * _NS)
+        point = JointTrajectoryPoint(positions=[float(x) for x in positions[k]])
+        point.time_from_start = Duration(sec=ns // _NS, nanosec=ns % _NS)
+        if velocities is not None:
+            point.velocities = [float(x) for x in velocities[k]]
+        if accelerations is not None:
+            point.accelerations = [float(x) for x in accelerations[k]]
+        msg.points.append(point)
+    return msg
+
+
+def read_joint_trajectory(
+    msg: JointTrajectory, names: Sequence[str]
+) -> tuple[int, FloatArray, FloatArray, FloatArray | None, FloatArray | None]:
+    """A whole trajectory in ``names``' order: the header stamp [ns] (0: start now), each
+    point's ``time_from_start`` [s] ``(K,)``, positions ``(K, n)``, and velocities and
+    accelerations ``(K, n)`` if every point has them (None if none has). The times' order
+    and the values' finiteness are the trajectory's to check
+    (:class:`flexlink_control.trajectory.Trajectory`)."""
+    if not msg.points:
+        raise ConversionError("joint_reference has no points")
+    n = len(msg.joint_names)
+    order = _order(msg.joint_names, names)
+
+    def field(name: str) -> FloatArray | None:
+        rows = [list(getattr(p, name)) for p in msg.points]
+        sizes = {len(r) for r in rows}
+        if sizes == {0} and name != "positions":
+            return None
+        if sizes != {n}:
+            counts = ", ".join(str(len(r)) for r in rows)
+            raise ConversionError(f"{n} joint names, but points have {counts} {name}")
+        values = np.asarray(rows, dtype=float)
+        return values if order is None else values[:, order]
+
+    positions = field("positions")
+    assert positions is not None
+    times = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in msg.points])
+    stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    return stamp, times, positions, field("velocities"), field("accelerations")
 
 
 # -- diagnostic_msgs: /diagnostics

@@ -1,0 +1,269 @@
+"""Time-parameterised joint references: a trajectory of waypoints interpolated as
+ros2_control's joint_trajectory_controller does (pure: no ROS).
+
+A :class:`Trajectory` has waypoints at times ``t_k`` after its start (seconds, strictly
+increasing) with positions, and optionally velocities, and accelerations with them. Between
+two waypoints the reference is the polynomial that matches what the points give:
+
+* positions only → linear (θ̇_d constant on the segment, θ̈_d = 0);
+* positions and velocities → cubic Hermite;
+* positions, velocities and accelerations → quintic Hermite.
+
+Before the first waypoint the trajectory runs from the state it started from (the
+reference the controller was following when it arrived) to that waypoint, with the same
+rule; after the last one it holds the last position at rest. Times are float seconds on
+the controller's clock (sim time in lockstep).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexlink_msgs_py.errors import FlexlinkError
+
+from .interface import Reference
+from .shaping import Shaper
+
+__all__ = ["ReferenceSchedule", "Trajectory", "TrajectoryError", "quintic_rest_to_rest"]
+
+FloatArray = NDArray[np.float64]
+
+
+class TrajectoryError(FlexlinkError):
+    """A trajectory that cannot be followed (the message says why); it is never applied."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Waypoints after ``start`` [s]; see the module docstring.
+
+    Attributes:
+        start: the time the trajectory starts [s].
+        times: waypoint times after the start, ``(K,)`` [s], strictly increasing, ≥ 0.
+        positions: ``(K, n)`` [rad]; velocities ``(K, n)`` [rad/s] or None;
+            accelerations ``(K, n)`` [rad/s²] or None (only with velocities).
+        initial: the reference at ``start`` (θ, θ̇, θ̈), the first segment's start.
+    """
+
+    start: float
+    times: FloatArray
+    positions: FloatArray
+    velocities: FloatArray | None
+    accelerations: FloatArray | None
+    initial: Reference
+
+    @classmethod
+    def build(
+        cls,
+        start: float,
+        times: Sequence[float] | FloatArray,
+        positions: Sequence[Sequence[float]] | FloatArray,
+        velocities: Sequence[Sequence[float]] | FloatArray | None = None,
+        accelerations: Sequence[Sequence[float]] | FloatArray | None = None,
+        initial: Reference | None = None,
+    ) -> Trajectory:
+        """A validated trajectory. ``initial`` defaults to the first point at rest.
+
+        Raises:
+            TrajectoryError: no points, times not finite / negative / not strictly
+                increasing, a row of the wrong length, a value not finite,
+                accelerations without velocities, or a start time not finite.
+        """
+        t = np.asarray(times, dtype=float).ravel()
+        if t.size == 0:
+            raise TrajectoryError("a trajectory needs at least one point")
+        if not np.isfinite(start):
+            raise TrajectoryError(f"start time must be finite, got {start}")
+        if not np.all(np.isfinite(t)) or t[0] < 0.0:
+            raise TrajectoryError(f"times_from_start must be finite and >= 0, got {t.tolist()}")
+        if np.any(np.diff(t) <= 0.0):
+            raise TrajectoryError(f"times_from_start must increase strictly, got {t.tolist()}")
+        p = _rows("positions", positions, t.size, None)
+        n = p.shape[1]
+        v = None if velocities is None else _rows("velocities", velocities, t.size, n)
+        a = None if accelerations is None else _rows("accelerations", accelerations, t.size, n)
+        if a is not None and v is None:
+            raise TrajectoryError("accelerations need velocities too")
+        if initial is None:
+            initial = Reference.setpoint(p[0])
+        if initial.theta.size != n:
+            raise TrajectoryError(f"the current reference has {initial.theta.size} joints, the points {n}")
+        return cls(float(start), t, p, v, a, initial)
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.positions.shape[1])
+
+    @property
+    def end(self) -> float:
+        """The time of the last waypoint [s]."""
+        return self.start + float(self.times[-1])
+
+    @property
+    def kind(self) -> str:
+        """``linear``, ``cubic`` or ``quintic``."""
+        if self.accelerations is not None:
+            return "quintic"
+        return "cubic" if self.velocities is not None else "linear"
+
+    def sample(self, t: float) -> Reference:
+        """θ_d, θ̇_d, θ̈_d at time ``t`` [s]: the initial reference before the start, the
+        last point at rest after the end."""
+        tau = t - self.start
+        if tau < 0.0:
+            return self.initial
+        if tau >= self.times[-1]:
+            return Reference.setpoint(self.positions[-1])
+        k = int(np.searchsorted(self.times, tau, side="right")) - 1  # -1: before the first point
+        return self._segment(k, tau)
+
+    def _point(self, k: int) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+        if k < 0:
+            ref = self.initial
+            return ref.theta, ref.theta_dot, ref.theta_ddot, 0.0
+        zero = np.zeros(self.n_joints)
+        v = self.velocities[k] if self.velocities is not None else zero
+        a = self.accelerations[k] if self.accelerations is not None else zero
+        return self.positions[k], v, a, float(self.times[k])
+
+    def _segment(self, k: int, tau: float) -> Reference:
+        p0, v0, a0, t0 = self._point(k)
+        p1, v1, a1, t1 = self._point(k + 1)
+        h = t1 - t0
+        s = (tau - t0) / h
+        kind = self.kind
+        if kind == "linear":
+            rate = (p1 - p0) / h
+            return Reference(p0 + s * (p1 - p0), rate, np.zeros_like(p0))
+        if kind == "cubic":
+            c = _cubic(p0, v0 * h, p1, v1 * h)
+        else:
+            c = _quintic(p0, v0 * h, a0 * h * h, p1, v1 * h, a1 * h * h)
+        return _evaluate(c, s, h)
+
+
+def _rows(name: str, values: object, count: int, n: int | None) -> FloatArray:
+    try:
+        rows = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise TrajectoryError(f"{name}: every point needs one number per joint") from None
+    if (
+        rows.ndim != 2
+        or rows.shape[0] != count
+        or (n is not None and rows.shape[1] != n)
+        or rows.shape[1] == 0
+    ):
+        want = f"{count} × {n}" if n is not None else f"{count} × n"
+        raise TrajectoryError(f"{name}: need {want} values, got shape {rows.shape}")
+    if not np.all(np.isfinite(rows)):
+        raise TrajectoryError(f"{name} must be finite")
+    return rows
+
+
+def _cubic(p0: FloatArray, d0: FloatArray, p1: FloatArray, d1: FloatArray) -> list[FloatArray]:
+    """Coefficients c_j of Σ c_j s^j on s ∈ [0, 1] with the values and (scaled) slopes."""
+    return [p0, d0, 3 * (p1 - p0) - 2 * d0 - d1, 2 * (p0 - p1) + d0 + d1]
+
+
+def _quintic(
+    p0: FloatArray, d0: FloatArray, e0: FloatArray, p1: FloatArray, d1: FloatArray, e1: FloatArray
+) -> list[FloatArray]:
+    """As :func:`_cubic` with the (scaled) second derivatives too."""
+    c3 = 10 * (p1 - p0) - 6 * d0 - 4 * d1 - 1.5 * e0 + 0.5 * e1
+    c4 = -15 * (p1 - p0) + 8 * d0 + 7 * d1 + 1.5 * e0 - e1
+    c5 = 6 * (p1 - p0) - 3 * d0 - 3 * d1 - 0.5 * e0 + 0.5 * e1
+    return [p0, d0, 0.5 * e0, c3, c4, c5]
+
+
+def _evaluate(c: list[FloatArray], s: float, h: float) -> Reference:
+    """θ, θ̇, θ̈ of Σ c_j s^j at s, with s = τ/h: d/dτ = (1/h) d/ds."""
+    p = sum((c[j] * s**j for j in range(len(c))), np.zeros_like(c[0]))
+    dp = sum((j * c[j] * s ** (j - 1) for j in range(1, len(c))), np.zeros_like(c[0]))
+    ddp = sum((j * (j - 1) * c[j] * s ** (j - 2) for j in range(2, len(c))), np.zeros_like(c[0]))
+    return Reference(p, dp / h, ddp / (h * h))
+
+
+def quintic_rest_to_rest(
+    start: float, theta_from: FloatArray, theta_to: FloatArray, duration: float
+) -> Trajectory:
+    """The minimum-jerk (quintic) move between two poses at rest in ``duration`` [s]:
+    θ(s) = θ₀ + (θ₁ − θ₀)(10s³ − 15s⁴ + 6s⁵), s = t/T."""
+    if not (np.isfinite(duration) and duration > 0.0):
+        raise TrajectoryError(f"a move needs a duration > 0, got {duration}")
+    a = np.asarray(theta_from, dtype=float)
+    b = np.asarray(theta_to, dtype=float)
+    zero = np.zeros((1, a.size))
+    return Trajectory.build(start, [duration], b[None, :], zero, zero, initial=Reference.setpoint(a))
+
+
+class ReferenceSchedule:
+    """The reference a controller follows over time: set-points and trajectories, each
+    from its start time on, a newer one replacing what was scheduled from its start; with
+    an optional input shaper (:class:`flexlink_control.shaping.Shaper`) in front.
+
+    Args:
+        setpoint: the reference before anything else is scheduled.
+        shaper: shapes the whole reference: r_s(t) = Σ A_i r(t − t_i).
+    """
+
+    def __init__(self, setpoint: Reference, shaper: Shaper | None = None):
+        self.shaper = shaper
+        self._sources: list[tuple[float, Reference | Trajectory]] = [(-math.inf, setpoint)]
+
+    @property
+    def latest(self) -> Reference | Trajectory:
+        """What was scheduled last (a trajectory, or a set-point)."""
+        return self._sources[-1][1]
+
+    def set_point(self, setpoint: Reference, at: float) -> None:
+        """Hold ``setpoint`` from time ``at`` [s] on (a step, shaped if there is a shaper)."""
+        self._insert(at, setpoint)
+
+    def follow(
+        self,
+        start: float,
+        times: Sequence[float] | FloatArray,
+        positions: Sequence[Sequence[float]] | FloatArray,
+        velocities: Sequence[Sequence[float]] | FloatArray | None = None,
+        accelerations: Sequence[Sequence[float]] | FloatArray | None = None,
+    ) -> Trajectory:
+        """Schedule a trajectory from ``start`` [s]; its first segment starts from the
+        (unshaped) reference scheduled at that time. Returns it.
+
+        Raises:
+            TrajectoryError: it cannot be followed; nothing is scheduled.
+        """
+        trajectory = Trajectory.build(start, times, positions, velocities, accelerations, self._raw(start))
+        self._insert(start, trajectory)
+        return trajectory
+
+    def sample(self, t: float) -> Reference:
+        """θ_d, θ̇_d, θ̈_d at ``t`` [s]."""
+        self._forget(t)
+        if self.shaper is None:
+            return self._raw(t)
+        return self.shaper.shape(self._raw, t)
+
+    def _insert(self, start: float, source: Reference | Trajectory) -> None:
+        kept = [s for s in self._sources if s[0] < start]
+        self._sources = [*kept, (start, source)]
+
+    def _raw(self, t: float) -> Reference:
+        source: Reference | Trajectory = self._sources[0][1]
+        for start, s in self._sources:
+            if start <= t:
+                source = s
+            else:
+                break
+        return source.sample(t) if isinstance(source, Trajectory) else source
+
+    def _forget(self, t: float) -> None:
+        """Drop sources no sample at or after ``t`` can reach (the shaper looks back)."""
+        horizon = t - (self.shaper.duration if self.shaper is not None else 0.0)
+        while len(self._sources) > 1 and self._sources[1][0] <= horizon:
+            self._sources.pop(0)
