@@ -130,7 +130,7 @@ def test_a_controllers_shaper_is_designed_from_the_arms_locked_modes_at_the_setp
     from ..conftest import model_of
 
     model = model_of("single")
-    values = {"shaper": "zvd", "shaper_modes": 1, "setpoint": [0.0]}
+    values = {"shaper": "zvd", "shaper_modes": 1, "setpoint": [0.0], "move_duration": 0.0, "move_start": 0.0}
     modes = locked_joint_modes(model)
     f, zeta = modes.frequencies_hz[0], modes.damping_ratios[0]
     shaper = shaper_for(model, values)
@@ -143,6 +143,7 @@ def test_a_controllers_shaper_is_designed_from_the_arms_locked_modes_at_the_setp
         shaper_for(model, {**values, "shaper_modes": 3})
     # a step of the set-point, shaped: a staircase that arrives T later
     schedule = reference_schedule(model, {**values, "shaper": "zv"})
+    schedule.sample(0.0, np.array([0.0]))  # the first answer: at rest at the set-point
     schedule.set_point(Reference.setpoint(np.array([1.0])), at=1.0)
     half = 1.0 / (2 * f * math.sqrt(1 - zeta**2))
     K = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))

@@ -110,3 +110,34 @@ def test_a_new_trajectory_replaces_the_old_one_from_its_start_and_starts_where_i
     np.testing.assert_allclose(schedule.sample(5.0).theta, [0.0])
     schedule.set_point(Reference.setpoint(np.array([3.0])), at=6.0)
     np.testing.assert_allclose(schedule.sample(6.0).theta, [3.0])
+
+
+def test_a_move_starts_from_the_measured_angles_at_the_first_sample():
+    """move_duration: the set-point is reached by a quintic from where the arm is, from
+    max(t₀, move_start); a later set-point change is a move too."""
+    schedule = ReferenceSchedule(Reference.setpoint(np.array([1.0, -1.0])), move_duration=2.0, move_start=0.5)
+    first = schedule.sample(0.1, np.array([0.2, 0.0]))  # begins: hold 0.2, 0 until 0.5
+    np.testing.assert_allclose(first.theta, [0.2, 0.0])
+    mid = schedule.sample(1.5)
+    np.testing.assert_allclose(mid.theta, [0.6, -0.5])  # halfway in time is halfway: symmetric quintic
+    np.testing.assert_allclose(schedule.sample(2.5).theta, [1.0, -1.0])
+    np.testing.assert_allclose(schedule.sample(2.5).theta_dot, 0.0, atol=1e-12)
+    schedule.set_point(Reference.setpoint(np.array([0.0, 0.0])), at=3.0)
+    np.testing.assert_allclose(schedule.sample(4.0).theta, [0.5, -0.5])
+    np.testing.assert_allclose(schedule.sample(5.0).theta, [0.0, 0.0])
+
+
+def test_a_shaped_schedule_steps_from_the_arm_and_a_plain_one_is_followed_as_given():
+    from flexlink_control.shaping import design
+
+    shaper = design("zv", [(1.0, 0.0)])  # halves 0.5 s apart
+    shaped = ReferenceSchedule(Reference.setpoint(np.array([1.0])), shaper)
+    np.testing.assert_allclose(shaped.sample(2.0, np.array([0.0])).theta, [0.5])  # the first half now
+    np.testing.assert_allclose(shaped.sample(2.25).theta, [0.5])
+    np.testing.assert_allclose(shaped.sample(2.5).theta, [1.0])
+    plain = ReferenceSchedule(Reference.setpoint(np.array([1.0])))
+    np.testing.assert_allclose(plain.sample(2.0, np.array([0.0])).theta, [1.0])
+    # a trajectory scheduled before the first sample is what a moving schedule follows
+    moving = ReferenceSchedule(Reference.setpoint(np.array([1.0])), move_duration=1.0)
+    moving.follow(0.0, [1.0], [[3.0]])
+    np.testing.assert_allclose(moving.sample(0.5, np.array([0.0])).theta, [2.0])

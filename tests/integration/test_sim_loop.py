@@ -474,3 +474,20 @@ def test_a_controller_can_drive_the_arm_over_ros2_control_s_effort_topic(ros):
     assert probe.got[topics.JOINT_COMMAND] == []
     assert sim.counters["stale_commands"] == 0
     assert sim.counters["unexpected_commands"] == 0
+
+
+def test_a_move_given_as_parameters_is_followed_from_the_arm_in_lockstep(ros):
+    """The experiment's way to describe a move: ``move_duration`` (and ``move_start``) on
+    the controller. From rest at 0, the set-point is reached along the quintic that starts
+    at 0.2 s of sim time; inverse dynamics keeps θ on it (as with a joint_reference)."""
+    from flexlink_control.trajectory import quintic_rest_to_rest
+
+    ctrl = {**BOOK_ID, "setpoint": [0.5, -0.3], "move_duration": 1.0, "move_start": 0.2}
+    probe, _ = run_lockstep(ros, 1.5, {"preset": "book"}, ctrl)
+    states = probe.got[topics.JOINT_STATES]
+    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in states])
+    theta = np.array([m.position for m in states])
+    want = quintic_rest_to_rest(0.2, np.zeros(2), np.array([0.5, -0.3]), 1.0)
+    desired = np.array([want.sample(tk).theta for tk in t])
+    assert np.abs(theta[t < 0.2]).max() < 1e-9  # held at the start until the move
+    assert np.abs(theta - desired).max() < 1e-3

@@ -213,7 +213,7 @@ class ControllerNode(LifecycleNode):
         if not self.ledger.active or not self.ledger.unanswered(stamp) or self.law is None:
             return
         started = time.perf_counter()
-        command = command_torque(self.law, sample, self.schedule.sample(sample.t), self._limit)
+        command = command_torque(self.law, sample, self.schedule.sample(sample.t, sample.theta), self._limit)
         if command.error is not None:
             self._counts["law_errors"] += 1
             self.publish_diagnostics(

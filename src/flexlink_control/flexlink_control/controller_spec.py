@@ -97,6 +97,24 @@ COMMON = ParamTable(
             choices=("", *SHAPERS),
         ),
         Param(
+            "move_duration",
+            "float",
+            0.0,
+            "> 0: the set-point is reached by a rest-to-rest quintic this long, from the joint "
+            "angles measured at the first answer (and each set-point change is such a move); "
+            "0: steps",
+            "s",
+            Bound(0.0, 3600.0),
+        ),
+        Param(
+            "move_start",
+            "float",
+            0.0,
+            "the earliest time the first move (or shaped step) starts, on the controller's clock",
+            "s",
+            NONNEGATIVE,
+        ),
+        Param(
             "shaper_modes",
             "int",
             1,
@@ -334,4 +352,9 @@ def shaper_for(model: ArmModel, values: Mapping[str, Any]) -> Shaper | None:
 
 def reference_schedule(model: ArmModel, values: Mapping[str, Any]) -> ReferenceSchedule:
     """What a controller follows: the set-point, behind the shaper of its parameters."""
-    return ReferenceSchedule(Reference.setpoint(np.array(values["setpoint"])), shaper_for(model, values))
+    return ReferenceSchedule(
+        Reference.setpoint(np.array(values["setpoint"])),
+        shaper_for(model, values),
+        values["move_duration"],
+        values["move_start"],
+    )

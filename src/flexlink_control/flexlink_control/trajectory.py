@@ -206,14 +206,31 @@ class ReferenceSchedule:
     from its start time on, a newer one replacing what was scheduled from its start; with
     an optional input shaper (:class:`flexlink_control.shaping.Shaper`) in front.
 
+    With a shaper or a ``move_duration``, the first :meth:`sample` that gives the measured
+    joint angles θ₀ (at t₀) makes the set-point a move that starts from the arm at
+    ``max(t₀, move_start)``: a step (shaped), or the quintic rest-to-rest move from θ₀ to
+    the set-point in ``move_duration`` seconds. Without either the set-point is
+    followed as given from the start (what an unshaped step experiment always did).
+
     Args:
         setpoint: the reference before anything else is scheduled.
         shaper: shapes the whole reference: r_s(t) = Σ A_i r(t − t_i).
+        move_duration: > 0: set-points are reached by rest-to-rest quintics this long [s].
+        move_start: the earliest time the first move starts [s].
     """
 
-    def __init__(self, setpoint: Reference, shaper: Shaper | None = None):
+    def __init__(
+        self,
+        setpoint: Reference,
+        shaper: Shaper | None = None,
+        move_duration: float = 0.0,
+        move_start: float = 0.0,
+    ):
         self.shaper = shaper
+        self.move_duration = float(move_duration)
+        self.move_start = float(move_start)
         self._sources: list[tuple[float, Reference | Trajectory]] = [(-math.inf, setpoint)]
+        self._begun = shaper is None and self.move_duration <= 0.0
 
     @property
     def latest(self) -> Reference | Trajectory:
@@ -221,8 +238,13 @@ class ReferenceSchedule:
         return self._sources[-1][1]
 
     def set_point(self, setpoint: Reference, at: float) -> None:
-        """Hold ``setpoint`` from time ``at`` [s] on (a step, shaped if there is a shaper)."""
-        self._insert(at, setpoint)
+        """Hold ``setpoint`` from time ``at`` [s] on: a step (shaped if there is a shaper),
+        or with ``move_duration`` the rest-to-rest quintic to it from the reference then."""
+        if self.move_duration > 0.0:
+            zero = np.zeros((1, setpoint.theta.size))
+            self.follow(at, [self.move_duration], setpoint.theta[None, :], zero, zero)
+        else:
+            self._insert(at, setpoint)
 
     def follow(
         self,
@@ -242,12 +264,28 @@ class ReferenceSchedule:
         self._insert(start, trajectory)
         return trajectory
 
-    def sample(self, t: float) -> Reference:
-        """θ_d, θ̇_d, θ̈_d at ``t`` [s]."""
+    def sample(self, t: float, theta: FloatArray | None = None) -> Reference:
+        """θ_d, θ̇_d, θ̈_d at ``t`` [s]; ``theta``: the measured joint angles (see the class
+        docstring: the first one starts a shaped or moving schedule from the arm)."""
+        if not self._begun and theta is not None:
+            self._begin(t, np.asarray(theta, dtype=float))
         self._forget(t)
         if self.shaper is None:
             return self._raw(t)
         return self.shaper.shape(self._raw, t)
+
+    def _begin(self, t: float, theta: FloatArray) -> None:
+        self._begun = True
+        if len(self._sources) > 1:  # a trajectory came first: it is what to follow
+            return
+        target = self._sources[0][1]
+        assert isinstance(target, Reference)
+        self._sources = [(-math.inf, Reference.setpoint(theta))]
+        if self.move_duration > 0.0:
+            zero = np.zeros((1, theta.size))
+            self.follow(max(t, self.move_start), [self.move_duration], target.theta[None, :], zero, zero)
+        else:
+            self._insert(max(t, self.move_start), target)
 
     def _insert(self, start: float, source: Reference | Trajectory) -> None:
         kept = [s for s in self._sources if s[0] < start]
