@@ -141,3 +141,51 @@ def test_a_shaped_schedule_steps_from_the_arm_and_a_plain_one_is_followed_as_giv
     moving = ReferenceSchedule(Reference.setpoint(np.array([1.0])), move_duration=1.0)
     moving.follow(0.0, [1.0], [[3.0]])
     np.testing.assert_allclose(moving.sample(0.5, np.array([0.0])).theta, [2.0])
+
+
+def schedule_values(**changes):
+    base = {
+        "setpoint": [0.0, 0.0],
+        "shaper": "",
+        "shaper_modes": 1,
+        "move_duration": 0.0,
+        "move_start": 0.0,
+        "waypoint_times": [],
+        "waypoint_positions": [],
+    }
+    return {**base, **changes}
+
+
+def test_waypoints_as_parameters_are_followed_from_the_measured_angles():
+    from flexlink_control.controller_spec import reference_schedule
+
+    from ..conftest import model_of
+
+    model = model_of("deluca")
+    values = schedule_values(
+        waypoint_times=[1.0, 2.0], waypoint_positions=[0.4, 0.2, 0.4, -0.2], move_start=1.0
+    )
+    schedule = reference_schedule(model, values)
+    np.testing.assert_allclose(schedule.sample(0.0, np.array([0.2, 0.0])).theta, [0.2, 0.0])
+    np.testing.assert_allclose(schedule.sample(1.5).theta, [0.3, 0.1])  # linear from the measured angles
+    np.testing.assert_allclose(schedule.sample(2.5).theta, [0.4, 0.0])
+    np.testing.assert_allclose(schedule.sample(9.0).theta, [0.4, -0.2])
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"waypoint_times": [1.0], "waypoint_positions": [0.4]}, "needs 2 angles per waypoint"),
+        ({"waypoint_times": [2.0, 1.0], "waypoint_positions": [0, 0, 0, 0]}, "increase strictly"),
+        ({"waypoint_times": [1.0], "waypoint_positions": [0, 0], "move_duration": 1.0}, "give one way"),
+        ({"shaper": "zv", "shaper_modes": 5}, "5 modes wanted, the arm has 4"),
+    ],
+)
+def test_move_parameters_that_do_not_fit_are_refused(changes, message):
+    from flexlink_control.controller_spec import reference_schedule
+    from flexlink_msgs_py.param_table import ParameterError
+
+    from ..conftest import model_of
+
+    with pytest.raises(ParameterError, match=message):
+        reference_schedule(model_of("deluca"), schedule_values(**changes))

@@ -491,3 +491,35 @@ def test_a_move_given_as_parameters_is_followed_from_the_arm_in_lockstep(ros):
     desired = np.array([want.sample(tk).theta for tk in t])
     assert np.abs(theta[t < 0.2]).max() < 1e-9  # held at the start until the move
     assert np.abs(theta - desired).max() < 1e-3
+
+
+def test_a_trajectory_stamped_zero_is_followed_in_real_time_from_its_receipt(ros):
+    """Real time (wall-clock stamps): a 0.5 s quintic to (0.3, -0.2) stamped 0 starts at
+    the controller's newest input time and the arm gets there (inverse dynamics on truth)."""
+    from trajectory_msgs.msg import JointTrajectory
+
+    from flexlink_control.trajectory import Trajectory
+
+    ctrl = ros.add(
+        InverseDynamicsNode,
+        {
+            "preset": "book",
+            "mode": "realtime",
+            "state_source": "truth",
+            "kp": [10.5, 15.5],
+            "kd": [10.9, 15.0],
+        },
+    )
+    sim = ros.add(SimulatorNode, {"preset": "book", "mode": "realtime", "rate_hz": 200.0})
+    ros.spin_until(lambda: ctrl.counters["commands"] > 20, DISCOVERY_TIMEOUT, "the loop to run")
+    pub = ctrl.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
+    ros.spin_until(lambda: pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    msg = trajectory_msg(["joint1", "joint2"], 0.0, [(0.5, [0.3, -0.2], [0.0, 0.0])])
+    msg.points[0].accelerations = [0.0, 0.0]
+    pub.publish(msg)
+    ros.spin_until(lambda: isinstance(ctrl.schedule.latest, Trajectory), DISCOVERY_TIMEOUT, "the trajectory")
+    traj = ctrl.schedule.latest
+    assert abs(traj.start - ctrl.reference_time) < 0.1  # started on receipt, on the stamps' clock
+    ros.spin_until(
+        lambda: np.abs(sim.sim.x[:2] - [0.3, -0.2]).max() < 1e-3, DISCOVERY_TIMEOUT, "the arm at the target"
+    )

@@ -47,7 +47,7 @@ from .inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
 from .plugins import ControllerPlugin
 from .shaping import SHAPERS, Shaper, design
 from .sliding_mode import BOUNDARIES, SlidingModeController, SlidingModeGains
-from .trajectory import ReferenceSchedule
+from .trajectory import ReferenceSchedule, Trajectory, TrajectoryError
 
 __all__ = [
     "COMMON",
@@ -105,6 +105,21 @@ COMMON = ParamTable(
             "0: steps",
             "s",
             Bound(0.0, 3600.0),
+        ),
+        Param(
+            "waypoint_times",
+            "float_list",
+            [],
+            "a move given as waypoints (instead of move_duration): their times after move_start, "
+            "strictly increasing; linear between them, from the angles measured at the first answer",
+            "s",
+        ),
+        Param(
+            "waypoint_positions",
+            "float_list",
+            [],
+            "the waypoints' joint angles, point after point (n per point, as many points as waypoint_times)",
+            "rad",
         ),
         Param(
             "move_start",
@@ -351,10 +366,30 @@ def shaper_for(model: ArmModel, values: Mapping[str, Any]) -> Shaper | None:
 
 
 def reference_schedule(model: ArmModel, values: Mapping[str, Any]) -> ReferenceSchedule:
-    """What a controller follows: the set-point, behind the shaper of its parameters."""
+    """What a controller follows: the set-point (or the waypoints), behind the shaper of its
+    parameters.
+
+    Raises:
+        ParameterError: waypoints that do not fit (their count, or the trajectory's checks).
+    """
+    times, flat = values["waypoint_times"], values["waypoint_positions"]
+    n = model.n_links
+    waypoints = None
+    if times or flat:
+        if values["move_duration"] > 0.0:
+            raise ParameterError("waypoint_times and move_duration: give one way of moving")
+        if len(flat) != n * len(times):
+            raise ParameterError(
+                f"waypoint_positions needs {n} angles per waypoint ({n * len(times)}), got {len(flat)}"
+            )
+        try:
+            waypoints = Trajectory.build(0.0, times, np.reshape(flat, (len(times), n)))
+        except TrajectoryError as exc:
+            raise ParameterError(f"waypoints: {exc}") from exc
     return ReferenceSchedule(
         Reference.setpoint(np.array(values["setpoint"])),
         shaper_for(model, values),
         values["move_duration"],
         values["move_start"],
+        waypoints,
     )

@@ -217,6 +217,8 @@ class ReferenceSchedule:
         shaper: shapes the whole reference: r_s(t) = Σ A_i r(t − t_i).
         move_duration: > 0: set-points are reached by rest-to-rest quintics this long [s].
         move_start: the earliest time the first move starts [s].
+        waypoints: instead, a move through these waypoints (times after its start), from
+            the measured angles, starting as a move does.
     """
 
     def __init__(
@@ -225,12 +227,14 @@ class ReferenceSchedule:
         shaper: Shaper | None = None,
         move_duration: float = 0.0,
         move_start: float = 0.0,
+        waypoints: Trajectory | None = None,
     ):
         self.shaper = shaper
         self.move_duration = float(move_duration)
         self.move_start = float(move_start)
+        self.waypoints = waypoints
         self._sources: list[tuple[float, Reference | Trajectory]] = [(-math.inf, setpoint)]
-        self._begun = shaper is None and self.move_duration <= 0.0
+        self._begun = shaper is None and self.move_duration <= 0.0 and waypoints is None
 
     @property
     def latest(self) -> Reference | Trajectory:
@@ -281,11 +285,15 @@ class ReferenceSchedule:
         target = self._sources[0][1]
         assert isinstance(target, Reference)
         self._sources = [(-math.inf, Reference.setpoint(theta))]
-        if self.move_duration > 0.0:
+        start = max(t, self.move_start)
+        if self.waypoints is not None:
+            w = self.waypoints
+            self.follow(start, w.times, w.positions, w.velocities, w.accelerations)
+        elif self.move_duration > 0.0:
             zero = np.zeros((1, theta.size))
-            self.follow(max(t, self.move_start), [self.move_duration], target.theta[None, :], zero, zero)
+            self.follow(start, [self.move_duration], target.theta[None, :], zero, zero)
         else:
-            self._insert(max(t, self.move_start), target)
+            self._insert(start, target)
 
     def _insert(self, start: float, source: Reference | Trajectory) -> None:
         kept = [s for s in self._sources if s[0] < start]
