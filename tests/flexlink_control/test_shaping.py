@@ -130,7 +130,15 @@ def test_a_controllers_shaper_is_designed_from_the_arms_locked_modes_at_the_setp
     from ..conftest import model_of
 
     model = model_of("single")
-    values = {"shaper": "zvd", "shaper_modes": 1, "setpoint": [0.0], "move_duration": 0.0, "move_start": 0.0}
+    values = {
+        "shaper": "zvd",
+        "shaper_modes": 1,
+        "setpoint": [0.0],
+        "move_duration": 0.0,
+        "move_start": 0.0,
+        "waypoint_times": [],
+        "waypoint_positions": [],
+    }
     modes = locked_joint_modes(model)
     f, zeta = modes.frequencies_hz[0], modes.damping_ratios[0]
     shaper = shaper_for(model, values)

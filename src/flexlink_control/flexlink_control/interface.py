@@ -50,6 +50,16 @@ class Reference:
         object.__setattr__(self, "theta_ddot", finite_vector("theta_d_ddot", self.theta_ddot, theta.size))
 
     @classmethod
+    def of_finite(cls, theta: FloatArray, theta_dot: FloatArray, theta_ddot: FloatArray) -> Reference:
+        """A reference from arrays already known finite and of one size (a trajectory's
+        samples: the checks cost ~20 µs, more than a law's step)."""
+        out = object.__new__(cls)
+        object.__setattr__(out, "theta", theta)
+        object.__setattr__(out, "theta_dot", theta_dot)
+        object.__setattr__(out, "theta_ddot", theta_ddot)
+        return out
+
+    @classmethod
     def setpoint(cls, theta: FloatArray) -> Reference:
         """A constant set-point: zero rate and acceleration."""
         theta = np.asarray(theta, dtype=float)

@@ -64,21 +64,12 @@ class Shaper:
 
     def shape(self, reference: Callable[[float], Reference], t: float) -> Reference:
         """Σ A_i r(t − t_i) of the reference function ``r`` at ``t`` [s]."""
+        a = self.amplitudes
         parts = [reference(t - ti) for ti in self.times]
-        return Reference(
-            sum(
-                (a * p.theta for a, p in zip(self.amplitudes, parts, strict=True)),
-                np.zeros_like(parts[0].theta),
-            ),
-            sum(
-                (a * p.theta_dot for a, p in zip(self.amplitudes, parts, strict=True)),
-                np.zeros_like(parts[0].theta),
-            ),
-            sum(
-                (a * p.theta_ddot for a, p in zip(self.amplitudes, parts, strict=True)),
-                np.zeros_like(parts[0].theta),
-            ),
-        )
+        theta = a @ np.array([p.theta for p in parts])
+        rate = a @ np.array([p.theta_dot for p in parts])
+        acceleration = a @ np.array([p.theta_ddot for p in parts])
+        return Reference.of_finite(theta, rate, acceleration)
 
 
 def _one_mode(kind: str, frequency_hz: float, damping_ratio: float) -> Shaper:

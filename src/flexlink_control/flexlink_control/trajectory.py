@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,6 +56,12 @@ class Trajectory:
     velocities: FloatArray | None
     accelerations: FloatArray | None
     initial: Reference
+    #: per segment (from the initial reference to point 0, then between points): the
+    #: polynomial's coefficients (n, 3, deg + 1), its start [s after the start], its length [s]
+    _coefficients: list[tuple[FloatArray, float, float]] = field(
+        default_factory=list, init=False, repr=False, compare=False
+    )
+    _final: Reference = field(init=False, repr=False, compare=False)
 
     @classmethod
     def build(
@@ -118,9 +124,40 @@ class Trajectory:
         if tau < 0.0:
             return self.initial
         if tau >= self.times[-1]:
-            return Reference.setpoint(self.positions[-1])
+            return self._final
         k = int(np.searchsorted(self.times, tau, side="right")) - 1  # -1: before the first point
-        return self._segment(k, tau)
+        coefficients, t0, h = self._coefficients[k + 1]
+        s = (tau - t0) / h
+        powers = np.array([s**j for j in range(coefficients.shape[2])])
+        p, dp, ddp = (coefficients @ powers).T  # (n, 3, deg + 1) · (deg + 1,): θ, θ̇h, θ̈h² per joint
+        return Reference.of_finite(p, dp / h, ddp / (h * h))
+
+    def __post_init__(self) -> None:
+        """The polynomial of every segment, once: rows θ, θ̇·h, θ̈·h² of Σ c_j s^j as
+        coefficients of s^j, shape ``(n, 3, deg + 1)``."""
+        segments = []
+        for k in range(-1, self.times.size - 1):
+            p0, v0, a0, t0 = self._point(k)
+            p1, v1, a1, t1 = self._point(k + 1)
+            h = t1 - t0
+            kind = self.kind
+            if kind == "linear":
+                c = [p0, p1 - p0]
+            elif kind == "cubic":
+                c = _cubic(p0, v0 * h, p1, v1 * h)
+            else:
+                c = _quintic(p0, v0 * h, a0 * h * h, p1, v1 * h, a1 * h * h)
+            C = np.array(c).T  # (n, deg + 1): value coefficients
+            deg = C.shape[1]
+            j = np.arange(deg)
+            D1 = np.zeros_like(C)
+            D1[:, : deg - 1] = C[:, 1:] * j[1:]
+            D2 = np.zeros_like(C)
+            if deg > 2:
+                D2[:, : deg - 2] = C[:, 2:] * (j[2:] * (j[2:] - 1))
+            segments.append((np.stack([C, D1, D2], axis=1), t0, h))  # (n, 3, deg)
+        self._coefficients.extend(segments)
+        object.__setattr__(self, "_final", Reference.setpoint(self.positions[-1]))
 
     def _point(self, k: int) -> tuple[FloatArray, FloatArray, FloatArray, float]:
         if k < 0:
@@ -130,21 +167,6 @@ class Trajectory:
         v = self.velocities[k] if self.velocities is not None else zero
         a = self.accelerations[k] if self.accelerations is not None else zero
         return self.positions[k], v, a, float(self.times[k])
-
-    def _segment(self, k: int, tau: float) -> Reference:
-        p0, v0, a0, t0 = self._point(k)
-        p1, v1, a1, t1 = self._point(k + 1)
-        h = t1 - t0
-        s = (tau - t0) / h
-        kind = self.kind
-        if kind == "linear":
-            rate = (p1 - p0) / h
-            return Reference(p0 + s * (p1 - p0), rate, np.zeros_like(p0))
-        if kind == "cubic":
-            c = _cubic(p0, v0 * h, p1, v1 * h)
-        else:
-            c = _quintic(p0, v0 * h, a0 * h * h, p1, v1 * h, a1 * h * h)
-        return _evaluate(c, s, h)
 
 
 def _rows(name: str, values: object, count: int, n: int | None) -> FloatArray:
@@ -178,14 +200,6 @@ def _quintic(
     c4 = -15 * (p1 - p0) + 8 * d0 + 7 * d1 + 1.5 * e0 - e1
     c5 = 6 * (p1 - p0) - 3 * d0 - 3 * d1 - 0.5 * e0 + 0.5 * e1
     return [p0, d0, 0.5 * e0, c3, c4, c5]
-
-
-def _evaluate(c: list[FloatArray], s: float, h: float) -> Reference:
-    """θ, θ̇, θ̈ of Σ c_j s^j at s, with s = τ/h: d/dτ = (1/h) d/ds."""
-    p = sum((c[j] * s**j for j in range(len(c))), np.zeros_like(c[0]))
-    dp = sum((j * c[j] * s ** (j - 1) for j in range(1, len(c))), np.zeros_like(c[0]))
-    ddp = sum((j * (j - 1) * c[j] * s ** (j - 2) for j in range(2, len(c))), np.zeros_like(c[0]))
-    return Reference(p, dp / h, ddp / (h * h))
 
 
 def quintic_rest_to_rest(
