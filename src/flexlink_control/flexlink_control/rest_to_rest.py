@@ -61,11 +61,15 @@ class Move:
 #: period); single: 0.5 rad in 0.5 s (1.7 periods of its 3.49 Hz mode)
 MOVES = (
     Move("deluca", (0.5, 0.5), 2.0, ("joint_pd", "energy", "inverse_dynamics", "sliding_mode", "lqr")),
-    Move("single", (0.5,), 0.5, ("energy", "inverse_dynamics", "sliding_mode")),
+    Move("single", (0.5,), 0.5, ("joint_pd", "energy", "inverse_dynamics", "sliding_mode", "lqr")),
 )
 
-#: where each law's gains come from (the shipped experiments)
-GAINS_FROM = {
+#: where each law's gains come from: a shipped experiment, or (no experiment of that law
+#: on that arm) the gains given here: single's joint PD has its energy law's K_p, K_d
+#: and no strain feedback; its LQR the weights of deluca's
+GAINS_FROM: dict[tuple[str, str], str | dict[str, Any]] = {
+    ("single", "joint_pd"): {"kp": [0.06], "kd": [0.02], "ks": [0.0]},
+    ("single", "lqr"): {"q_theta": 100.0, "q_modes": 0.0, "q_theta_dot": 1.0, "q_modes_dot": 1.0, "r": 1.0},
     ("deluca", "joint_pd"): "deluca_joint_pd_disturbed.yaml",
     ("deluca", "energy"): "deluca_energy.yaml",
     ("deluca", "inverse_dynamics"): "deluca_inverse_dynamics.yaml",
@@ -99,8 +103,12 @@ class RunMetrics:
 
 def controller_values(move: Move, name: str, experiments: Path, shaper: str) -> dict[str, Any]:
     """The controller's parameters: the experiment's gains, the move's target as set-point."""
-    exp = load_experiment(experiments / GAINS_FROM[move.preset, name])
-    given = {k: v for k, v in exp.controller.items() if k not in ("name", "state_source")}
+    source = GAINS_FROM[move.preset, name]
+    if isinstance(source, str):
+        exp = load_experiment(experiments / source)
+        given = {k: v for k, v in exp.controller.items() if k not in ("name", "state_source")}
+    else:
+        given = dict(source)
     given.update(setpoint=list(move.target), shaper=shaper, rate_hz=1.0 / DT)
     table = spec.table(name).without(*FIRST)
     return table.validate(
