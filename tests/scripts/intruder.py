@@ -48,6 +48,7 @@ def main() -> int:
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
+        print(f"intruder: answered {node.sent} states", file=sys.stderr, flush=True)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

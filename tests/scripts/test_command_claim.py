@@ -6,6 +6,7 @@ the claim of an outside controller named at launch; a bad name refused before st
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -35,7 +36,7 @@ def env_for(domain: int) -> dict[str, str]:
 
 def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list[Path], *extra: str):
     """launch.py with ``beside`` (scripts) running in the same domain; the bag, and what
-    launch printed."""
+    launch printed followed by what the scripts beside it wrote to stderr."""
     domain = fresh_domain_id()
     mode = ["--lockstep"] if lockstep else []
     others = [
@@ -68,7 +69,8 @@ def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list
                 if p.poll() is None:
                     p.kill()
                     p.wait()
-    return read_run(bag, measurements=True), out.stdout + out.stderr
+    beside_err = "".join(p.stderr.read() for p in others if p.stderr is not None)
+    return read_run(bag, measurements=True), out.stdout + out.stderr + beside_err
 
 
 def simulator_totals(run) -> dict[str, str]:
@@ -84,7 +86,12 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
     totals = simulator_totals(fought)
     assert totals["command_claim"] == "/energy_controller"
     refused = int(totals["refused_commands"])
-    assert refused >= 1000, totals  # 1001 steps, on two topics: most of them reached it
+    # the intruder answers the states it gets, twice each (two topics), from the moment DDS
+    # discovery matched it (~0-3 s here, so not always from the first step): every answer
+    # but those to the last step, sent after the run ended, must have been refused
+    answered = int(re.search(r"intruder: answered (\d+) states", printed).group(1))
+    assert answered >= 1, printed
+    assert refused >= 2 * answered - 4, (answered, totals)
     assert totals["refused_by_node"] == f"/intruder {refused}"
     assert simulator_totals(clean)["refused_commands"] == "0"
     warnings = [d for d in fought.diagnostics if d.name == "/simulator" and d.level == 1]

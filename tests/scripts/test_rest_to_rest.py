@@ -50,7 +50,7 @@ def test_a_zv_shaped_move_leaves_a_fraction_of_the_unshaped_vibration(tmp_path):
     [
         (["--presets", "book"], "no move for 'book'"),
         (["--shapers", "ei"], "'ei' is not none"),
-        (["--presets", "single", "--controllers", "lqr"], "none of them applies"),
+        (["--presets", "single", "--controllers", "force"], "none of them applies"),
     ],
 )
 def test_bad_arguments_exit_2_with_a_message(tmp_path, args, message):
