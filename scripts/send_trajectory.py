@@ -22,7 +22,6 @@ subscribed within ``--timeout``, 2 a usage error.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 import rclpy
@@ -32,6 +31,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import convert, names, qos, topics
 from flexlink_msgs_py.errors import ConversionError
+from flexlink_msgs_py.suite_cli import add_suite_arguments, apply_suite_arguments
 
 
 def numbers(text: str) -> list[float]:
@@ -81,19 +81,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--start-in", type=float, default=0.0, help="start this many seconds from now (0: on receipt)"
     )
-    parser.add_argument("--namespace", default="/", help="the suite's namespace (default /)")
-    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the suite (0-232)")
-    parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for a controller")
-    parser.add_argument("--network", action="store_true", help="discover beyond localhost")
+    add_suite_arguments(parser, "seconds to wait for a controller")
     args = parser.parse_args(argv)
-    if args.domain_id is not None:
-        if not 0 <= args.domain_id <= 232:
-            parser.error("--domain-id must be in 0..232")
-        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
-    if not args.network:
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    if not (args.timeout > 0 and args.start_in >= 0):
-        parser.error("--timeout must be > 0 and --start-in >= 0")
+    apply_suite_arguments(parser, args)
+    if not args.start_in >= 0:
+        parser.error("--start-in must be >= 0")
     times, positions, velocities, accelerations = build(args, parser)
     n = len(positions[0])
     if any(len(p) != n for p in positions) or (

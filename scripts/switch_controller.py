@@ -11,11 +11,11 @@ controller in the suite or a usage error.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from flexlink_control.registry import CONTROLLERS
 from flexlink_control.switch_node import SwitchError, switch
+from flexlink_msgs_py.suite_cli import add_suite_arguments, apply_suite_arguments
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,19 +28,9 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME",
         help=f"the controller to activate ({', '.join(sorted(CONTROLLERS))})",
     )
-    parser.add_argument("--namespace", default="/", help="the suite's namespace (default /)")
-    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the suite (0-232)")
-    parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for each service")
-    parser.add_argument("--network", action="store_true", help="discover beyond localhost")
+    add_suite_arguments(parser, "seconds to wait for each service")
     args = parser.parse_args(argv)
-    if args.domain_id is not None:
-        if not 0 <= args.domain_id <= 232:
-            parser.error("--domain-id must be in 0..232")
-        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
-    if not args.network:
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    if not args.timeout > 0:
-        parser.error("--timeout must be > 0")
+    apply_suite_arguments(parser, args)
     try:
         switch(
             args.to, args.namespace, args.timeout, log=lambda m: print(f"switch_controller: {m}", flush=True)

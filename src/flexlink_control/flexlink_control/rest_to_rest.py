@@ -151,8 +151,7 @@ def run(move: Move, name: str, shaper: str, experiments: Path, model: ArmModel |
     law = make_law(model, name, values)
     law.reset()
     target = np.array(move.target)
-    schedule: ReferenceSchedule = spec.reference_schedule(model, values)
-    shaping: Shaper | None = schedule.shaper
+    shaping: Shaper | None = spec.shaper_for(model, values)
     schedule = ReferenceSchedule(Reference.setpoint(np.zeros(n)), shaping)
     zero = np.zeros((1, n))
     schedule.follow(0.0, [move.duration], target[None, :], zero, zero)
