@@ -156,10 +156,16 @@ def test_a_killed_controller_zeroes_the_torque_within_the_watchdog_and_a_new_one
     killed_at = time.time()
     suite.kill("inverse_dynamics_controller")
     zero_at = arm.wait_for_torque(nonzero=False, timeout=5.0, after=killed_at)
-    # the watchdog period, on the simulator's own clock, plus up to 25 ms of timer jitter on
-    # 2 busy vCPUs (ticks 16 ms apart were seen). Over shared memory this failed 2 times
-    # in 6: the simulator froze for 1.0 s when the controller died (see flexlink_control.suite.TRANSPORT_ENV)
-    assert zero_at - killed_at < timeout + 0.025, zero_at - killed_at
+    # The safety property, on the simulator's own clock (its stamps): no torque is applied
+    # later than the watchdog period after the controller's last command, plus up to 25 ms
+    # of timer jitter on 2 busy vCPUs (ticks 16 ms apart were seen). It is judged by the
+    # last non-zero torque, not by the first zero one: when the simulator's process itself
+    # stalls, the first zero comes at its first step after the stall, and no step (with any
+    # torque) is taken in between. Such stalls are DDS's, at the kill: over shared memory 2
+    # of 6 kills froze it for 1.0 s (now UDP: flexlink_control.suite.TRANSPORT_ENV), and CI
+    # saw one 1.003 s stall over UDP (docs/reliability.md).
+    last_torque = max(t for t, effort in arm.samples if t < zero_at and np.any(effort != 0.0))
+    assert last_torque - killed_at < timeout + 0.025, (last_torque - killed_at, zero_at - killed_at)
     ros.spin_until(lambda: arm.warnings("watchdog: no command"), DISCOVERY_TIMEOUT, "the watchdog's WARN")
     # with zero torque the arm coasts and its structural damping acts: it stays bounded
     ros.spin_for(1.0)
