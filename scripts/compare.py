@@ -4,13 +4,19 @@ and write one report comparing them.
 
     .venv/bin/python scripts/compare.py                      # the study below → report/index.md
     .venv/bin/python scripts/compare.py experiments/deluca_energy.yaml experiments/deluca_force.yaml
+    .venv/bin/python scripts/compare.py --serial             # one run after another, no dask
+    .venv/bin/python scripts/compare.py --scheduler tcp://HOST:8786   # on an existing cluster
 
 Each experiment runs through ``scripts/launch.py --lockstep`` (simulator, estimator when
 the controller needs it, controller, recorder), in one process unless ``--processes``,
-into ``<out>/bags/<name>``; its log goes to ``<out>/logs/<name>.log``. Progress (which
-run, simulated time, speed) is printed as it goes. Then ``scripts/report.py`` turns the
-bags into ``<out>/index.md``, ``metrics.json`` and the figures. A run that fails is
-reported and the others still run; the exit status is then 1.
+into ``<out>/bags/<name>``; its log goes to ``<out>/logs/<name>.log``. The runs are
+independent jobs on dask.distributed (flexlink_control.dispatch): by default a
+LocalCluster of one worker per CPU; each run leases its own ROS domain id on its host
+(``--domain-ids``). Progress (runs done, running, failed, ETA) is printed as it goes. A
+run that fails, or whose worker dies, is run once more; if it fails again it is reported
+and the others still run; the exit status is then 1. Then ``scripts/report.py`` turns
+the bags into ``<out>/index.md``, ``metrics.json`` and the figures. Lockstep runs are
+deterministic: the bags are the same serial or on a cluster.
 
 The default study is the seed's §5.2.5 and §5.3.4 runs on ``book``, and the four
 controllers and two baselines (joint PD, LQR on the Kalman estimate) on ``deluca`` under
@@ -20,16 +26,15 @@ the same 0.01 cos t joint disturbance (STUDY).
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
-import subprocess
 import sys
 import time
 from pathlib import Path
 
+from flexlink_control.dispatch import DispatchError, Job, add_backend_arguments, open_backend, run_jobs
 from flexlink_control.experiment import load_experiment
 from flexlink_control.report import outcome, report
-from flexlink_msgs_py import progress
+from flexlink_control.study_jobs import LockstepRun, clear_bag, run_lockstep
+from flexlink_msgs_py.domains import DEFAULT_RANGE, parse_range
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError, FlexlinkError
 
 HERE = Path(__file__).resolve().parent
@@ -58,71 +63,11 @@ def experiment_name(path: Path) -> tuple[str, float]:
     return exp.name, exp.duration
 
 
-def _clear_bag(bag: Path) -> None:
-    """Remove a bag of an earlier study run; refuse to remove anything else."""
-    if not bag.exists():
-        return
-    if not bag.is_dir() or (any(bag.iterdir()) and not (bag / "metadata.yaml").exists()):
-        raise ConfigurationError(f"{bag} exists and is not a bag; move it away")
-    shutil.rmtree(bag)
-
-
-def run_one(
-    index: int,
-    total: int,
-    path: Path,
-    bag: Path,
-    log: Path,
-    duration: float,
-    processes: bool,
-    domain_id: int | None,
-) -> bool:
-    """One experiment through launch.py; True if it completed."""
-    name, _ = experiment_name(path)
-    cmd = [
-        sys.executable,
-        str(HERE / "launch.py"),
-        str(path),
-        "--lockstep",
-        "--bag",
-        str(bag),
-        "--progress-json",
-    ]
-    cmd += ["--duration", f"{duration:g}"]
-    if not processes:
-        cmd.append("--in-process")
-    if domain_id is not None:
-        cmd += ["--domain-id", str(domain_id)]
-    tty = sys.stdout.isatty()
-    start = time.monotonic()
-    last_print = 0.0
-    with log.open("w", encoding="utf-8") as out:
-        proc = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ)
-        )
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            out.write(line)
-            records = progress.parse_lines(line, progress.PROGRESS)
-            now = time.monotonic()
-            if records and (tty or now - last_print >= 10.0):
-                last_print = now
-                record = records[-1]
-                text = (
-                    f"[{index}/{total}] {name}: t = {record['sim_time_s']:.1f} / {duration:g} s "
-                    f"({record['real_time_factor']:.2f}× real time)"
-                )
-                print("\r" + text.ljust(78) if tty else text, end="" if tty else "\n", flush=True)
-        rc = proc.wait()
-    wall = time.monotonic() - start
-    if tty:
-        print("\r" + " " * 78 + "\r", end="")
-    if rc == 0:
-        print(f"[{index}/{total}] {name}: {duration:g} s simulated in {wall:.1f} s wall", flush=True)
-        return True
-    tail = "".join(log.read_text(encoding="utf-8").splitlines(keepends=True)[-8:])
-    print(f"[{index}/{total}] {name}: FAILED (exit {rc}); log {log}:\n{tail}", file=sys.stderr, flush=True)
-    return False
+def domain_range(args: argparse.Namespace) -> tuple[int, int]:
+    """The ids the runs lease from: ``--domain-id N`` is the range N-N."""
+    if args.domain_id is not None:
+        return parse_range(str(args.domain_id))
+    return parse_range(args.domain_ids)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -140,15 +85,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--processes", action="store_true", help="each node its own process (default: one)")
     parser.add_argument(
-        "--domain-id", type=int, help="ROS_DOMAIN_ID of the suites (default: the environment's)"
+        "--domain-ids",
+        default=f"{DEFAULT_RANGE[0]}-{DEFAULT_RANGE[1]}",
+        help="ROS_DOMAIN_IDs the runs lease from, one per run at a time on a host (default %(default)s)",
     )
+    parser.add_argument(
+        "--domain-id", type=int, help="one ROS_DOMAIN_ID for every run (then runs wait for it)"
+    )
+    add_backend_arguments(parser)
     parser.add_argument("--svg", action="store_true", help="SVG beside every PNG")
     parser.add_argument("--no-animation", action="store_true", help="skip the arm GIFs")
     args = parser.parse_args(argv)
-    paths = args.experiments or [ROOT / "experiments" / f"{name}.yaml" for name in STUDY]
+    paths = [p.resolve() for p in args.experiments] or [ROOT / "experiments" / f"{n}.yaml" for n in STUDY]
     if args.duration is not None and not args.duration > 0:
         parser.error("--duration must be > 0")
     try:
+        domains = domain_range(args)
         plan = [(p, *experiment_name(p)) for p in paths]
     except ConfigurationError as exc:
         print(f"compare: {exc}", file=sys.stderr)
@@ -157,34 +109,46 @@ def main(argv: list[str] | None = None) -> int:
     if len(set(names)) != len(names):
         print(f"compare: experiment names must differ, got {names}", file=sys.stderr)
         return EXIT_CONFIG
-    bags_dir, logs_dir = args.out / "bags", args.out / "logs"
+    out = args.out.resolve()
+    bags_dir, logs_dir = out / "bags", out / "logs"
     logs_dir.mkdir(parents=True, exist_ok=True)
     bags_dir.mkdir(parents=True, exist_ok=True)
     try:
         for _, name, _ in plan:
-            _clear_bag(bags_dir / name)
+            clear_bag(bags_dir / name)
     except ConfigurationError as exc:  # a --out/bags/<name> that is not an earlier run's bag
         print(f"compare: {exc}", file=sys.stderr)
         return EXIT_CONFIG
-    total_sim = sum(args.duration or d for _, _, d in plan)
-    form = "as separate processes" if args.processes else "in one process each"
-    print(f"compare: {len(plan)} runs, {total_sim:g} s simulated in all, lockstep, {form}", flush=True)
-    start = time.monotonic()
-    done = []
-    for i, (path, name, duration) in enumerate(plan, start=1):
-        ok = run_one(
-            i,
-            len(plan),
-            path,
-            bags_dir / name,
-            logs_dir / f"{name}.log",
-            args.duration or duration,
-            args.processes,
-            args.domain_id,
+    runs = [
+        LockstepRun(
+            name=name,
+            experiment=path,
+            bag=bags_dir / name,
+            log=logs_dir / f"{name}.log",
+            duration=args.duration or duration,
+            processes=args.processes,
+            launch=HERE / "launch.py",
+            domains=domains,
         )
-        if ok:
-            done.append(bags_dir / name)
+        for path, name, duration in plan
+    ]
+    total_sim = sum(r.duration for r in runs)
+    form = "as separate processes" if args.processes else "in one process each"
+    start = time.monotonic()
+    try:
+        with open_backend(args.serial, args.scheduler, args.workers) as backend:
+            print(
+                f"compare: {len(runs)} runs, {total_sim:g} s simulated in all, lockstep, {form}, "
+                f"{backend.describe()}",
+                flush=True,
+            )
+            jobs = [Job(r.name, run_lockstep, (r,), cost=r.duration) for r in runs]
+            outcomes = run_jobs(jobs, backend, log=lambda text: print(f"compare: {text}", flush=True))
+    except DispatchError as exc:
+        print(f"compare: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
     runs_wall = time.monotonic() - start
+    done = [bags_dir / o.key for o in outcomes if o.ok]
     if not done:
         print("compare: no run completed", file=sys.stderr)
         return EXIT_FAILED
@@ -192,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         doc = report(
             done,
-            args.out,
+            out,
             svg=args.svg,
             animate=not args.no_animation,
             log=lambda text: print(text.replace("report:", "compare: report:"), flush=True),
@@ -204,8 +168,13 @@ def main(argv: list[str] | None = None) -> int:
     for m in doc["runs"]:
         final = ", ".join(f"{e:.3g}" if e is not None else "—" for e in m["joints"]["final_error_rad"])
         print(f"  {m['name']:<40} final joint error [rad] {final:<18} {outcome(m).replace('**', '')}")
-    print(f"compare: done in {wall:.0f} s wall; report: {args.out / 'index.md'}", flush=True)
-    return 0 if len(done) == len(plan) else EXIT_FAILED
+    failed = [o.key for o in outcomes if not o.ok]
+    if failed:
+        print(
+            f"compare: {len(failed)} run(s) failed: {', '.join(failed)} (logs in {logs_dir})", file=sys.stderr
+        )
+    print(f"compare: done in {wall:.0f} s wall; report: {out / 'index.md'}", flush=True)
+    return 0 if not failed else EXIT_FAILED
 
 
 if __name__ == "__main__":

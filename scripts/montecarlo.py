@@ -28,6 +28,13 @@ Writes ``<out>/montecarlo.json`` (every arm's parameters and metrics, and percen
 the RMS of each link's first mode over the last 5 s, peak torque, ∫τ² dt, and the
 largest link-tip slope. Samples for the windowed metrics are kept every ``--record-every``
 steps (10 ms by default); peaks, ∫τ² and final values use every step.
+
+The arms run in blocks of ``--chunk`` arms, each an independent job on dask.distributed
+(flexlink_control.dispatch): a LocalCluster of one worker per CPU by default,
+``--scheduler ADDRESS`` for an existing cluster (its workers need this repository and the
+experiment at the same paths), ``--serial`` for none. The blocks are the same either way,
+and so are the results, to the bit. A block that fails (or whose worker dies) is run once
+more; if it fails again nothing is written and the exit status is 1.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -44,11 +52,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from flexlink_control.montecarlo import PERCENTILES, arm_metrics, sample, setup, simulate, summary
+from flexlink_control.dispatch import Job, add_backend_arguments, open_backend, run_jobs
+from flexlink_control.montecarlo import PERCENTILES, join, run_arms, sample, setup, split, summary
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
 from flexlink_sim.validity import ValidityBound
 
 ROOT = Path(__file__).resolve().parents[1]
+EXIT_FAILED = 1
 DEFAULT_EXPERIMENT = ROOT / "experiments" / "deluca_energy_disturbed.yaml"
 
 
@@ -116,15 +126,32 @@ def markdown(result: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    s = setup(args.experiment)
+    path = args.experiment.resolve()
+    s = setup(path)
     duration = args.duration if args.duration is not None else s.experiment.duration
     p = sample(s, args.arms, args.spread, args.seed)
-    print(
-        f"montecarlo: {s.experiment.name}: {args.arms} arms, ±{100 * args.spread:g} %, {duration:g} s",
-        flush=True,
-    )
-    out = simulate(s, p, duration, args.record_every, chunk=args.chunk, progress=True)
-    values = arm_metrics(s, out)
+    blocks = split(p, args.chunk)
+    jobs = []
+    for a, part in blocks:
+        size = part.stiffness_scale.shape[1]
+        jobs.append(
+            Job(f"arms {a}-{a + size - 1}", run_arms, (path, part, duration, args.record_every), size)
+        )
+    started = time.monotonic()
+    with open_backend(args.serial, args.scheduler, args.workers) as backend:
+        print(
+            f"montecarlo: {s.experiment.name}: {args.arms} arms, ±{100 * args.spread:g} %, {duration:g} s, "
+            f"{len(jobs)} blocks of ≤ {args.chunk} arms {backend.describe()}",
+            flush=True,
+        )
+        outcomes = run_jobs(jobs, backend, log=lambda text: print(f"montecarlo: {text}", flush=True))
+    wall = time.monotonic() - started
+    failed = [o for o in outcomes if not o.ok]
+    if failed:  # the summary of a sample with holes would not be the sample's
+        print(f"montecarlo: {len(failed)} of {len(jobs)} blocks failed; nothing written", file=sys.stderr)
+        return EXIT_FAILED
+    out = join([o.value for o in outcomes])
+    values = out["values"]
     diverged = int(np.isfinite(out["diverged_at"]).sum())
     bound = ValidityBound()
     worst_slope = np.nanmax(
@@ -151,8 +178,10 @@ def run(args: argparse.Namespace) -> int:
         "duration_s": duration,
         "diverged": diverged,
         "left_model": left,
-        "wall_s": float(out["wall_s"]),
-        "arm_steps_per_s": float(out["arm_steps"]) / max(float(out["wall_s"]), 1e-9),
+        "wall_s": wall,
+        "compute_s": float(out["wall_s"]),
+        "ran": backend.describe(),
+        "arm_steps_per_s": float(out["arm_steps"]) / max(wall, 1e-9),
         "summary": {key: summary(v) for key, v in values.items()},
         "arms_detail": {
             "stiffness_scale": p.stiffness_scale.tolist(),
@@ -185,7 +214,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, help="simulated time [s] (default: the experiment's)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--record-every", type=int, default=10, help="steps between kept samples")
-    parser.add_argument("--chunk", type=int, default=256, help="arms stepped together in one block")
+    parser.add_argument(
+        "--chunk",
+        type=int,
+        default=256,
+        help="arms stepped together in one block, one job each (default 256)",
+    )
+    add_backend_arguments(parser)
     parser.add_argument("--out", type=Path, default=ROOT / "report" / "montecarlo")
     parser.add_argument("--svg", action="store_true", help="also write the figure as SVG")
     args = parser.parse_args(argv)

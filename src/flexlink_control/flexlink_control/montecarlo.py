@@ -12,9 +12,10 @@ run as the simulator's state does (:func:`flexlink_sim.simulator.diverged`).
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,9 +44,12 @@ __all__ = [
     "Setup",
     "arm_metrics",
     "controller_values",
+    "join",
+    "run_arms",
     "sample",
     "setup",
     "simulate",
+    "split",
     "summary",
 ]
 
@@ -283,6 +287,54 @@ def arm_metrics(s: Setup, run: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     for key in out:
         out[key] = np.where(diverged[None, :], np.nan, out[key])
     return out
+
+
+def split(p: Sample, size: int) -> list[tuple[int, Sample]]:
+    """``p`` in consecutive blocks of ``size`` arms (the last may be smaller), each with the
+    index of its first arm: the independent jobs of a study."""
+    B = p.stiffness_scale.shape[1]
+
+    def part(a: slice) -> Sample:
+        d = p.disturbance
+        return Sample(
+            p.stiffness_scale[:, a].copy(),
+            p.damping_scale[:, a].copy(),
+            None if p.payload_mass is None else p.payload_mass[a].copy(),
+            SineDisturbance(d.amplitude[:, a].copy(), d.frequency[:, a].copy(), d.phase[:, a].copy()),
+        )
+
+    return [(a, part(slice(a, min(a + size, B)))) for a in range(0, B, size)]
+
+
+@functools.lru_cache(maxsize=4)
+def _setup(path: str) -> Setup:
+    """One worker builds a run's model once, however many blocks of arms it runs."""
+    return setup(Path(path))
+
+
+def run_arms(path: Path, p: Sample, duration: float, record_every: int) -> dict[str, Any]:
+    """One block of arms (a job): simulated, then measured; only the per-arm numbers are
+    returned (``values`` as :func:`arm_metrics`, ``diverged_at``, ``wall_s``, ``arm_steps``).
+    The block is stepped as one chunk of the batched core."""
+    s = _setup(str(path))
+    run = simulate(s, p, duration, record_every, chunk=p.stiffness_scale.shape[1])
+    return {
+        "values": arm_metrics(s, run),
+        "diverged_at": run["diverged_at"],
+        "wall_s": float(run["wall_s"]),
+        "arm_steps": int(run["arm_steps"]),
+    }
+
+
+def join(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The blocks' results of :func:`run_arms`, in arm order, as one."""
+    keys = parts[0]["values"].keys()
+    return {
+        "values": {k: np.concatenate([part["values"][k] for part in parts], axis=-1) for k in keys},
+        "diverged_at": np.concatenate([part["diverged_at"] for part in parts]),
+        "wall_s": sum(part["wall_s"] for part in parts),
+        "arm_steps": sum(part["arm_steps"] for part in parts),
+    }
 
 
 def summary(values: np.ndarray) -> dict[str, Any]:

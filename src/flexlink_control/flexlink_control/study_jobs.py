@@ -1,0 +1,124 @@
+"""One lockstep run of a study, as a job a worker can run (pure: no rclpy import here).
+
+:func:`run_lockstep` runs ``scripts/launch.py --lockstep`` on an experiment file in a
+subprocess, in a ROS domain leased for the run (:class:`flexlink_msgs_py.domains.DomainLease`:
+no two runs on a host share one, whichever worker started them), into the bag the study
+names. :func:`run_and_measure` also reads the bag and returns the report's metrics of it,
+so that only numbers travel back from a worker. Both are used by ``scripts/compare.py``
+and ``scripts/sweep.py`` through :mod:`flexlink_control.dispatch`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from flexlink_msgs_py.domains import DEFAULT_RANGE, DomainLease
+from flexlink_msgs_py.errors import ConfigurationError, FlexlinkError
+
+from .dispatch import check_visible
+
+__all__ = ["LockstepRun", "RunFailedError", "clear_bag", "run_and_measure", "run_lockstep"]
+
+#: log lines quoted in a failed run's error
+TAIL_LINES = 8
+
+
+class RunFailedError(FlexlinkError):
+    """launch.py exited non-zero (the message has its exit status and the log's tail)."""
+
+
+@dataclass(frozen=True)
+class LockstepRun:
+    """Everything one run needs, by path (a worker on another host needs the same paths).
+
+    Attributes:
+        name: the run's name (the experiment's).
+        experiment: the experiment file.
+        bag: the bag directory to write (replaced if it is an earlier run's bag).
+        log: launch.py's output goes here.
+        duration: simulated seconds.
+        processes: each node its own process (else one process, ``--in-process``).
+        launch: ``scripts/launch.py``.
+        domains: the range the run's domain id is leased from (inclusive).
+    """
+
+    name: str
+    experiment: Path
+    bag: Path
+    log: Path
+    duration: float
+    processes: bool
+    launch: Path
+    domains: tuple[int, int] = DEFAULT_RANGE
+
+
+def clear_bag(bag: Path) -> None:
+    """Remove a bag of an earlier run; refuse to remove anything else.
+
+    Raises:
+        ConfigurationError: ``bag`` exists and is not a bag (nor an empty directory).
+    """
+    if not bag.exists():
+        return
+    if not bag.is_dir() or (any(bag.iterdir()) and not (bag / "metadata.yaml").exists()):
+        raise ConfigurationError(f"{bag} exists and is not a bag; move it away")
+    shutil.rmtree(bag)
+
+
+def _partial_bag(bag: Path) -> None:
+    """What a failed or killed attempt left: a bag directory without metadata (the recorder
+    did not close it), removed so the retry can write it."""
+    if bag.is_dir() and not (bag / "metadata.yaml").exists():
+        shutil.rmtree(bag)
+
+
+def run_lockstep(run: LockstepRun) -> dict[str, Any]:
+    """Run it; returns ``{name, bag, wall_s, host, domain_id}``.
+
+    Raises:
+        RunFailedError: launch.py exited non-zero.
+        DispatchError: the experiment, launch.py or the bag's directory is not there.
+        DomainsExhausted: no domain id was free.
+    """
+    check_visible(run.experiment, run.launch, run.bag.parent, run.log.parent)
+    _partial_bag(run.bag)
+    clear_bag(run.bag)
+    cmd = [sys.executable, str(run.launch), str(run.experiment), "--lockstep", "--bag", str(run.bag)]
+    cmd += ["--duration", f"{run.duration:g}", "--progress-json"]
+    if not run.processes:
+        cmd.append("--in-process")
+    start = time.monotonic()
+    with DomainLease(run.domains) as domain, run.log.open("w", encoding="utf-8") as out:
+        cmd += ["--domain-id", str(domain)]
+        rc = subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT, env=dict(os.environ)).returncode
+    wall = time.monotonic() - start
+    if rc != 0:
+        lines = run.log.read_text(encoding="utf-8", errors="replace").splitlines()
+        tail = "\n".join(lines[-TAIL_LINES:])
+        raise RunFailedError(f"{run.name}: launch.py exited {rc} (log {run.log}):\n{tail}")
+    return {
+        "name": run.name,
+        "bag": str(run.bag),
+        "wall_s": wall,
+        "host": socket.gethostname(),
+        "domain_id": domain,
+    }
+
+
+def run_and_measure(run: LockstepRun) -> dict[str, Any]:
+    """:func:`run_lockstep`, then the report's metrics of its bag (``metrics``)."""
+    from flexlink_msgs_py.bagread import read_run  # the bag reader and matplotlib load only here
+
+    from .report import compute_metrics, describe
+
+    record = run_lockstep(run)
+    record["metrics"] = compute_metrics(describe(read_run(run.bag)))
+    return record

@@ -1,0 +1,121 @@
+"""flexlink_control.dispatch: a study's jobs serially and on a LocalCluster of two worker
+processes give the same outcomes; a failing job is retried once and then reported, a job
+whose worker is killed is retried on a new worker, and the rest of the study completes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from pathlib import Path
+
+import cloudpickle
+import numpy as np
+import pytest
+
+from flexlink_control.dispatch import DispatchError, Job, Progress, Serial, open_backend, run_jobs
+
+# the workers cannot import this test module (pytest's importlib mode): send its functions by value
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
+def square_of_a_draw(seed: int) -> float:
+    return float(np.random.default_rng(seed).normal() ** 2)
+
+
+def fail_always(_seed: int) -> float:
+    raise RuntimeError("this job always fails")
+
+
+def fail_once(marker: str) -> str:
+    """Fails (with a ValueError) the first time, when ``marker`` does not exist yet."""
+    path = Path(marker)
+    if not path.exists():
+        path.write_text("failed once")
+        raise ValueError("the first attempt fails")
+    return "second attempt"
+
+
+def die_once(marker: str) -> int:
+    """Kills its own process (the worker) the first time: SIGKILL, as the OOM killer would."""
+    path = Path(marker)
+    if not path.exists():
+        path.write_text(str(os.getpid()))
+        os.kill(os.getpid(), signal.SIGKILL)
+    return os.getpid()
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with open_backend(workers=2) as backend:
+        yield backend
+
+
+def _jobs(tmp_path: Path) -> list[Job]:
+    return [
+        *(Job(f"draw {i}", square_of_a_draw, (i,), cost=1.0) for i in range(6)),
+        Job("always fails", fail_always, (0,)),
+        Job("fails once", fail_once, (str(tmp_path / "failed"),)),
+    ]
+
+
+@pytest.mark.parametrize("where", ["serial", "cluster"])
+def test_outcomes_are_the_same_serial_and_on_two_workers(tmp_path, cluster, where):
+    backend = Serial() if where == "serial" else cluster
+    lines: list[str] = []
+    outcomes = run_jobs(_jobs(tmp_path), backend, log=lines.append)
+    by_key = {o.key: o for o in outcomes}
+    assert [o.key for o in outcomes] == [j.key for j in _jobs(tmp_path)]  # the jobs' order
+    for i in range(6):
+        assert by_key[f"draw {i}"].value == square_of_a_draw(i)
+        assert by_key[f"draw {i}"].attempts == 1
+    failed = by_key["always fails"]
+    assert not failed.ok
+    assert failed.attempts == 2
+    assert "this job always fails" in (failed.error or "")
+    assert by_key["fails once"].ok
+    assert by_key["fails once"].attempts == 2
+    assert by_key["fails once"].value == "second attempt"
+    assert any("fails once: attempt 1 failed, retrying" in line for line in lines)
+    assert any("always fails: FAILED after 2 attempts" in line for line in lines)
+    assert lines[-1].startswith("7/8 done, 0 running, 1 failed")
+    if where == "cluster":
+        assert {w.split("/")[-1] for o in outcomes if o.ok for w in o.where[-1:]} == {"0", "1"}
+
+
+def test_a_killed_workers_job_runs_again_and_the_others_complete(tmp_path, cluster):
+    jobs = [Job("dies once", die_once, (str(tmp_path / "died"),))]
+    jobs += [Job(f"draw {i}", square_of_a_draw, (i,)) for i in range(4)]
+    lines: list[str] = []
+    outcomes = run_jobs(jobs, cluster, log=lines.append)
+    died = outcomes[0]
+    assert died.ok and died.attempts == 2, died
+    assert died.value != int((tmp_path / "died").read_text())  # a new worker process ran it
+    assert any("dies once: attempt 1 failed, retrying" in line and "KilledWorker" in line for line in lines)
+    assert all(o.ok and o.attempts == 1 for o in outcomes[1:])
+
+
+def test_progress_counts_and_eta():
+    jobs = [Job("a", square_of_a_draw, (0,), cost=1.0), Job("b", square_of_a_draw, (1,), cost=3.0)]
+    lines: list[str] = []
+    progress = Progress(jobs, lines.append)
+    progress.started -= 10.0  # 10 s ago
+    assert progress.line(progress.started + 10.0) == "0/2 done, 0 running, 0 failed, 10 s, ETA ?"
+    from flexlink_control.dispatch import Outcome
+
+    progress.finished(Outcome("a", value=1.0, attempts=1, wall_s=10.0, where=["here"]))
+    # a quarter of the cost in 10 s: 30 s to go
+    assert progress.line(progress.started + 10.0) == "1/2 done, 0 running, 0 failed, 10 s, ETA 30 s"
+    assert lines == ["a: done in 10.0 s (here)"]
+
+
+def test_bad_backend_options_are_refused():
+    with pytest.raises(DispatchError, match="--workers must be >= 1"), open_backend(workers=0):
+        pass
+    with (
+        pytest.raises(DispatchError, match="cannot connect"),
+        open_backend(scheduler="tcp://127.0.0.1:1", connect_s=1.0),
+    ):
+        pass
+    with pytest.raises(ValueError, match="job keys must differ"):
+        run_jobs([Job("a", square_of_a_draw, (0,)), Job("a", square_of_a_draw, (1,))], Serial())
