@@ -89,7 +89,8 @@ def test_a_killed_workers_job_runs_again_and_the_others_complete(tmp_path, clust
     lines: list[str] = []
     outcomes = run_jobs(jobs, cluster, log=lines.append)
     died = outcomes[0]
-    assert died.ok and died.attempts == 2, died
+    assert died.ok, died
+    assert died.attempts == 2
     assert died.value != int((tmp_path / "died").read_text())  # a new worker process ran it
     assert any("dies once: attempt 1 failed, retrying" in line and "KilledWorker" in line for line in lines)
     assert all(o.ok and o.attempts == 1 for o in outcomes[1:])
