@@ -1,4 +1,5 @@
-"""scripts/compare.py: the study runs experiments through the suite and writes one report."""
+"""scripts/compare.py: the study runs experiments through the suite and writes one report;
+its runs are the same bags serially and on a LocalCluster of two workers."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import yaml
 from ros_harness import fresh_domain_id
+from rosbags.rosbag2 import Reader
 from script_module import load_script, run_script
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -15,7 +17,22 @@ compare = load_script("compare")
 
 
 def run_compare(*args: str) -> subprocess.CompletedProcess[str]:
-    return run_script("compare", *args, timeout=400, domain_id=fresh_domain_id())
+    """Serial: every run in the test's own domain (``--domain-id``)."""
+    return run_script("compare", *args, "--serial", timeout=400, domain_id=fresh_domain_id())
+
+
+#: what a lockstep run records that is not the run's physics: its log, the parameter
+#: events, the diagnostics (wall-clock figures: real-time factor, CPU)
+NOT_DETERMINISTIC = {"/rosout", "/parameter_events", "/diagnostics"}
+
+
+def recorded(bag: Path) -> dict[str, list[bytes]]:
+    """Every message of ``bag`` as bytes, topic by topic, in the order recorded."""
+    out: dict[str, list[bytes]] = {}
+    with Reader(bag) as reader:
+        for connection, _, raw in reader.messages():
+            out.setdefault(connection.topic, []).append(bytes(raw))
+    return out
 
 
 def test_the_study_is_the_seeds_book_runs_and_six_controllers_on_disturbed_deluca():
@@ -43,8 +60,10 @@ def test_compare_runs_each_experiment_and_writes_one_report(tmp_path):
         str(tmp_path),
     )
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "[1/2] deluca_energy_disturbed: 0.2 s simulated" in out.stdout
-    assert "[2/2] seed_5_3_4_1_inverse_dynamics_kf: 0.2 s simulated" in out.stdout
+    assert "compare: 2 runs, 0.4 s simulated in all, lockstep, in one process each, serially" in out.stdout
+    assert "compare: deluca_energy_disturbed: done in" in out.stdout
+    assert "compare: seed_5_3_4_1_inverse_dynamics_kf: done in" in out.stdout
+    assert "compare: 2/2 done, 0 running, 0 failed" in out.stdout
     assert f"report: {tmp_path / 'index.md'}" in out.stdout
     runs = json.loads((tmp_path / "metrics.json").read_text())["runs"]
     assert [r["name"] for r in runs] == ["deluca_energy_disturbed", "seed_5_3_4_1_inverse_dynamics_kf"]
@@ -83,7 +102,9 @@ def test_a_failing_run_is_reported_and_the_others_still_run(tmp_path):
         str(tmp_path / "r"),
     )
     assert out.returncode == 1, out.stdout + out.stderr
-    assert "[1/2] broken: FAILED" in out.stderr
+    assert "compare: broken: attempt 1 failed, retrying: broken: launch.py exited" in out.stdout
+    assert "compare: broken: FAILED after 2 attempts" in out.stdout
+    assert "compare: 1 run(s) failed: broken" in out.stderr
     runs = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert [r["name"] for r in runs] == ["deluca_energy"]
 
@@ -104,3 +125,42 @@ def test_a_directory_in_the_way_of_a_bag_is_not_removed(tmp_path):
     assert out.returncode == 2
     assert "is not a bag" in out.stderr
     assert (keep / "notes.txt").read_text() == "mine"
+
+
+def test_a_study_on_two_workers_records_the_same_bags_and_metrics_as_serially(tmp_path):
+    """Lockstep determinism across backends: each run on a worker of a LocalCluster, in a
+    domain leased for it, gives the serial run's bags to the byte (every topic but the
+    logs and the wall-clock diagnostics) and the same metrics."""
+    experiments = [
+        str(ROOT / "experiments" / "deluca_sliding_mode_kf.yaml"),
+        str(ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics_disturbed.yaml"),
+        str(ROOT / "experiments" / "single_energy.yaml"),
+    ]
+    common = [*experiments, "--duration", "0.5", "--no-animation"]
+    serial = run_compare(*common, "--out", str(tmp_path / "serial"))
+    assert serial.returncode == 0, serial.stdout + serial.stderr
+    first = fresh_domain_id()
+    cluster = run_script(
+        "compare", *common, "--out", str(tmp_path / "cluster"), "--workers", "2",
+        "--domain-ids", f"{first}-{first + 1}", timeout=400,
+    )  # fmt: skip
+    assert cluster.returncode == 0, cluster.stdout + cluster.stderr
+    assert "on a LocalCluster of 2 worker processes" in cluster.stdout
+    assert "compare: 3/3 done, 0 running, 0 failed" in cluster.stdout
+    done = [line for line in cluster.stdout.splitlines() if ": done in " in line and line.endswith(")")]
+    workers = {line.rsplit("(", 1)[-1].rstrip(")") for line in done}
+    assert len(workers) == 2, cluster.stdout  # both workers ran some
+    names = ["deluca_sliding_mode_kf", "seed_5_2_5_1_inverse_dynamics_disturbed", "single_energy"]
+    for name in names:
+        a, b = recorded(tmp_path / "serial" / "bags" / name), recorded(tmp_path / "cluster" / "bags" / name)
+        assert set(a) == set(b), name
+        for topic in sorted(set(a) - NOT_DETERMINISTIC):
+            assert a[topic] == b[topic], (name, topic, len(a[topic]), len(b[topic]))
+        assert len(a["/joint_states"]) >= 500, name
+    runs = {}
+    for where in ("serial", "cluster"):
+        runs[where] = json.loads((tmp_path / where / "metrics.json").read_text())["runs"]
+    assert [r["name"] for r in runs["serial"]] == [r["name"] for r in runs["cluster"]] == names
+    for a, b in zip(runs["serial"], runs["cluster"], strict=True):
+        for section in ("joints", "vibration", "torque", "model_validity", "estimation", "diverged"):
+            assert a[section] == b[section], (a["name"], section)

@@ -74,13 +74,18 @@ def test_samples_stay_within_the_spread_and_arm_0_is_nominal():
     np.testing.assert_array_equal(p.disturbance.amplitude[:, 0], s.amplitude)
 
 
-def test_the_study_writes_its_files_and_is_reproducible(tmp_path):
-    args = ["--arms", "12", "--duration", "0.6", "--seed", "7"]
-    for out in ("a", "b"):
-        result = run_script("montecarlo", *args, "--out", str(tmp_path / out), timeout=300)
+def test_the_study_writes_its_files_and_is_the_same_serially_and_on_two_workers(tmp_path):
+    """Reproducible, and independent of where it ran: blocks of 5 arms (5, 5, 2) serially
+    and as jobs on a LocalCluster of two workers give every arm's figures to the bit."""
+    args = ["--arms", "12", "--duration", "0.6", "--seed", "7", "--chunk", "5"]
+    for out, backend in (("a", ["--serial"]), ("b", ["--workers", "2"])):
+        result = run_script("montecarlo", *args, *backend, "--out", str(tmp_path / out), timeout=300)
         assert result.returncode == 0, result.stdout + result.stderr
+        assert "montecarlo: 3/3 done, 0 running, 0 failed" in result.stdout
     a = json.loads((tmp_path / "a" / "montecarlo.json").read_text())
     b = json.loads((tmp_path / "b" / "montecarlo.json").read_text())
+    assert a["ran"] == "serially in this process"
+    assert b["ran"] == "on a LocalCluster of 2 worker processes"
     assert a["summary"] == b["summary"]
     assert a["arms_detail"] == b["arms_detail"]
     assert a["arms"] == 12
@@ -98,7 +103,7 @@ def test_a_diverging_arm_is_stopped_and_counted(tmp_path):
     out = run_script(
         "montecarlo",
         str(EXPERIMENTS / "seed_5_2_5_2_energy.yaml"),
-        "--arms", "4", "--duration", "5", "--out", str(tmp_path),
+        "--arms", "4", "--duration", "5", "--out", str(tmp_path), "--serial",
     )  # fmt: skip
     assert out.returncode == 0, out.stdout + out.stderr
     result = json.loads((tmp_path / "montecarlo.json").read_text())
@@ -143,3 +148,21 @@ def test_a_contact_surface_is_refused(tmp_path):
     out = run_script("montecarlo", str(bad), "--out", str(tmp_path / "out"))
     assert out.returncode == 2
     assert "experiment.contact: the contact model is not batched" in out.stderr
+
+
+def test_blocks_of_arms_give_the_whole_batchs_figures_to_the_bit():
+    """The jobs of a study are blocks of arms: stepped apart, they give what one batch of
+    every arm gives (each arm's arithmetic does not depend on the others)."""
+    path = EXPERIMENTS / "deluca_energy_disturbed.yaml"
+    s = mc.setup(path)
+    p = mc.sample(s, 11, 0.2, seed=3)
+    whole_run = mc.simulate(s, p, 0.3, 10)
+    whole = mc.arm_metrics(s, whole_run)
+    blocks = mc.split(p, 4)
+    assert [a for a, _ in blocks] == [0, 4, 8]
+    joined = mc.join([mc.run_arms(path, part, 0.3, 10) for _, part in blocks])
+    assert set(joined["values"]) == set(whole)
+    for key, value in whole.items():
+        np.testing.assert_array_equal(joined["values"][key], value, err_msg=key)
+    np.testing.assert_array_equal(joined["diverged_at"], whole_run["diverged_at"])
+    assert joined["arm_steps"] == int(whole_run["arm_steps"])
