@@ -16,8 +16,9 @@ reported as failed and the others still run. While it runs, a line gives the job
 running and failed and an ETA (from the cost of what is done, in the job's own unit:
 simulated seconds).
 
-On a LocalCluster the scheduler is told to give each single-threaded worker one task at
-a time (``worker-saturation`` 1.0: a task is "running" when it is on a worker) and to
+On a LocalCluster the workers keep glibc's own malloc trimming (dask's 64 KiB threshold
+made the Monte Carlo loop 1.8x slower), and the scheduler is told to give each
+single-threaded worker one task at a time (``worker-saturation`` 1.0: a task is "running" when it is on a worker) and to
 report a killed worker's task at once (``allowed-failures`` 0), so that the one retry
 here is the only one. An existing scheduler keeps its own settings (dask retries a
 killed worker's task up to its ``allowed-failures``, 3 by default, before this retry).
@@ -332,6 +333,11 @@ def open_backend(
         "distributed.scheduler.worker-saturation": 1.0,
         "distributed.scheduler.allowed-failures": 0,
         "distributed.admin.system-monitor.gil.enabled": False,
+        # dask sets MALLOC_TRIM_THRESHOLD_=65536 in its workers: glibc then hands freed
+        # memory back to the kernel on every large free, and the Monte Carlo loop (many
+        # short-lived arrays a step) ran 1.8x slower in a worker than here (7.2 s vs 4.0 s
+        # for 256 arms, 10 s). None unsets it: glibc's own adaptive threshold.
+        "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     }
     with dask.config.set(config):
         cluster = LocalCluster(
