@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import time
 from pathlib import Path
 
 import cloudpickle
@@ -108,6 +109,14 @@ def test_progress_counts_and_eta():
     # a quarter of the cost in 10 s: 30 s to go
     assert progress.line(progress.started + 10.0) == "1/2 done, 0 running, 0 failed, 10 s, ETA 30 s"
     assert lines == ["a: done in 10.0 s (here)"]
+    progress._last = time.monotonic()  # a line was just printed
+    progress.update(2)  # the running count changed, but within a second of that line
+    assert len(lines) == 1
+    progress._last -= 1.5
+    progress.update(2)  # the change not yet printed is printed now
+    assert lines[-1].startswith("1/2 done, 2 running")
+    progress.update(2)
+    assert len(lines) == 2
 
 
 def test_bad_backend_options_are_refused():
@@ -120,3 +129,28 @@ def test_bad_backend_options_are_refused():
         pass
     with pytest.raises(ValueError, match="job keys must differ"):
         run_jobs([Job("a", square_of_a_draw, (0,)), Job("a", square_of_a_draw, (1,))], Serial())
+
+
+def record_start(key: str, path: str) -> str:
+    with open(path, "a", encoding="utf-8") as f:
+        f.write(key + "\n")
+    return key
+
+
+def test_jobs_go_to_an_existing_scheduler_by_its_address_costliest_first(tmp_path):
+    """``--scheduler ADDRESS``: a cluster this study did not start (here a LocalCluster of
+    one worker, reached by its address as a remote one would be). Its one worker starts
+    the jobs costliest first; the outcomes keep the jobs' order."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as other:
+        with open_backend(scheduler=other.scheduler_address) as backend:
+            assert backend.describe() == f"on the cluster at {other.scheduler_address} (1 worker)"
+            outcomes = run_jobs(_jobs(tmp_path), backend, log=lambda _line: None)
+            assert [o.ok for o in outcomes] == [True] * 6 + [False, True]
+            assert outcomes[0].value == square_of_a_draw(0)
+            order = tmp_path / "order"
+            costs = {"short": 1.0, "long": 30.0, "middle": 20.0, "also short": 1.0}
+            jobs = [Job(k, record_start, (k, str(order)), cost=c) for k, c in costs.items()]
+            assert [o.value for o in run_jobs(jobs, backend, log=lambda _line: None)] == list(costs)
+        assert order.read_text().split("\n")[:-1] == ["long", "middle", "short", "also short"]

@@ -18,12 +18,13 @@ simulated seconds).
 
 On a LocalCluster the workers keep glibc's own malloc trimming (dask's 64 KiB threshold
 made the Monte Carlo loop 1.8x slower), and the scheduler is told to give each
-single-threaded worker one task at a time (``worker-saturation`` 1.0: a task is "running" when it is on a worker) and to
-report a killed worker's task at once (``allowed-failures`` 0), so that the one retry
-here is the only one. An existing scheduler keeps its own settings (dask retries a
-killed worker's task up to its ``allowed-failures``, 3 by default, before this retry).
-Jobs on a cluster read and write files by path: its workers need the study's files on a
-shared filesystem (:func:`check_visible`).
+single-threaded worker one task at a time (``worker-saturation`` 1.0: a task is
+"running" when it is on a worker) and to report a killed worker's task at once
+(``allowed-failures`` 0), so that the one retry here is the only one. An existing
+scheduler keeps its own settings (dask retries a killed worker's task up to its
+``allowed-failures``, 3 by default, before this retry). Jobs on a cluster read and write
+files by path: its workers need the study's files on a shared filesystem
+(:func:`check_visible`).
 """
 
 from __future__ import annotations
@@ -122,6 +123,7 @@ class Progress:
         self.every_s = every_s
         self.started = time.monotonic()
         self._last = 0.0
+        self._printed_running = 0
 
     def eta_s(self, now: float) -> float | None:
         if self.cost_done <= 0.0:
@@ -139,10 +141,11 @@ class Progress:
 
     def update(self, running: int, force: bool = False) -> None:
         now = time.monotonic()
-        changed = running != self.running
+        changed = running != self._printed_running
         self.running = running
         if force or (changed and now - self._last >= 1.0) or now - self._last >= self.every_s:
             self._last = now
+            self._printed_running = running
             self.log(self.line(now))
 
     def finished(self, outcome: Outcome) -> None:
@@ -223,14 +226,25 @@ class Cluster:
         outcomes = {j.key: Outcome(j.key) for j in jobs}
         by_key = {j.key: j for j in jobs}
 
+        # the costliest first, ties in the jobs' order (dask runs higher priorities first):
+        # the study's last jobs are its short ones, so the workers finish close together
+        order = sorted(jobs, key=lambda j: -j.cost)
+        priority = {j.key: len(order) - rank for rank, j in enumerate(order)}
+
         def submit(job: Job) -> Any:
             outcomes[job.key].attempts += 1
             attempt = outcomes[job.key].attempts
             return self.client.submit(
-                _located, job.fn, *job.args, key=f"{job.key}-attempt-{attempt}", pure=False, retries=0
+                _located,
+                job.fn,
+                *job.args,
+                key=f"{job.key}-attempt-{attempt}",
+                pure=False,
+                retries=0,
+                priority=priority[job.key],
             )
 
-        futures = {submit(j): j.key for j in jobs}
+        futures = {submit(j): j.key for j in order}
         pending = as_completed(list(futures), with_results=False)
         progress.update(max(self._running(), 0), force=True)
         while futures:
@@ -324,7 +338,8 @@ def open_backend(
         except (OSError, TimeoutError, ValueError) as exc:
             raise DispatchError(f"--scheduler {scheduler}: cannot connect: {exc}") from exc
         try:
-            yield Cluster(client, f"on the cluster at {scheduler} ({len(client.nthreads())} workers)")
+            count = len(client.nthreads())
+            yield Cluster(client, f"on the cluster at {scheduler} ({count} worker{'s' * (count != 1)})")
         finally:
             client.close()
         return
@@ -344,7 +359,7 @@ def open_backend(
             n_workers=count,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port: two studies on one host do not clash
             silence_logs=50,  # logging.CRITICAL: a failed job is reported by run_jobs
         )
         client = Client(cluster)

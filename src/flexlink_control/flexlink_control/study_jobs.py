@@ -10,12 +10,17 @@ and ``scripts/sweep.py`` through :mod:`flexlink_control.dispatch`.
 
 from __future__ import annotations
 
+import ctypes
+import fcntl
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -80,25 +85,60 @@ def _partial_bag(bag: Path) -> None:
         shutil.rmtree(bag)
 
 
+_LIBC = ctypes.CDLL(None, use_errno=True)
+_PR_SET_PDEATHSIG = 1
+
+
+def _term_with_parent() -> None:  # in the child, between fork and exec: no imports, no locks
+    _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+@contextmanager
+def _run_lock(run: LockstepRun) -> Iterator[int]:
+    """An exclusive lock on the run (``<log>.lock``), waited for: an attempt whose worker
+    was killed may still be closing the bag (its launch.py got SIGTERM), and the retry must
+    not clear the directory under it. launch.py inherits the lock, so it is held until it
+    exits."""
+    fd = os.open(run.log.with_suffix(".lock"), os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield fd
+    finally:
+        os.close(fd)
+
+
 def run_lockstep(run: LockstepRun) -> dict[str, Any]:
     """Run it; returns ``{name, bag, wall_s, host, domain_id}``.
+
+    launch.py gets SIGTERM if the worker running it dies (it then stops its suite and closes
+    the bag), and it holds the run's domain lease and bag lock until it has exited: a
+    retry elsewhere never meets it.
 
     Raises:
         RunFailedError: launch.py exited non-zero.
         DispatchError: the experiment, launch.py or the bag's directory is not there.
-        DomainsExhausted: no domain id was free.
     """
     check_visible(run.experiment, run.launch, run.bag.parent, run.log.parent)
-    _partial_bag(run.bag)
-    clear_bag(run.bag)
     cmd = [sys.executable, str(run.launch), str(run.experiment), "--lockstep", "--bag", str(run.bag)]
     cmd += ["--duration", f"{run.duration:g}", "--progress-json"]
     if not run.processes:
         cmd.append("--in-process")
     start = time.monotonic()
-    with DomainLease(run.domains) as domain, run.log.open("w", encoding="utf-8") as out:
+    lease = DomainLease(run.domains)
+    with _run_lock(run) as run_fd, lease as domain:
+        _partial_bag(run.bag)
+        clear_bag(run.bag)
         cmd += ["--domain-id", str(domain)]
-        rc = subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT, env=dict(os.environ)).returncode
+        assert lease.fd is not None
+        with run.log.open("w", encoding="utf-8") as out:
+            rc = subprocess.run(
+                cmd,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                env=dict(os.environ),
+                pass_fds=(run_fd, lease.fd),
+                preexec_fn=_term_with_parent,
+            ).returncode
     wall = time.monotonic() - start
     if rc != 0:
         lines = run.log.read_text(encoding="utf-8", errors="replace").splitlines()

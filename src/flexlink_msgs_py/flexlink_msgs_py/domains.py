@@ -113,6 +113,13 @@ class DomainLease:
                 )
             time.sleep(0.2)
 
+    @property
+    def fd(self) -> int | None:
+        """The lock's file descriptor while held: pass it to a child process
+        (``subprocess.run(..., pass_fds=[fd])``) and the id stays leased until the child
+        has exited too."""
+        return self._fd
+
     def release(self) -> None:
         if self._fd is not None:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
