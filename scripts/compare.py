@@ -30,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from flexlink_control.dispatch import DispatchError, Job, add_backend_arguments, open_backend, run_jobs
+from flexlink_control.dispatch import DispatchError, Job, add_backend_arguments, run_for_command_line
 from flexlink_control.experiment import load_experiment
 from flexlink_control.report import outcome, report
 from flexlink_control.study_jobs import LockstepRun, clear_bag, run_lockstep
@@ -119,31 +119,22 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigurationError as exc:  # a --out/bags/<name> that is not an earlier run's bag
         print(f"compare: {exc}", file=sys.stderr)
         return EXIT_CONFIG
+    options = {"processes": args.processes, "launch": HERE / "launch.py", "domains": domains}
     runs = [
-        LockstepRun(
-            name=name,
-            experiment=path,
-            bag=bags_dir / name,
-            log=logs_dir / f"{name}.log",
-            duration=args.duration or duration,
-            processes=args.processes,
-            launch=HERE / "launch.py",
-            domains=domains,
-        )
+        LockstepRun.of_study(out, name, path, duration=args.duration or duration, **options)
         for path, name, duration in plan
     ]
     total_sim = sum(r.duration for r in runs)
     form = "as separate processes" if args.processes else "in one process each"
     start = time.monotonic()
+    jobs = [Job(r.name, run_lockstep, (r,), cost=r.duration) for r in runs]
     try:
-        with open_backend(args.serial, args.scheduler, args.workers) as backend:
-            print(
-                f"compare: {len(runs)} runs, {total_sim:g} s simulated in all, lockstep, {form}, "
-                f"{backend.describe()}",
-                flush=True,
-            )
-            jobs = [Job(r.name, run_lockstep, (r,), cost=r.duration) for r in runs]
-            outcomes = run_jobs(jobs, backend, log=lambda text: print(f"compare: {text}", flush=True))
+        outcomes, _ = run_for_command_line(
+            "compare",
+            args,
+            jobs,
+            lambda where: f"{len(runs)} runs, {total_sim:g} s simulated in all, lockstep, {form}, {where}",
+        )
     except DispatchError as exc:
         print(f"compare: {exc}", file=sys.stderr)
         return EXIT_CONFIG

@@ -52,7 +52,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from flexlink_control.dispatch import Job, add_backend_arguments, open_backend, run_jobs
+from flexlink_control.dispatch import Job, add_backend_arguments, run_for_command_line
 from flexlink_control.montecarlo import PERCENTILES, join, run_arms, sample, setup, split, summary
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
 from flexlink_sim.validity import ValidityBound
@@ -138,13 +138,15 @@ def run(args: argparse.Namespace) -> int:
             Job(f"arms {a}-{a + size - 1}", run_arms, (path, part, duration, args.record_every), size)
         )
     started = time.monotonic()
-    with open_backend(args.serial, args.scheduler, args.workers) as backend:
-        print(
-            f"montecarlo: {s.experiment.name}: {args.arms} arms, ±{100 * args.spread:g} %, {duration:g} s, "
-            f"{len(jobs)} blocks of ≤ {args.chunk} arms {backend.describe()}",
-            flush=True,
-        )
-        outcomes = run_jobs(jobs, backend, log=lambda text: print(f"montecarlo: {text}", flush=True))
+    outcomes, where = run_for_command_line(
+        "montecarlo",
+        args,
+        jobs,
+        lambda where: (
+            f"{s.experiment.name}: {args.arms} arms, ±{100 * args.spread:g} %, {duration:g} s, "
+            f"{len(jobs)} blocks of ≤ {args.chunk} arms {where}"
+        ),
+    )
     wall = time.monotonic() - started
     failed = [o for o in outcomes if not o.ok]
     if failed:  # the summary of a sample with holes would not be the sample's
@@ -180,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
         "left_model": left,
         "wall_s": wall,
         "compute_s": float(out["wall_s"]),
-        "ran": backend.describe(),
+        "ran": where,
         "arm_steps_per_s": float(out["arm_steps"]) / max(wall, 1e-9),
         "summary": {key: summary(v) for key, v in values.items()},
         "arms_detail": {

@@ -35,7 +35,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from flexlink_control.dispatch import DispatchError, Job, add_backend_arguments, open_backend, run_jobs
+from flexlink_control.dispatch import DispatchError, Job, add_backend_arguments, run_for_command_line
 from flexlink_control.study_jobs import LockstepRun, clear_bag, run_and_measure
 from flexlink_control.sweep import Sweep, load_sweep, table_rows, write_points
 from flexlink_msgs_py.domains import DEFAULT_RANGE, parse_range
@@ -147,30 +147,28 @@ def main(argv: list[str] | None = None) -> int:
     (out / "bags").mkdir(parents=True, exist_ok=True)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     duration = args.duration or sweep.experiment.duration
+    options = {
+        "duration": duration,
+        "processes": args.processes,
+        "launch": HERE / "launch.py",
+        "domains": domains,
+    }
     runs = [
-        LockstepRun(
-            name=point.name,
-            experiment=file,
-            bag=out / "bags" / point.name,
-            log=out / "logs" / f"{point.name}.log",
-            duration=duration,
-            processes=args.processes,
-            launch=HERE / "launch.py",
-            domains=domains,
-        )
-        for point, file in zip(sweep.points, files, strict=True)
+        LockstepRun.of_study(out, p.name, file, **options)
+        for p, file in zip(sweep.points, files, strict=True)
     ]
     start = time.monotonic()
+    jobs = [Job(r.name, run_and_measure, (r,), cost=r.duration) for r in runs]
     try:
-        with open_backend(args.serial, args.scheduler, args.workers) as backend:
-            what = backend.describe()
-            print(
-                f"sweep: {sweep.experiment.name}: {len(runs)} points ({', '.join(sweep.keys)}), "
-                f"{duration:g} s each, lockstep, {what}",
-                flush=True,
-            )
-            jobs = [Job(r.name, run_and_measure, (r,), cost=r.duration) for r in runs]
-            outcomes = run_jobs(jobs, backend, log=lambda text: print(f"sweep: {text}", flush=True))
+        outcomes, what = run_for_command_line(
+            "sweep",
+            args,
+            jobs,
+            lambda where: (
+                f"{sweep.experiment.name}: {len(runs)} points ({', '.join(sweep.keys)}), "
+                f"{duration:g} s each, lockstep, {where}"
+            ),
+        )
     except DispatchError as exc:
         print(f"sweep: {exc}", file=sys.stderr)
         return EXIT_CONFIG

@@ -53,6 +53,7 @@ __all__ = [
     "check_visible",
     "host_cpus",
     "open_backend",
+    "run_for_command_line",
     "run_jobs",
 ]
 
@@ -312,6 +313,26 @@ def add_backend_arguments(parser: Any) -> None:
         type=int,
         help=f"worker processes of the LocalCluster (default: one per CPU, here {host_cpus()})",
     )
+
+
+def run_for_command_line(
+    program: str, args: Any, jobs: Sequence[Job], header: Callable[[str], str]
+) -> tuple[list[Outcome], str]:
+    """A script's study: the backend its ``args`` ask for (:func:`add_backend_arguments`),
+    ``program: header(where)`` printed, the jobs run with their progress printed as
+    ``program: …``; returns the outcomes and where they ran.
+
+    Raises:
+        DispatchError: as :func:`open_backend`.
+    """
+
+    def say(text: str) -> None:
+        print(f"{program}: {text}", flush=True)
+
+    with open_backend(args.serial, args.scheduler, args.workers) as backend:
+        where = backend.describe()
+        say(header(where))
+        return run_jobs(jobs, backend, log=say), where
 
 
 @contextmanager

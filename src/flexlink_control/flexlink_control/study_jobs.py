@@ -64,6 +64,12 @@ class LockstepRun:
     launch: Path
     domains: tuple[int, int] = DEFAULT_RANGE
 
+    @classmethod
+    def of_study(cls, out: Path, name: str, experiment: Path, **options: Any) -> LockstepRun:
+        """The run ``name`` of a study writing to ``out``: its bag ``out/bags/<name>``, its log
+        ``out/logs/<name>.log``; ``options``: the other fields."""
+        return cls(name, experiment, out / "bags" / name, out / "logs" / f"{name}.log", **options)
+
 
 def clear_bag(bag: Path) -> None:
     """Remove a bag of an earlier run; refuse to remove anything else.
