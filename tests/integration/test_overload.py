@@ -58,7 +58,12 @@ def wait_for(ros, listener: Listener, node: str, level: int, starts: str, timeou
 def test_a_stalled_simulator_warns_with_its_figures_and_says_ok_when_it_recovers(ros):
     listener = ros.add(Listener)
     staller = ros.add(Staller)
-    ros.add(SimulatorNode, {"preset": "deluca", "rate_hz": 500.0})
+    # thresholds that tell the staged stall (~0.4x real time, ~65 % of periods missed) from
+    # this machine's noise: with the defaults (0.98x, 1 %) a CI run judged a second after
+    # the stall overloaded at 0.98x and 9 of 501 periods missed, and the status after the
+    # OK was a WARN again
+    thresholds = {"overload_min_real_time_factor": 0.9, "overload_max_missed_fraction": 0.05}
+    ros.add(SimulatorNode, {"preset": "deluca", "rate_hz": 500.0, **thresholds})
     warn = wait_for(ros, listener, "/simulator", 1, "not keeping real time: ")
     # e.g. "not keeping real time: 0.35× real time, 320 of 500 periods missed (64 %) over 1.0 s"
     assert " real time, " in warn[3]
