@@ -2,11 +2,16 @@
 joint_states message with its own torque on joint_command (the same stamp) and on
 effort_controller/commands, as a forgotten test node or a second launcher would.
 
-    python tests/scripts/intruder.py [--lockstep]
+    python tests/scripts/intruder.py [--lockstep] [--answer-for SECONDS]
+
+``--answer-for``: answer only the states stamped within SECONDS (simulated) of the first
+one it answers, then stay silent (default: all of them).
 """
 
 from __future__ import annotations
 
+import argparse
+import math
 import sys
 
 import rclpy
@@ -21,8 +26,9 @@ TORQUE = [3.0, -3.0]
 
 
 class Intruder(Node):
-    def __init__(self, lockstep: bool):
+    def __init__(self, lockstep: bool, answer_for: float):
         super().__init__("intruder")
+        self.answer_for = answer_for
         command_qos = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
         self.stamped = self.create_publisher(JointState, topics.JOINT_COMMAND, command_qos)
         self.effort = self.create_publisher(Float64MultiArray, topics.EFFORT_COMMANDS, command_qos)
@@ -30,16 +36,26 @@ class Intruder(Node):
             JointState, topics.JOINT_STATES, self.on_joint_states, qos.state_qos(lockstep)
         )
         self.sent = 0
+        self.first = self.last = math.nan  # stamps of the first and the last state answered [s]
 
     def on_joint_states(self, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if self.sent and stamp - self.first > self.answer_for:
+            return
+        self.first = stamp if not self.sent else self.first
+        self.last = stamp
         self.stamped.publish(JointState(header=msg.header, name=list(msg.name), effort=TORQUE))
         self.effort.publish(Float64MultiArray(data=TORQUE))
         self.sent += 1
 
 
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--lockstep", action="store_true")
+    parser.add_argument("--answer-for", type=float, default=math.inf, metavar="SECONDS")
+    options = parser.parse_args()
     rclpy.init()
-    node = Intruder("--lockstep" in sys.argv)
+    node = Intruder(options.lockstep, options.answer_for)
     executor = EventsExecutor()
     executor.add_node(node)
     try:
@@ -48,7 +64,8 @@ def main() -> int:
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
-        print(f"intruder: answered {node.sent} states", file=sys.stderr, flush=True)
+        stamps = f"stamped {node.first:.3f} to {node.last:.3f} s"
+        print(f"intruder: answered {node.sent} states, {stamps}", file=sys.stderr, flush=True)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -34,16 +34,16 @@ def env_for(domain: int) -> dict[str, str]:
     }
 
 
-def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list[Path], *extra: str):
-    """launch.py with ``beside`` (scripts) running in the same domain; the bag, and what
-    launch printed followed by what the scripts beside it wrote to stderr."""
+def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list[list[str]], *extra: str):
+    """launch.py with ``beside`` (scripts and their arguments) running in the same domain;
+    the bag, and what launch printed followed by what the scripts beside it wrote to stderr."""
     domain = fresh_domain_id()
     mode = ["--lockstep"] if lockstep else []
     others = [
         subprocess.Popen(
-            [sys.executable, str(p), *mode], env=env_for(domain), stderr=subprocess.PIPE, text=True
+            [sys.executable, *script, *mode], env=env_for(domain), stderr=subprocess.PIPE, text=True
         )
-        for p in beside
+        for script in beside
     ]
     bag = tmp_path / name
     try:
@@ -78,8 +78,11 @@ def simulator_totals(run) -> dict[str, str]:
 
 
 def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_path):
-    clean, _ = run(tmp_path, "clean", True, 1.0, [])
-    fought, printed = run(tmp_path, "fought", True, 1.0, [INTRUDER])
+    duration, fights_for = 2.0, 0.4  # [s] simulated
+    clean, _ = run(tmp_path, "clean", True, duration, [])
+    fought, printed = run(
+        tmp_path, "fought", True, duration, [[str(INTRUDER), "--answer-for", str(fights_for)]]
+    )
     # the arm did exactly what the controller alone made it do
     np.testing.assert_array_equal(fought.true_state.position, clean.true_state.position)
     np.testing.assert_array_equal(fought.true_state.velocity, clean.true_state.velocity)
@@ -87,11 +90,17 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
     assert totals["command_claim"] == "/energy_controller"
     refused = int(totals["refused_commands"])
     # the intruder answers the states it gets, twice each (two topics), from the moment DDS
-    # discovery matched it (~0-3 s here, so not always from the first step): every answer
-    # but those to the last step, sent after the run ended, must have been refused
-    answered = int(re.search(r"intruder: answered (\d+) states", printed).group(1))
+    # discovery matched it (~0-3 s here, so not always from the first step), for 0.4 s of
+    # them. The run goes on for >= 0.3 s more (~250 ms wall here), so every one of its
+    # answers has reached the simulator before the end, on a reliable keep-all reader:
+    # each must have been refused and counted. (Answering to the end, a CI run saw 7 of its
+    # answers to the last steps still in flight when the simulator finished.)
+    found = re.search(r"intruder: answered (\d+) states, stamped ([\d.]+) to ([\d.]+) s", printed)
+    assert found, printed
+    answered, last = int(found.group(1)), float(found.group(3))
     assert answered >= 1, printed
-    assert refused >= 2 * answered - 4, (answered, totals)
+    assert last <= duration - 0.3, printed
+    assert refused == 2 * answered, (answered, totals)
     assert totals["refused_by_node"] == f"/intruder {refused}"
     assert simulator_totals(clean)["refused_commands"] == "0"
     warnings = [d for d in fought.diagnostics if d.name == "/simulator" and d.level == 1]
@@ -107,7 +116,7 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
 
 
 def test_an_intruder_is_refused_in_real_time_while_the_controller_keeps_control(tmp_path):
-    fought, _ = run(tmp_path, "fought", False, 6.0, [INTRUDER])
+    fought, _ = run(tmp_path, "fought", False, 6.0, [[str(INTRUDER)]])
     totals = simulator_totals(fought)
     assert totals["command_claim"] == "/energy_controller"
     assert int(totals["refused_commands"]) > 500
@@ -126,7 +135,7 @@ def test_an_outside_controller_named_at_launch_holds_the_claim(tmp_path):
         "named",
         True,
         1.0,
-        [OUTSIDE, INTRUDER],
+        [[str(OUTSIDE)], [str(INTRUDER)]],
         "--controller",
         "external",
         "--external-node",
