@@ -1,7 +1,10 @@
 """Shared fixtures: built models of every preset (building solves the mode shapes once)."""
 
 import dataclasses
+import sys
 import warnings
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -61,3 +64,14 @@ def deluca() -> ArmModel:
 @pytest.fixture
 def book() -> ArmModel:
     return model_of("book")
+
+
+@pytest.fixture(scope="session")
+def importable_by_workers() -> Iterator[None]:
+    """Dask workers that can import the test modules as pytest names them (``tests.…``:
+    dask sends a function by reference), from any working directory: a worker process
+    spawned while this is in effect starts with this process's ``sys.path``."""
+    root = str(Path(__file__).resolve().parents[1])
+    sys.path.insert(0, root)
+    yield
+    sys.path.remove(root)

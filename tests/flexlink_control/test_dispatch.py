@@ -1,23 +1,19 @@
 """flexlink_control.dispatch: a study's jobs serially and on a LocalCluster of two worker
 processes give the same outcomes; a failing job is retried once and then reported, a job
-whose worker is killed is retried on a new worker, and the rest of the study completes."""
+whose worker is killed is retried on a new worker, and the rest of the study completes;
+a cluster left without workers fails the jobs not done instead of waiting forever."""
 
 from __future__ import annotations
 
 import os
 import signal
-import sys
 import time
 from pathlib import Path
 
-import cloudpickle
 import numpy as np
 import pytest
 
-from flexlink_control.dispatch import DispatchError, Job, Progress, Serial, open_backend, run_jobs
-
-# the workers cannot import this test module (pytest's importlib mode): send its functions by value
-cloudpickle.register_pickle_by_value(sys.modules[__name__])
+from flexlink_control.dispatch import Cluster, DispatchError, Job, Progress, Serial, open_backend, run_jobs
 
 
 def square_of_a_draw(seed: int) -> float:
@@ -47,7 +43,7 @@ def die_once(marker: str) -> int:
 
 
 @pytest.fixture(scope="module")
-def cluster():
+def cluster(importable_by_workers):
     with open_backend(workers=2) as backend:
         yield backend
 
@@ -95,6 +91,29 @@ def test_a_killed_workers_job_runs_again_and_the_others_complete(tmp_path, clust
     assert died.value != int((tmp_path / "died").read_text())  # a new worker process ran it
     assert any("dies once: attempt 1 failed, retrying" in line and "KilledWorker" in line for line in lines)
     assert all(o.ok and o.attempts == 1 for o in outcomes[1:])
+
+
+def test_a_cluster_left_without_workers_fails_the_jobs_with_the_reason(tmp_path, monkeypatch):
+    """A job whose module its worker cannot import (here: created after the worker
+    started, on the client's path only) makes the worker close itself; dask would wait
+    for a worker forever. After ``no_worker_s`` the jobs not done fail, with the reason."""
+    (tmp_path / "client_only_jobs.py").write_text("def twice(x):\n    return 2 * x\n")
+    with open_backend(workers=1) as backend:
+        assert isinstance(backend, Cluster)
+        monkeypatch.syspath_prepend(str(tmp_path))
+        import client_only_jobs  # type: ignore[import-not-found]
+
+        backend.no_worker_s = 2.0
+        lines: list[str] = []
+        jobs = [Job(f"unloadable {i}", client_only_jobs.twice, (i,)) for i in range(2)]
+        outcomes = run_jobs(jobs, backend, log=lines.append)
+    assert [o.ok for o in outcomes] == [False, False]
+    assert all("has had no worker for 2 s" in (o.error or "") for o in outcomes)
+    # (a worker that died under its job first gives KilledWorker and the one retry)
+    failed = [
+        line.split(":")[0] for line in lines if ": FAILED after " in line and "no worker for 2 s" in line
+    ]
+    assert failed == ["unloadable 0", "unloadable 1"]
 
 
 def test_progress_counts_and_eta():

@@ -8,12 +8,10 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
-import cloudpickle
 from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 
@@ -21,7 +19,6 @@ from flexlink_control.dispatch import Job, open_backend, run_jobs
 from flexlink_control.study_jobs import LockstepRun, run_lockstep
 
 ROOT = Path(__file__).resolve().parents[2]
-cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
 
 def run_and_die_once(run: LockstepRun, marker: str) -> dict:
@@ -41,7 +38,9 @@ def run_and_die_once(run: LockstepRun, marker: str) -> dict:
     return run_lockstep(run)
 
 
-def test_a_worker_killed_mid_run_leaves_no_suite_and_the_retry_writes_the_bag(tmp_path):
+def test_a_worker_killed_mid_run_leaves_no_suite_and_the_retry_writes_the_bag(
+    tmp_path, importable_by_workers
+):
     (tmp_path / "bags").mkdir()
     (tmp_path / "logs").mkdir()
     experiment = tmp_path / "deluca_energy.yaml"  # a path of this test's own: pgrep finds its processes

@@ -24,7 +24,8 @@ single-threaded worker one task at a time (``worker-saturation`` 1.0: a task is
 scheduler keeps its own settings (dask retries a killed worker's task up to its
 ``allowed-failures``, 3 by default, before this retry). Jobs on a cluster read and write
 files by path: its workers need the study's files on a shared filesystem
-(:func:`check_visible`).
+(:func:`check_visible`), and the job's functions importable (this package installed). A
+cluster left without workers for a minute fails the jobs not done, with the reason.
 """
 
 from __future__ import annotations
@@ -156,7 +157,8 @@ class Progress:
             self.log(f"{outcome.key}: done in {outcome.wall_s:.1f} s ({outcome.where[-1]})")
         else:
             self.failed += 1
-            self.log(f"{outcome.key}: FAILED after {outcome.attempts} attempts: {outcome.error}")
+            tries = f"{outcome.attempts} attempt{'s' * (outcome.attempts != 1)}"
+            self.log(f"{outcome.key}: FAILED after {tries}: {outcome.error}")
 
 
 class Backend(Protocol):
@@ -204,11 +206,16 @@ class Serial:
 
 
 class Cluster:
-    """Jobs submitted to a ``distributed.Client``."""
+    """Jobs submitted to a ``distributed.Client``. When the cluster has had no worker for
+    ``no_worker_s`` [s], the jobs not done fail with the reason (a worker that cannot load
+    a job, e.g. its module is missing there, closes itself, and dask would wait for a
+    worker forever)."""
 
-    def __init__(self, client: Any, what: str):
+    def __init__(self, client: Any, what: str, no_worker_s: float = 60.0):
         self.client = client
         self.what = what
+        self.no_worker_s = no_worker_s
+        self._workers = 1  # at the last count
 
     def describe(self) -> str:
         return self.what
@@ -219,6 +226,7 @@ class Cluster:
             processing = self.client.processing()
         except Exception:  # the scheduler is busy or a worker is coming back: keep the count
             return -1
+        self._workers = len(threads)
         return sum(min(len(keys), threads.get(w, 1)) for w, keys in processing.items())
 
     def run(self, jobs: Sequence[Job], retries: int, progress: Progress) -> list[Outcome]:
@@ -248,6 +256,7 @@ class Cluster:
         futures = {submit(j): j.key for j in order}
         pending = as_completed(list(futures), with_results=False)
         progress.update(max(self._running(), 0), force=True)
+        workers_seen = time.monotonic()
         while futures:
             batch = pending.next_batch(block=False)
             if not batch:
@@ -255,6 +264,10 @@ class Cluster:
                 running = self._running()
                 if running >= 0:
                     progress.update(running)
+                if self._workers > 0:
+                    workers_seen = time.monotonic()
+                elif time.monotonic() - workers_seen > self.no_worker_s:
+                    self._give_up(futures, outcomes, progress)
                 continue
             for future in batch:
                 key = futures.pop(future)
@@ -275,6 +288,19 @@ class Cluster:
                 progress.finished(outcome)
                 progress.update(max(self._running(), 0), force=True)
         return [outcomes[j.key] for j in jobs]
+
+    def _give_up(self, futures: dict[Any, str], outcomes: dict[str, Outcome], progress: Progress) -> None:
+        """No worker for ``no_worker_s``: every job not done fails, and is reported."""
+        reason = (
+            f"the cluster has had no worker for {self.no_worker_s:g} s (a worker that cannot "
+            "load a job, e.g. its module is not installed there, closes itself: see the "
+            "workers' logs)"
+        )
+        self.client.cancel(list(futures))
+        for key in sorted(futures.values(), key=list(outcomes).index):
+            outcomes[key].error = reason
+            progress.finished(outcomes[key])
+        futures.clear()
 
 
 def _located(fn: Callable[..., Any], *args: Any) -> tuple[str, float, Any]:
