@@ -15,7 +15,9 @@ The recipe (docs/writing_a_controller.md, docs/interface.md):
   reader of the simulator's best-effort writer gets nothing), reliable in lockstep;
 - answer every message with exactly one sensor_msgs/JointState on ``joint_command``:
   the same ``header.stamp`` (the state it answers: in lockstep the simulator waits for
-  it before the next step), the joint names, ``effort`` = the torques [N·m].
+  it before the next step), the joint names, ``effort`` = the torques [N·m]; optionally
+  ``position``/``velocity`` = the θ_d, θ̇_d it followed (not applied: the report measures
+  the tracking against them).
 
 This one is an independent joint PD, τ = K_p (θ_d − θ) − K_d θ̇.
 """
@@ -49,7 +51,8 @@ class OutsidePD(Node):
             self.get_logger().warning(f"ignored joint_states with {theta.size} joints")
             return
         tau = self.kp * (self.setpoint - theta) - self.kd * theta_dot
-        self.pub.publish(JointState(header=msg.header, name=list(msg.name), effort=tau.tolist()))
+        followed = {"position": self.setpoint.tolist(), "velocity": [0.0] * self.setpoint.size}
+        self.pub.publish(JointState(header=msg.header, name=list(msg.name), effort=tau.tolist(), **followed))
 
 
 def main() -> None:

@@ -312,6 +312,27 @@ def test_a_recorded_topic_decodes_at_once_as_message_by_message() -> None:
         assert series.effort.shape == (len(buffers), 0)
 
 
+def test_a_topic_of_several_publishers_decodes_with_nan_rows_where_an_optional_array_is_absent() -> None:
+    """joint_command from the suite's controller (the reference in position and velocity)
+    and from a sender of effort only: the reference is NaN in the second one's rows."""
+    names = ["joint1", "joint2"]
+    ours = [cdr.encode_joint_state(k, names, [0.1 * k, 0.2], [1.0, 0.0], [1.0, 2.0]) for k in range(3)]
+    theirs = cdr.encode_joint_state(9, names, [], [], [3.0, -3.0])
+    series = cdr.decode_joint_states([ours[0], theirs, *ours[1:]], optional=(True, True, False))
+    assert series.stamp_ns.tolist() == [0, 9, 1, 2]
+    assert same_values(series.position, np.array([[0.0, 0.2], [np.nan] * 2, [0.1, 0.2], [0.2, 0.2]]))
+    assert same_values(series.velocity, np.array([[1.0, 0.0], [np.nan] * 2, [1.0, 0.0], [1.0, 0.0]]))
+    assert same_values(series.effort, np.array([[1.0, 2.0], [3.0, -3.0], [1.0, 2.0], [1.0, 2.0]]))
+    only_theirs = cdr.decode_joint_states([theirs, theirs], optional=(True, True, False))
+    assert only_theirs.position.shape == (2, 0)
+    with pytest.raises(ConversionError, match="array sizes changed"):  # effort is not optional
+        cdr.decode_joint_states(
+            [ours[0], cdr.encode_joint_state(1, names, [0, 0], [0, 0])], (True, True, False)
+        )
+    with pytest.raises(ConversionError, match="array sizes changed"):  # nor anything by default
+        cdr.decode_joint_states([ours[0], theirs])
+
+
 @pytest.mark.parametrize(
     ("buffers", "match"),
     [

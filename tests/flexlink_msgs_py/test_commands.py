@@ -15,8 +15,8 @@ from flexlink_msgs_py.errors import ConversionError
 
 @pytest.mark.parametrize("topic", COMMAND_TOPICS)
 def test_a_written_command_reads_back_and_is_what_rclpy_reads(topic: str) -> None:
-    tau = np.array([0.25, -1.5, 3.0])
-    data = CommandWriter(3, topic).encode(1_234_000_000, tau)
+    tau, theta_d, theta_d_dot = np.array([0.25, -1.5, 3.0]), np.array([0.1, 0.2, 0.3]), np.array([0, -1, 2.0])
+    data = CommandWriter(3, topic).encode(1_234_000_000, tau, theta_d, theta_d_dot)
     got, stamp = CommandReader(3).read(topic, data)
     np.testing.assert_array_equal(got, tau)
     if topic == topics.JOINT_COMMAND:
@@ -25,7 +25,8 @@ def test_a_written_command_reads_back_and_is_what_rclpy_reads(topic: str) -> Non
         assert list(msg.name) == ["joint1", "joint2", "joint3"]
         assert list(msg.effort) == list(tau)
         assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 234_000_000)
-        assert len(msg.position) == 0
+        # the reference the law followed, for the record (the simulator applies the effort)
+        assert (list(msg.position), list(msg.velocity)) == (list(theta_d), list(theta_d_dot))
     else:
         assert stamp is None  # ros2_control's command carries no stamp
         assert list(deserialize_message(data, Float64MultiArray).data) == list(tau)
@@ -57,6 +58,9 @@ def test_commands_from_other_senders_are_read_by_name_and_validated() -> None:
 def test_a_writer_refuses_a_wrong_size_or_an_unknown_topic() -> None:
     for topic in COMMAND_TOPICS:
         with pytest.raises(ConversionError):
-            CommandWriter(2, topic).encode(0, np.zeros(3))
+            CommandWriter(2, topic).encode(0, np.zeros(3), np.zeros(2), np.zeros(2))
+    for short in ((np.zeros(1), np.zeros(2)), (np.zeros(2), np.zeros(3))):
+        with pytest.raises(ConversionError):
+            CommandWriter(2, topics.JOINT_COMMAND).encode(0, np.zeros(2), *short)
     with pytest.raises(ValueError, match="not a command topic"):
         CommandWriter(2, "joint_states")

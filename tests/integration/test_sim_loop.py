@@ -374,6 +374,12 @@ def test_a_trajectory_is_tracked_in_lockstep_as_inverse_dynamics_promises(ros):
     assert np.abs(desired[-1] - [0.5, -0.3]).max() < 1e-12
     assert np.abs(theta - desired).max() < 1e-3  # 4.4e-4 measured
     assert np.abs(theta[-1] - [0.5, -0.3]).max() < 2e-4  # 8e-5 measured
+    # every command says what it followed: θ_d, θ̇_d of the move at the stamp it answers
+    ros.spin_until(lambda: len(probe.got[topics.JOINT_COMMAND]) > 1500, DISCOVERY_TIMEOUT, "the commands")
+    for cmd in probe.got[topics.JOINT_COMMAND]:
+        ref = want.sample(cmd.header.stamp.sec + 1e-9 * cmd.header.stamp.nanosec)
+        np.testing.assert_allclose(cmd.position, ref.theta, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(cmd.velocity, ref.theta_dot, rtol=0, atol=1e-12)
 
 
 def test_controller_on_sim_time_waits_for_a_late_command_subscriber_without_deadlock(ros):

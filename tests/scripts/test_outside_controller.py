@@ -79,6 +79,10 @@ def test_an_outside_node_answers_every_lockstep_step_with_its_own_law(tmp_path):
     expected = KP * (SETPOINT - measured.position) - KD * measured.velocity
     np.testing.assert_allclose(run.command, expected, rtol=0, atol=1e-12)
     assert np.all(np.abs(run.true_state.position[-1, :2] - SETPOINT) < SETPOINT)  # on its way
+    # it said what it followed (its own set-point), for every state: the report reads that
+    assert run.followed_t is not None
+    np.testing.assert_array_equal(run.followed_t, run.true_state.t)
+    np.testing.assert_array_equal(describe(run).reference(), np.tile(SETPOINT, (1001, 1)))
 
 
 def test_an_outside_node_drives_the_arm_in_real_time(tmp_path):

@@ -102,7 +102,11 @@ def test_recorded_bag_gives_every_figure_and_metrics_matching_the_bag(recorded, 
     # the run is shorter than the 5 s window: the RMS is over all of it
     assert m["vibration"]["rms_last_5s"] == pytest.approx(np.sqrt(np.mean(q[:, 2:] ** 2, axis=0)), rel=1e-9)
 
-    commands = np.array([c.effort for _, c in read_topic(recorded, "/joint_command")])
+    sent = [c for _, c in read_topic(recorded, "/joint_command")]
+    commands = np.array([c.effort for c in sent])
+    # each command carries the reference its law followed: here the set-point, at rest
+    assert np.array_equal([c.position for c in sent], np.tile(setpoint, (len(sent), 1)))
+    assert np.array_equal([c.velocity for c in sent], np.zeros((len(sent), 2)))
     assert m["torque"]["peak_Nm"] == pytest.approx(np.max(np.abs(commands), axis=0), rel=1e-12)
     assert m["torque"]["rms_Nm"] == pytest.approx(np.sqrt(np.mean(commands**2, axis=0)), rel=1e-12)
 
@@ -157,14 +161,18 @@ def write_bag(
     wall=None,
     logged=None,
     switch_at: float | None = None,
+    followed_offset: list[float] | None = None,
 ) -> None:
     """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
     simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
     force 0.5 + 0.01 sin(2πt) N along the normal after t = 2 s; with ``wall`` (sim time →
     wall time), stamped and logged in wall time with a /clock, as a real-time run is;
     ``logged(topic, t, log)`` moves a message's log time (a recorder that stalls); with
-    ``switch_at``, a live hand-over from sliding mode to inverse dynamics then. Messages
-    are written in log-time order, as a recorder writes them."""
+    ``switch_at``, a live hand-over from sliding mode to inverse dynamics then; with
+    ``followed_offset`` c, the commands are joint_command answering each state and
+    carrying the reference followed, θ_d = θ + c (so e = −c), and every 50th step also an
+    intruder's command of effort only. Messages are written in log-time order, as a
+    recorder writes them."""
     wanted = topics or [
         "/sim/true_state",
         "/joint_states",
@@ -189,7 +197,10 @@ def write_bag(
         wanted = [*wanted, "/clock"]
     if switch_at is not None:
         wanted = [*wanted, "/controller_handoff"]
+    if followed_offset is not None:
+        wanted = [("/joint_command" if w == "/effort_controller/commands" else w) for w in wanted]
     types["/controller_handoff"] = "diagnostic_msgs/msg/DiagnosticStatus"
+    types["/joint_command"] = "sensor_msgs/msg/JointState"
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     if experiment is not None:
@@ -226,6 +237,11 @@ def write_bag(
             ts,
             T_["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.array(tau)),
         )
+        if followed_offset is not None:
+            theta_d = np.add(theta, followed_offset)
+            put("/joint_command", ts, joint_state(ts, NAMES[:2], theta_d, theta_dot, tau))
+            if k % 50 == 25:
+                put("/joint_command", ts, joint_state(ts, NAMES[:2], [], [], [3.0, -3.0]))
         fx = 0.5 + 0.01 * math.sin(2 * math.pi * t) if force and t >= 2.0 else 0.0
         point = T_["geometry_msgs/msg/Point"](x=0.7 + 0.1 * min(t / 2.0, 1.0), y=0.0, z=0.0)
         put("/end_effector", ts, T_["geometry_msgs/msg/PointStamped"](header=header(ts), point=point))
@@ -337,6 +353,23 @@ def test_synthetic_step_has_the_closed_form_metrics(tmp_path):
     assert m["estimation"] is None
     assert m["force"] is None
     assert (tmp_path / "r" / "step" / "model_term.png").is_file()
+
+
+@pytest.mark.parametrize("wall", [None, lambda t: 1.7e9 + 1.5 * t], ids=["lockstep", "real-time"])
+def test_tracking_is_measured_against_the_reference_the_controller_followed(tmp_path, wall):
+    """The controller's joint_command says which θ_d it followed for each state (a moving
+    reference, here θ + c): the errors are −c throughout, not those to the set-point; an
+    intruder's commands without a reference leave the last one held."""
+    bag, c = tmp_path / "bag", [0.01, -0.02]
+    write_bag(bag, experiment=experiment("followed", {"name": "energy"}), followed_offset=c, wall=wall)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    j = m["joints"]
+    assert j["final_error_rad"] == pytest.approx([-x for x in c], abs=1e-12)
+    assert j["steady_state_error_rms_rad"] == pytest.approx([abs(x) for x in c], abs=1e-12)
+    assert j["iae_rad_s"] == pytest.approx([abs(x) * DURATION for x in c], rel=1e-9)
+    assert m["torque"]["peak_Nm"] == pytest.approx([3.0, 3.0])  # the intruder's commands are read too
 
 
 def test_a_diverged_run_is_reported_with_the_simulated_time_it_stopped(tmp_path):

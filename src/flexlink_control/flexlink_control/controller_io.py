@@ -31,7 +31,7 @@ from flexlink_msgs_py.overload import ComputeLoad
 from flexlink_msgs_py.status import ControllerStatus
 from flexlink_msgs_py.topology import Topology
 
-from .interface import INPUTS, Sample
+from .interface import INPUTS, Reference, Sample
 
 __all__ = ["ControllerIO"]
 
@@ -155,10 +155,10 @@ class ControllerIO:
         self._entities, self.input_subs = [], []
         self.writer, self.last_command = None, None
 
-    def publish_command(self, stamp: int, tau: Any) -> None:
-        """τ answering the state of ``stamp`` [ns]."""
+    def publish_command(self, stamp: int, tau: Any, reference: Reference) -> None:
+        """τ answering the state of ``stamp`` [ns], and the reference it followed."""
         assert self.writer is not None
-        data = self.writer.encode(stamp, tau)
+        data = self.writer.encode(stamp, tau, reference.theta, reference.theta_dot)
         self.command_pub.publish(data)
         self.last_command = (stamp, data)
 

@@ -1,14 +1,13 @@
-"""Lifecycle glue shared by every controller node (the ros2_control way). **configure**
-builds the pure law (:mod:`flexlink_control.interface`) from the table
-(:mod:`flexlink_control.controller_spec`) and creates what its topology names
-(:class:`~flexlink_control.controller_io.ControllerIO`), so an inactive controller follows
-the inputs. **activate** resets the law, then every new input stamp (joined by
-:class:`~flexlink_control.command.InputTracker`) gets one command, from the newest one
-nobody answered (:class:`~flexlink_control.handover.HandoverLedger` judges a switch).
-**deactivate** stops the answers. A jump of ``/clock`` forgets the old stamps and resets
-the law. Bad messages and parameter changes are refused with a reason; a law that fails
-commands zero torque; answers slower than the period in real time are a WARN, all
-reported on /diagnostics. docs/controllers.md has the whole protocol."""
+"""Lifecycle glue shared by every controller node (the ros2_control way). **configure** builds
+the pure law (:mod:`flexlink_control.interface`) from the table (:mod:`flexlink_control.controller_spec`)
+and creates what its topology names (:class:`~flexlink_control.controller_io.ControllerIO`), so
+an inactive controller follows the inputs. **activate** resets the law, then every new input
+stamp (joined by :class:`~flexlink_control.command.InputTracker`) gets one command, with the
+reference it followed, from the newest one nobody answered
+(:class:`~flexlink_control.handover.HandoverLedger` judges a switch). **deactivate** stops the
+answers. A jump of ``/clock`` forgets the old stamps and resets the law. Bad messages and
+parameter changes are refused with a reason; a law that fails commands zero torque; answers
+slower than the period in real time are a WARN, all on /diagnostics (docs/controllers.md)."""
 
 from __future__ import annotations
 
@@ -213,7 +212,8 @@ class ControllerNode(LifecycleNode):
         if not self.ledger.active or not self.ledger.unanswered(stamp) or self.law is None:
             return
         started = time.perf_counter()
-        command = command_torque(self.law, sample, self.schedule.sample(sample.t, sample.theta), self._limit)
+        reference = self.schedule.sample(sample.t, sample.theta)
+        command = command_torque(self.law, sample, reference, self._limit)
         if command.error is not None:
             self._counts["law_errors"] += 1
             self.publish_diagnostics(
@@ -221,7 +221,7 @@ class ControllerNode(LifecycleNode):
             )
         self._counts["saturated"] += command.saturated
         self._counts["commands"] += 1
-        self.io.publish_command(stamp, command.tau)
+        self.io.publish_command(stamp, command.tau, reference)
         self.ledger.answered(stamp)
         self.io.load.record(stamp, time.perf_counter() - started)
 

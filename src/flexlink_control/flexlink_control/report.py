@@ -33,7 +33,8 @@ Windows shorter than stated (a run shorter than 5 s) fall back to the whole run,
 ``metrics.json`` (``windows``) and ``index.md`` give the window used.
 
 Metrics (per joint unless said): settling time into a 2 % band of the step, overshoot
-[% of the step], final error and its RMS over the last 5 s, IAE ∫|e| dt, RMS of each
+[% of the step], final error and its RMS over the last 5 s, IAE ∫|e| dt (e = θ − θ_d with
+θ_d the reference the controller followed: :meth:`Run.reference`), RMS of each
 vibration mode over the last 5 s, peak and RMS command torque, control energy ∫τ² dt,
 the relative RMS error of the mode estimates over t ≥ 5 s, the contact force over the
 last 2 s against F_d, and the simulator's missed periods, watchdog trips, rejected
@@ -122,13 +123,16 @@ class Run:
         return list(self.data.true_state.names[self.n :])
 
     def reference(self) -> np.ndarray:
-        """θ_d at each true-state sample ``(k, n)``: joint_reference held, else the set-point."""
+        """θ_d at each true-state sample ``(k, n)``: the reference the controller followed
+        for that state (its ``joint_command``; the last one held over a state it did not
+        answer), else joint_reference's first point held, else the set-point."""
         d = self.data
         ref = np.tile(self.setpoint, (self.t.size, 1))
-        if d.reference is not None and d.reference_t is not None:
-            idx = np.searchsorted(d.reference_t, self.t, side="right") - 1
-            have = idx >= 0
-            ref[have] = d.reference[idx[have]]
+        for t_ref, values in ((d.reference_t, d.reference), (d.followed_t, d.followed)):
+            if t_ref is not None and values is not None:
+                idx = np.searchsorted(t_ref, self.t, side="right") - 1
+                have = idx >= 0
+                ref[have] = values[idx[have]]
         return ref
 
     def contact_normal(self) -> np.ndarray:

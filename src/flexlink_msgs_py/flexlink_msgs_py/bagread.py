@@ -10,6 +10,8 @@ The recorder stores the experiment that produced the bag in the bag's metadata
 (``custom_data[EXPERIMENT_KEY]``, YAML), so a report needs nothing but the bag, and the
 spans of each command publisher (``custom_data[SOURCES_KEY]``): :meth:`RunData.commanders`
 says which node, and which controller plugin (from its hand-over status), commanded when.
+The suite's controllers put the reference they followed into each ``joint_command``
+(position θ_d, velocity θ̇_d): :attr:`RunData.followed` is what was tracked, step by step.
 """
 
 from __future__ import annotations
@@ -136,7 +138,13 @@ class RunData:
     force_reference_t: FloatArray | None = None
     force_reference: FloatArray | None = None  # (k, 2) [N], force_reference messages (F_d)
     reference_t: FloatArray | None = None
-    reference: FloatArray | None = None  # (k, n) θ_d of joint_reference [rad]
+    reference: FloatArray | None = None  # (k, n) θ_d of joint_reference's first point [rad]
+    #: the reference the controllers followed, from the ``joint_command`` messages that
+    #: carry it (position, velocity): the time of the state each answered [s] ``(k,)``,
+    #: θ_d [rad] and θ̇_d [rad/s] ``(k, n)``; ``None`` when no command carried one
+    followed_t: FloatArray | None = None
+    followed: FloatArray | None = None
+    followed_rate: FloatArray | None = None
     diagnostics: list[Diagnostic] = field(default_factory=list)
     #: ``controller_handoff`` statuses: (t [s], node name, active) in recorded order
     handoffs: list[tuple[float, str, bool]] = field(default_factory=list)
@@ -249,9 +257,11 @@ class _Series:
     data: cdr.JointStateSeries
 
 
-def _series(logged: list[tuple[int, bytes]]) -> _Series:
+def _series(
+    logged: list[tuple[int, bytes]], optional: tuple[bool, bool, bool] = (False, False, False)
+) -> _Series:
     try:
-        data = cdr.decode_joint_states([raw for _, raw in logged])
+        data = cdr.decode_joint_states([raw for _, raw in logged], optional)
     except ConversionError as exc:
         raise BagError(str(exc)) from exc
     return _Series(np.array([log for log, _ in logged], dtype=np.int64), data)
@@ -355,8 +365,10 @@ def read_run(
         if not commands:
             raise MissingTopicsError(path, [f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})"], present)
         command_t = clock.logs([log for log, _ in commands])
-        if stamped:
-            command = _series(commands).data.effort
+        sent = None
+        if stamped:  # position and velocity: the reference followed, from the suite's controllers
+            sent = _series(commands, optional=(True, True, False))
+            command = sent.data.effort
         else:
             efforts = [m.data for _, m in commands]
             widths = {len(v) for v in efforts}
@@ -373,6 +385,14 @@ def read_run(
             command_t=command_t,
             command=command,
         )
+        if sent is not None and sent.data.position.shape[1] == sent.data.velocity.shape[1] == run.n_joints:
+            d = sent.data
+            carried = np.isfinite(d.position).all(axis=1) & np.isfinite(d.velocity).all(axis=1)
+            if carried.any():
+                answered = clock.stamps(d.stamp_ns[carried], sent.logs[carried])
+                order = np.argsort(answered, kind="stable")  # arrival order: by the state answered
+                run.followed_t = answered[order]
+                run.followed, run.followed_rate = d.position[carried][order], d.velocity[carried][order]
         if rows.get(topics.JOINT_STATES):
             run.joint_states = _joint_signal(_series(rows[topics.JOINT_STATES]), clock)
         if rows[topics.STATE_ESTIMATE]:

@@ -261,17 +261,23 @@ class JointStateSeries:
     effort: FloatArray
 
 
-def decode_joint_states(buffers: Sequence[bytes | bytearray | memoryview]) -> JointStateSeries:
+def decode_joint_states(
+    buffers: Sequence[bytes | bytearray | memoryview],
+    optional: tuple[bool, bool, bool] = (False, False, False),
+) -> JointStateSeries:
     """Decode many serialised JointStates of one topic at once (a recorded bag).
 
     When every buffer has the first one's layout (the same length, frame id, names and
     array counts: what a flexlink node publishes), all values are read with one numpy
     view of the joined buffers; otherwise message by message. Values are taken as they
-    are (NaN and inf included).
+    are (NaN and inf included). An array marked ``optional`` (position, velocity, effort)
+    may be empty in some messages and full in others (a topic with several publishers):
+    it is full in the series, NaN in the rows of the messages without it.
 
     Raises:
         ConversionError: no buffers, a malformed buffer, names that change between
-            messages, or arrays that are neither empty nor one value per name.
+            messages, or arrays that are neither empty nor one value per name, or that
+            change between empty and full without being ``optional``.
     """
     if not buffers:
         raise ConversionError("no JointState messages")
@@ -300,21 +306,27 @@ def decode_joint_states(buffers: Sequence[bytes | bytearray | memoryview]) -> Jo
             ]
             return JointStateSeries(sec * _NS + nanosec, first.names, *arrays)
     decoded = [first, *(decode_joint_state(d) for d in datas[1:])]
+    full = [size == m for size in sizes]
     for msg in decoded:
         if msg.names != first.names:
             raise ConversionError(f"names changed within the topic: {first.names} then {msg.names}")
         got = (msg.position.size, msg.velocity.size, msg.effort.size)
-        if got != sizes:
-            raise ConversionError(f"array sizes changed within the topic: {sizes} then {got}")
+        for j, size in enumerate(got):
+            if size not in (0, m):
+                raise ConversionError(f"{m} names but arrays of {got} values")
+            if size != sizes[j] and not optional[j]:
+                raise ConversionError(f"array sizes changed within the topic: {sizes} then {got}")
+            full[j] = full[j] or size == m
     stamps = np.array([msg.stamp_ns for msg in decoded], dtype=np.int64)
-    k = len(decoded)
-    return JointStateSeries(
-        stamps,
-        first.names,
-        np.array([msg.position for msg in decoded], dtype=float).reshape(k, sizes[0]),
-        np.array([msg.velocity for msg in decoded], dtype=float).reshape(k, sizes[1]),
-        np.array([msg.effort for msg in decoded], dtype=float).reshape(k, sizes[2]),
-    )
+    columns = []
+    for j, attr in enumerate(("position", "velocity", "effort")):
+        out = np.full((len(decoded), m if full[j] else 0), np.nan)
+        for row, msg in enumerate(decoded):
+            values = getattr(msg, attr)
+            if values.size:
+                out[row] = values
+        columns.append(out)
+    return JointStateSeries(stamps, first.names, *columns)
 
 
 def _joint_state_slots(data: bytes) -> list[tuple[int, int]]:

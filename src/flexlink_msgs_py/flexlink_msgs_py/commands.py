@@ -1,10 +1,14 @@
 """The two command topics on the wire (DESIGN.md §3; pure: no ROS import).
 
 * ``joint_command`` (sensor_msgs/JointState): names ``joint1..n``, ``effort`` = the
-  torques [N·m], ``header.stamp`` = the stamp of the state the command answers;
-  position and velocity empty. What the suite's controllers publish: with the stamp the
-  simulator times a command exactly, never applies an older answer over a newer one,
-  and in lockstep takes only the answer to the step that is out.
+  torques [N·m], ``header.stamp`` = the stamp of the state the command answers. What the
+  suite's controllers publish: with the stamp the simulator times a command exactly,
+  never applies an older answer over a newer one, and in lockstep takes only the answer
+  to the step that is out. ``position`` and ``velocity`` are optional: the suite's
+  controllers put there the reference their law followed for that state, θ_d [rad] and
+  θ̇_d [rad/s] (the set-point, or the trajectory or shaped move sampled at the stamp),
+  so a recording shows what was tracked. The simulator checks them (one finite value per
+  joint, or empty) and applies only the effort.
 * ``effort_controller/commands`` (std_msgs/Float64MultiArray, ros2_control's
   JointGroupEffortController layout): the torques, unstamped. What a controller
   publishes with ``command_topic: effort_controller/commands`` (to drive a ros2_control
@@ -60,12 +64,13 @@ class CommandWriter:
             raise ValueError(f"not a command topic: {topic!r}")
         self.topic = topic
         self.n_joints = n_joints
-        self._joints = cdr.JointStateEncoder(names.joint_names(n_joints), arrays=(False, False, True))
+        self._joints = cdr.JointStateEncoder(names.joint_names(n_joints), arrays=(True, True, True))
 
-    def encode(self, stamp_ns: int, tau: FloatArray) -> bytes:
-        """The command τ ``(n,)`` answering the state of ``stamp_ns``."""
+    def encode(self, stamp_ns: int, tau: FloatArray, theta_d: FloatArray, theta_d_dot: FloatArray) -> bytes:
+        """The command τ ``(n,)`` answering the state of ``stamp_ns``, with the reference it
+        followed, θ_d and θ̇_d ``(n,)`` (on ``joint_command`` only: the other has no room)."""
         if self.topic == topics.JOINT_COMMAND:
-            return self._joints.encode(stamp_ns, effort=tau)
+            return self._joints.encode(stamp_ns, theta_d, theta_d_dot, tau)
         if np.shape(tau) != (self.n_joints,):
             raise ConversionError(f"{np.size(tau)} efforts for {self.n_joints} joints")
         return cdr.encode_float64_array(tau)
