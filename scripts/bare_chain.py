@@ -13,8 +13,8 @@ transport), doing nothing but passing the stamp on:
   stamp with the simulator's own :class:`~flexlink_sim.stepping.RealTimeStepping`;
 - ``estimator``: raw ``joint_states`` in, a pre-encoded 6-coordinate ``state_estimate``
   with the same stamp out;
-- ``controller``: raw ``state_estimate`` in, a pre-encoded ``joint_command`` with the
-  same stamp out.
+- ``controller``: raw ``state_estimate`` in, a pre-encoded ``joint_command`` (effort and
+  the followed reference, as a controller sends it) with the same stamp out.
 
 Without ``--role`` it runs all three, as processes (default) or in one process, and the
 source prints the simulator's final JSON record (:mod:`flexlink_msgs_py.progress`): late
@@ -118,7 +118,7 @@ def make(role: str, rate_hz: float, duration_s: float) -> Node:
         coordinates = names.coordinate_names([2, 2])
         out = cdr.JointStateEncoder(coordinates).encode(0, np.zeros(6), np.zeros(6))
         return Relay("bare_estimator", topics.JOINT_STATES, topics.STATE_ESTIMATE, out, command=False)
-    out = cdr.JointStateEncoder(names.joint_names(2), (False, False, True)).encode(0, effort=np.zeros(2))
+    out = cdr.JointStateEncoder(names.joint_names(2), (True, True, True)).encode(0, *np.zeros((3, 2)))
     return Relay("bare_controller", topics.STATE_ESTIMATE, topics.JOINT_COMMAND, out, command=True)
 
 
