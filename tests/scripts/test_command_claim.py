@@ -78,7 +78,7 @@ def simulator_totals(run) -> dict[str, str]:
 
 
 def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_path):
-    duration, fights_for = 2.0, 0.4  # [s] simulated
+    duration, fights_for = 3.0, 0.4  # [s] simulated
     clean, _ = run(tmp_path, "clean", True, duration, [])
     fought, printed = run(
         tmp_path, "fought", True, duration, [[str(INTRUDER), "--answer-for", str(fights_for)]]
@@ -91,7 +91,8 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
     refused = int(totals["refused_commands"])
     # the intruder answers the states it gets, twice each (two topics), from the moment DDS
     # discovery matched it (~0-3 s here, so not always from the first step), for 0.4 s of
-    # them. The run goes on for >= 0.3 s more (~250 ms wall here), so every one of its
+    # them. 3 s of run leave room for a match 2.7 s late (~2 s of steps here, 0.85 ms a
+    # step) and still go on for >= 0.3 s more (~250 ms wall), so every one of its
     # answers has reached the simulator before the end, on a reliable keep-all reader:
     # each must have been refused and counted. (Answering to the end, a CI run saw 7 of its
     # answers to the last steps still in flight when the simulator finished.)
