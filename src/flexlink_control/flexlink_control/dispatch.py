@@ -215,19 +215,23 @@ class Cluster:
         self.client = client
         self.what = what
         self.no_worker_s = no_worker_s
-        self._workers = 1  # at the last count
 
     def describe(self) -> str:
         return self.what
 
-    def _running(self) -> int:
+    def _count(self) -> tuple[int, int] | None:
+        """(tasks running, workers) now; None if the scheduler did not answer (it is busy,
+        or a worker is coming back)."""
         try:
             threads = self.client.nthreads()
             processing = self.client.processing()
-        except Exception:  # the scheduler is busy or a worker is coming back: keep the count
-            return -1
-        self._workers = len(threads)
-        return sum(min(len(keys), threads.get(w, 1)) for w, keys in processing.items())
+        except Exception:
+            return None
+        return sum(min(len(keys), threads.get(w, 1)) for w, keys in processing.items()), len(threads)
+
+    def _running(self) -> int:
+        count = self._count()
+        return 0 if count is None else count[0]
 
     def run(self, jobs: Sequence[Job], retries: int, progress: Progress) -> list[Outcome]:
         from distributed import as_completed
@@ -255,16 +259,17 @@ class Cluster:
 
         futures = {submit(j): j.key for j in order}
         pending = as_completed(list(futures), with_results=False)
-        progress.update(max(self._running(), 0), force=True)
-        workers_seen = time.monotonic()
+        progress.update(self._running(), force=True)
+        workers, workers_seen = 1, time.monotonic()  # workers: at the last count
         while futures:
             batch = pending.next_batch(block=False)
             if not batch:
                 time.sleep(0.2)
-                running = self._running()
-                if running >= 0:
-                    progress.update(running)
-                if self._workers > 0:
+                count = self._count()
+                if count is not None:
+                    progress.update(count[0])
+                    workers = count[1]
+                if workers > 0:
                     workers_seen = time.monotonic()
                 elif time.monotonic() - workers_seen > self.no_worker_s:
                     self._give_up(futures, outcomes, progress)
@@ -286,7 +291,7 @@ class Cluster:
                         pending.add(again)
                         continue
                 progress.finished(outcome)
-                progress.update(max(self._running(), 0), force=True)
+                progress.update(self._running(), force=True)
         return [outcomes[j.key] for j in jobs]
 
     def _give_up(self, futures: dict[Any, str], outcomes: dict[str, Outcome], progress: Progress) -> None:
