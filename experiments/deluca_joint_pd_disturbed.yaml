@@ -1,4 +1,4 @@
-# Baseline: independent joint PD, the rigid-arm controller (flexlink_control.baselines,
+# Baseline: independent joint PD, the rigid-arm controller (flexlink_control.laws.baselines,
 # a plugin written through the public interface), on the De Luca & Siciliano arm with
 # deluca_energy's K_p and K_d and no strain feedback (K_s = 0): what the flexible-arm
 # laws are compared with. d_i = 0.01 cos t, as the other deluca runs of the study.

@@ -1,4 +1,4 @@
-# Baseline: LQR on the Kalman estimate (flexlink_control.baselines, a plugin written
+# Baseline: LQR on the Kalman estimate (flexlink_control.laws.baselines, a plugin written
 # through the public interface). The gain is the discrete Riccati solution of the model
 # linearised at θd = (0.2, 0.3) and discretised at 1 kHz, Q = diag(100 on θ, 1 on θ̇,
 # 0 on v, 1 on v̇), R = I (with 0 on v̇ the links' 1 % damping is all the modes get:

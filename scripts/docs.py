@@ -1,35 +1,7 @@
 #!/usr/bin/env python3
-"""Write docs/parameters.md from the nodes' parameter tables (flexlink_control.docs).
+"""``flexlink_control.cli.docs``; ``--help`` says what it does."""
 
-.venv/bin/python scripts/docs.py [--check]
-"""
-
-from __future__ import annotations
-
-import argparse
-import sys
-from pathlib import Path
-
-from flexlink_control.docs import parameters_markdown
-
-DOC = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--check", action="store_true", help="exit 1 if the file is not up to date")
-    args = parser.parse_args(argv)
-    text = parameters_markdown()
-    if args.check:
-        current = DOC.read_text(encoding="utf-8") if DOC.exists() else ""
-        if current != text:
-            print(f"docs: {DOC} is out of date; run scripts/docs.py", file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(text, encoding="utf-8")
-    print(f"docs: wrote {DOC}")
-    return 0
-
+from flexlink_control.cli.docs import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

@@ -51,6 +51,6 @@ PYTHONWARNINGS="ignore:Compat editable installs" \
   --config-settings editable_mode=compat "${editables[@]}"
 "$venv/bin/python" -m pip check
 # compile the numba kernels once into their cache, so no node compiles them at start-up
-"$venv/bin/python" -m flexlink_control.kernel_cache
+"$venv/bin/python" -m flexlink_control.suite.warm_kernels
 echo "$want" > "$stamp"
 echo "setup_env: ready ($("$venv/bin/python" --version), $("$venv/bin/python" -m pip --version | cut -d' ' -f1-2))"

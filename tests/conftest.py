@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexlink_sim.model import ArmModel, NonPhysicalModelWarning, build_model
-from flexlink_sim.params import PRESETS, load_preset
+from flexlink_sim.model.dynamics import ArmModel, NonPhysicalModelWarning, build_model
+from flexlink_sim.model.params import PRESETS, load_preset
 
 _MODELS: dict[str, ArmModel] = {}
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from flexlink_control import plugins
-from flexlink_control.docs import parameters_markdown
-from flexlink_control.registry import NODES, ControllerInfo
+from flexlink_control.laws import plugins
+from flexlink_control.suite.parameter_docs import parameters_markdown
+from flexlink_control.suite.registry import NODES, ControllerInfo
 
 ROOT = Path(__file__).resolve().parents[1]
 

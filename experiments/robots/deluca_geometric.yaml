@@ -26,4 +26,4 @@
       payload_mass: 0.1                   # kg
       payload_inertia: 0.0005             # kg m^2
       gravity: 0.0                        # m/s^2 (horizontal plane)
-      geometric_stiffness: true           # centrifugal stiffening (flexlink_sim.model)
+      geometric_stiffness: true           # centrifugal stiffening (flexlink_sim.model.dynamics)

@@ -20,21 +20,33 @@ setup(
     extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
-            "inverse_dynamics = flexlink_control.inverse_dynamics_node:main",
-            "sliding_mode = flexlink_control.sliding_mode_node:main",
-            "energy = flexlink_control.energy_node:main",
-            "force = flexlink_control.force_node:main",
-            "controller = flexlink_control.plugin_node:main",
+            # the controller node: any plugin (-p controller:=NAME), or a built-in law by name
+            "controller = flexlink_control.node.controller_node:main",
+            "inverse_dynamics = flexlink_control.node.controller_node:inverse_dynamics",
+            "sliding_mode = flexlink_control.node.controller_node:sliding_mode",
+            "energy = flexlink_control.node.controller_node:energy",
+            "force = flexlink_control.node.controller_node:force",
+            # the command lines
+            "flexlink-launch = flexlink_control.cli.launch:main",
+            "flexlink-switch = flexlink_control.cli.switch:main",
+            "flexlink-report = flexlink_control.cli.report:main",
+            "flexlink-compare = flexlink_control.cli.compare:main",
+            "flexlink-montecarlo = flexlink_control.cli.montecarlo:main",
+            "flexlink-sweep = flexlink_control.cli.sweep:main",
+            "flexlink-rest-to-rest = flexlink_control.cli.rest_to_rest:main",
+            "flexlink-model-study = flexlink_control.cli.model_study:main",
+            "flexlink-send-trajectory = flexlink_control.cli.send_trajectory:main",
+            "flexlink-recover-bag = flexlink_control.cli.recover_bag:main",
         ],
-        # the built-in laws are controller plugins like any other package's
+        # every law is a controller plugin, the built-in ones like any other package's
         "flexlink.controllers": [
-            "inverse_dynamics = flexlink_control.controller_spec:INVERSE_DYNAMICS",
-            "energy = flexlink_control.controller_spec:ENERGY",
-            "sliding_mode = flexlink_control.controller_spec:SLIDING_MODE",
-            "force = flexlink_control.controller_spec:FORCE",
+            "inverse_dynamics = flexlink_control.laws.inverse_dynamics:PLUGIN",
+            "energy = flexlink_control.laws.energy:PLUGIN",
+            "sliding_mode = flexlink_control.laws.sliding_mode:PLUGIN",
+            "force = flexlink_control.laws.force:PLUGIN",
             # baselines, written through the public plugin interface only
-            "joint_pd = flexlink_control.baselines:JOINT_PD",
-            "lqr = flexlink_control.baselines:LQR",
+            "joint_pd = flexlink_control.laws.baselines:JOINT_PD",
+            "lqr = flexlink_control.laws.baselines:LQR",
         ],
     },
 )

@@ -20,7 +20,7 @@ setup(
     extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
-            "estimator = flexlink_estimation.estimator_node:main",
+            "estimator = flexlink_estimation.node.estimator_node:main",
         ],
     },
 )

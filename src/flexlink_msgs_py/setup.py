@@ -20,7 +20,7 @@ setup(
     extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
-            "recorder = flexlink_msgs_py.recorder_node:main",
+            "recorder = flexlink_msgs_py.bag.recorder_node:main",
         ],
     },
 )

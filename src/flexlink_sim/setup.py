@@ -25,7 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             "robot_info = flexlink_sim.info:main",
-            "simulator = flexlink_sim.simulator_node:main",
+            "simulator = flexlink_sim.node.simulator_node:main",
         ],
     },
 )

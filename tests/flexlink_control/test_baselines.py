@@ -8,12 +8,19 @@ import pytest
 import scipy.linalg
 import scipy.signal
 
-from flexlink_control import plugins
-from flexlink_control.baselines import JointPD, JointPDGains, LQRController, LQRWeights, linearise, lqr_design
-from flexlink_control.interface import LawError, Reference, Sample
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.model import build_model, dynamics
-from flexlink_sim.params import load_preset
+from flexlink_control.laws import plugins
+from flexlink_control.laws.baselines import (
+    JointPD,
+    JointPDGains,
+    LQRController,
+    LQRWeights,
+    linearise,
+    lqr_design,
+)
+from flexlink_control.laws.protocol import LawError, Reference, Sample
+from flexlink_sim.model.dynamics import build_model, dynamics
+from flexlink_sim.model.integrators import rk4_step
+from flexlink_sim.model.params import load_preset
 
 WEIGHTS = LQRWeights(q_theta=100.0, q_modes=0.0, q_theta_dot=1.0, q_modes_dot=1.0, r=1.0)
 DT = 1e-3

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexlink_control.command import InputTracker, command_torque
-from flexlink_control.interface import ControlOutput, LawError, Reference, Sample
+from flexlink_control.laws.protocol import ControlOutput, LawError, Reference, Sample
+from flexlink_control.node.torque_command import InputTracker, command_torque
 
 
 @dataclass

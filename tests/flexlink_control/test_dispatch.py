@@ -1,4 +1,4 @@
-"""flexlink_control.dispatch: a study's jobs serially and on a LocalCluster of two worker
+"""flexlink_control.studies.dispatch: a study's jobs serially and on a LocalCluster of two worker
 processes give the same outcomes; a failing job is retried once and then reported, a job
 whose worker is killed is retried on a new worker, and the rest of the study completes;
 a cluster left without workers fails the jobs not done instead of waiting forever."""
@@ -13,7 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexlink_control.dispatch import Cluster, DispatchError, Job, Progress, Serial, open_backend, run_jobs
+from flexlink_control.studies.dispatch import (
+    Cluster,
+    DispatchError,
+    Job,
+    Progress,
+    Serial,
+    open_backend,
+    run_jobs,
+)
 
 
 def square_of_a_draw(seed: int) -> float:
@@ -122,7 +130,7 @@ def test_progress_counts_and_eta():
     progress = Progress(jobs, lines.append)
     progress.started -= 10.0  # 10 s ago
     assert progress.line(progress.started + 10.0) == "0/2 done, 0 running, 0 failed, 10 s, ETA ?"
-    from flexlink_control.dispatch import Outcome
+    from flexlink_control.studies.dispatch import Outcome
 
     progress.finished(Outcome("a", value=1.0, attempts=1, wall_s=10.0, where=["here"]))
     # a quarter of the cost in 10 s: 30 s to go

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from flexlink_control.energy import EnergyController, EnergyGains
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.model import dynamics
+from flexlink_control.laws.energy import EnergyController, EnergyGains
+from flexlink_sim.model.dynamics import dynamics
+from flexlink_sim.model.integrators import rk4_step
 
 SEED_GAINS = EnergyGains(np.array([1.9, 5.6]), np.array([7.2, 23.3]), np.array([0.1, 0.1]))  # §5.2.5.2
 

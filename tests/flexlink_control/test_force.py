@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from flexlink_control.force import APPROACH, CONTACT, ForceController, ForceGains
-from flexlink_control.interface import Reference, Sample
-from flexlink_sim.contact import ContactSurface
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.model import dynamics
+from flexlink_control.laws.force import APPROACH, CONTACT, ForceController, ForceGains
+from flexlink_control.laws.protocol import Reference, Sample
+from flexlink_sim.model.contact import ContactSurface
+from flexlink_sim.model.dynamics import dynamics
+from flexlink_sim.model.integrators import rk4_step
 
 WALL = ContactSurface(np.array([0.8, 0.0]), np.array([1.0, 0.0]), stiffness=1000.0, damping=2.0)
 GAINS = ForceGains(np.array([2.0, 0.5]), np.array([0.5, 0.05]))

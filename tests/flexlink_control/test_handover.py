@@ -3,8 +3,8 @@ order the statuses arrive in (no ROS)."""
 
 from __future__ import annotations
 
-from flexlink_control.handover import HandoverLedger
-from flexlink_msgs_py.status import ControllerStatus
+from flexlink_control.node.handover import HandoverLedger
+from flexlink_msgs_py.codec.handoff_status import ControllerStatus
 
 ID, SMC = "/inverse_dynamics_controller", "/sliding_mode_controller"
 

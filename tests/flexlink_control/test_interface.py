@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from flexlink_control.energy import EnergyController, EnergyGains
-from flexlink_control.force import ForceController, ForceGains
-from flexlink_control.interface import INPUTS, Controller, Reference, Sample
-from flexlink_control.inverse_dynamics import (
+from flexlink_control.laws.energy import EnergyController, EnergyGains
+from flexlink_control.laws.force import ForceController, ForceGains
+from flexlink_control.laws.inverse_dynamics import (
     InverseDynamicsController,
     InverseDynamicsGains,
     inverse_dynamics_torque,
 )
-from flexlink_control.sliding_mode import SlidingModeController, SlidingModeGains, sliding_mode_torque
-from flexlink_sim.contact import ContactSurface
+from flexlink_control.laws.protocol import INPUTS, Controller, Reference, Sample
+from flexlink_control.laws.sliding_mode import SlidingModeController, SlidingModeGains, sliding_mode_torque
+from flexlink_sim.model.contact import ContactSurface
 
 TWO = np.array([1.0, 2.0])
 

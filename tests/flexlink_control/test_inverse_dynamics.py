@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from flexlink_control.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
-from flexlink_sim.integrators import integrate_rk4
-from flexlink_sim.model import dynamics
+from flexlink_control.laws.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
+from flexlink_sim.model.dynamics import dynamics
+from flexlink_sim.model.integrators import integrate_rk4
 
 
 def closed_form_error(e0, ed0, kp, kd, t):

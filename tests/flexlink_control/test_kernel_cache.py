@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from flexlink_control import kernel_cache
+from flexlink_control.suite import warm_kernels as kernel_cache
 
 
 def test_warm_builds_every_preset_s_kernels(capsys) -> None:

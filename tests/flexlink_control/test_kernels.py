@@ -7,10 +7,10 @@ import warnings
 import numpy as np
 import pytest
 
-from flexlink_control.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
-from flexlink_control.sliding_mode import BOUNDARIES, SlidingModeGains, sliding_mode_torque
-from flexlink_sim.model import NonPhysicalModelWarning, build_model
-from flexlink_sim.params import PRESETS, load_preset
+from flexlink_control.laws.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
+from flexlink_control.laws.sliding_mode import BOUNDARIES, SlidingModeGains, sliding_mode_torque
+from flexlink_sim.model.dynamics import NonPhysicalModelWarning, build_model
+from flexlink_sim.model.params import PRESETS, load_preset
 
 from ..conftest import within_range
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from flexlink_control import metrics
+from flexlink_control.studies import metrics
 
 DT = 1e-4
 T = np.arange(0.0, 10.0 + DT / 2, DT)

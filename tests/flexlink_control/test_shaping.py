@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexlink_control.interface import Reference
-from flexlink_control.shaping import ShaperError, design, residual_vibration
+from flexlink_control.laws.protocol import Reference
+from flexlink_control.reference.shaping import ShaperError, design, residual_vibration
 
 F, ZETA = 0.5, 0.02  # the design mode: 0.5 Hz, 2 % damping
 
@@ -123,9 +123,9 @@ def test_a_shaper_that_cannot_be_designed_is_refused(kind, modes, message):
 
 
 def test_a_controllers_shaper_is_designed_from_the_arms_locked_modes_at_the_setpoint():
-    from flexlink_control.controller_spec import reference_schedule, shaper_for
-    from flexlink_msgs_py.param_table import ParameterError
-    from flexlink_sim.modal import locked_joint_modes
+    from flexlink_control.node.spec import reference_schedule, shaper_for
+    from flexlink_msgs_py.parameters.table import ParameterError
+    from flexlink_sim.model.modal import locked_joint_modes
 
     from ..conftest import model_of
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from flexlink_control.sliding_mode import SlidingModeGains, sliding_mode_torque
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.model import dynamics
+from flexlink_control.laws.sliding_mode import SlidingModeGains, sliding_mode_torque
+from flexlink_sim.model.dynamics import dynamics
+from flexlink_sim.model.integrators import rk4_step
 
 
 def test_hand_computed_law_on_the_book(book):

@@ -1,4 +1,4 @@
-"""flexlink_control.sweep: the points of a grid or a random sample, written as experiment
+"""flexlink_control.studies.sweep: the points of a grid or a random sample, written as experiment
 files and validated before anything runs; every bad key or value is named."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from flexlink_control.experiment import load_experiment
-from flexlink_control.sweep import SweepError, load_sweep, write_points
-from flexlink_sim.params import load_preset
+from flexlink_control.studies.sweep import SweepError, load_sweep, write_points
+from flexlink_control.suite.experiment import load_experiment
+from flexlink_sim.model.params import load_preset
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "experiments" / "deluca_energy_disturbed.yaml"

@@ -6,8 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlink_control.interface import Reference
-from flexlink_control.trajectory import ReferenceSchedule, Trajectory, TrajectoryError, quintic_rest_to_rest
+from flexlink_control.laws.protocol import Reference
+from flexlink_control.reference.trajectory import (
+    ReferenceSchedule,
+    Trajectory,
+    TrajectoryError,
+    quintic_rest_to_rest,
+)
 
 
 def derivatives(f, t, h=1e-5):
@@ -128,7 +133,7 @@ def test_a_move_starts_from_the_measured_angles_at_the_first_sample():
 
 
 def test_a_shaped_schedule_steps_from_the_arm_and_a_plain_one_is_followed_as_given():
-    from flexlink_control.shaping import design
+    from flexlink_control.reference.shaping import design
 
     shaper = design("zv", [(1.0, 0.0)])  # halves 0.5 s apart
     shaped = ReferenceSchedule(Reference.setpoint(np.array([1.0])), shaper)
@@ -157,7 +162,7 @@ def schedule_values(**changes):
 
 
 def test_waypoints_as_parameters_are_followed_from_the_measured_angles():
-    from flexlink_control.controller_spec import reference_schedule
+    from flexlink_control.node.spec import reference_schedule
 
     from ..conftest import model_of
 
@@ -182,8 +187,8 @@ def test_waypoints_as_parameters_are_followed_from_the_measured_angles():
     ],
 )
 def test_move_parameters_that_do_not_fit_are_refused(changes, message):
-    from flexlink_control.controller_spec import reference_schedule
-    from flexlink_msgs_py.param_table import ParameterError
+    from flexlink_control.node.spec import reference_schedule
+    from flexlink_msgs_py.parameters.table import ParameterError
 
     from ..conftest import model_of
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from flexlink_control.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
-from flexlink_estimation.filter import ArmKalmanFilter, FilterConfig, FilterError, continuous_model
+from flexlink_control.laws.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
+from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterConfig, FilterError, continuous_model
 from flexlink_sim import build_model, load_preset
-from flexlink_sim.model import NonPhysicalModelWarning
-from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
+from flexlink_sim.model.dynamics import NonPhysicalModelWarning
+from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
 
 def model_of(name):
@@ -165,7 +165,7 @@ def test_relinearising_beats_a_frozen_linearisation_on_a_large_deluca_motion():
 def test_tustin_equals_scipys_bilinear_discretisation():
     from scipy.signal import cont2discrete
 
-    from flexlink_estimation.filter import tustin
+    from flexlink_estimation.kalman.filter import tustin
 
     A, B = continuous_model(model_of("deluca"), np.array([0.3, -0.5, 0.01, 0.0, 0.005, 0.0]))
     Ad, Bd = tustin(A, B, 1e-3)

@@ -16,10 +16,10 @@ import warnings
 import numpy as np
 import pytest
 
-from flexlink_estimation.filter import ArmKalmanFilter, FilterConfig, FilterError
-from flexlink_sim.model import NonPhysicalModelWarning, build_model
-from flexlink_sim.params import PRESETS, load_preset
-from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
+from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterConfig, FilterError
+from flexlink_sim.model.dynamics import NonPhysicalModelWarning, build_model
+from flexlink_sim.model.params import PRESETS, load_preset
+from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
 RTOL = 1e-12
 
@@ -114,11 +114,11 @@ def test_the_estimator_node_starts_without_filterpy() -> None:
     """The compiled filter keeps its arrays itself: filterpy (and scipy.stats, 0.6 s of
     start-up) is imported only for the reference filter."""
     code = (
-        "import sys, flexlink_estimation.estimator_node\n"
+        "import sys, flexlink_estimation.node.estimator_node\n"
         "assert 'filterpy' not in sys.modules, 'filterpy imported'\n"
-        "from flexlink_estimation.filter import ArmKalmanFilter, FilterConfig\n"
-        "from flexlink_sim.model import build_model\n"
-        "from flexlink_sim.params import load_preset\n"
+        "from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterConfig\n"
+        "from flexlink_sim.model.dynamics import build_model\n"
+        "from flexlink_sim.model.params import load_preset\n"
         "ArmKalmanFilter(build_model(load_preset('deluca')), FilterConfig(dt=1e-3))\n"
         "assert 'filterpy' not in sys.modules, 'filterpy imported by the compiled filter'\n"
     )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from flexlink_estimation.stream import Action, MeasurementStream
+from flexlink_estimation.node.stream import Action, MeasurementStream
 
 MS = 1_000_000
 

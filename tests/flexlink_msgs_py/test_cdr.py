@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from flexlink_msgs_py import cdr, convert
+from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.errors import ConversionError
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)

@@ -8,8 +8,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from flexlink_msgs_py import cdr, topics
-from flexlink_msgs_py.commands import COMMAND_TOPICS, CommandReader, CommandWriter
+from flexlink_msgs_py import topics
+from flexlink_msgs_py.codec import cdr
+from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS, CommandReader, CommandWriter
 from flexlink_msgs_py.errors import ConversionError
 
 

@@ -7,8 +7,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from flexlink_msgs_py import convert as c
 from flexlink_msgs_py import names, topics
+from flexlink_msgs_py.codec import convert as c
 
 JOINTS = ["joint1", "joint2"]
 
@@ -158,7 +158,7 @@ def test_diagnostics():
 
 
 def test_controller_status_round_trip_with_and_without_the_plugin_name():
-    from flexlink_msgs_py.status import ControllerStatus
+    from flexlink_msgs_py.codec.handoff_status import ControllerStatus
 
     for status in (
         ControllerStatus("/energy_controller", True, 5, "energy"),

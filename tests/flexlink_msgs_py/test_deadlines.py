@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from flexlink_msgs_py.deadlines import DeadlineTimer
+from flexlink_msgs_py.runtime.deadlines import DeadlineTimer
 
 
 def test_deadlines_are_absolute_and_a_late_call_does_not_drift_them():

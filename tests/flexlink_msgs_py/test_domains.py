@@ -1,4 +1,4 @@
-"""flexlink_msgs_py.domains: ROS domain ids leased per host, without collisions."""
+"""flexlink_msgs_py.runtime.domains: ROS domain ids leased per host, without collisions."""
 
 from __future__ import annotations
 
@@ -11,14 +11,14 @@ import time
 
 import pytest
 
-from flexlink_msgs_py.domains import DomainLease, DomainsExhaustedError, parse_range
 from flexlink_msgs_py.errors import ConfigurationError
+from flexlink_msgs_py.runtime.domains import DomainLease, DomainsExhaustedError, parse_range
 
 HOLDER = textwrap.dedent(
     """
     import sys, time
     from pathlib import Path
-    from flexlink_msgs_py.domains import DomainLease
+    from flexlink_msgs_py.runtime.domains import DomainLease
     lease = DomainLease((int(sys.argv[1]), int(sys.argv[2])), lock_dir=Path(sys.argv[3]))
     print(lease.acquire(), flush=True)
     time.sleep(60)

@@ -6,7 +6,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from flexlink_msgs_py import progress, topics
+from flexlink_msgs_py import topics
+from flexlink_msgs_py.runtime import progress
 from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
 
 
@@ -56,10 +57,10 @@ def test_progress_lines_round_trip_among_other_output():
 def test_reading_bags_and_the_pure_modules_import_no_rclpy():
     code = (
         "import sys\n"
-        "import flexlink_msgs_py.bagread, flexlink_msgs_py.param_table, flexlink_msgs_py.topology\n"
-        "import flexlink_msgs_py.progress, flexlink_msgs_py.stamp_join, flexlink_msgs_py.errors\n"
-        "import flexlink_sim.simulator_spec, flexlink_estimation.estimator_spec\n"
-        "import flexlink_control.registry, flexlink_control.experiment, flexlink_control.montecarlo\n"
+        "import flexlink_msgs_py.bag.reader, flexlink_msgs_py.parameters.table, flexlink_msgs_py.topology\n"
+        "import flexlink_msgs_py.runtime.progress, flexlink_msgs_py.runtime.stamp_join, flexlink_msgs_py.errors\n"
+        "import flexlink_sim.node.spec, flexlink_estimation.node.spec\n"
+        "import flexlink_control.suite.registry, flexlink_control.suite.experiment, flexlink_control.studies.montecarlo\n"
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'sensor_msgs', 'std_msgs'))\n"
         "assert not bad, bad\n"
     )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from flexlink_msgs_py.overload import ComputeLoad, OverloadWatch
+from flexlink_msgs_py.runtime.overload import ComputeLoad, OverloadWatch
 
 
 def test_windows_warn_when_slow_or_missing_and_say_ok_once_after():

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from flexlink_msgs_py.errors import ConfigurationError
-from flexlink_msgs_py.param_table import (
+from flexlink_msgs_py.parameters.table import (
     NONNEGATIVE,
     POSITIVE,
     Bound,

@@ -6,7 +6,7 @@ import inspect
 
 import pytest
 
-from flexlink_msgs_py.sources import CommandSources, SourcesError, Span, dump_spans, load_spans
+from flexlink_msgs_py.bag.sources import CommandSources, SourcesError, Span, dump_spans, load_spans
 
 MS = 1_000_000
 
@@ -55,7 +55,7 @@ def test_spans_round_trip_and_bad_metadata_is_refused():
 def test_the_message_info_wrapper_takes_both_calling_conventions():
     """rclpy gives message info to a callback that binds two arguments and not one; the
     EventsExecutor then passes one (message, info) tuple, the single-threaded executor two."""
-    from flexlink_msgs_py.publishers import gid_key, with_message_info
+    from flexlink_msgs_py.runtime.publishers import gid_key, with_message_info
 
     got = []
     cb = with_message_info(lambda m, i: got.append((m, gid_key(i))))

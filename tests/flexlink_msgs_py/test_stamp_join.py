@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from flexlink_msgs_py.stamp_join import StampJoin
+from flexlink_msgs_py.runtime.stamp_join import StampJoin
 
 
 def test_one_kind_is_complete_at_once():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexlink_sim.checks import finite_vector, gain_vectors
+from flexlink_sim.model.checks import finite_vector, gain_vectors
 
 
 def test_finite_vector_accepts_and_converts():

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from flexlink_msgs_py.status import ControllerStatus
-from flexlink_sim.claim import CommandClaim, Verdict
+from flexlink_msgs_py.codec.handoff_status import ControllerStatus
+from flexlink_sim.simulation.command_claim import CommandClaim, Verdict
 
 A, B, X = "/inverse_dynamics_controller", "/sliding_mode_controller", "/intruder"
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexlink_sim.contact import ContactSurface
+from flexlink_sim.model.contact import ContactSurface
 
 
 def surface(**kw):

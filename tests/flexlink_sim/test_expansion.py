@@ -6,10 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from flexlink_sim.expansion import cholesky_solve
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.model import AssumedModesModel, build_model, dynamics
-from flexlink_sim.params import load_preset
+from flexlink_sim.model.dynamics import AssumedModesModel, build_model, dynamics
+from flexlink_sim.model.expansion import cholesky_solve
+from flexlink_sim.model.integrators import rk4_step
+from flexlink_sim.model.params import load_preset
 
 
 def arm(
@@ -108,7 +108,7 @@ def test_cholesky_solve_matches_lapack_and_refuses_an_indefinite_matrix():
 
 
 def test_batched_contact_is_refused_not_silently_wrong(deluca):
-    from flexlink_sim.contact import ContactSurface
+    from flexlink_sim.model.contact import ContactSurface
 
     X = np.zeros((2 * deluca.n_coordinates, 3))
     wall = ContactSurface(

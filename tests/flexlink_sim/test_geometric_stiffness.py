@@ -12,10 +12,10 @@ import pytest
 from scipy.integrate import quad_vec, solve_ivp
 from scipy.optimize import brentq
 
-from flexlink_sim.modal import locked_joint_modes
-from flexlink_sim.model import AssumedModesModel, build_model
-from flexlink_sim.params import PresetError, load_preset, params_from_mapping, preset_mapping
-from flexlink_sim.population import ArmPopulation
+from flexlink_sim.model.dynamics import AssumedModesModel, build_model
+from flexlink_sim.model.modal import locked_joint_modes
+from flexlink_sim.model.params import PresetError, load_preset, params_from_mapping, preset_mapping
+from flexlink_sim.model.population import ArmPopulation
 
 
 def arm(preset: str, geometric: bool, modes: int | None = None, **changes) -> AssumedModesModel:

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from flexlink_sim.params import PRESETS, preset_path
+from flexlink_sim.model.params import PRESETS, preset_path
 
 KEYS = {
     "preset",

@@ -8,12 +8,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from flexlink_sim.contact import ContactSurface
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.kernels import CompiledDynamics, pack_contact
-from flexlink_sim.model import build_model, dynamics
-from flexlink_sim.params import PRESETS, load_preset
-from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
+from flexlink_sim.compiled.dynamics import CompiledDynamics, pack_contact
+from flexlink_sim.model.contact import ContactSurface
+from flexlink_sim.model.dynamics import build_model, dynamics
+from flexlink_sim.model.integrators import rk4_step
+from flexlink_sim.model.params import PRESETS, load_preset
+from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
 from ..conftest import model_of as shared_model_of
 from ..conftest import within_range
@@ -195,7 +195,7 @@ def test_the_simulator_in_contact_steps_alike_compiled_and_in_numpy(preset: str)
 def test_joint_dynamics_of_one_arm_equal_the_batched_reference(preset: str) -> None:
     """θ̈ = f + g τ: compiled (assumed modes) or from M⁻¹ formed once (constant M), against
     the batch form's Cholesky solve, which has neither fast path."""
-    from flexlink_sim.model import joint_dynamics
+    from flexlink_sim.model.dynamics import joint_dynamics
 
     model = model_of(preset)
     N = model.n_coordinates

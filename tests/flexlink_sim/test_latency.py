@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexlink_sim.latency import LatencyHistogram
+from flexlink_sim.simulation.latency import LatencyHistogram
 
 
 def test_percentiles_are_within_one_bin_above_the_exact_ones():

@@ -1,4 +1,4 @@
-"""Modes of the assembled arm (flexlink_sim.modal) against closed forms and an independent
+"""Modes of the assembled arm (flexlink_sim.model.modal) against closed forms and an independent
 evaluation."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from flexlink_sim.modal import free_joint_modes, locked_joint_modes
-from flexlink_sim.model import build_model
-from flexlink_sim.params import load_preset
+from flexlink_sim.model.dynamics import build_model
+from flexlink_sim.model.modal import free_joint_modes, locked_joint_modes
+from flexlink_sim.model.params import load_preset
 
 #: clamped-free Euler–Bernoulli eigenvalues βL of the first two modes
 CLAMPED_FREE = (1.8751040687, 4.6940911330)

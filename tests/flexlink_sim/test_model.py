@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexlink_sim.contact import ContactSurface
-from flexlink_sim.integrators import integrate_rk4, rk4_step
-from flexlink_sim.model import NonPhysicalModelWarning, build_model, dynamics
-from flexlink_sim.params import load_preset
+from flexlink_sim.model.contact import ContactSurface
+from flexlink_sim.model.dynamics import NonPhysicalModelWarning, build_model, dynamics
+from flexlink_sim.model.integrators import integrate_rk4, rk4_step
+from flexlink_sim.model.params import load_preset
 
 from ..conftest import within_range
 

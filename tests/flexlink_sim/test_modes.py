@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexlink_sim.modes import ModeShapeError, clamped_mass_modes, frequency_determinant, gauss_legendre
+from flexlink_sim.model.modes import ModeShapeError, clamped_mass_modes, frequency_determinant, gauss_legendre
 
 # Roots of 1 + cos λ cosh λ = 0 (Blevins, Formulas for Natural Frequency and Mode Shape).
 CLAMPED_FREE_BETA_L = [1.8751, 4.6941, 7.8548]

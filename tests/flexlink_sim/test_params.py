@@ -5,7 +5,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from flexlink_sim.params import PRESETS, PresetError, load_preset, preset_path
+from flexlink_sim.model.params import PRESETS, PresetError, load_preset, preset_path
 
 DELUCA = """
 /**:

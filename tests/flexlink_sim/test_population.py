@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.model import build_model, dynamics
-from flexlink_sim.params import load_preset
-from flexlink_sim.population import ArmPopulation, SineDisturbance
+from flexlink_sim.model.dynamics import build_model, dynamics
+from flexlink_sim.model.integrators import rk4_step
+from flexlink_sim.model.params import load_preset
+from flexlink_sim.model.population import ArmPopulation, SineDisturbance
 
 
 def varied(name, stiffness, damping, payload=None):

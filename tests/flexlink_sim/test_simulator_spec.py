@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlink_msgs_py.param_table import ParameterError
-from flexlink_sim import simulator_spec as spec
-from flexlink_sim.model import build_model
-from flexlink_sim.node_model import FIRST
-from flexlink_sim.params import load_preset
-from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator, diverged
+from flexlink_msgs_py.parameters.table import ParameterError
+from flexlink_sim.model.dynamics import build_model
+from flexlink_sim.model.params import load_preset
+from flexlink_sim.node import spec
+from flexlink_sim.node.robot_parameters import FIRST
+from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator, diverged
 
 MODEL = build_model(load_preset("deluca"))
 TABLE = spec.PARAMETERS.without(*FIRST)

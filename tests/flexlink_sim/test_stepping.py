@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlink_sim.stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
+from flexlink_sim.simulation.stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
 
 DT = 1e-3
 

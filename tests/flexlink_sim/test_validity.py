@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlink_sim.checks import InvalidValueError
-from flexlink_sim.model import build_model
-from flexlink_sim.params import load_preset
-from flexlink_sim.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
-from flexlink_sim.validity import ValidityBound, ValidityWatch, deflection_figures, outside
+from flexlink_sim.model.checks import InvalidValueError
+from flexlink_sim.model.dynamics import build_model
+from flexlink_sim.model.params import load_preset
+from flexlink_sim.model.validity import ValidityBound, ValidityWatch, deflection_figures, outside
+from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
 from ..conftest import model_of
 

@@ -1,10 +1,10 @@
 """In-process ROS 2 harness: every test gets its own context and DDS domain.
 
 Nodes are real rclpy nodes spun by the nodes' own spin loop
-(:class:`flexlink_msgs_py.runner.Spinner`: an EventsExecutor, always with a timeout,
+(:class:`flexlink_msgs_py.runtime.runner.Spinner`: an EventsExecutor, always with a timeout,
 see ../shared/ROS2_NOTES.md, that also runs the nodes' deadline timers); waits are on
 conditions with a deadline, never fixed sleeps.
-As in a node process (``flexlink_msgs_py.runner.freeze_heap``), what exists once a node
+As in a node process (``flexlink_msgs_py.runtime.runner.freeze_heap``), what exists once a node
 is built is moved out of the cyclic collector's reach: late in a full pytest run the heap
 holds every earlier test's modules and reports, and one full collection paused the
 executor for ~60 ms inside a real-time test (its 5 ms latency bound failed in two of
@@ -18,12 +18,13 @@ import itertools
 import os
 import time
 from collections.abc import Callable
+from functools import partial
 
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
-from flexlink_msgs_py.runner import Spinner
+from flexlink_msgs_py.runtime.runner import Spinner
 
 __all__ = ["DISCOVERY_TIMEOUT", "RosHarness", "fresh_domain_id"]
 
@@ -76,3 +77,12 @@ class RosHarness:
             node.destroy_node()
         rclpy.shutdown(context=self.context)
         gc.unfreeze()
+
+
+def controller_node(controller: str) -> Callable[..., rclpy.node.Node]:
+    """The controller node hosting the plugin ``controller``, under its default node name
+    (what ``ros2 run flexlink_control <controller>`` starts), as a factory for :meth:`RosHarness.add`."""
+    from flexlink_control.laws import plugins
+    from flexlink_control.node.controller_node import PluginControllerNode
+
+    return partial(PluginControllerNode, plugins.get(controller).node, controller)

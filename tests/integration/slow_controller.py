@@ -9,10 +9,10 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from flexlink_control import controller_spec
-from flexlink_control.baselines import JointPD
-from flexlink_control.controller_node import ControllerNode
-from flexlink_msgs_py.runner import run_node
+from flexlink_control.laws.baselines import JointPD
+from flexlink_control.node import spec as controller_spec
+from flexlink_control.node.controller_node import ControllerNode
+from flexlink_msgs_py.runtime.runner import run_node
 
 SLOW_FROM_S, SLOW_UNTIL_S, SLOW_S = 2.0, 4.5, 0.003
 

@@ -18,11 +18,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_harness import DISCOVERY_TIMEOUT
 
-from flexlink_control import controller_spec
-from flexlink_control.interface import Reference, Sample
-from flexlink_control.registry import CONTROLLERS
-from flexlink_msgs_py import convert, names, qos, topics
-from flexlink_sim.simulator_node import SimulatorNode
+from flexlink_control.laws.protocol import Reference, Sample
+from flexlink_control.node import spec as controller_spec
+from flexlink_control.suite.registry import CONTROLLERS
+from flexlink_msgs_py import names, qos, topics
+from flexlink_msgs_py.codec import convert
+from flexlink_sim.node.simulator_node import SimulatorNode
 
 WALL = {
     "contact_point": [0.8, 0.0],
@@ -41,7 +42,7 @@ CASES = {
     ),
     # the example plugin (examples/flexlink_example_pd), hosted by the generic plugin node
     "example_pd": ("deluca", {}, {"setpoint": [0.2, 0.3], "kp": [0.5, 0.05], "kd": [0.3, 0.01]}),
-    # the baselines (flexlink_control.baselines); joint PD with its strain-rate damping on
+    # the baselines (flexlink_control.laws.baselines); joint PD with its strain-rate damping on
     "joint_pd": (
         "deluca",
         {},
@@ -269,7 +270,7 @@ def test_unconfigured_controller_subscribes_nothing_until_configured(ros):
 
 
 def test_gauge_names_are_validated(ros):
-    from flexlink_msgs_py.ros_parameters import ParameterError
+    from flexlink_msgs_py.parameters.on_node import ParameterError
 
     with pytest.raises(ParameterError, match="strain_gauges"):
         add_controller(ros, "energy", "book", {"strain_gauges": ["link1_gauge1"]})
@@ -370,9 +371,10 @@ def _sample(ctrl, t_ns: int) -> Sample:
 def test_a_lockstep_controller_answers_a_re_sent_stamp_again_with_the_same_bytes(ros):
     """The simulator re-sends a step whose answer it never got; the controller sends the
     same answer again (a lost command is repaired), and computes nothing new."""
+    from ros_harness import controller_node
     from sensor_msgs.msg import JointState
 
-    from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
+    InverseDynamicsNode = controller_node("inverse_dynamics")
 
     probe = ros.add(Probe, lockstep=True)
     params = {

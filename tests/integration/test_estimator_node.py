@@ -6,16 +6,18 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from ros_harness import DISCOVERY_TIMEOUT
+from ros_harness import DISCOVERY_TIMEOUT, controller_node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
-from flexlink_estimation.estimator_node import EstimatorNode
-from flexlink_msgs_py import convert, names, qos, topics
-from flexlink_msgs_py.ros_parameters import ParameterError
-from flexlink_sim.simulator_node import SimulatorNode
+from flexlink_estimation.node.estimator_node import EstimatorNode
+from flexlink_msgs_py import names, qos, topics
+from flexlink_msgs_py.codec import convert
+from flexlink_msgs_py.parameters.on_node import ParameterError
+from flexlink_sim.node.simulator_node import SimulatorNode
+
+InverseDynamicsNode = controller_node("inverse_dynamics")
 
 
 class Listener(Node):

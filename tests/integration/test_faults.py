@@ -22,9 +22,9 @@ from probe import Probe
 from ros_harness import DISCOVERY_TIMEOUT, RosHarness
 from sensor_msgs.msg import JointState
 
-from flexlink_control import suite
-from flexlink_control.experiment import load_experiment
-from flexlink_control.registry import NODES
+from flexlink_control.suite import wiring as suite
+from flexlink_control.suite.experiment import load_experiment
+from flexlink_control.suite.registry import NODES
 from flexlink_msgs_py import qos, topics
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -162,7 +162,7 @@ def test_a_killed_controller_zeroes_the_torque_within_the_watchdog_and_a_new_one
     # last non-zero torque, not by the first zero one: when the simulator's process itself
     # stalls, the first zero comes at its first step after the stall, and no step (with any
     # torque) is taken in between. Such stalls are DDS's, at the kill: over shared memory 2
-    # of 6 kills froze it for 1.0 s (now UDP: flexlink_control.suite.TRANSPORT_ENV), and CI
+    # of 6 kills froze it for 1.0 s (now UDP: flexlink_control.suite.wiring.TRANSPORT_ENV), and CI
     # saw one 1.003 s stall over UDP (docs/reliability.md).
     last_torque = max(t for t, effort in arm.samples if t < zero_at and np.any(effort != 0.0))
     assert last_torque - killed_at < timeout + 0.025, (last_torque - killed_at, zero_at - killed_at)
@@ -228,7 +228,7 @@ def _status_values(probe: Probe, name: str) -> dict[str, str]:
 def test_bad_commands_from_another_process_are_rejected_counted_and_never_applied(ros, suite_factory):
     from std_msgs.msg import Float64MultiArray
 
-    from flexlink_msgs_py import convert
+    from flexlink_msgs_py.codec import convert
 
     arm = Arm(ros)
     suite = suite_factory("seed_5_2_5_1_inverse_dynamics")
@@ -258,7 +258,7 @@ def test_bad_commands_from_another_process_are_rejected_counted_and_never_applie
 
 
 def test_bad_measurements_from_another_process_never_give_a_non_finite_estimate(ros, suite_factory):
-    from flexlink_msgs_py import convert
+    from flexlink_msgs_py.codec import convert
 
     arm = Arm(ros)
     estimates: list[np.ndarray] = []

@@ -10,10 +10,10 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from flexlink_control.baselines import JointPD
-from flexlink_control.controller_node import ControllerNode
+from flexlink_control.laws.baselines import JointPD
+from flexlink_control.node.controller_node import ControllerNode
 from flexlink_msgs_py import qos, topics
-from flexlink_sim.simulator_node import SimulatorNode
+from flexlink_sim.node.simulator_node import SimulatorNode
 
 
 class Listener(Node):
@@ -149,7 +149,7 @@ def test_in_separate_processes_a_slow_controller_warns_then_says_ok(ros):
             [
                 sys.executable,
                 "-m",
-                "flexlink_sim.simulator_node",
+                "flexlink_sim.node.simulator_node",
                 *base,
                 "-p",
                 "rate_hz:=500.0",

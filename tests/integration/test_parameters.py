@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from rclpy.parameter import Parameter
 
-from flexlink_control.registry import NODES
-from flexlink_sim.node_model import FIRST
+from flexlink_control.suite.registry import NODES
+from flexlink_sim.node.robot_parameters import FIRST
 
 
 def make(ros, node: str, tmp_path: Path):

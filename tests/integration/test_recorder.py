@@ -10,15 +10,16 @@ import time
 
 import numpy as np
 import pytest
-from ros_harness import DISCOVERY_TIMEOUT, fresh_domain_id
+from ros_harness import DISCOVERY_TIMEOUT, controller_node, fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
 from flexlink_msgs_py import topics
-from flexlink_msgs_py.recorder_node import RecorderNode
-from flexlink_msgs_py.ros_parameters import ParameterError
-from flexlink_sim.simulator_node import SimulatorNode
+from flexlink_msgs_py.bag.recorder_node import RecorderNode
+from flexlink_msgs_py.parameters.on_node import ParameterError
+from flexlink_sim.node.simulator_node import SimulatorNode
+
+InverseDynamicsNode = controller_node("inverse_dynamics")
 
 SIM_TOPICS = [
     topics.JOINT_STATES,
@@ -103,7 +104,7 @@ def test_recorder_process_closes_the_bag_on_signal(tmp_path, sig):
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
     }
     proc = subprocess.Popen(
-        [sys.executable, "-m", "flexlink_msgs_py.recorder_node", "--ros-args", "-p", f"bag:={bag}"],
+        [sys.executable, "-m", "flexlink_msgs_py.bag.recorder_node", "--ros-args", "-p", f"bag:={bag}"],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -130,12 +131,13 @@ def test_a_killed_recorder_leaves_what_it_wrote_recoverable(tmp_path):
     from script_module import run_script
     from sensor_msgs.msg import JointState
 
-    from flexlink_msgs_py import convert, qos
+    from flexlink_msgs_py import qos
+    from flexlink_msgs_py.codec import convert
 
     ros = RosHarness()
     bag = tmp_path / "bag"
     env = {**os.environ, "ROS_DOMAIN_ID": str(ros.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    cmd = [sys.executable, "-m", "flexlink_msgs_py.recorder_node", "--ros-args"]
+    cmd = [sys.executable, "-m", "flexlink_msgs_py.bag.recorder_node", "--ros-args"]
     cmd += ["-p", f"bag:={bag}", "-p", "mode:=lockstep", "-p", f"topics:=['{topics.JOINT_STATES}']"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -178,7 +180,8 @@ def test_in_lockstep_a_stamped_message_is_logged_at_its_stamp(ros, tmp_path):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from flexlink_msgs_py import convert, qos
+    from flexlink_msgs_py import qos
+    from flexlink_msgs_py.codec import convert
 
     bag = tmp_path / "bag"
     rec = ros.add(
@@ -217,7 +220,7 @@ def test_the_bag_names_the_node_behind_each_command(ros, tmp_path):
     from std_msgs.msg import Float64MultiArray
 
     from flexlink_msgs_py import qos
-    from flexlink_msgs_py.sources import SOURCES_KEY, load_spans
+    from flexlink_msgs_py.bag.sources import SOURCES_KEY, load_spans
 
     bag = tmp_path / "bag"
     rec = ros.add(RecorderNode, {"bag": str(bag), "topics": [topics.EFFORT_COMMANDS]})

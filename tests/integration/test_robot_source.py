@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from flexlink_control.registry import NODES
+from flexlink_control.suite.registry import NODES
 
 ROOT = Path(__file__).resolve().parents[2]
 ARM3 = ROOT / "experiments" / "robots" / "arm3.yaml"
@@ -58,7 +58,7 @@ def test_each_node_declares_the_robot_of_its_preset_read_only(ros, node):
 def test_a_dump_of_a_node_started_with_a_preset_is_taken_back(ros):
     """``ros2 param dump`` of such a node has ``preset`` and the preset's robot.* keys:
     they agree, so it is no conflict; a dump of a node given a robot file has preset ''."""
-    from flexlink_sim.params import preset_path
+    from flexlink_sim.model.params import preset_path
 
     agreeing = {**robot_block(preset_path("single")), "preset": "single", "mode": "lockstep"}
     n = ros.add(node_class("simulator"), agreeing)

@@ -8,12 +8,12 @@ import sys
 
 import pytest
 
-from flexlink_control.registry import NODES
+from flexlink_control.suite.registry import NODES
 
 PROGRAM = """
 import sys
-from flexlink_msgs_py.runner import run_node
-from flexlink_msgs_py.param_table import ParameterError
+from flexlink_msgs_py.runtime.runner import run_node
+from flexlink_msgs_py.parameters.table import ParameterError
 
 def make():
     raise {error}("{text}")

@@ -8,20 +8,22 @@ import numpy as np
 import pytest
 from probe import Probe, all_sim_topics
 from rclpy.parameter import Parameter
-from ros_harness import DISCOVERY_TIMEOUT, RosHarness
+from ros_harness import DISCOVERY_TIMEOUT, RosHarness, controller_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
-from flexlink_control.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
-from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
-from flexlink_msgs_py import convert, names, qos, topics
-from flexlink_msgs_py.ros_parameters import ParameterError
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.model import build_model, dynamics
-from flexlink_sim.params import PresetError, load_preset
-from flexlink_sim.simulator_node import SimulatorNode
+from flexlink_control.laws.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
+from flexlink_msgs_py import names, qos, topics
+from flexlink_msgs_py.codec import convert
+from flexlink_msgs_py.parameters.on_node import ParameterError
+from flexlink_sim.model.dynamics import build_model, dynamics
+from flexlink_sim.model.integrators import rk4_step
+from flexlink_sim.model.params import PresetError, load_preset
+from flexlink_sim.node.simulator_node import SimulatorNode
+
+InverseDynamicsNode = controller_node("inverse_dynamics")
 
 # the probe records commands too, so the controller waits for both subscribers
 BOOK_ID = {
@@ -307,7 +309,7 @@ def test_joint_reference_trajectories_replace_the_setpoint_and_bad_ones_are_refu
     cubic with velocities; a bad one is refused whole with its reason, the good one kept."""
     from trajectory_msgs.msg import JointTrajectory
 
-    from flexlink_control.trajectory import Trajectory
+    from flexlink_control.reference.trajectory import Trajectory
 
     ctrl = ros.add(InverseDynamicsNode, {"preset": "book", "setpoint": [1.0, 1.4]})
     pub = ctrl.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
@@ -350,7 +352,7 @@ def test_a_trajectory_is_tracked_in_lockstep_as_inverse_dynamics_promises(ros):
     obey ë + K_d ė + K_p e = 0 from e = 0, so θ follows θ_d(t) (to the 1 ms hold)."""
     from trajectory_msgs.msg import JointTrajectory
 
-    from flexlink_control.trajectory import Trajectory, quintic_rest_to_rest
+    from flexlink_control.reference.trajectory import Trajectory, quintic_rest_to_rest
 
     ctrl = ros.add(InverseDynamicsNode, {**BOOK_ID, "setpoint": [0.0, 0.0], "use_sim_time": True})
     pub = ctrl.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
@@ -399,9 +401,9 @@ def test_an_unanswered_lockstep_step_is_re_sent_and_recorded_once(ros, tmp_path)
     (the same messages), the estimator answers the repeated stamp with its estimate again,
     and the recorder keeps one copy of each. Then the answer comes and the run goes on, one
     message per step on every topic of the bag."""
-    from flexlink_estimation.estimator_node import EstimatorNode
-    from flexlink_msgs_py.bagread import read_run
-    from flexlink_msgs_py.recorder_node import RecorderNode
+    from flexlink_estimation.node.estimator_node import EstimatorNode
+    from flexlink_msgs_py.bag.reader import read_run
+    from flexlink_msgs_py.bag.recorder_node import RecorderNode
 
     probe = ros.add(Probe, lockstep=True)
     got = probe.got
@@ -486,7 +488,7 @@ def test_a_move_given_as_parameters_is_followed_from_the_arm_in_lockstep(ros):
     """The experiment's way to describe a move: ``move_duration`` (and ``move_start``) on
     the controller. From rest at 0, the set-point is reached along the quintic that starts
     at 0.2 s of sim time; inverse dynamics keeps θ on it (as with a joint_reference)."""
-    from flexlink_control.trajectory import quintic_rest_to_rest
+    from flexlink_control.reference.trajectory import quintic_rest_to_rest
 
     ctrl = {**BOOK_ID, "setpoint": [0.5, -0.3], "move_duration": 1.0, "move_start": 0.2}
     probe, _ = run_lockstep(ros, 1.5, {"preset": "book"}, ctrl)
@@ -504,7 +506,7 @@ def test_a_trajectory_stamped_zero_is_followed_in_real_time_from_its_receipt(ros
     the controller's newest input time and the arm gets there (inverse dynamics on truth)."""
     from trajectory_msgs.msg import JointTrajectory
 
-    from flexlink_control.trajectory import Trajectory
+    from flexlink_control.reference.trajectory import Trajectory
 
     ctrl = ros.add(
         InverseDynamicsNode,

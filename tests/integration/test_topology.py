@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-from flexlink_control.registry import CONTROLLERS, NODES
+from flexlink_control.suite.registry import CONTROLLERS, NODES
 
 #: what every rclpy node (or lifecycle node) holds besides its own topics
 INFRASTRUCTURE = {"/rosout", "/parameter_events"}

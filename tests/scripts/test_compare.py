@@ -10,10 +10,11 @@ from pathlib import Path
 import yaml
 from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
-from script_module import load_script, run_script
+from script_module import run_script
+
+from flexlink_control.cli import compare
 
 ROOT = Path(__file__).resolve().parents[2]
-compare = load_script("compare")
 
 
 def run_compare(*args: str) -> subprocess.CompletedProcess[str]:

@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 from ros_harness import fresh_domain_id
 
-from flexlink_control import plugins, suite
-from flexlink_control.experiment import ExperimentError, load_experiment
+from flexlink_control.laws import plugins
+from flexlink_control.suite import wiring as suite
+from flexlink_control.suite.experiment import ExperimentError, load_experiment
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))

@@ -16,10 +16,10 @@ from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from flexlink_control import suite
-from flexlink_msgs_py import proc_stats
-from flexlink_msgs_py.bagread import read_run
-from flexlink_sim.params import preset_path
+from flexlink_control.suite import wiring as suite
+from flexlink_msgs_py.bag.reader import read_run
+from flexlink_msgs_py.runtime import proc_stats
+from flexlink_sim.model.params import preset_path
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"

@@ -1,4 +1,4 @@
-"""flexlink_control.montecarlo and scripts/montecarlo.py: the nominal arm is the single-arm
+"""flexlink_control.studies.montecarlo and scripts/montecarlo.py: the nominal arm is the single-arm
 closed loop, the study is reproducible, and bad experiments or options are refused with one
 line."""
 
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from script_module import run_script
 
-from flexlink_control import montecarlo as mc
-from flexlink_control.energy import EnergyController, EnergyGains
-from flexlink_control.sliding_mode import SlidingModeGains, sliding_mode_torque
-from flexlink_sim.integrators import rk4_step
-from flexlink_sim.model import dynamics
+from flexlink_control.laws.energy import EnergyController, EnergyGains
+from flexlink_control.laws.sliding_mode import SlidingModeGains, sliding_mode_torque
+from flexlink_control.studies import montecarlo as mc
+from flexlink_sim.model.dynamics import dynamics
+from flexlink_sim.model.integrators import rk4_step
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 

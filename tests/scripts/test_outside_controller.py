@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from ros_harness import fresh_domain_id
 
-from flexlink_control.report import commanded_by, compute_metrics, describe
-from flexlink_msgs_py.bagread import read_run
+from flexlink_control.studies.report import commanded_by, compute_metrics, describe
+from flexlink_msgs_py.bag.reader import read_run
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from ros_harness import fresh_domain_id
 
-from flexlink_control import plugins
-from flexlink_control.energy import EnergyController
-from flexlink_control.plugins import ControllerPlugin, PluginError
-from flexlink_msgs_py.bagread import read_run
-from flexlink_msgs_py.param_table import NONNEGATIVE, POSITIVE, Param
+from flexlink_control.laws import plugins
+from flexlink_control.laws.energy import EnergyController
+from flexlink_control.laws.plugins import ControllerPlugin, PluginError
+from flexlink_msgs_py.bag.reader import read_run
+from flexlink_msgs_py.parameters.table import NONNEGATIVE, POSITIVE, Param
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"
@@ -119,10 +119,10 @@ class _NoInputs:
     [
         ({"law": _NoInputs}, "must declare inputs"),
         ({"name": "my-pd"}, "is not an identifier"),
-        ({"parameters": ("kp",)}, "must be flexlink_msgs_py.param_table.Param rows"),
+        ({"parameters": ("kp",)}, "must be flexlink_msgs_py.parameters.table.Param rows"),
         ({"make_gains": None}, r"make_gains must be callable \(or give gains_type\)"),
         ({"gains_type": int}, "gains_type must be a dataclass"),
-        ({"gains_type": _Plain}, r"_Plain.k is not declared with flexlink_control.plugins.gain\(\)"),
+        ({"gains_type": _Plain}, r"_Plain.k is not declared with flexlink_control.laws.plugins.gain\(\)"),
         (
             {"gains_type": _Checked, "parameters": (Param("k", "float", 1.0, "k"),)},
             "are fields of gains_type too",
@@ -170,7 +170,14 @@ def test_a_broken_plugin_is_refused_at_start_naming_its_package(broken_env):
     assert "ModuleNotFoundError: No module named 'no_such_module'" in line
     # the node that would host it says the same, in one line, exit 2
     node = subprocess.run(
-        [sys.executable, "-m", "flexlink_control.plugin_node", "--ros-args", "-p", "controller:=broken_pd"],
+        [
+            sys.executable,
+            "-m",
+            "flexlink_control.node.controller_node",
+            "--ros-args",
+            "-p",
+            "controller:=broken_pd",
+        ],
         capture_output=True,
         text=True,
         timeout=120,

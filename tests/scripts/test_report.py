@@ -22,7 +22,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from script_module import run_script
 
-from flexlink_sim.params import preset_path
+from flexlink_sim.model.params import preset_path
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -386,7 +386,7 @@ def test_a_diverged_run_is_reported_with_the_simulated_time_it_stopped(tmp_path)
 def test_a_run_beyond_the_small_deflection_bound_is_flagged(tmp_path, amp):
     """On deluca (physical mode shapes) a link-tip slope w′(L) = Σ φ′_j(L) v_j above
     0.15 rad or a deflection w(L)/L = Σ φ_j(L) v_j / L above 0.1 is outside the model (the
-    simulator's default bound, flexlink_sim.validity); the first sample where it is, is
+    simulator's default bound, flexlink_sim.model.validity); the first sample where it is, is
     the time reported."""
     from flexlink_sim import build_model, load_preset
 
@@ -457,7 +457,7 @@ def test_a_real_time_bag_from_a_stalling_recorder_has_no_steps_in_time(tmp_path)
     when it resumes it logs the stall's true states first, then their clocks, as a
     recorder taking per-topic batches does. Every true state keeps its own step's time:
     200 Hz, strictly increasing, no sample twice, θ(t) the simulated curve."""
-    from flexlink_msgs_py.bagread import read_run
+    from flexlink_msgs_py.bag.reader import read_run
 
     def wall(t: float) -> float:
         return 1.8e9 + 2.0 * t
@@ -487,7 +487,7 @@ def test_a_real_time_bag_from_a_stalling_recorder_has_no_steps_in_time(tmp_path)
 
 
 def test_a_live_switch_is_read_and_named_in_the_report(tmp_path):
-    from flexlink_msgs_py.bagread import read_run
+    from flexlink_msgs_py.bag.reader import read_run
 
     bag = tmp_path / "bag"
     write_bag(bag, experiment=experiment("swap", {"name": "sliding_mode"}), switch_at=4.0)
@@ -644,7 +644,7 @@ def test_broken_bags_give_a_clear_message_and_exit_2(tmp_path, make, message):
     ],
 )
 def test_the_controller_column_names_who_commanded(spans, text):
-    from flexlink_control.report import commanded_by
+    from flexlink_control.studies.report import commanded_by
 
     keys = ("controller", "from_s", "to_s")
     rows = [{**dict(zip(keys, s, strict=True)), "node": "/n", "commands": 1} for s in spans]

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from flexlink_control import suite
-from flexlink_control.experiment import load_experiment
-from flexlink_control.registry import CONTROLLERS
+from flexlink_control.suite import wiring as suite
+from flexlink_control.suite.experiment import load_experiment
+from flexlink_control.suite.registry import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / "scripts" / "launch.py"

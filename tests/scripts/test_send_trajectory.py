@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_harness import RosHarness
+from ros_harness import RosHarness, controller_node
 
-from flexlink_control.inverse_dynamics_node import InverseDynamicsNode
-from flexlink_control.trajectory import Trajectory
+from flexlink_control.reference.trajectory import Trajectory
+
+InverseDynamicsNode = controller_node("inverse_dynamics")
 
 SEND = Path(__file__).resolve().parents[2] / "scripts" / "send_trajectory.py"
 

@@ -18,7 +18,7 @@ def test_short_soak_holds_memory_and_loses_no_lockstep_message(tmp_path):
     result = json.loads(out_file.read_text())
     assert result["failures"] == []
     memory = result["realtime"]["memory"]
-    assert {"simulator_node", "estimator_node", "sliding_mode_node"} <= set(memory)
+    assert {"simulator", "estimator", "sliding_mode_controller"} <= set(memory)
     assert all(m["growth_mb"] <= 20.0 for m in memory.values())
     assert result["realtime"]["windows"] >= 20  # a per-second trend line from the simulator
     lockstep = result["lockstep"]

@@ -1,4 +1,4 @@
-"""flexlink_control.study_jobs on a LocalCluster: a worker SIGKILLed in the middle of a
+"""flexlink_control.studies.jobs on a LocalCluster: a worker SIGKILLed in the middle of a
 lockstep run. Its launch.py gets SIGTERM and closes its suite, the retry waits for it
 (the run's lock), runs in a domain of its own and writes the whole bag; nothing is left
 running."""
@@ -15,8 +15,8 @@ from pathlib import Path
 from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 
-from flexlink_control.dispatch import Job, open_backend, run_jobs
-from flexlink_control.study_jobs import LockstepRun, run_lockstep
+from flexlink_control.studies.dispatch import Job, open_backend, run_jobs
+from flexlink_control.studies.jobs import LockstepRun, run_lockstep
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -53,7 +53,6 @@ def test_a_worker_killed_mid_run_leaves_no_suite_and_the_retry_writes_the_bag(
         log=tmp_path / "logs" / "deluca_energy.log",
         duration=4.0,
         processes=False,
-        launch=ROOT / "scripts" / "launch.py",
         domains=(first, first + 1),
     )
     lines: list[str] = []

@@ -14,14 +14,15 @@ from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from flexlink_control.interface import Reference, Sample
-from flexlink_control.inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
-from flexlink_control.report import commanded_by, compute_metrics, describe
-from flexlink_control.sliding_mode import SlidingModeController, SlidingModeGains
-from flexlink_msgs_py import convert, progress
-from flexlink_msgs_py.bagread import read_run
-from flexlink_sim.model import build_model
-from flexlink_sim.params import load_preset
+from flexlink_control.laws.inverse_dynamics import InverseDynamicsController, InverseDynamicsGains
+from flexlink_control.laws.protocol import Reference, Sample
+from flexlink_control.laws.sliding_mode import SlidingModeController, SlidingModeGains
+from flexlink_control.studies.report import commanded_by, compute_metrics, describe
+from flexlink_msgs_py.bag.reader import read_run
+from flexlink_msgs_py.codec import convert
+from flexlink_msgs_py.runtime import progress
+from flexlink_sim.model.dynamics import build_model
+from flexlink_sim.model.params import load_preset
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH, SWITCH = ROOT / "scripts" / "launch.py", ROOT / "scripts" / "switch_controller.py"

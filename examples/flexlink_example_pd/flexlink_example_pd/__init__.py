@@ -4,8 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexlink_control.interface import ControlOutput
-from flexlink_control.plugins import ControllerPlugin, gain
+from flexlink_control.laws.plugins import ControllerPlugin, gain
+from flexlink_control.laws.protocol import ControlOutput
 
 
 @dataclass(frozen=True)

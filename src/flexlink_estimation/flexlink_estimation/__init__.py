@@ -1,5 +1,5 @@
 """flexlink_estimation: discretisation and Kalman filters (pure) and the estimator node."""
 
-from .filter import ArmKalmanFilter, FilterConfig, FilterError, continuous_model
+from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterConfig, FilterError, continuous_model
 
 __all__ = ["ArmKalmanFilter", "FilterConfig", "FilterError", "continuous_model"]

@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from . import topics
+from flexlink_msgs_py import topics
 
 __all__ = ["Topology", "publisher_counts", "subscriber_counts"]
 

@@ -3,10 +3,8 @@
 The model never imports rclpy; the node adapters live in ``*_node.py`` modules.
 """
 
-from .contact import ContactSurface
-from .integrators import integrate_rk4, rk4_step
-from .kinematics import Kinematics
-from .model import (
+from flexlink_sim.model.contact import ContactSurface
+from flexlink_sim.model.dynamics import (
     ArmModel,
     AssumedModesModel,
     ConstantInertiaModel,
@@ -14,8 +12,10 @@ from .model import (
     build_model,
     dynamics,
 )
-from .modes import ModeShapeError, ModeShapes, clamped_mass_modes
-from .params import PRESETS, LinkParams, PresetError, RobotParams, load_preset
+from flexlink_sim.model.integrators import integrate_rk4, rk4_step
+from flexlink_sim.model.kinematics import Kinematics
+from flexlink_sim.model.modes import ModeShapeError, ModeShapes, clamped_mass_modes
+from flexlink_sim.model.params import PRESETS, LinkParams, PresetError, RobotParams, load_preset
 
 __all__ = [
     "PRESETS",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from . import info
+from flexlink_sim import info
 
 
 def main(argv: list[str] | None = None) -> int:

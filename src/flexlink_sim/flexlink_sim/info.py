@@ -1,6 +1,6 @@
 """``python -m flexlink_sim info``: summary of a robot preset (text or JSON), with the
 assembled arm's modes: joints locked, joints free, and joints locked while joint 1 spins
-(``--spin-rate``), at the configuration ``--joint-angles`` (:mod:`flexlink_sim.modal`)."""
+(``--spin-rate``), at the configuration ``--joint-angles`` (:mod:`flexlink_sim.model.modal`)."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from .modal import ModalAnalysisError, ModalResult, free_joint_modes, locked_joint_modes
-from .model import ArmModel, NonPhysicalModelWarning, build_model
-from .modes import ModeShapeError
-from .params import PRESETS, PresetError, load_preset
+from flexlink_sim.model.dynamics import ArmModel, NonPhysicalModelWarning, build_model
+from flexlink_sim.model.modal import ModalAnalysisError, ModalResult, free_joint_modes, locked_joint_modes
+from flexlink_sim.model.modes import ModeShapeError
+from flexlink_sim.model.params import PRESETS, PresetError, load_preset
 
 __all__ = ["main", "summary"]
 

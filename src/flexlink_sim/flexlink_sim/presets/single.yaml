@@ -20,4 +20,4 @@
       payload_mass: 0.0
       payload_inertia: 0.0
       gravity: 0.0
-      geometric_stiffness: true           # centrifugal stiffening (flexlink_sim.model)
+      geometric_stiffness: true           # centrifugal stiffening (flexlink_sim.model.dynamics)

@@ -1,0 +1,218 @@
+#!/usr/bin/env python3
+"""Start a flexlink suite from an experiment file: simulator, estimator, controllers, recorder.
+
+    scripts/launch.py experiments/seed_5_2_5_1_inverse_dynamics.yaml --lockstep --duration 10 --bag DIR
+
+The experiment's ``controller`` is loaded active; those under ``standby`` (and
+``--standby NAME ...``) are loaded configured but inactive, following the state, so
+``scripts/switch_controller.py --to NAME`` can swap them in while the suite runs.
+
+By default every node is its own process, over DDS (discovery limited to this host
+unless ``--network``); ``--in-process`` runs them in one process on one executor.
+``--namespace /arm1`` puts every node and topic of the suite under ``/arm1``, ``/clock``
+and ``/diagnostics`` included, so suites in one domain do not hear each other.
+
+``--only`` starts part of the suite, for a suite split across hosts (the simulator and
+recorder on the robot computer, the estimator and controllers on a control PC, each
+side with ``--network`` and the same domain; docs/reliability.md). The part without the
+simulator runs until Ctrl-C or SIGTERM, which is then its normal end (exit 0). The
+run ends when the simulator has simulated ``duration`` seconds: the recorder gets a
+moment to drain, then every node is stopped with SIGINT, and the bag is closed. Ctrl-C
+(or SIGTERM) stops every child and closes the bag. If a node dies, the others are
+stopped and the exit status is non-zero. No child outlives the launcher: each one gets
+SIGTERM if the launcher itself is killed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from flexlink_control.suite.experiment import EXTERNAL, ExperimentError, load_experiment, with_overrides
+from flexlink_control.suite.registry import CONTROLLERS
+from flexlink_control.suite import wiring as suite
+from flexlink_msgs_py import topics
+from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
+from flexlink_msgs_py.runtime.namespaces import check_namespace
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("experiment", type=Path, help="experiment YAML (see experiments/)")
+    parser.add_argument("--lockstep", action="store_true", help="lockstep timing (default: real time)")
+    parser.add_argument("--duration", type=float, help="simulated seconds (overrides the experiment)")
+    parser.add_argument("--bag", type=Path, help="record a rosbag2 into this new directory")
+    parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage")
+    parser.add_argument("--in-process", action="store_true", help="all nodes in one process")
+    known = ", ".join(sorted(CONTROLLERS))
+    parser.add_argument(
+        "--controller",
+        metavar="NAME",
+        help=f"the controller active at start (default: the experiment's); a registered plugin: {known}; "
+        "or external: a node of your own commands the arm (none is started for it)",
+    )
+    parser.add_argument(
+        "--external-node",
+        default="",
+        metavar="/NS/NODE",
+        help="with --controller external: the only node whose commands the simulator applies, by "
+        "its full name (default: the first node that commands)",
+    )
+    parser.add_argument(
+        "--standby",
+        nargs="+",
+        default=[],
+        metavar="NAME",
+        help="controllers loaded inactive, ready for scripts/switch_controller.py",
+    )
+    parser.add_argument(
+        "--state-source", choices=sorted(topics.STATE_SOURCES), help="override the state source"
+    )
+    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the suite (0-232)")
+    parser.add_argument(
+        "--namespace",
+        default="/",
+        help="ROS namespace of every node and topic of the suite, /clock and /diagnostics "
+        "included (default /)",
+    )
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        choices=suite.PARTS,
+        metavar="PART",
+        help="start only these parts of the suite, for a suite split across hosts: simulator, "
+        "recorder, estimator, controllers or a controller's name (with --network)",
+    )
+    parser.add_argument("--network", action="store_true", help="discover beyond localhost")
+    parser.add_argument(
+        "--sched-fifo",
+        type=int,
+        default=0,
+        metavar="PRIO",
+        help="run every node under SCHED_FIFO at this priority (1-99; off by default; needs root, "
+        "CAP_SYS_NICE or an rtprio limit)",
+    )
+    parser.add_argument(
+        "--print-params",
+        type=Path,
+        metavar="DIR",
+        help="write each node's parameter file into DIR, print the commands that run the same "
+        "suite by hand (ros2 run, or the venv's scripts) and exit without starting anything",
+    )
+    parser.add_argument(
+        "--print-policy",
+        type=Path,
+        metavar="FILE",
+        help="write the suite's SROS2 access-control policy (who may publish and subscribe "
+        "what, docs/security.md) into FILE and exit without starting anything",
+    )
+    parser.add_argument(
+        "--progress-json",
+        action="store_true",
+        help="the simulator prints its progress as JSON lines (flexlink_msgs_py.runtime.progress), for scripts",
+    )
+    args = parser.parse_args(argv)
+    if args.duration is not None and not args.duration > 0:
+        parser.error("--duration must be > 0")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        parser.error("--domain-id must be in 0..232")
+    if args.external_node and args.controller != EXTERNAL:
+        parser.error("--external-node goes with --controller external")
+    return args
+
+
+def environment(domain_id: int | None, network: bool) -> dict[str, str]:
+    """The children's environment: UDP transport unless set, the domain, the discovery range."""
+    env = dict(os.environ)
+    env.update({k: v for k, v in suite.TRANSPORT_ENV.items() if k not in os.environ})
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    if not network:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        problem = suite.check_scheduling(args.sched_fifo) or check_namespace(args.namespace)
+        if problem:
+            raise ExperimentError(problem)
+        exp = with_overrides(
+            load_experiment(args.experiment),
+            duration=args.duration,
+            controller=args.controller,
+            standby=args.standby,
+            state_source=args.state_source,
+        )
+        if args.bag is not None and args.bag.exists():
+            raise ExperimentError(f"--bag {args.bag} exists already; give a new directory")
+        params = suite.node_parameters(
+            exp,
+            args.lockstep,
+            args.bag,
+            args.storage,
+            args.namespace,
+            progress_json=args.progress_json,
+            external_node=args.external_node,
+        )
+        if args.only:
+            params = {n: params[n] for n in suite.select_nodes(params, args.only)}
+        if args.lockstep and not args.in_process and "simulator" in params:
+            params["simulator"]["lockstep_settle_s"] = suite.LOCKSTEP_SETTLE_S
+    except ConfigurationError as exc:
+        print(f"launch: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    env = environment(args.domain_id, args.network)
+    if args.print_policy is not None:
+        args.print_policy.write_text(suite.policy(params, args.namespace), encoding="utf-8")
+        print(f"launch: wrote {args.print_policy}")
+        return 0
+    if args.print_params is not None:
+        files = suite.write_parameter_files(params, args.print_params.resolve())
+        print(suite.command_lines(params, files, env, args.namespace), end="")
+        return 0
+    os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "FASTDDS_"))})
+    mode = "lockstep" if args.lockstep else "real time"
+    form = "in one process" if args.in_process else "as separate processes"
+    print(
+        f"launch: {exp.name} ({exp.preset}, {exp.controller['name']}"
+        + "".join(f", {c['name']} standby" for c in exp.standby)
+        + f", {mode}, {exp.duration:g} s) {form}"
+        + (f" in {args.namespace}" if args.namespace != "/" else "")
+        + (f"; only {', '.join(params)}" if args.only else ""),
+        flush=True,
+    )
+    sched = suite.Scheduling(args.sched_fifo)
+    start = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="flexlink_run_") as tmp:
+        summary = Path(tmp) / "summary.json"
+        if "simulator" in params:
+            params["simulator"]["run_summary"] = str(summary)
+        if args.in_process:
+            rc = suite.run_in_process(params, sched, args.namespace)
+        else:
+            rc = suite.run_processes(params, env, sched, args.namespace)
+        warning = suite.load_warning(summary) if rc == 0 and summary.exists() else None
+    wall = time.monotonic() - start
+    if rc == 0:
+        where = f"; bag: {args.bag}" if "recorder" in params else ""
+        if "simulator" in params:
+            print(
+                f"launch: done in {wall:.1f} s wall ({exp.duration / wall:.2f}× real time){where}", flush=True
+            )
+        else:
+            print(f"launch: stopped after {wall:.1f} s wall{where}", flush=True)
+    if warning:
+        print(f"launch: WARNING: {warning}", file=sys.stderr, flush=True)
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""What a law follows: trajectories of waypoints and the input shapers (pure)."""

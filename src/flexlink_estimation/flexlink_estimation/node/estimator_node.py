@@ -1,0 +1,247 @@
+"""Kalman estimator node: the vibration modes that no sensor measures.
+
+Subscribes ``joint_states`` (θ, θ̇ and, as effort, the torque the simulator or the
+drives actually applied over the last period, after saturation: the filter's input)
+and, with ``measurements: joints+strain``, ``strain`` (:func:`estimator_spec.topology`).
+Publishes, with the measurement's stamp, ``state_estimate`` (all coordinates),
+``vibration_modes`` and ``state_covariance`` (all as bytes), and reports NIS, covariance trace, rejected
+measurements and time jumps on ``/diagnostics``. One estimate per measurement step in
+both timing modes; the joint and strain messages of one stamp are joined first
+(:class:`~flexlink_msgs_py.runtime.stamp_join.StampJoin`). The JointState topics are read and
+written as raw CDR (:mod:`flexlink_msgs_py.codec.cdr`).
+
+A measurement that is not finite, mis-sized or misnamed is rejected and counted.
+Duplicates, backwards stamps and gaps are :class:`~flexlink_estimation.node.stream.MeasurementStream`'s
+to judge: a repeated stamp is answered with the last estimate again; a stamp going
+backwards resets the filter (so does ``~/reset``); a gap of up to 100 periods is bridged
+by as many predictions, a longer one resets. On sim time, a jump of ``/clock`` itself
+(backwards, or forwards by more than 100 periods) resets the filter at once and drops
+the half-joined measurements of the old time. A joint or strain message whose other
+half never comes is dropped once 100 newer ones wait (``unpaired_dropped``). In real
+time, a step that takes longer than the measurement period is an overrun: a WARN while
+they exceed 1 % of a second's steps (:class:`~flexlink_msgs_py.runtime.overload.ComputeLoad`).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterError
+from flexlink_estimation.node import spec
+from flexlink_estimation.node.stream import Action, MeasurementStream
+from flexlink_msgs_py import names, qos, topics
+from flexlink_msgs_py.codec import cdr, convert
+from flexlink_msgs_py.parameters.on_node import NodeParameters
+from flexlink_msgs_py.runtime.clock_jumps import describe_jump, watch_clock_jumps
+from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
+from flexlink_msgs_py.runtime.overload import ComputeLoad
+from flexlink_msgs_py.runtime.runner import run_node
+from flexlink_msgs_py.runtime.stamp_join import StampJoin
+from flexlink_sim.node.robot_parameters import FIRST, declare_model
+
+__all__ = ["EstimatorNode", "main"]
+
+
+class EstimatorNode(Node):
+    def __init__(self, name: str = "estimator", **kwargs: Any):
+        super().__init__(name, **kwargs)
+        self.model, mode, origin = declare_model(self, spec.PARAMETERS, kernels=("mass_matrix_and_bias",))
+        self.lockstep = mode == "lockstep"
+        self.params = NodeParameters(self, spec.PARAMETERS.without(*FIRST), {"n": self.model.n_links})
+        values = self.params.values
+        self.config = spec.filter_config(values)
+        self.filter = ArmKalmanFilter(self.model, self.config)
+        params = self.model.params
+        self.joint_names = names.joint_names(self.model.n_links)
+        self.coordinates = names.coordinate_names(params.modes_per_link)
+        self.modes = names.mode_names(params.modes_per_link)
+        self.gauge_names = names.gauge_names(values["gauge_links"])
+        dist_names = [f"{j}_disturbance" for j in self.joint_names][: self.filter.n_dist]
+        self.labels = names.state_names(params.modes_per_link) + dist_names
+        io = spec.topology(values, self.get_parameter("use_sim_time").value)
+        state = qos.state_qos(self.lockstep)
+        self.read_joints = cdr.JointStateReader(self.joint_names, required=(True, True, True)).read
+        self.read_strain = cdr.JointStateReader(self.gauge_names).read
+        self.encode_estimate = cdr.JointStateEncoder(self.coordinates).encode
+        self.encode_modes = cdr.JointStateEncoder(self.modes).encode
+        cov_dims = convert.covariance_dims(self.labels)
+        self.encode_covariance = cdr.Float64ArrayEncoder(cov_dims, len(self.labels) ** 2).encode
+        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_states, state, raw=True)
+        self.use_strain = topics.STRAIN in io.subscribes
+        if self.use_strain:
+            self.create_subscription(JointState, topics.STRAIN, self.on_strain, state, raw=True)
+        self.join: StampJoin[convert.JointSample] = StampJoin(
+            ("joints", "strain") if self.use_strain else ("joints",), spec.MAX_BRIDGED_PERIODS
+        )
+        self.estimate_pub = self.create_publisher(JointState, topics.STATE_ESTIMATE, state)
+        self.modes_pub = self.create_publisher(JointState, topics.VIBRATION_MODES, state)
+        self.cov_pub = self.create_publisher(Float64MultiArray, topics.STATE_COVARIANCE, state)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
+        self.create_service(Trigger, "~/reset", self.on_reset)
+        required, aux = (
+            (values["lockstep_output_subscribers"], values["lockstep_aux_subscribers"])
+            if self.lockstep
+            else (0, 0)
+        )
+        self.gate = MatchGate(
+            self, [(self.estimate_pub, required), (self.modes_pub, aux), (self.cov_pub, aux)]
+        )
+        self.stream = MeasurementStream(round(self.config.dt * 1e9), spec.MAX_BRIDGED_PERIODS)
+        self.last_output: list[tuple[Any, Any]] = []  # lockstep: the last step's messages
+        self.load = ComputeLoad()
+        self._counts = dict.fromkeys(
+            ("estimates", "rejected_measurements", "gated", "resets", "filter_failures"), 0
+        )
+        window_s = spec.MAX_BRIDGED_PERIODS * self.config.dt
+        self.clock_jumps = watch_clock_jumps(self, self.on_clock_jump, window_s)
+        self.create_timer(1.0, self.on_status_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(origin)
+
+    # -- inputs ---------------------------------------------------------------------
+    def on_joint_states(self, data: bytes) -> None:
+        try:
+            sample = self.read_joints(data)
+        except convert.ConversionError as exc:
+            self.reject(f"joint_states: {exc}")
+            return
+        self.offer("joints", sample)
+
+    def on_strain(self, data: bytes) -> None:
+        try:
+            sample = self.read_strain(data)
+        except convert.ConversionError as exc:
+            self.reject(f"strain: {exc}")
+            return
+        self.offer("strain", sample)
+
+    def reject(self, reason: str) -> None:
+        self._counts["rejected_measurements"] += 1
+        self.publish_diagnostics(convert.WARN, f"rejected measurement: {reason}")
+
+    def offer(self, kind: str, sample: convert.JointSample) -> None:
+        joined = self.join.offer(kind, sample.stamp_ns, sample)
+        if joined is not None:
+            self.gate.call(self.step, joined["joints"], joined.get("strain"))
+
+    # -- the filter step ----------------------------------------------------------------
+    def step(self, joint: convert.JointSample, strain: convert.JointSample | None) -> None:
+        started = time.perf_counter()
+        decision = self.stream.classify(joint.stamp_ns)
+        if decision.action is Action.DUPLICATE:
+            if self.lockstep:  # the simulator re-sent a step nobody answered: so do we
+                for pub, msg in self.last_output:
+                    pub.publish(msg)
+            return
+        if decision.backwards:
+            self.join.drop_far_from(joint.stamp_ns, self.stream.window_ns)
+        if decision.jump is not None:
+            self.publish_diagnostics(convert.WARN, decision.jump)
+        try:
+            if decision.action is Action.RESTART:
+                self.restart(joint)
+            else:
+                assert joint.effort is not None
+                for _ in range(decision.periods):
+                    self.filter.predict(joint.effort)
+            z = self.filter.measurement(
+                joint.position,
+                joint.velocity,
+                strain.position if strain else None,
+                strain.velocity if strain else None,
+            )
+            if not self.filter.update(z):
+                self._counts["gated"] += 1
+        except FilterError as exc:
+            # never publish a broken estimate, and still answer this stamp (lockstep waits
+            # for it): restart from the measured joints, modes at zero
+            self._counts["filter_failures"] += 1
+            self.publish_diagnostics(convert.ERROR, f"filter restarted from the measurement: {exc}")
+            self.restart(joint)
+        self.stream.stepped(joint.stamp_ns)
+        self.publish(joint.stamp_ns)
+        self.load.record(joint.stamp_ns, time.perf_counter() - started)
+
+    def on_clock_jump(self, delta_s: float) -> None:
+        """Sim time jumped (backwards, or forwards past the bridged window): restart the
+        filter from the next measurement rather than predict across the jump."""
+        dropped = self.join.drop_far_from(self.get_clock().now().nanoseconds, self.stream.window_ns)
+        self.load.forget()
+        if self.stream.clock_jumped(had_pending=dropped > 0):
+            self.publish_diagnostics(convert.WARN, f"{describe_jump(delta_s)}: filter reset")
+
+    def restart(self, joint: convert.JointSample) -> None:
+        self.filter.reset_to_joints(joint.position, joint.velocity)
+        self._counts["resets"] += 1
+
+    def publish(self, stamp: int) -> None:
+        idx = self.model.index
+        x = self.filter.x
+        out: list[tuple[Any, Any]] = []
+        # only to subscribers: the covariance alone is 4N² doubles per step
+        if self.cov_pub.get_subscription_count():
+            out.append((self.cov_pub, self.encode_covariance(self.filter.P)))
+        if self.modes_pub.get_subscription_count():
+            out.append((self.modes_pub, self.encode_modes(stamp, x[idx.v], x[idx.v_dot])))
+        out.append((self.estimate_pub, self.encode_estimate(stamp, x[idx.q], x[idx.qd])))
+        for pub, msg in out:
+            pub.publish(msg)
+        if self.lockstep:
+            self.last_output = out
+        self._counts["estimates"] += 1
+
+    # -- status -----------------------------------------------------------------------
+    @property
+    def counters(self) -> dict[str, int]:
+        """Every counter by name (those of ``/diagnostics``)."""
+        stream = self.stream
+        more = {"time_jumps": stream.time_jumps, "duplicates": stream.duplicates}
+        return {**self._counts, **more, "unpaired_dropped": self.join.dropped}
+
+    def status_values(self) -> dict[str, object]:
+        values: dict[str, object] = {
+            **self.counters,
+            "nis": f"{self.filter.nis:.4g}",
+            "covariance_trace": f"{self.filter.covariance_trace:.4g}",
+        }
+        if self.filter.n_dist:
+            values["disturbance_Nm"] = np.round(self.filter.disturbance, 4).tolist()
+        return values
+
+    def publish_diagnostics(self, level: bytes, message: str) -> None:
+        status = convert.diagnostic_status(
+            self.get_fully_qualified_name(), level, message, self.status_values()
+        )
+        self.diag_pub.publish(convert.diagnostic_array(self.get_clock().now().nanoseconds, [status]))
+
+    def on_status_timer(self) -> None:
+        text = "running" if self._counts["estimates"] else "waiting for measurements"
+        warn, started = False, False
+        if not self.lockstep:  # real time: WARN while a step takes longer than the period
+            warn, text, started = self.load.status(time.monotonic(), text)
+        if started:
+            self.get_logger().warning(text)
+        self.publish_diagnostics(convert.WARN if warn else convert.OK, text)
+
+    def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.stream.reset()
+        response.success = True
+        response.message = "the filter restarts from the next measurement"
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(EstimatorNode, "estimator", args=args, table=spec.PARAMETERS)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

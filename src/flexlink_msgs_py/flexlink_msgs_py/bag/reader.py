@@ -1,0 +1,469 @@
+"""Read a flexlink rosbag2 (written by the recorder) into numpy arrays, without a ROS graph.
+
+Uses ``rosbags`` only: no rclpy, no running nodes. Times are seconds of simulated time
+since the first ``sim/true_state``. Stamped messages use their header stamp; commands
+(``Float64MultiArray``, no header) use the recorder's log time, which in lockstep is the
+sim clock of the step they answer. In real time, stamps and log times are wall time,
+and the recorded ``/clock`` maps them to sim time (see ``_Clock``).
+
+The recorder stores the experiment that produced the bag in the bag's metadata
+(``custom_data[EXPERIMENT_KEY]``, YAML), so a report needs nothing but the bag, and the
+spans of each command publisher (``custom_data[SOURCES_KEY]``): :meth:`RunData.commanders`
+says which node, and which controller plugin (from its hand-over status), commanded when.
+The suite's controllers put the reference they followed into each ``joint_command``
+(position θ_d, velocity θ̇_d): :attr:`RunData.followed` is what was tracked, step by step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.errors import ReaderError
+from rosbags.typesys import Stores, get_typestore
+
+from flexlink_msgs_py import topics
+from flexlink_msgs_py.bag.recorder_spec import EXPERIMENT_KEY
+from flexlink_msgs_py.bag.sources import SOURCES_KEY, SourcesError, load_spans
+from flexlink_msgs_py.codec import cdr
+from flexlink_msgs_py.errors import ConversionError, InputError
+
+__all__ = [
+    "EXPERIMENT_KEY",
+    "REQUIRED_TOPICS",
+    "BagError",
+    "Commander",
+    "Diagnostic",
+    "MissingTopicsError",
+    "RunData",
+    "Signal",
+    "read_run",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: key of the recorder's experiment description in the bag's ``custom_data``
+#: topics without which there is no run to report (and one of the command topics:
+#: ``joint_command``, else ``effort_controller/commands``)
+REQUIRED_TOPICS = (topics.TRUE_STATE,)
+_NS = 1e-9
+_JOINT_STATE = "sensor_msgs/msg/JointState"  # decoded with the numpy codec, a topic at once
+
+
+class BagError(InputError):
+    """The bag cannot be read: missing, empty, corrupt, or not a flexlink run."""
+
+
+class MissingTopicsError(BagError):
+    """The bag lacks topics a report needs; ``missing`` names them."""
+
+    def __init__(self, path: Path, missing: list[str], present: list[str]):
+        self.missing = missing
+        super().__init__(
+            f"{path}: missing topic(s) {', '.join(missing)} "
+            f"(present: {', '.join(present) if present else 'none'})"
+        )
+
+
+@dataclass(frozen=True)
+class Signal:
+    """Named samples: times ``t`` [s] ``(k,)``, ``position``/``velocity`` ``(k, m)``,
+    optional ``effort`` ``(k, m)``, column ``names`` ``(m,)``."""
+
+    t: FloatArray
+    names: tuple[str, ...]
+    position: FloatArray
+    velocity: FloatArray
+    effort: FloatArray | None = None
+
+    def column(self, name: str) -> int:
+        return self.names.index(name)
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One ``DiagnosticStatus`` of ``/diagnostics``: when it was recorded [s] (the
+    recorder's clock, which is sim time in lockstep), node name, level (0 OK, 1 WARN,
+    2 ERROR, 3 STALE), message and key/values."""
+
+    t: float
+    name: str
+    level: int
+    message: str
+    values: Mapping[str, str]
+
+
+@dataclass(frozen=True)
+class Commander:
+    """A node that commanded the arm from ``t_from`` to ``t_to`` [s] (its first and last
+    command, without a silence over the recorder's gap): its fully qualified name, the
+    controller plugin it hosts ('' for a node that does not say, e.g. an outside
+    controller), and how many commands it sent in that span."""
+
+    t_from: float
+    t_to: float
+    node: str
+    controller: str
+    commands: int
+
+    @property
+    def label(self) -> str:
+        """The plugin's name, else the node's."""
+        return self.controller or self.node
+
+
+@dataclass
+class RunData:
+    """One recorded run. Arrays ``(k, ·)`` per topic; ``None`` for a topic not recorded."""
+
+    path: Path
+    topics: dict[str, int]  # topic → message count
+    experiment: dict[str, Any]  # the launcher's description; {} if the bag has none
+    t0_ns: int  # the first sim/true_state stamp
+    sim_time_from_clock: bool  # real time: times mapped to sim time through /clock
+    true_state: Signal
+    command_t: FloatArray  # (k,) [s]
+    command: FloatArray  # (k, n) [N·m]
+    joint_states: Signal | None = None  # the measurements, when read with ``measurements``
+    state_estimate: Signal | None = None
+    end_effector_t: FloatArray | None = None
+    end_effector: FloatArray | None = None  # (k, 2) [m]
+    contact_t: FloatArray | None = None
+    contact_force: FloatArray | None = None  # (k, 2) [N], the force of the tip on the surface
+    force_reference_t: FloatArray | None = None
+    force_reference: FloatArray | None = None  # (k, 2) [N], force_reference messages (F_d)
+    reference_t: FloatArray | None = None
+    reference: FloatArray | None = None  # (k, n) θ_d of joint_reference's first point [rad]
+    #: the reference the controllers followed, from the ``joint_command`` messages that
+    #: carry it (position, velocity): the time of the state each answered [s] ``(k,)``,
+    #: θ_d [rad] and θ̇_d [rad/s] ``(k, n)``; ``None`` when no command carried one
+    followed_t: FloatArray | None = None
+    followed: FloatArray | None = None
+    followed_rate: FloatArray | None = None
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    #: ``controller_handoff`` statuses: (t [s], node name, active) in recorded order
+    handoffs: list[tuple[float, str, bool]] = field(default_factory=list)
+    #: node name → the controller plugin it hosts, from its hand-over statuses
+    handoff_controllers: dict[str, str] = field(default_factory=dict)
+    #: who sent the commands read into ``command``, in the order they started; empty for
+    #: a bag recorded before the recorder kept them
+    command_sources: list[Commander] = field(default_factory=list)
+
+    def commanders(self) -> list[Commander]:
+        """:attr:`command_sources`, each named by the plugin its node announced."""
+        named = self.handoff_controllers
+        return [
+            Commander(c.t_from, c.t_to, c.node, c.controller or named.get(c.node, ""), c.commands)
+            for c in self.command_sources
+        ]
+
+    def switches(self) -> list[tuple[float, str]]:
+        """Live controller switches: (t [s], the node that took over), for every
+        activation after the first (the first is the controller active at start)."""
+        out: list[tuple[float, str]] = []
+        current = None
+        for t, name, on in self.handoffs:
+            if on and name != current:
+                if current is not None:
+                    out.append((t, name))
+                current = name
+        return out
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.command.shape[1])
+
+
+def _stamp_ns(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+class _Clock:
+    """Recorded nanoseconds → seconds of simulated time since the first true state.
+
+    In lockstep every stamp and log time is sim time already. In real time they are wall
+    time, and a simulator that misses periods simulates less than the wall clock shows.
+    The recorded ``/clock`` (reliable, one message per step, in order) gives each step's
+    sim time. The simulator stamps a step's state, then publishes its ``/clock``, so the
+    step's ``/clock`` is logged after the state's stamp (one host clock). A true state is
+    the first ``/clock`` logged at or after its stamp, and later than the previous true
+    state's. Log times alone do not do: a recorder that stalls and then takes what queued
+    in per-topic batches logs a stall's true states before their clocks, which put them
+    all on one old step (flat runs, then a jump: the steps seen in θ(t) of a real-time
+    run on a loaded machine; tests/scripts/test_report.py reproduces them). This is
+    exact unless true states were lost while the recorder stalled (then the survivors
+    sit up to that many steps early, until the next step logged on time). A message
+    stamped like a true state (the measurements, the estimate of that measurement, the
+    tip) is that step; commands, references and diagnostics are the step of the last
+    ``/clock`` logged before them (a command is applied when it arrives)."""
+
+    def __init__(self, truth: _Series, clock: list[tuple[int, Any]]):
+        first = int(truth.data.stamp_ns[0])
+        self.mapped = len(clock) >= 2
+        self.stamp_sim: dict[int, int] = {}
+        if self.mapped:
+            self.clock_log = np.array([log for log, _ in clock], dtype=np.int64)
+            self.clock_sim = np.array([_clock_ns(m) for _, m in clock], dtype=np.int64)
+            sims = self._match_stamps(truth.data.stamp_ns)
+            self.stamp_sim = dict(zip(truth.data.stamp_ns.tolist(), sims.tolist(), strict=True))
+            first = self.stamp_sim[first]
+        self.origin = first
+
+    def _match_stamps(self, stamps: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Sim time [ns] of each true state (wall ``stamps``, increasing): step k_j =
+        max(k_{j-1} + 1, first clock logged at or after s_j); past the last clock, on
+        at the clocks' median step."""
+        first = np.searchsorted(self.clock_log, stamps, side="left")
+        j = np.arange(len(stamps))
+        k = j + np.maximum.accumulate(first - j)
+        last = len(self.clock_sim) - 1
+        step = int(np.median(np.diff(self.clock_sim)))
+        return np.asarray(self.clock_sim[np.minimum(k, last)] + np.maximum(k - last, 0) * step)
+
+    def _logs_to_sim(self, logs: NDArray[np.int64]) -> NDArray[np.int64]:
+        idx = np.clip(np.searchsorted(self.clock_log, logs, side="right") - 1, 0, None)
+        return np.asarray(self.clock_sim[idx])
+
+    def logs(self, ns: list[int] | NDArray[np.int64]) -> FloatArray:
+        """Seconds for recorder log times."""
+        raw = np.asarray(ns, dtype=np.int64)
+        sim = self._logs_to_sim(raw) if self.mapped else raw
+        return np.asarray((sim - self.origin) * _NS)
+
+    def stamps(self, ns: list[int] | NDArray[np.int64], logs: list[int] | NDArray[np.int64]) -> FloatArray:
+        """Seconds for header stamps (``logs``: their log times, for a stamp no true
+        state carries)."""
+        if not self.mapped:
+            return np.asarray((np.asarray(ns, dtype=np.int64) - self.origin) * _NS)
+        by_log = self.logs(logs)
+        return np.array(
+            [
+                (self.stamp_sim[s] - self.origin) * _NS if s in self.stamp_sim else fallback
+                for s, fallback in zip(np.asarray(ns).tolist(), by_log, strict=True)
+            ]
+        )
+
+
+@dataclass(frozen=True)
+class _Series:
+    """A recorded JointState topic: log times ``(k,)`` and the decoded messages."""
+
+    logs: NDArray[np.int64]
+    data: cdr.JointStateSeries
+
+
+def _series(
+    logged: list[tuple[int, bytes]], optional: tuple[bool, bool, bool] = (False, False, False)
+) -> _Series:
+    try:
+        data = cdr.decode_joint_states([raw for _, raw in logged], optional)
+    except ConversionError as exc:
+        raise BagError(str(exc)) from exc
+    return _Series(np.array([log for log, _ in logged], dtype=np.int64), data)
+
+
+def _joint_signal(series: _Series, clock: _Clock) -> Signal:
+    d = series.data
+    t = clock.stamps(d.stamp_ns, series.logs)
+    m = len(d.names)
+    if d.position.shape[1] != m or d.velocity.shape[1] != m:
+        raise BagError(f"{m} names but {d.position.shape[1]} positions, {d.velocity.shape[1]} velocities")
+    effort = d.effort if d.effort.shape[1] == m else None
+    return Signal(t, d.names, d.position, d.velocity, effort)
+
+
+def read_run(
+    path: Path | str, require: Iterable[str] = REQUIRED_TOPICS, measurements: bool = False
+) -> RunData:
+    """Read the run recorded in the rosbag2 directory ``path``.
+
+    Deserialising is what costs (~40 µs a message with rosbags), so only what a report
+    uses is read, and the JointState topics (nearly every message) are decoded all at once
+    by :func:`flexlink_msgs_py.codec.cdr.decode_joint_states`:
+    the measured ``joint_states`` with ``measurements``, the tip and contact topics only
+    when the experiment has a contact surface (or the bag does not say).
+
+    Raises:
+        BagError: no such bag, no ``metadata.yaml``, unreadable storage, or no messages.
+        MissingTopicsError: a topic of ``require`` is absent (or has no messages).
+    """
+    path = Path(path)
+    if not path.is_dir():
+        raise BagError(f"{path}: not a rosbag2 directory")
+    typestore = get_typestore(Stores.ROS2_KILTED)
+    try:
+        custom = _custom_data(path)
+    except (OSError, yaml.YAMLError) as exc:
+        raise BagError(f"{path}: cannot read the bag: {exc}") from exc
+    experiment: dict[str, Any] = {}
+    if EXPERIMENT_KEY in custom:
+        try:
+            loaded = yaml.safe_load(custom[EXPERIMENT_KEY])
+        except yaml.YAMLError as exc:
+            raise BagError(f"{path}: metadata {EXPERIMENT_KEY} is not valid YAML: {exc}") from exc
+        if isinstance(loaded, dict):
+            experiment = loaded
+    wanted = {
+        topics.TRUE_STATE,
+        topics.JOINT_COMMAND,
+        topics.EFFORT_COMMANDS,
+        topics.STATE_ESTIMATE,
+        topics.JOINT_REFERENCE,
+        topics.DIAGNOSTICS,
+        topics.CONTROLLER_HANDOFF,
+        *require,
+    }
+    if measurements:
+        wanted.add(topics.JOINT_STATES)
+    if experiment.get("mode") != "lockstep":  # stamps are wall time: /clock maps them
+        wanted.add(topics.CLOCK)
+    if experiment.get("contact") or not experiment:
+        wanted |= {topics.END_EFFECTOR, topics.CONTACT_WRENCH, topics.FORCE_REFERENCE}
+    rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
+    try:
+        with Reader(path) as reader:
+            counts: dict[str, int] = {}
+            selected: dict[int, str] = {}
+            for conn in reader.connections:
+                rel = _relative(conn.topic)
+                counts[rel] = counts.get(rel, 0) + conn.msgcount
+                if rel in wanted:
+                    selected[conn.id] = rel
+            present = sorted(t for t, c in counts.items() if c > 0)
+            missing = [t for t in require if counts.get(t, 0) == 0]
+            if not any(counts.get(t, 0) for t in (topics.JOINT_COMMAND, topics.EFFORT_COMMANDS)):
+                missing.append(f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})")
+            if missing:
+                raise MissingTopicsError(path, missing, present)
+            chosen = [c for c in reader.connections if c.id in selected]
+            for conn, log_ns, raw in reader.messages(connections=chosen):
+                topic = selected[conn.id]
+                if conn.msgtype == _JOINT_STATE:
+                    rows[topic].append((log_ns, raw))  # decoded below, all at once
+                else:
+                    rows[topic].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
+    except MissingTopicsError:
+        raise
+    except (ReaderError, OSError, KeyError, ValueError, AssertionError, IndexError, EOFError) as exc:
+        raise BagError(f"{path}: cannot read the bag: {exc}") from exc
+    for topic in require:  # counted in the metadata but absent from the storage
+        if not rows.get(topic):
+            raise MissingTopicsError(path, [topic], present)
+
+    try:
+        truth = _series(rows[topics.TRUE_STATE])
+        t0 = int(truth.data.stamp_ns[0])
+        clock = _Clock(truth, rows.get(topics.CLOCK, []))
+        true_state = _joint_signal(truth, clock)
+        stamped = bool(rows[topics.JOINT_COMMAND])
+        commands = rows[topics.JOINT_COMMAND] if stamped else rows[topics.EFFORT_COMMANDS]
+        if not commands:
+            raise MissingTopicsError(path, [f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})"], present)
+        command_t = clock.logs([log for log, _ in commands])
+        sent = None
+        if stamped:  # position and velocity: the reference followed, from the suite's controllers
+            sent = _series(commands, optional=(True, True, False))
+            command = sent.data.effort
+        else:
+            efforts = [m.data for _, m in commands]
+            widths = {len(v) for v in efforts}
+            if len(widths) != 1:
+                raise BagError(f"{path}: commands of different lengths {sorted(widths)}")
+            command = np.array(efforts, dtype=float).reshape(len(commands), widths.pop())
+        run = RunData(
+            path=path,
+            topics=counts,
+            experiment=experiment,
+            t0_ns=t0,
+            sim_time_from_clock=clock.mapped,
+            true_state=true_state,
+            command_t=command_t,
+            command=command,
+        )
+        if sent is not None and sent.data.position.shape[1] == sent.data.velocity.shape[1] == run.n_joints:
+            d = sent.data
+            carried = np.isfinite(d.position).all(axis=1) & np.isfinite(d.velocity).all(axis=1)
+            if carried.any():
+                answered = clock.stamps(d.stamp_ns[carried], sent.logs[carried])
+                order = np.argsort(answered, kind="stable")  # arrival order: by the state answered
+                run.followed_t = answered[order]
+                run.followed, run.followed_rate = d.position[carried][order], d.velocity[carried][order]
+        if rows.get(topics.JOINT_STATES):
+            run.joint_states = _joint_signal(_series(rows[topics.JOINT_STATES]), clock)
+        if rows[topics.STATE_ESTIMATE]:
+            run.state_estimate = _joint_signal(_series(rows[topics.STATE_ESTIMATE]), clock)
+        if rows.get(topics.END_EFFECTOR):
+            ee = [m for _, m in rows[topics.END_EFFECTOR]]
+            run.end_effector_t = clock.stamps(
+                [_stamp_ns(m) for m in ee], [g for g, _ in rows[topics.END_EFFECTOR]]
+            )
+            run.end_effector = np.array([[m.point.x, m.point.y] for m in ee])
+        if rows.get(topics.CONTACT_WRENCH):
+            cw = [m for _, m in rows[topics.CONTACT_WRENCH]]
+            run.contact_t = clock.stamps(
+                [_stamp_ns(m) for m in cw], [g for g, _ in rows[topics.CONTACT_WRENCH]]
+            )
+            run.contact_force = np.array([[m.wrench.force.x, m.wrench.force.y] for m in cw])
+        if rows.get(topics.FORCE_REFERENCE):
+            fr = rows[topics.FORCE_REFERENCE]
+            run.force_reference_t = clock.logs([log for log, _ in fr])
+            run.force_reference = np.array([[m.wrench.force.x, m.wrench.force.y] for _, m in fr])
+        refs = [(log, m) for log, m in rows[topics.JOINT_REFERENCE] if len(m.points)]
+        if refs:
+            run.reference_t = clock.logs([log for log, _ in refs])
+            run.reference = np.array([list(m.points[0].positions) for _, m in refs], dtype=float)
+        for log_ns, arr in rows[topics.DIAGNOSTICS]:
+            # the log time: a node's stamp may be wall time while the run is on sim time
+            t = float(clock.logs([log_ns])[0])
+            for st in arr.status:
+                level = st.level if isinstance(st.level, int) else int.from_bytes(bytes(st.level), "little")
+                values = {kv.key: kv.value for kv in st.values}
+                run.diagnostics.append(Diagnostic(t, st.name, level, st.message, values))
+        for log_ns, st in rows[topics.CONTROLLER_HANDOFF]:
+            if st.message in ("active", "inactive"):
+                run.handoffs.append((float(clock.logs([log_ns])[0]), str(st.name), st.message == "active"))
+                plugin = next((kv.value for kv in st.values if kv.key == "controller"), "")
+                if plugin:
+                    run.handoff_controllers[str(st.name)] = str(plugin)
+        if SOURCES_KEY in custom:
+            used = topics.JOINT_COMMAND if stamped else topics.EFFORT_COMMANDS
+            spans = [s for s in load_spans(custom[SOURCES_KEY]) if _relative(s.topic) == used]
+            for s in spans:
+                t_from, t_to = clock.logs([s.first_ns, s.last_ns])
+                run.command_sources.append(Commander(float(t_from), float(t_to), s.publisher, "", s.count))
+    except SourcesError as exc:
+        raise BagError(f"{path}: metadata {exc}") from exc
+    except (AttributeError, TypeError, ValueError) as exc:
+        if isinstance(exc, BagError):
+            raise
+        raise BagError(f"{path}: messages are not those of a flexlink run: {exc}") from exc
+    return run
+
+
+def _clock_ns(msg: Any) -> int:
+    return int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
+
+
+def _custom_data(path: Path) -> dict[str, str]:
+    """The ``custom_data`` of the bag's ``metadata.yaml`` (rosbag2 format version ≥ 6)."""
+    doc = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+    info = doc.get("rosbag2_bagfile_information", {}) if isinstance(doc, dict) else {}
+    custom = info.get("custom_data") if isinstance(info, dict) else None
+    return dict(custom) if isinstance(custom, dict) else {}
+
+
+def _relative(topic: str) -> str:
+    """A recorded topic name as the interface names it, whatever the suite's namespace:
+    ``/arm1/joint_states`` → ``joint_states``, and ``/arm1/clock`` → ``/clock`` (launch.py
+    moves the absolute topics under a suite's namespace too)."""
+    for name in topics.TOPIC_TYPES:
+        tail = "/" + name.lstrip("/")
+        if topic == tail or topic.endswith(tail):
+            return name
+    return topic

@@ -1,0 +1,1 @@
+"""What every node and launcher runs on: the node runner, deadlines, lockstep gating, clock jumps, overload verdicts, domains and namespaces."""

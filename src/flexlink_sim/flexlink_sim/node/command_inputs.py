@@ -1,0 +1,193 @@
+"""The simulator's command subscriptions, behind the claim (:mod:`flexlink_sim.simulation.command_claim`).
+
+Each command's publisher is told by its GID (rclpy's message info,
+:func:`flexlink_msgs_py.runtime.publishers.with_message_info`) and named by the graph
+(:class:`~flexlink_msgs_py.runtime.publishers.PublisherDirectory`); the claim follows the
+controllers' latched ``controller_handoff`` statuses. A command of the holder goes on to
+the simulator (``on_command(topic, data)``); a held one waits, the newest per publisher,
+for the status that may make its node the holder, at most :data:`GRACE_S`; a refused one
+is counted per node and reported (a WARN on /diagnostics and in the log) naming the node
+on its first refusal, and again at most every :data:`REPORT_EVERY_S` while it goes on. A
+command without a publisher GID (a middleware that gives none) is applied and counted
+(``unidentified_commands``): there is nothing to judge it by.
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from collections.abc import Callable, Sequence
+from functools import partial
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.exceptions import InvalidNamespaceException, InvalidNodeNameException
+from rclpy.node import Node
+from rclpy.validate_namespace import validate_namespace
+from rclpy.validate_node_name import validate_node_name
+
+from flexlink_msgs_py import qos, topics
+from flexlink_msgs_py.codec import cdr, convert
+from flexlink_msgs_py.parameters.table import ParameterError
+from flexlink_msgs_py.runtime.publishers import PublisherDirectory, with_message_info
+from flexlink_sim.simulation.command_claim import HANDOFF, CommandClaim, Verdict
+
+__all__ = ["GRACE_S", "REPORT_EVERY_S", "CommandGate", "check_source"]
+
+#: how long a held command waits for its node's "active" [s]: a hand-over's statuses
+#: arrive within milliseconds of its commands
+GRACE_S = 0.5
+#: a node refused again is reported again at most this often [s]
+REPORT_EVERY_S = 1.0
+
+
+def check_source(name: str) -> str:
+    """``name`` if it is a ``command_source``: '', ``handoff``, or a fully qualified node
+    name (``/ns/node``).
+
+    Raises:
+        ParameterError: it is not (the reason from rclpy's validators)."""
+    if name in ("", HANDOFF):
+        return name
+    namespace, _, node = name.rpartition("/")
+    try:
+        if not name.startswith("/"):
+            raise InvalidNodeNameException(name, "must be fully qualified: start with '/'", 0)
+        validate_namespace(namespace or "/")
+        validate_node_name(node)
+    except (InvalidNamespaceException, InvalidNodeNameException) as exc:
+        reason = str(exc).splitlines()[0].rstrip(":")
+        raise ParameterError(
+            f"parameter 'command_source': {name!r} is not '', handoff or a node's full name: {reason}"
+        ) from None
+    return name
+
+
+class CommandGate:
+    """Subscribes ``command_topics`` (raw) and ``controller_handoff``; ``warn(message)``
+    reports a refusal (the simulator's WARN diagnostic)."""
+
+    def __init__(
+        self,
+        node: Node,
+        command_topics: Sequence[str],
+        source: str,
+        on_command: Callable[[str, bytes], None],
+        warn: Callable[[str], None],
+    ) -> None:
+        self.node, self.on_command, self.warn = node, on_command, warn
+        self.claim = CommandClaim(check_source(source))
+        self.directory = PublisherDirectory(node, retry_s=0.01)
+        self._names: dict[bytes, str] = {}
+        self._holder_gid: bytes | None = None  # the holder's GID, once one of its commands came
+        self._held: dict[bytes, tuple[str, bytes, float]] = {}  # gid → (topic, data, since)
+        self._reported: dict[str, float] = {}
+        self.unidentified = 0  # commands whose publisher the middleware gave no GID for
+        profile = qos.LOCKSTEP_QOS if node.lockstep else qos.COMMAND_QOS  # type: ignore[attr-defined]
+        self.subscriptions = [
+            node.create_subscription(
+                topics.message_class(topics.TOPIC_TYPES[topic]),
+                topic,
+                with_message_info(partial(self.on_raw_command, topic)),
+                profile,
+                raw=True,
+            )
+            for topic in command_topics
+        ]
+        node.create_subscription(
+            DiagnosticStatus, topics.CONTROLLER_HANDOFF, self.on_handoff, qos.HANDOFF_QOS
+        )
+        # runs only while a command is held: an idle 100 Hz timer woke the real-time loop
+        self._hold_timer = node.create_timer(0.01, self.on_hold_timer)
+        self._hold_timer.cancel()
+
+    def on_raw_command(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+        gid = bytes((info.get("publisher_gid") or {}).get("data") or b"")
+        if gid and gid == self._holder_gid:  # the steady state: one comparison
+            self.on_command(topic, data)
+            return
+        if not gid:
+            self.unidentified += 1
+            self.on_command(topic, data)  # nothing to judge by: as without a claim
+            return
+        self._judge(topic, data, gid, time.monotonic())
+
+    def _judge(self, topic: str, data: bytes, gid: bytes, since: float) -> None:
+        who = self._names.get(gid)
+        if who is None:
+            who = self.directory.lookup(topic, gid.hex())
+            if who is not None:
+                self._names[gid] = who
+        stamp = None
+        if topic == topics.JOINT_COMMAND:
+            try:
+                stamp = cdr.leading_stamp_ns(data)
+            except struct.error:
+                stamp = None  # malformed: the simulator rejects it with the reason
+        verdict = self.claim.judge(who, stamp)
+        if verdict is Verdict.ACCEPT:
+            if who == self.claim.holder:
+                self._holder_gid = gid
+            self._held.pop(gid, None)
+            self.on_command(topic, data)
+        elif verdict is Verdict.HOLD:
+            if time.monotonic() - since > GRACE_S:
+                self._held.pop(gid, None)
+                self._refuse(topic, who or f"an unnamed publisher (GID {gid.hex()})")
+            else:
+                self._held[gid] = (topic, data, since)
+                if self._hold_timer.is_canceled():
+                    self._hold_timer.reset()
+        elif verdict is Verdict.SUPERSEDED:
+            self._held.pop(gid, None)
+            self.claim.superseded += 1
+        else:
+            self._held.pop(gid, None)
+            assert who is not None
+            self._refuse(topic, who)
+
+    def _refuse(self, topic: str, who: str) -> None:
+        first = self.claim.refuse(who)
+        now = time.monotonic()
+        if first or now - self._reported.get(who, -float("inf")) >= REPORT_EVERY_S:
+            self._reported[who] = now
+            holder = self.claim.holder or "nobody"
+            count = self.claim.refused[who]
+            text = (
+                f"refused commands on {topic} from {who}: {count} so far; "
+                f"the arm is commanded by {holder} ({self.claim.how})"
+            )
+            self.node.get_logger().warning(text)  # the terminal too, not only /diagnostics
+            self.warn(text)
+
+    def on_handoff(self, msg: DiagnosticStatus) -> None:
+        try:
+            status = convert.read_controller_status(msg)
+        except convert.ConversionError as exc:
+            self.node.get_logger().warning(f"ignored a controller_handoff status: {exc}")
+            return
+        if self.claim.on_status(status):
+            self._holder_gid = None
+            self.node.get_logger().info(f"command claim: {status.name} (the hand-over)")
+        self.on_hold_timer()
+
+    def on_hold_timer(self) -> None:
+        """Judge the held commands again: a status or a name may have come."""
+        for gid, (topic, data, since) in sorted(self._held.items(), key=lambda kv: kv[1][2]):
+            self._held.pop(gid, None)
+            self._judge(topic, data, gid, since)
+        if not self._held:
+            self._hold_timer.cancel()
+
+    def status(self) -> dict[str, Any]:
+        """What the simulator's diagnostics add: the holder and the refusals."""
+        claim = self.claim
+        by_node = ", ".join(f"{who} {n}" for who, n in sorted(claim.refused.items()))
+        return {
+            "command_claim": claim.holder or "",
+            "refused_commands": claim.refused_total,
+            "refused_by_node": by_node,
+            "superseded_commands": claim.superseded,
+            "claim_moves": claim.moves,
+            "unidentified_commands": self.unidentified,
+        }

@@ -1,0 +1,232 @@
+"""The simulator node: the arm model behind the topics a real arm's sensors give.
+
+Publishes joint_states, strain, sim/true_state, end_effector, contact_wrench, arm_marker,
+/clock and /diagnostics; subscribes joint_command (stamped) and effort_controller/commands
+(DESIGN.md §3–4; :func:`flexlink_sim.node.spec.topology`), both as raw bytes
+(:mod:`flexlink_msgs_py.codec.command_topics`). Parameters: :mod:`flexlink_sim.node.spec`.
+
+* ``mode: realtime``: the arm steps at ``rate_hz`` on absolute monotonic deadlines (a
+  :class:`~flexlink_msgs_py.runtime.deadlines.DeadlineTimer` run by the spin loop, not a ROS
+  timer) with the latest command held; the watchdog and the timing figures are
+  :class:`~flexlink_sim.simulation.stepping.RealTimeStepping`. Header stamps are the node's clock
+  (wall time); /clock carries the simulated time.
+* ``mode: lockstep``: step k's measurements are published (stamps = /clock = k·dt); the
+  command answering them (a joint_command stamped k·dt, or any unstamped one) advances
+  the arm (:class:`~flexlink_sim.simulation.stepping.LockstepStepping`). The run starts once the
+  command publishers and every topic in ``lockstep_subscribers`` are matched; a step
+  unanswered for ``lockstep_resend_s`` is re-sent, the same messages.
+
+Commands count only from the node that holds the command claim
+(:mod:`flexlink_sim.node.command_inputs`): those of any other node are refused, counted per node
+and reported. A rejected command (malformed, wrong length, non-finite) is never applied:
+the last valid one stays held, the rejection counted and reported. In real time a second
+that is not kept (:mod:`flexlink_sim.node.diagnostics`) is a WARN with its figures. A diverging state stops the
+integration with an ERROR diagnostic; the node stays up and ``~/reset`` restores x0.
+"""
+
+from __future__ import annotations
+
+import time
+from functools import partial
+from typing import Any
+
+import numpy as np
+from rclpy.duration import Duration
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from flexlink_msgs_py.codec import convert
+from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS, CommandReader
+from flexlink_msgs_py.parameters.on_node import NodeParameters
+from flexlink_msgs_py.runtime.deadlines import DeadlineTimer
+from flexlink_msgs_py.runtime.runner import run_node
+from flexlink_sim.node import spec
+from flexlink_sim.node.command_inputs import CommandGate
+from flexlink_sim.node.diagnostics import SimStatus
+from flexlink_sim.node.outputs import SimPublisher
+from flexlink_sim.node.robot_parameters import FIRST, declare_model
+from flexlink_sim.simulation import run_summary as run_report
+from flexlink_sim.simulation.simulator import Simulator
+from flexlink_sim.simulation.stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
+
+__all__ = ["SimulatorNode", "main"]
+
+
+class SimulatorNode(Node):
+    """See the module docstring. Raises a ConfigurationError on a bad configuration."""
+
+    def __init__(self, name: str = "simulator", **kwargs: Any):
+        super().__init__(name, **kwargs)
+        self.model, self.mode, origin = declare_model(self, spec.PARAMETERS, True, ("rk4", "tip"))
+        self.lockstep = self.mode == "lockstep"
+        rest = spec.PARAMETERS.without(*FIRST)
+        self.params = NodeParameters(self, rest, spec.sizes(self.model), self.on_parameters)
+        values = self.params.values
+        self.config = spec.sim_config(values, self.model)
+        self.sim = Simulator(self.model, self.config)
+        self.duration: float = values["duration"]
+        self.required_subscribers = spec.lockstep_requirements(values["lockstep_subscribers"])
+        self.realtime = RealTimeStepping(self.model.n_links, self.config.dt, values["command_timeout"])
+        commanders = values["lockstep_command_publishers"]
+        self.lockstep_stepping = LockstepStepping(
+            values["lockstep_resend_s"], commanders, values["lockstep_settle_s"]
+        )
+        self.out = SimPublisher(self, self.model, self.lockstep, values)
+        self.commands = CommandReader(self.model.n_links)
+        self.status = SimStatus(self, values)
+        self.publish_diagnostics = self.status.publish
+        warn = partial(self.publish_diagnostics, convert.WARN)  # a refused command's report
+        self.gate = CommandGate(self, COMMAND_TOPICS, values["command_source"], self.on_command, warn)
+        self.create_service(Trigger, "~/reset", self.on_reset)
+        self.counts = {"steps": 0, "rejected_commands": 0}
+        if self.sim.excursion is not None:  # x0 is outside the small-deflection model
+            self.status.on_excursion(self.sim.excursion)
+        self.done = False
+        self.finishing: float | None = None  # wall time the last step was published
+        self.create_timer(1.0, self.on_status_timer)
+        if self.lockstep:
+            self._start_timer = self.create_timer(0.01, self.on_lockstep_start)
+            if self.lockstep_stepping.resend_after > 0:
+                self.create_timer(min(0.1, self.lockstep_stepping.resend_after), self.on_resend_timer)
+        self.deadline_timers = [] if self.lockstep else [DeadlineTimer(self.config.dt, self.on_realtime_tick)]
+        for timer in self.deadline_timers:  # run by the spin loop (flexlink_msgs_py.runtime.runner.Spinner)
+            timer.start(time.monotonic())
+        self.get_logger().info(run_report.start_text(origin, self.mode, values))
+
+    @property
+    def started(self) -> bool:
+        return self.lockstep_stepping.started if self.lockstep else self.realtime.started
+
+    # -- commands -----------------------------------------------------------------
+    def on_command(self, topic: str, data: bytes) -> None:
+        tau, stamp = None, None  # stamp: the state it answers; None: unstamped, or unreadable
+        try:
+            tau, stamp = self.commands.read(topic, data)
+        except convert.ConversionError as exc:
+            self.counts["rejected_commands"] += 1
+            self.status.last_rejection = f"{topic}: {exc}"
+            self.publish_diagnostics(convert.WARN, f"rejected command on {topic}: {exc}")
+        action = self.lockstep_stepping.on_command(stamp) if self.lockstep else None
+        if tau is not None and action is not LockstepAction.IGNORE:  # lockstep: only the step's answer
+            self.realtime.on_command(tau, time.monotonic(), stamp)
+        if action is LockstepAction.FINISH:
+            self._finish()  # the answer to the last step: recorded, not applied
+        elif action is LockstepAction.ADVANCE:
+            self.advance(self.realtime.command)  # a rejected answer holds the last valid command
+
+    # -- lockstep -----------------------------------------------------------------
+    def on_lockstep_start(self) -> None:
+        matched = self.out.subscribers_matched(self.required_subscribers)
+        commanders = sum(sub.get_publisher_count() for sub in self.gate.subscriptions)
+        if not self.gate.claim.ready:  # a hand-over suite: no active controller has said so yet
+            return
+        if self.lockstep_stepping.try_start(commanders, matched, time.monotonic()):
+            self._start_timer.cancel()
+            self.get_logger().info("lockstep: controller matched, starting")
+            self.publish_step()
+
+    def on_resend_timer(self) -> None:
+        if self.done or not self.lockstep_stepping.resend_due(time.monotonic()):
+            return
+        self.out.resend()
+        self.publish_diagnostics(
+            convert.WARN,
+            f"lockstep: no answer to step {self.sim.step_index} for "
+            f"{self.lockstep_stepping.resend_after:g} s, re-sent it",
+        )
+
+    # -- real time ----------------------------------------------------------------
+    def on_realtime_tick(self) -> None:
+        tick = self.realtime.on_tick(time.monotonic())
+        if tick.event is WatchdogEvent.TRIPPED:
+            timeout = self.realtime.command_timeout
+            self.publish_diagnostics(
+                convert.WARN, f"watchdog: no command for {timeout:g} s, applying zero torque"
+            )
+        elif tick.event is WatchdogEvent.RECOVERED:
+            self.publish_diagnostics(convert.OK, "watchdog: commands are back")
+        if tick.tau is None:
+            self.publish_step()
+        else:
+            self.advance(tick.tau)
+
+    # -- stepping and publishing --------------------------------------------------
+    def advance(self, tau: np.ndarray) -> None:
+        if self.done:
+            return
+        was_diverged = self.sim.diverged is not None
+        self.sim.step(tau)
+        self.counts["steps"] += 1
+        if self.sim.excursion is not None:
+            self.status.on_excursion(self.sim.excursion)
+        if self.sim.diverged is not None and not was_diverged:
+            self.get_logger().error(f"integration stopped: {self.sim.diverged}")
+            self.publish_diagnostics(convert.ERROR, f"integration stopped: {self.sim.diverged}")
+        last = bool(self.duration) and self.sim.time >= self.duration - 0.5 * self.config.dt
+        if last:
+            self.finishing = time.monotonic()
+        self.publish_step(last)
+        if last and not self.lockstep:
+            self._finish()
+
+    def publish_step(self, last: bool = False) -> None:
+        wall = self.get_clock().now().nanoseconds if not self.lockstep else None
+        stamp = self.out.publish(self.sim, wall)
+        now = time.monotonic()
+        if self.lockstep:
+            self.lockstep_stepping.on_published(now, last, stamp)
+        else:
+            self.realtime.on_published(now, stamp)
+
+    def _finish(self) -> None:
+        self.done = True
+        self.status.finish()
+
+    # -- status, reset, parameters --------------------------------------------------
+    def status_values(self) -> dict[str, Any]:
+        return self.status.values()
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """Every counter of the run by name (those of ``/diagnostics``)."""
+        return {k: v for k, v in self.status_values().items() if k in run_report.COUNTERS}
+
+    def on_status_timer(self) -> None:
+        if self.finishing is not None and not self.done and time.monotonic() - self.finishing > 2.0:
+            self.get_logger().warning("no answer to the last step within 2 s")
+            self._finish()
+        self.status.on_timer()
+
+    def flush(self, timeout_s: float = 2.0) -> None:
+        """Wait until reliable subscribers have acknowledged everything published."""
+        self.out.flush(Duration(seconds=timeout_s))
+
+    def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.sim.reset()
+        self.realtime.reset_command()
+        response.success = True
+        response.message = f"state reset to x0 at t = {self.sim.time:g} s"
+        self.publish_diagnostics(convert.OK, response.message)
+        return response
+
+    def on_parameters(self, changes: dict[str, Any]) -> None:
+        """Run-time changes, already validated by the table: the limits and the watchdog."""
+        if "max_effort" in changes:
+            self.sim.config = self.config = spec.with_max_effort(self.config, changes["max_effort"])
+        if "command_timeout" in changes:
+            self.realtime.command_timeout = changes["command_timeout"]
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(
+        SimulatorNode,
+        "simulator",
+        args=args,
+        until=lambda node: node.done,
+        before_destroy=lambda node: node.flush(),
+        table=spec.PARAMETERS,
+    )
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,240 @@
+"""When the simulator steps, in each timing mode (DESIGN.md §4): pure protocol classes.
+
+Times are float seconds of a monotonic clock, passed in by the caller, so every rule here
+is tested without ROS or a wall clock (``tests/flexlink_sim/test_stepping.py``).
+
+* :class:`RealTimeStepping`: a wall-clock tick at ``dt`` with the newest valid command
+  held (zero-order hold). A command older than ``command_timeout`` trips the watchdog:
+  zero torque until commands return. A stamped command (``joint_command``: its stamp is
+  the state it answers) older than the one held is dropped (``stale_commands``), never
+  applied. It also keeps the timing figures: periods the tick missed, steps whose answer
+  came late (no answer to the step's state between its publication and the next tick),
+  and the command latency: a stamped command's arrival minus the publication of the
+  state it answers (exact); an unstamped one's (``effort_controller/commands``) minus the
+  publication of the newest state (a lower bound).
+* :class:`LockstepStepping`: step 0 waits until every command publisher of the suite is
+  matched, then step k waits for the command that answers it: a stamped command answers
+  step k only if its stamp is step k's (an answer to an earlier step, e.g. repeated after a
+  re-send, is ``stale_commands`` and ignored); an unstamped one answers whatever step is
+  out. A step left unanswered for ``resend_after`` seconds is sent again (the same
+  messages), since a sample can be lost to a subscriber while discovery settles, and the
+  controllers answer the repeated stamp again.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexlink_sim.simulation.latency import LatencyHistogram
+
+__all__ = ["LockstepAction", "LockstepStepping", "RealTimeStepping", "Tick", "WatchdogEvent"]
+
+FloatArray = NDArray[np.float64]
+
+
+class WatchdogEvent(Enum):
+    TRIPPED = "tripped"
+    RECOVERED = "recovered"
+
+
+@dataclass(frozen=True)
+class Tick:
+    """What one real-time tick asks for.
+
+    Attributes:
+        tau: the torque to step with [N·m], ``(n,)``; None on the first tick, which only
+            publishes the initial state.
+        event: the watchdog's transition at this tick, if any.
+    """
+
+    tau: FloatArray | None
+    event: WatchdogEvent | None = None
+
+
+class RealTimeStepping:
+    """The zero-order hold, the watchdog and the timing figures of real-time stepping."""
+
+    def __init__(self, n_joints: int, dt: float, command_timeout: float):
+        self.dt = dt
+        self.command_timeout = command_timeout
+        self.command = np.zeros(n_joints)
+        self.last_command_s: float | None = None
+        self.watchdog_tripped = False
+        self.watchdog_trips = 0
+        self.missed_periods = 0
+        self.late_commands = 0
+        self.steps_without_command = 0  # no command at all since the state went out
+        self.commanded_steps = 0
+        self.stale_commands = 0
+        self.latency = LatencyHistogram()
+        self.window_latency = LatencyHistogram()  # since the last take_window()
+        self._window_late = 0
+        self._published_s: float | None = None
+        self._published_stamp: int | None = None
+        self._recent: deque[tuple[int, float]] = deque(maxlen=_RECENT_STATES)  # (stamp, sent)
+        self._held_stamp = -1
+        self._command_since_publish = False
+        self._any_since_publish = False
+        self._last_tick: float | None = None
+        self._zero = np.zeros(n_joints)
+
+    @property
+    def started(self) -> bool:
+        """The first tick has come (it publishes the initial state)."""
+        return self._last_tick is not None
+
+    def on_command(self, tau: FloatArray, now: float, stamp: int | None = None) -> bool:
+        """A valid command arrived at ``now``, answering the state of ``stamp`` [ns] (None:
+        unstamped). Returns False, and holds nothing, for a stamped command older than the
+        one held."""
+        if stamp is not None:
+            if stamp < self._held_stamp:
+                self.stale_commands += 1
+                return False
+            self._held_stamp = stamp
+        self.command = tau
+        self.last_command_s = now
+        sent = self._published_s if stamp is None else self._sent(stamp)
+        if sent is not None:
+            self.latency.add(now - sent)
+            self.window_latency.add(now - sent)
+        if self._published_s is not None and (stamp is None or stamp == self._published_stamp):
+            self._command_since_publish = True
+        self._any_since_publish = True
+        return True
+
+    def _sent(self, stamp: int) -> float | None:
+        """When the state of ``stamp`` went out (None: not one of the recent ones)."""
+        for got, sent in reversed(self._recent):
+            if got == stamp:
+                return sent
+        return None
+
+    def on_published(self, now: float, stamp: int = -1) -> None:
+        """A step's state, stamped ``stamp`` [ns], went out at ``now``."""
+        self._published_s = now
+        self._published_stamp = stamp
+        self._recent.append((stamp, now))
+        self._command_since_publish = False
+        self._any_since_publish = False
+
+    def on_tick(self, now: float) -> Tick:
+        if self._last_tick is not None and now - self._last_tick > 1.5 * self.dt:
+            self.missed_periods += int((now - self._last_tick) / self.dt - 0.5)
+        first = self._last_tick is None
+        self._last_tick = now
+        if first:
+            return Tick(None)
+        if self.last_command_s is None:  # no controller yet: zero torque, not a watchdog trip
+            return Tick(self._zero)
+        self.commanded_steps += 1  # steps since the first command: what can be late
+        if not self._command_since_publish:
+            self.late_commands += 1
+        if not self._any_since_publish:  # the figure before commands were stamped
+            self.steps_without_command += 1
+        fresh = now - self.last_command_s <= self.command_timeout
+        event = None
+        if not fresh and not self.watchdog_tripped:
+            self.watchdog_tripped = True
+            self.watchdog_trips += 1
+            event = WatchdogEvent.TRIPPED
+        elif fresh and self.watchdog_tripped:
+            self.watchdog_tripped = False
+            event = WatchdogEvent.RECOVERED
+        return Tick(self.command if fresh else self._zero, event)
+
+    def reset_command(self) -> None:
+        self.command = np.zeros_like(self.command)
+        self._held_stamp = -1
+
+    def take_window(self) -> tuple[int, float | None]:
+        """Late steps and the latency p99 [s] since the last call (a trend), then restart."""
+        late = self.late_commands - self._window_late
+        p99 = self.window_latency.percentile(99)
+        self._window_late = self.late_commands
+        self.window_latency = LatencyHistogram()
+        return late, p99
+
+
+class LockstepAction(Enum):
+    IGNORE = "ignore"  # nobody waits for a command: counted as unexpected
+    ADVANCE = "advance"  # the answer to step k: step the arm, publish step k + 1
+    FINISH = "finish"  # the answer to the last step: the run is complete
+
+
+#: the states whose publication times are kept for timing a stamped answer
+_RECENT_STATES = 64
+
+
+class LockstepStepping:
+    """Step k waits for its answer; an unanswered step is re-sent after ``resend_after``
+    seconds (0: never)."""
+
+    def __init__(self, resend_after: float, commanders: int = 1, settle_s: float = 0.0):
+        self.resend_after = resend_after
+        self.commanders = commanders
+        self.settle_s = settle_s
+        self._ready_since: float | None = None
+        self.started = False
+        self.awaiting = False
+        self.last_step = False  # the step now out is the run's last
+        self.unexpected_commands = 0
+        self.stale_commands = 0
+        self.resends = 0
+        self._sent_s = 0.0
+        self._stamp = -1
+
+    def try_start(self, commanders: int, subscribers_matched: bool, now: float = 0.0) -> bool:
+        """True once, when ``self.commanders`` command publishers (every controller of the
+        suite, active or on standby: our reader must know the active one's writer before
+        its first answer, or it drops it) and every needed subscriber have been matched
+        for ``settle_s`` seconds (at ``now``, monotonic): a writer matching its reader does
+        not mean the reader has matched the writer, and a late reader of a volatile topic
+        loses what was sent before it matched (a recorder across hosts lost the first 256
+        estimates)."""
+        if self.started:
+            return False
+        if commanders < max(1, self.commanders) or not subscribers_matched:
+            self._ready_since = None
+            return False
+        if self._ready_since is None:
+            self._ready_since = now
+        if now - self._ready_since < self.settle_s:
+            return False
+        self.started = True
+        return True
+
+    def on_published(self, now: float, last: bool = False, stamp: int = -1) -> None:
+        """Step ``stamp`` [ns] went out at ``now`` (``last``: the run's last step)."""
+        self.awaiting = True
+        self.last_step = last
+        self._sent_s = now
+        self._stamp = stamp
+
+    def on_command(self, stamp: int | None = None) -> LockstepAction:
+        """A command arrived, answering step ``stamp`` (None: unstamped, or unreadable: a
+        rejected answer still answers, with the last valid command held)."""
+        if stamp is not None and stamp != self._stamp:
+            self.stale_commands += 1  # an answer to another step: never applied to this one
+            return LockstepAction.IGNORE
+        if not self.awaiting:
+            self.unexpected_commands += 1
+            return LockstepAction.IGNORE
+        self.awaiting = False
+        return LockstepAction.FINISH if self.last_step else LockstepAction.ADVANCE
+
+    def resend_due(self, now: float) -> bool:
+        """True when the step out has waited ``resend_after`` s since it was (re-)sent;
+        the caller sends it again."""
+        if not (self.started and self.awaiting and self.resend_after > 0):
+            return False
+        if now - self._sent_s < self.resend_after:
+            return False
+        self._sent_s = now
+        self.resends += 1
+        return True
