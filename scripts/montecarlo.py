@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""``flexlink_control.cli.montecarlo`` (installed as ``flexlink-montecarlo``); ``--help`` says what it does."""
+"""``flexlink_control.cli.montecarlo`` (installed as ``flexlink-montecarlo``); ``--help``
+says what it does."""
 
 from flexlink_control.cli.montecarlo import main
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""``flexlink_control.cli.recover_bag`` (installed as ``flexlink-recover-bag``); ``--help`` says what it does."""
+"""``flexlink_control.cli.recover_bag`` (installed as ``flexlink-recover-bag``); ``--help``
+says what it does."""
 
 from flexlink_control.cli.recover_bag import main
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""``flexlink_control.cli.rest_to_rest`` (installed as ``flexlink-rest-to-rest``); ``--help`` says what it does."""
+"""``flexlink_control.cli.rest_to_rest`` (installed as ``flexlink-rest-to-rest``);
+``--help`` says what it does."""
 
 from flexlink_control.cli.rest_to_rest import main
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""``flexlink_control.cli.send_trajectory`` (installed as ``flexlink-send-trajectory``); ``--help`` says what it does."""
+"""``flexlink_control.cli.send_trajectory`` (installed as ``flexlink-send-trajectory``);
+``--help`` says what it does."""
 
 from flexlink_control.cli.send_trajectory import main
 

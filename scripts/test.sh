@@ -11,6 +11,7 @@ py="${FLEXLINK_VENV:-$root/.venv}/bin/python"
 echo "== ruff check";  "$py" -m ruff check .
 echo "== ruff format"; "$py" -m ruff format --check .
 echo "== mypy";        "$py" -m mypy
+echo "== lint-imports"; "$(dirname "$py")/lint-imports"
 echo "== pytest"
 set +e
 "$py" -m pytest "$@"

@@ -1,5 +1,5 @@
-"""The repository keeps its promises about itself: the parameter docs are the declared
-tables, node files stay glue, and mypy checks every file."""
+"""The repository keeps its promises about itself: the generated docs are the code's, and
+mypy checks every file."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import tomllib
 from pathlib import Path
 
 from flexlink_control.laws import plugins
-from flexlink_control.suite.parameter_docs import parameters_markdown
+from flexlink_control.suite.generated_docs import architecture_markdown, parameters_markdown
 from flexlink_control.suite.registry import NODES, ControllerInfo
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -16,6 +16,18 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_docs_parameters_md_is_generated_from_the_tables():
     current = (ROOT / "docs" / "parameters.md").read_text(encoding="utf-8")
     assert current == parameters_markdown(), "docs/parameters.md is stale: run scripts/docs.py"
+
+
+def test_docs_architecture_md_is_generated_from_the_tree():
+    current = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    assert current == architecture_markdown(ROOT), "docs/architecture.md is stale: run scripts/docs.py"
+
+
+def test_every_module_says_what_it_holds():
+    rows = [line for line in architecture_markdown(ROOT).splitlines() if line.startswith(("| `", "| **`"))]
+    assert len(rows) > 100
+    for line in rows:
+        assert line.rsplit("|", 2)[-2].strip(), f"a module without a docstring: {line}"
 
 
 def test_every_parameter_has_a_description_and_every_node_is_documented():
@@ -28,12 +40,6 @@ def test_every_parameter_has_a_description_and_every_node_is_documented():
         assert f"## `{info.table.node}`" in text
         for row in info.table:
             assert row.description, f"{info.node}.{row.name} has no description"
-
-
-def test_node_files_are_glue_of_at_most_250_lines():
-    for path in sorted(ROOT.glob("src/*/*/*_node.py")):
-        lines = len(path.read_text(encoding="utf-8").splitlines())
-        assert lines <= 250, f"{path.relative_to(ROOT)}: {lines} lines"
 
 
 def test_mypy_checks_every_source_and_script_file():

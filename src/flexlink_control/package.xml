@@ -3,7 +3,7 @@
 <package format="3">
   <name>flexlink_control</name>
   <version>0.1.0</version>
-  <description>Control laws for flexible-link arms (inverse dynamics, energy, sliding mode, force).</description>
+  <description>Control laws for flexible-link arms as plugins, the controller node, the suite's launcher and the studies.</description>
   <maintainer email="flexlink-dev@example.com">flexlink developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -20,6 +20,13 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>flexlink_msgs_py</exec_depend>
+
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

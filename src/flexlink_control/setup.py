@@ -11,11 +11,23 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    install_requires=[
+        "setuptools",
+        "numpy",
+        "scipy",
+        "PyYAML",
+        "matplotlib",
+        "Pillow",
+        "dask",
+        "distributed",
+    ],
     zip_safe=False,
     maintainer="flexlink developers",
     maintainer_email="flexlink-dev@example.com",
-    description="Control laws for flexible-link arms (inverse dynamics, energy, sliding mode, force).",
+    description=(
+        "Control laws for flexible-link arms as plugins, the controller node, the suite's launcher "
+        "and the studies."
+    ),
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={

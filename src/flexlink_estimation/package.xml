@@ -3,7 +3,7 @@
 <package format="3">
   <name>flexlink_estimation</name>
   <version>0.1.0</version>
-  <description>Discretisation and Kalman filters for flexible-link arms, and the estimator node.</description>
+  <description>Kalman filter of a flexible-link arm's full state, and the estimator node.</description>
   <maintainer email="flexlink-dev@example.com">flexlink developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -18,6 +18,9 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>flexlink_msgs_py</exec_depend>
 
+
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-filterpy-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -11,11 +11,11 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    install_requires=["setuptools", "numpy", "scipy", "numba", "filterpy"],
     zip_safe=False,
     maintainer="flexlink developers",
     maintainer_email="flexlink-dev@example.com",
-    description="Discretisation and Kalman filters for flexible-link arms, and the estimator node.",
+    description="Kalman filter of a flexible-link arm's full state, and the estimator node.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={

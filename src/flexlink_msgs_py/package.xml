@@ -3,7 +3,7 @@
 <package format="3">
   <name>flexlink_msgs_py</name>
   <version>0.1.0</version>
-  <description>The flexlink interface: topic, joint, mode and gauge names, QoS profiles, numpy-message conversion.</description>
+  <description>The flexlink interface and runtime: names, topics, QoS, topologies, the CDR codec, parameter tables, bag reading and recording, the node runner.</description>
   <maintainer email="flexlink-dev@example.com">flexlink developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -19,6 +19,10 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

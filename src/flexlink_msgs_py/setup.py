@@ -11,11 +11,14 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    install_requires=["setuptools", "numpy", "PyYAML", "rosbags", "mcap"],
     zip_safe=False,
     maintainer="flexlink developers",
     maintainer_email="flexlink-dev@example.com",
-    description="The flexlink interface: topic, joint, mode and gauge names, QoS, numpy-message conversion.",
+    description=(
+        "The flexlink interface and runtime: names, topics, QoS, topologies, the CDR codec, "
+        "parameter tables, bag reading and recording, the node runner."
+    ),
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={

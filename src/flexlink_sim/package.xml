@@ -3,7 +3,7 @@
 <package format="3">
   <name>flexlink_sim</name>
   <version>0.1.0</version>
-  <description>Assumed-modes model of planar flexible-link arms, integrators and the simulator node.</description>
+  <description>Assumed-modes model of planar flexible-link arms, its compiled kernels, the simulator and its node.</description>
   <maintainer email="flexlink-dev@example.com">flexlink developers</maintainer>
   <license>Apache-2.0</license>
 

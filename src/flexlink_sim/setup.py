@@ -15,11 +15,13 @@ setup(
         ("share/" + package_name + "/presets", glob("flexlink_sim/presets/*.yaml")),
         ("share/" + package_name + "/rviz", ["rviz/flexlink.rviz"]),
     ],
-    install_requires=["setuptools"],
+    install_requires=["setuptools", "numpy", "scipy", "numba", "PyYAML"],
     zip_safe=False,
     maintainer="flexlink developers",
     maintainer_email="flexlink-dev@example.com",
-    description="Assumed-modes model of planar flexible-link arms, integrators and the simulator node.",
+    description=(
+        "Assumed-modes model of planar flexible-link arms, its compiled kernels, the simulator and its node."
+    ),
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={

@@ -9,6 +9,7 @@ import pytest
 
 from flexlink_control.laws.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
 from flexlink_control.laws.sliding_mode import BOUNDARIES, SlidingModeGains, sliding_mode_torque
+from flexlink_sim.compiled.dynamics import attach
 from flexlink_sim.model.dynamics import NonPhysicalModelWarning, build_model
 from flexlink_sim.model.params import PRESETS, load_preset
 
@@ -22,7 +23,7 @@ def models(preset: str):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NonPhysicalModelWarning)
         reference, compiled = build_model(load_preset(preset)), build_model(load_preset(preset))
-    compiled.compile()
+    attach(compiled)
     return reference, compiled
 
 

@@ -58,9 +58,11 @@ def test_reading_bags_and_the_pure_modules_import_no_rclpy():
     code = (
         "import sys\n"
         "import flexlink_msgs_py.bag.reader, flexlink_msgs_py.parameters.table, flexlink_msgs_py.topology\n"
-        "import flexlink_msgs_py.runtime.progress, flexlink_msgs_py.runtime.stamp_join, flexlink_msgs_py.errors\n"
+        "import flexlink_msgs_py.runtime.progress, flexlink_msgs_py.runtime.stamp_join\n"
+        "import flexlink_msgs_py.errors\n"
         "import flexlink_sim.node.spec, flexlink_estimation.node.spec\n"
-        "import flexlink_control.suite.registry, flexlink_control.suite.experiment, flexlink_control.studies.montecarlo\n"
+        "import flexlink_control.suite.registry, flexlink_control.suite.experiment\n"
+        "import flexlink_control.studies.montecarlo\n"
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'sensor_msgs', 'std_msgs'))\n"
         "assert not bad, bad\n"
     )

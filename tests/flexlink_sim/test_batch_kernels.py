@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlink_sim.model.population import ArmPopulation, SineDisturbance
+from flexlink_sim.simulation.population import ArmPopulation, SineDisturbance
 
 from .test_kernels import VARIANTS, model_of, vertical
 

@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 from flexlink_sim.model.dynamics import AssumedModesModel, build_model
 from flexlink_sim.model.modal import locked_joint_modes
 from flexlink_sim.model.params import PresetError, load_preset, params_from_mapping, preset_mapping
-from flexlink_sim.model.population import ArmPopulation
+from flexlink_sim.simulation.population import ArmPopulation
 
 
 def arm(preset: str, geometric: bool, modes: int | None = None, **changes) -> AssumedModesModel:

@@ -92,7 +92,7 @@ def test_bad_preset_is_a_clear_error_and_nonzero_exit(tmp_path):
 
 def test_spin_rate_and_joint_angles_set_the_assembled_analysis():
     """deluca's linear model turns unstable between 4.0 and 4.4 rad/s; with the joints
-    locked at rest it has 0.438 Hz first (issue 20's independent evaluation)."""
+    locked at rest it has 0.438 Hz first (an independent evaluation)."""
     info = json.loads(run_info("--preset", "deluca", "--json", "--spin-rate", "4.4").stdout)
     arm = info["assembled_modes"]
     assert info["geometric_stiffness"] is False

@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from flexlink_sim.compiled.dynamics import CompiledDynamics, pack_contact
+from flexlink_sim.compiled.dynamics import CompiledDynamics, attach, pack_contact
 from flexlink_sim.model.contact import ContactSurface
 from flexlink_sim.model.dynamics import build_model, dynamics
 from flexlink_sim.model.integrators import rk4_step
@@ -200,8 +200,8 @@ def test_joint_dynamics_of_one_arm_equal_the_batched_reference(preset: str) -> N
     model = model_of(preset)
     N = model.n_coordinates
     if model.params.physical:
-        model = build_model(model.params)  # a model of its own: compile() attaches
-        model.compile()
+        model = build_model(model.params)  # a model of its own: attach() attaches
+        attach(model)
     rng = np.random.default_rng(8)
     q, qd = rng.normal(size=(N, 3)) * 0.5, rng.normal(size=(N, 3))
     q = np.stack([within_range(model, q[:, b]) for b in range(3)], axis=1)
@@ -220,7 +220,7 @@ def test_joint_dynamics_of_one_arm_equal_the_batched_reference(preset: str) -> N
 
 def test_a_model_uses_only_the_kernels_warmed_for_it() -> None:
     model = model_of("deluca")
-    compiled = model.compile("rk4")
+    compiled = attach(model, "rk4")
     assert model.kernel("rk4") is compiled
     assert model.kernel("mass_matrix_and_bias") is None  # not warm: the expansion answers
     q, qd = np.full(6, 0.1), np.full(6, 0.2)
@@ -228,7 +228,7 @@ def test_a_model_uses_only_the_kernels_warmed_for_it() -> None:
     M_ref, h_ref = model.expansion.mass_matrix_and_bias(q, qd)
     assert np.array_equal(M, M_ref)
     assert np.array_equal(h, h_ref)
-    assert model.compile("mass_matrix_and_bias") is compiled
+    assert attach(model, "mass_matrix_and_bias") is compiled
     assert model.kernel("mass_matrix_and_bias") is compiled
     with pytest.raises(ValueError, match="no compiled kernel"):
-        model.compile("rk5")
+        attach(model, "rk5")

@@ -76,7 +76,7 @@ def test_a_free_link_has_the_frequencies_of_a_beam_on_a_free_hub():
 
 
 def test_deluca_agrees_with_an_independent_evaluation_and_its_damping_is_not_the_presets():
-    """The values of the independent check of the model (issue 20): locked 0.438, 1.973,
+    """The values of the independent check of the model: locked 0.438, 1.973,
     2.669, 16.12 Hz; free 1.42, 2.65, 16.12, 29.29 Hz. The links' ζ = 1 % gives the
     assembled arm 0.90–1.29 % with the joints locked."""
     model = build_model(load_preset("deluca"))

@@ -8,7 +8,7 @@ import pytest
 from flexlink_sim.model.dynamics import build_model, dynamics
 from flexlink_sim.model.integrators import rk4_step
 from flexlink_sim.model.params import load_preset
-from flexlink_sim.model.population import ArmPopulation, SineDisturbance
+from flexlink_sim.simulation.population import ArmPopulation, SineDisturbance
 
 
 def varied(name, stiffness, damping, payload=None):

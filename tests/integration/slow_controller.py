@@ -1,4 +1,4 @@
-"""A controller process that is slower than the period for a while (issue 19's test): the
+"""A controller process that is slower than the period for a while: the
 joint PD baseline, 3 ms a command from 2 s to 4.5 s after its start, at 500 Hz.
 
     python tests/integration/slow_controller.py --ros-args -p preset:=deluca -p controller:=joint_pd

@@ -1,4 +1,4 @@
-"""Faults of a running suite, injected into real node processes over DDS (issue 8):
+"""Faults of a running suite, injected into real node processes over DDS:
 a controller or the estimator killed with SIGKILL mid-run in real time.
 
 The nodes run as separate processes in the test's own ROS domain; the test's probe

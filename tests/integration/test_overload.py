@@ -1,4 +1,4 @@
-"""An overloaded real-time loop says so (issue 19), with real nodes spinning: the
+"""An overloaded real-time loop says so, with real nodes spinning: the
 simulator's WARN with its figures while a callback of the same executor stalls it, and
 its OK when that stops; a controller whose law is slower than the period, the same."""
 

@@ -1,5 +1,5 @@
 """Every node that holds a model takes its robot from ``preset`` or from the ``robot.*``
-parameters of a robot file given with ``--params-file`` (issue 17, item 1: the file used
+parameters of a robot file given with ``--params-file`` (the file used
 to be ignored silently); which one won is logged, and both is an error."""
 
 from __future__ import annotations

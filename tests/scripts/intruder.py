@@ -1,4 +1,4 @@
-"""A node that fights the suite's controller (issue 19's test): it answers every
+"""A node that fights the suite's controller: it answers every
 joint_states message with its own torque on joint_command (the same stamp) and on
 effort_controller/commands, as a forgotten test node or a second launcher would.
 

@@ -1,4 +1,4 @@
-"""Only the claimed controller commands the arm (issue 19), through real processes: an
+"""Only the claimed controller commands the arm, through real processes: an
 intruder that answers every state with its own torque on both command topics is refused,
 reported by name, and changes nothing (lockstep: the trajectory is the same to the bit);
 the claim of an outside controller named at launch; a bad name refused before start."""

@@ -1,4 +1,4 @@
-"""A controller of the user's own, outside the suite (issue 18): a plain rclpy node with
+"""A controller of the user's own, outside the suite: a plain rclpy node with
 standard messages only (examples/outside_controller.py), in its own process, drives the
 simulator that ``launch.py --controller external`` starts, in lockstep and real time."""
 

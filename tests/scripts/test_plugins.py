@@ -1,4 +1,4 @@
-"""Controller plugins (issue 18): the built-in laws and the example package register
+"""Controller plugins: the built-in laws and the example package register
 through the entry-point group; a plugin runs through launch.py; a broken plugin and bad
 gains are refused before anything starts, naming the package and the reason."""
 

@@ -452,7 +452,7 @@ def test_a_real_time_bag_is_put_on_simulated_time_through_the_recorded_clock(tmp
 
 
 def test_a_real_time_bag_from_a_stalling_recorder_has_no_steps_in_time(tmp_path):
-    """A loaded machine (issue 17, item 7): the simulator misses periods (wall stamps 2 s
+    """A loaded machine: the simulator misses periods (wall stamps 2 s
     per simulated s) and the recorder stalls three times (60, 25 and 200 ms of sim time);
     when it resumes it logs the stall's true states first, then their clocks, as a
     recorder taking per-topic batches does. Every true state keeps its own step's time:

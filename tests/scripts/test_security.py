@@ -1,4 +1,4 @@
-"""The trust boundary (issue 19): the pip Fast DDS has no security plugins (checked, so
+"""The trust boundary: the pip Fast DDS has no security plugins (checked, so
 the docs stay true), and the access-control policy the suite ships is its topologies."""
 
 from __future__ import annotations

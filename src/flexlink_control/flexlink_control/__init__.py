@@ -1,4 +1,10 @@
-"""flexlink_control: control laws for flexible-link arms (pure) and their nodes."""
+"""flexlink_control: control laws for flexible-link arms and what runs them.
+
+:mod:`.laws` (pure: the law protocol, the plugin API, the laws), :mod:`.reference`
+(trajectories, shapers), :mod:`.node` (the controller node that hosts any law),
+:mod:`.suite` (experiments, launch, registry), :mod:`.studies` (dispatch, sweeps, Monte
+Carlo, the report) and :mod:`.cli` (the command lines).
+"""
 
 from flexlink_control.laws.energy import EnergyController, EnergyGains
 from flexlink_control.laws.force import ForceController, ForceGains

@@ -1,13 +1,11 @@
-"""flexlink_msgs_py: the interface of the flexlink suite.
+"""flexlink_msgs_py: the interface of the flexlink suite, and what its nodes run on.
 
-Topic names (:mod:`.topics`), joint/mode/gauge names (:mod:`.names`), QoS profiles
-(:mod:`.qos`), numpy ⇄ message conversions (:mod:`.convert`), node topologies
-(:mod:`.topology`), parameter tables (:mod:`.param_table`) and the error hierarchy
-(:mod:`.errors`), defined here and nowhere else.
-
-Importing the package imports nothing else: the pure modules (``errors``, ``names``,
-``topics``, ``topology``, ``param_table``, ``bagread``) load without rclpy, the ROS ones
-(``qos``, ``convert``, ``ros_parameters``, ``runner``, the recorder node) with it.
+At the top, the contract: topic names (:mod:`.topics`), joint/mode/gauge names
+(:mod:`.names`), QoS profiles (:mod:`.qos`), node topologies (:mod:`.topology`), the
+error hierarchy (:mod:`.errors`). Below: :mod:`.codec` (messages on the wire),
+:mod:`.parameters` (a node's parameter table), :mod:`.bag` (recording and reading
+rosbag2) and :mod:`.runtime` (the node runner, deadlines, lockstep gating). Importing
+the package imports nothing else.
 """
 
 __all__: list[str] = []

@@ -5,16 +5,25 @@ mean "the user's configuration is wrong" (a parameter, a preset, an experiment f
 command line) derive from :class:`ConfigurationError`: a ``main()`` catches exactly that,
 prints its one line and exits 2; anything else is a bug and shows its traceback.
 
-Both also derive from ``ValueError``, so code written against the earlier plain
-``ValueError`` classes keeps working.
+Both also derive from ``ValueError``. A run that went through but failed (a study's
+job, a diverged run) exits :data:`EXIT_FAILED`.
 """
 
 from __future__ import annotations
 
-__all__ = ["EXIT_CONFIG", "ConfigurationError", "ConversionError", "FlexlinkError", "InputError"]
+__all__ = [
+    "EXIT_CONFIG",
+    "EXIT_FAILED",
+    "ConfigurationError",
+    "ConversionError",
+    "FlexlinkError",
+    "InputError",
+]
 
 #: the exit status of a ``main()`` refused by a :class:`ConfigurationError`
 EXIT_CONFIG = 2
+#: the exit status of a command whose runs (some of them) failed
+EXIT_FAILED = 1
 
 
 class FlexlinkError(ValueError):

@@ -1,4 +1,4 @@
-"""Joint, mode, gauge and state names of the flexlink interface (DESIGN.md §3)."""
+"""Joint, mode, gauge and state names of the flexlink interface (docs/interface.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Topic names and types of the flexlink suite (DESIGN.md §3), relative so a namespace works."""
+"""Topic names and types of the flexlink suite (docs/interface.md), relative so a namespace works."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
-"""flexlink_sim: the robot model of flexible-link arms (pure numpy/scipy) and the simulator.
+"""flexlink_sim: the robot model of flexible-link arms and the simulator.
 
-The model never imports rclpy; the node adapters live in ``*_node.py`` modules.
+:mod:`.model` (pure numpy/scipy) and :mod:`.compiled` (its numba kernels) are the one
+model of the project; :mod:`.simulation` steps it; :mod:`.node` is the simulator node.
 """
 
 from flexlink_sim.model.contact import ContactSurface

@@ -1,1 +1,2 @@
-"""The command lines (flexlink-launch, flexlink-report, …): argument parsing over the library; scripts/ holds one-line wrappers."""
+"""The command lines (flexlink-launch, flexlink-report, …): argument parsing over the
+library; scripts/ holds one-line wrappers."""

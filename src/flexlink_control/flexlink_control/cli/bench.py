@@ -27,7 +27,7 @@ Each case is a fixed amount of work, so runs are comparable (~3 min in all):
 - ``startup``: a fresh process that builds one node and exits, with an empty numba
   cache (cold: the kernels compile) and then with it filled (warm).
 - ``batched``: arm-steps per second of B arms stepped together by
-  ``flexlink_sim.model.population`` (RK4, 1 ms), B = 1, 100, 1000, 10 000, compiled (the
+  ``flexlink_sim.simulation.population`` (RK4, 1 ms), B = 1, 100, 1000, 10 000, compiled (the
   default) and, at the largest B, the numpy reference (``…_numpy``).
 
 ``--smoke`` runs every case briefly and applies no threshold; CI runs it.
@@ -62,11 +62,12 @@ from flexlink_control.laws.sliding_mode import SlidingModeController, SlidingMod
 from flexlink_control.suite.wiring import check_scheduling
 from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterConfig
 from flexlink_msgs_py.runtime import proc_stats, progress
+from flexlink_sim.compiled.dynamics import attach
 from flexlink_sim.model.contact import ContactSurface
 from flexlink_sim.model.dynamics import ArmModel, NonPhysicalModelWarning, build_model, dynamics
 from flexlink_sim.model.integrators import rk4_step
 from flexlink_sim.model.params import load_preset
-from flexlink_sim.model.population import ArmPopulation
+from flexlink_sim.simulation.population import ArmPopulation
 
 ROOT = Path()  # experiments/ is the working directory's (the repository's)
 DT = 1e-3
@@ -118,7 +119,7 @@ def core_cases(calls: int, blocks: int) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for preset in ("book", "deluca"):
         reference, model = _model(preset), _model(preset)
-        compiled = model.compile()
+        compiled = attach(model)
         n, N = model.n_links, model.n_coordinates
         x = np.zeros(2 * N)
         x[:n] = (0.3, 0.5)

@@ -34,11 +34,10 @@ from flexlink_control.studies.dispatch import DispatchError, Job, add_backend_ar
 from flexlink_control.studies.jobs import LockstepRun, clear_bag, run_lockstep
 from flexlink_control.studies.report import outcome, report
 from flexlink_control.suite.experiment import load_experiment
-from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError, FlexlinkError
+from flexlink_msgs_py.errors import EXIT_CONFIG, EXIT_FAILED, ConfigurationError, FlexlinkError
 from flexlink_msgs_py.runtime.domains import DEFAULT_RANGE, parse_range
 
 ROOT = Path()  # experiments/ and report/ are the working directory's (the repository's)
-EXIT_FAILED = 1
 
 STUDY = [
     "seed_5_2_5_1_inverse_dynamics",

@@ -32,9 +32,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from flexlink_control.suite import wiring as suite
 from flexlink_control.suite.experiment import EXTERNAL, ExperimentError, load_experiment, with_overrides
 from flexlink_control.suite.registry import CONTROLLERS
-from flexlink_control.suite import wiring as suite
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
 from flexlink_msgs_py.runtime.namespaces import check_namespace
@@ -115,7 +115,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--progress-json",
         action="store_true",
-        help="the simulator prints its progress as JSON lines (flexlink_msgs_py.runtime.progress), for scripts",
+        help="the simulator prints its progress as JSON lines (flexlink_msgs_py.runtime.progress), "
+        "for scripts",
     )
     args = parser.parse_args(argv)
     if args.duration is not None and not args.duration > 0:

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Swap the active controller of a running flexlink suite, the ros2_control way
-(:func:`flexlink_control.node.switch_node.switch`; its docstring says how the hand-over works).
+(:func:`flexlink_control.suite.switch_node.switch`; its docstring says how the hand-over works).
 
     scripts/switch_controller.py --to sliding_mode [--namespace /arm1] [--domain-id 7]
 
@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from flexlink_control.node.switch_node import SwitchError, switch
 from flexlink_control.suite.registry import CONTROLLERS
+from flexlink_control.suite.switch_node import SwitchError, switch
 from flexlink_msgs_py.runtime.suite_cli import add_suite_arguments, apply_suite_arguments
 
 

@@ -1,1 +1,2 @@
-"""The controller node that hosts any law plugin: lifecycle, inputs, hand-over, commands; and the switch node."""
+"""The controller node that hosts any law plugin: lifecycle, inputs, hand-over, commands;
+and the switch node."""

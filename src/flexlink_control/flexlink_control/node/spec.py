@@ -74,7 +74,8 @@ COMMON = ParamTable(
             "str",
             "",
             "input shaper in front of the law, on every reference (set-point steps and "
-            "joint_reference trajectories): zv, zvd, zvdd, or '' for none (flexlink_control.reference.shaping)",
+            "joint_reference trajectories): zv, zvd, zvdd, or '' for none "
+            "(flexlink_control.reference.shaping)",
             choices=("", *SHAPERS),
         ),
         Param(

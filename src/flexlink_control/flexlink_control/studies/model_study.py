@@ -1,5 +1,5 @@
 """The seed's inverse-dynamics experiments (§5.2.5.1, §5.3.4.1) on the pure model core
-(pure: no ROS). ``scripts/study.py`` is the command line that runs :data:`CASES`, writes
+(pure: no ROS). ``scripts/model_study.py`` is the command line that runs :data:`CASES`, writes
 the metrics and plots; its docstring says what the study shows.
 
 Each case runs with full-state feedback, the control sampled at 1 kHz and held over each

@@ -32,9 +32,9 @@ from flexlink_msgs_py.errors import ConfigurationError
 from flexlink_msgs_py.parameters.table import ParameterError, ParamTable
 from flexlink_sim.model.dynamics import ArmModel, AssumedModesModel, NonPhysicalModelWarning, build_model
 from flexlink_sim.model.params import PresetError, load_preset
-from flexlink_sim.model.population import ArmPopulation, SineDisturbance
 from flexlink_sim.model.validity import deflection_figures
 from flexlink_sim.node import spec as simulator_spec
+from flexlink_sim.simulation.population import ArmPopulation, SineDisturbance
 from flexlink_sim.simulation.simulator import diverged
 
 __all__ = [

@@ -1,1 +1,2 @@
-"""A suite: the experiment format, the node registry, the wiring and launch of a run, the access policy, the generated parameter docs."""
+"""A suite: the experiment format, the node registry, the wiring and launch of a run, the
+access policy, the generated parameter docs."""

@@ -19,9 +19,10 @@ import numpy as np
 from flexlink_control.laws.inverse_dynamics import InverseDynamicsGains, inverse_dynamics_torque
 from flexlink_control.laws.sliding_mode import SlidingModeGains, sliding_mode_torque
 from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterConfig
+from flexlink_sim.compiled.dynamics import attach
 from flexlink_sim.model.dynamics import NonPhysicalModelWarning, build_model
 from flexlink_sim.model.params import PRESETS, load_preset
-from flexlink_sim.model.population import ArmPopulation
+from flexlink_sim.simulation.population import ArmPopulation
 
 __all__ = ["main", "warm"]
 
@@ -33,7 +34,7 @@ def warm() -> float:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NonPhysicalModelWarning)
             model = build_model(load_preset(preset))
-        model.compile()
+        attach(model)
         ArmPopulation(model, 2)  # the batched kernel (one compilation serves every preset)
         n, N = model.n_links, model.n_coordinates
         for discretisation in ("tustin", "zoh"):
@@ -50,7 +51,7 @@ def warm() -> float:
 
 
 def main() -> int:
-    print(f"kernel_cache: every kernel compiled or loaded in {warm():.1f} s", flush=True)
+    print(f"warm_kernels: every kernel compiled or loaded in {warm():.1f} s", flush=True)
     return 0
 
 

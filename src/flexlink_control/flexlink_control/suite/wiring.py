@@ -3,10 +3,11 @@
 :func:`node_parameters` gives every node of a suite its parameters. In lockstep each
 publisher must see its subscribers matched before it sends (a sample sent before a
 subscriber matched would be lost to it): those counts come from the nodes' topologies
-(:mod:`flexlink_msgs_py.topology`, one pure function per node in :data:`~flexlink_control.suite.registry.NODES`),
-never from a list written here. :func:`run_processes` runs the nodes as processes,
-:func:`flexlink_msgs_py.runtime.runner.run_in_process` in one. ``scripts/launch.py`` is the
-command line over this module.
+(:mod:`flexlink_msgs_py.topology`, one pure function per node in
+:data:`~flexlink_control.suite.registry.NODES`), never from a list written here.
+:func:`run_processes` runs the nodes as processes,
+:func:`flexlink_msgs_py.runtime.runner.run_in_process` in one.
+:mod:`flexlink_control.cli.launch` (``flexlink-launch``) is the command line over this module.
 """
 
 from __future__ import annotations
@@ -31,9 +32,9 @@ from typing import Any
 import yaml
 
 from flexlink_control.laws import plugins
+from flexlink_control.suite import access_policy as security
 from flexlink_control.suite.experiment import CONTACT_KEYS, EXTERNAL, Experiment, ExperimentError
 from flexlink_control.suite.registry import CONTROLLERS, NODES, ControllerInfo
-from flexlink_control.suite import access_policy as security
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
 from flexlink_msgs_py.errors import ConfigurationError

@@ -1,4 +1,4 @@
-"""Recorder node: every flexlink topic (DESIGN.md §3) into a rosbag2, written with rosbags.
+"""Recorder node: every flexlink topic (docs/interface.md) into a rosbag2, written with rosbags.
 
 Subscriptions are raw (serialized CDR bytes), written as received, with the node's
 clock as the log time (sim time when ``use_sim_time`` is set). A topic enters the bag

@@ -1,4 +1,4 @@
-"""The two command topics on the wire (DESIGN.md §3; pure: no ROS import).
+"""The two command topics on the wire (docs/interface.md; pure: no ROS import).
 
 * ``joint_command`` (sensor_msgs/JointState): names ``joint1..n``, ``effort`` = the
   torques [N·m], ``header.stamp`` = the stamp of the state the command answers. What the

@@ -1,4 +1,4 @@
-"""numpy ⇄ message conversion for every topic of DESIGN.md §3.
+"""numpy ⇄ message conversion for every topic of docs/interface.md.
 
 Builders take numpy arrays and a stamp in integer nanoseconds and return messages.
 Readers validate what they read (lengths, finiteness, names; by name when the order

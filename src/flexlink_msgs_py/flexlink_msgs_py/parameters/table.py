@@ -318,7 +318,7 @@ def help_text(program: str, table: ParamTable) -> str:
     return "\n".join(out) + "\n"
 
 
-#: the timing modes of DESIGN.md §4
+#: the timing modes of docs/interface.md, Timing
 MODES = ("realtime", "lockstep")
 #: the ``mode`` parameter every flexlink node has (it selects timing and QoS)
 MODE = Param("mode", "str", "realtime", "timing mode (selects timing and QoS)", choices=MODES)

@@ -1,1 +1,2 @@
-"""What every node and launcher runs on: the node runner, deadlines, lockstep gating, clock jumps, overload verdicts, domains and namespaces."""
+"""What every node and launcher runs on: the node runner, deadlines, lockstep gating, clock
+jumps, overload verdicts, domains and namespaces."""

@@ -2,7 +2,7 @@
 
 ``__ns`` moves the nodes and with them the relative topics; the two absolute topics of
 the interface move too: ``/clock`` (each suite's simulator has its own sim time) and
-``/diagnostics``. DESIGN.md §3.
+``/diagnostics``. docs/interface.md.
 """
 
 from __future__ import annotations

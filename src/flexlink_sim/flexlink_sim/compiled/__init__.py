@@ -1,1 +1,2 @@
-"""Compiled kernels of the model (numba, cache=True): one arm's dynamics and RK4 step, and a batch of arms; the numpy model is their reference."""
+"""Compiled kernels of the model (numba, cache=True): one arm's dynamics and RK4 step, and
+a batch of arms; the numpy model is their reference."""

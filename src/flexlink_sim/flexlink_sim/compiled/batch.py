@@ -1,6 +1,6 @@
 """Compiled kernel of the batched population (numba): one RK4 step of B arms at once.
 
-The numpy form, :meth:`flexlink_sim.model.population.ArmPopulation.dynamics` under
+The numpy form, :meth:`flexlink_sim.simulation.population.ArmPopulation.dynamics` under
 :func:`flexlink_sim.model.integrators.rk4_step`, stays the reference;
 ``tests/flexlink_sim/test_batch_kernels.py`` holds this equal to it (≤ 1e-12 relative)
 on every preset, with and without stiffness, damping and payload variations and the

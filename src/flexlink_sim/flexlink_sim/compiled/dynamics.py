@@ -32,6 +32,7 @@ __all__ = [
     "KERNELS",
     "CompiledDynamics",
     "KernelCompileError",
+    "attach",
     "cholesky",
     "compiled_for",
     "lu_solve",
@@ -597,9 +598,21 @@ class CompiledDynamics:
         return out, bool(ok)
 
 
+def attach(model: ArmModel, *kernels: str) -> CompiledDynamics:
+    """Build (or load from the cache) and attach the model's compiled kernels, warming the
+    named ones (of :data:`KERNELS`; default all); returns them. Nodes do it at start-up for
+    the kernels they use; the numpy forms stay the reference, and are used for any kernel
+    not warmed (:meth:`ArmModel.kernel`)."""
+    if model.compiled is None:
+        model.compiled = CompiledDynamics(model, ())
+    compiled: CompiledDynamics = model.compiled
+    compiled.warm_up(*(kernels or KERNELS))
+    return compiled
+
+
 def compiled_for(model: ArmModel, *kernels: str) -> CompiledDynamics:
-    """The model's attached kernels (:meth:`ArmModel.compile`) with ``kernels`` warmed, or
-    new ones of its arm with only those."""
+    """The model's attached kernels (:func:`attach`) with ``kernels`` warmed, or new ones
+    of its arm with only those."""
     if model.compiled is not None:
         compiled: CompiledDynamics = model.compiled
         compiled.warm_up(*kernels)

@@ -169,22 +169,9 @@ class ArmModel:
         self.damping = np.zeros((N, N))
         self.stiffness = np.zeros((N, N))
         self.warnings: list[str] = []
-        #: the compiled kernels once :meth:`compile` attached them: one arm's M, h and
-        #: joint dynamics then run compiled (a batch stays numpy)
+        #: the compiled kernels once :func:`flexlink_sim.compiled.dynamics.attach` attached
+        #: them: one arm's M, h and joint dynamics then run compiled (a batch stays numpy)
         self.compiled: Any = None
-
-    def compile(self, *kernels: str) -> Any:
-        """Build (or load from the cache) and attach this model's compiled kernels
-        (:class:`flexlink_sim.compiled.dynamics.CompiledDynamics`), warming the named ones (of
-        :data:`flexlink_sim.compiled.dynamics.KERNELS`; default all); returns them. Nodes do it at
-        start-up for the kernels they use; the numpy forms stay the reference, and are
-        used for any kernel not warmed (see :meth:`kernel`)."""
-        from flexlink_sim.compiled.dynamics import KERNELS, CompiledDynamics  # kernels import this module
-
-        if self.compiled is None:
-            self.compiled = CompiledDynamics(self, ())
-        self.compiled.warm_up(*(kernels or KERNELS))
-        return self.compiled
 
     def kernel(self, name: str) -> Any:
         """The attached compiled kernels if ``name`` among them is warm, else None."""

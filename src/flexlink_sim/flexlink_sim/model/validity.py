@@ -14,7 +14,7 @@ clamped-free mode, w/L = 0.1 is a tip slope of 0.138 rad and a neglected shorten
 presets the two bounds together keep u/L below 1.1 % (u/L per slope² is 0.10–0.50, per
 (w/L)² 0.58–0.85 for all but link 2's second deluca mode, whose slope bound binds first):
 about 1 % of a link is the error we accept in the kinematics. At 0.5 rad (the bound
-before issue 20) the shortening is ~8 % of L: figures there are not the arm's.
+before the geometric stiffness) the shortening is ~8 % of L: figures there are not the arm's.
 """
 
 from __future__ import annotations

@@ -1,1 +1,2 @@
-"""The simulator node: its parameters, command inputs, outputs and diagnostics (ROS glue over flexlink_sim.simulation)."""
+"""The simulator node: its parameters, command inputs, outputs and diagnostics (ROS glue
+over flexlink_sim.simulation)."""

@@ -20,18 +20,19 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 from flexlink_msgs_py.codec import convert
 from flexlink_msgs_py.runtime import progress
 from flexlink_msgs_py.runtime.overload import LoadWindow, OverloadWatch
 from flexlink_sim.model.validity import Excursion
+from flexlink_sim.node.command_inputs import CommandGate
+from flexlink_sim.node.outputs import SimPublisher
 from flexlink_sim.simulation import run_summary as run_report
+from flexlink_sim.simulation.simulator import Simulator
+from flexlink_sim.simulation.stepping import LockstepStepping, RealTimeStepping
 
-if TYPE_CHECKING:
-    from flexlink_sim.node.simulator_node import SimulatorNode
-
-__all__ = ["SimStatus", "load_verdict"]
+__all__ = ["SimStatus", "SimulatorView", "load_verdict"]
 
 
 def load_verdict(values: dict[str, Any], watch: OverloadWatch) -> LoadWindow:
@@ -42,8 +43,32 @@ def load_verdict(values: dict[str, Any], watch: OverloadWatch) -> LoadWindow:
     )
 
 
+class SimulatorView(Protocol):
+    """What the status reads of the simulator node
+    (:class:`~flexlink_sim.node.simulator_node.SimulatorNode`)."""
+
+    sim: Simulator
+    realtime: RealTimeStepping
+    lockstep_stepping: LockstepStepping
+    gate: CommandGate
+    out: SimPublisher
+    counts: dict[str, int]
+    mode: str
+    lockstep: bool
+    done: bool
+
+    @property
+    def started(self) -> bool: ...
+
+    def get_logger(self) -> Any: ...
+
+    def get_clock(self) -> Any: ...
+
+    def get_fully_qualified_name(self) -> str: ...
+
+
 class SimStatus:
-    def __init__(self, node: SimulatorNode, values: dict[str, Any]) -> None:
+    def __init__(self, node: SimulatorView, values: dict[str, Any]) -> None:
         self.node = node
         self.progress_json: bool = values["progress_json"]
         self.summary = Path(values["run_summary"]) if values["run_summary"] else None

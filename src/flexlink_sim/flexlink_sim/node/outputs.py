@@ -32,7 +32,7 @@ _NS = 1_000_000_000
 
 
 class SimPublisher:
-    """The simulator's publishers (DESIGN.md §3) and the messages of one step.
+    """The simulator's publishers (docs/interface.md) and the messages of one step.
 
     Args:
         node: the simulator node (an rclpy ``Node``).
@@ -124,7 +124,7 @@ class SimPublisher:
 
     def resend(self) -> None:
         """Lockstep: the step out, again, the same messages (its subscribers take each
-        stamp once: see DESIGN.md §4)."""
+        stamp once: see docs/interface.md, Timing)."""
         for topic, msg in self._last_step:
             self._put(topic, msg)
 

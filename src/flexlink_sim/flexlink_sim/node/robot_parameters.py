@@ -17,7 +17,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from flexlink_msgs_py.parameters.on_node import declare_table, given_parameters
 from flexlink_msgs_py.parameters.table import ParamTable
-from flexlink_sim.compiled.dynamics import KERNELS
+from flexlink_sim.compiled.dynamics import KERNELS, attach
 from flexlink_sim.model.dynamics import ArmModel, NonPhysicalModelWarning, build_model
 from flexlink_sim.model.params import (
     PresetError,
@@ -106,7 +106,7 @@ def declare_model(
         for w in caught:
             node.get_logger().warning(str(w.message))
     _declare_robot(node, robot, params)
-    model.compile(*kernels)  # now rather than on the first step
+    attach(model, *kernels)  # now rather than on the first step
     return model, first["mode"], f"robot {params.name!r}, {params.n_links} links, from {origin}"
 
 

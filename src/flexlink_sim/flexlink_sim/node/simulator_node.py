@@ -2,7 +2,7 @@
 
 Publishes joint_states, strain, sim/true_state, end_effector, contact_wrench, arm_marker,
 /clock and /diagnostics; subscribes joint_command (stamped) and effort_controller/commands
-(DESIGN.md §3–4; :func:`flexlink_sim.node.spec.topology`), both as raw bytes
+(docs/interface.md; :func:`flexlink_sim.node.spec.topology`), both as raw bytes
 (:mod:`flexlink_msgs_py.codec.command_topics`). Parameters: :mod:`flexlink_sim.node.spec`.
 
 * ``mode: realtime``: the arm steps at ``rate_hz`` on absolute monotonic deadlines (a
@@ -20,8 +20,8 @@ Commands count only from the node that holds the command claim
 (:mod:`flexlink_sim.node.command_inputs`): those of any other node are refused, counted per node
 and reported. A rejected command (malformed, wrong length, non-finite) is never applied:
 the last valid one stays held, the rejection counted and reported. In real time a second
-that is not kept (:mod:`flexlink_sim.node.diagnostics`) is a WARN with its figures. A diverging state stops the
-integration with an ERROR diagnostic; the node stays up and ``~/reset`` restores x0.
+that is not kept (:mod:`flexlink_sim.node.diagnostics`) is a WARN with its figures. A
+diverging state stops the integration with an ERROR diagnostic; the node stays up and ``~/reset`` restores x0.
 """
 
 from __future__ import annotations

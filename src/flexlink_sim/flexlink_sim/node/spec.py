@@ -305,8 +305,9 @@ PARAMETERS = ParamTable(
             "command_source",
             "str",
             "",
-            "whose commands are applied (flexlink_sim.simulation.command_claim): handoff: the active controller of the "
-            "hand-over (launch.py's suites); /ns/node: only that node (launch.py --external-node); "
+            "whose commands are applied (flexlink_sim.simulation.command_claim): handoff: the active "
+            "controller of the hand-over (launch.py's suites); /ns/node: only that node "
+            "(launch.py --external-node); "
             "'': the hand-over's active controller, else the first node to command",
         ),
         Param(

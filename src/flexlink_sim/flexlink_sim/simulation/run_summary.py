@@ -22,7 +22,8 @@ COUNTERS = (
     "unexpected_commands",
     "stale_commands",
     "lockstep_resends",
-    "refused_commands",  # from nodes that do not hold the command claim (flexlink_sim.simulation.command_claim)
+    # from nodes that do not hold the command claim (flexlink_sim.simulation.command_claim)
+    "refused_commands",
     "superseded_commands",
     "claim_moves",
     "publish_failures",  # messages the middleware refused, dropped (flexlink_sim.node.outputs)

@@ -1,4 +1,4 @@
-"""When the simulator steps, in each timing mode (DESIGN.md §4): pure protocol classes.
+"""When the simulator steps, in each timing mode (docs/interface.md, Timing): pure protocol classes.
 
 Times are float seconds of a monotonic clock, passed in by the caller, so every rule here
 is tested without ROS or a wall clock (``tests/flexlink_sim/test_stepping.py``).

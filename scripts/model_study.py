@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""``flexlink_control.cli.model_study`` (installed as ``flexlink-model-study``); ``--help`` says what it does."""
+"""``flexlink_control.cli.model_study`` (installed as ``flexlink-model-study``); ``--help``
+says what it does."""
 
 from flexlink_control.cli.model_study import main
 

@@ -1,4 +1,4 @@
-"""scripts/study.py (the README's main job at this stage) runs and writes its outputs."""
+"""scripts/model_study.py (the model-level study, no ROS) runs and writes its outputs."""
 
 import json
 import subprocess
@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def run_study(out, duration):
     return subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "study.py"), "--out", str(out), "--duration", duration],
+        [sys.executable, str(ROOT / "scripts" / "model_study.py"), "--out", str(out), "--duration", duration],
         capture_output=True,
         text=True,
         timeout=300,
