@@ -19,7 +19,7 @@ from ros_harness import fresh_domain_id
 from flexlink_msgs_py.bag.reader import read_run
 
 ROOT = Path(__file__).resolve().parents[2]
-LAUNCH = ROOT / "scripts" / "launch.py"
+LAUNCH = ("-m", "flexlink_control.cli.launch")
 INTRUDER = Path(__file__).resolve().parent / "intruder.py"
 OUTSIDE = ROOT / "examples" / "outside_controller.py"
 EXPERIMENT = ROOT / "experiments" / "deluca_energy.yaml"
@@ -49,7 +49,7 @@ def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list
     try:
         out = subprocess.run(
             [
-                *(sys.executable, str(LAUNCH), str(EXPERIMENT), *mode, *extra),
+                *(sys.executable, *LAUNCH, str(EXPERIMENT), *mode, *extra),
                 *("--duration", str(duration), "--bag", str(bag), "--domain-id", str(domain)),
             ],
             capture_output=True,
@@ -157,7 +157,7 @@ def test_an_outside_controller_named_at_launch_holds_the_claim(tmp_path):
 )
 def test_bad_claims_are_refused_before_anything_starts(extra, says):
     out = subprocess.run(
-        [sys.executable, str(LAUNCH), str(EXPERIMENT), "--lockstep", *extra],
+        [sys.executable, *LAUNCH, str(EXPERIMENT), "--lockstep", *extra],
         capture_output=True,
         text=True,
         timeout=60,

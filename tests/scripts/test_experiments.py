@@ -12,7 +12,7 @@ import pytest
 from ros_harness import fresh_domain_id
 
 from flexlink_control.laws import plugins
-from flexlink_control.suite import wiring as suite
+from flexlink_control.suite import wiring
 from flexlink_control.suite.experiment import ExperimentError, load_experiment
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -50,7 +50,7 @@ def test_shipped_experiment_runs_briefly_through_launch(path):
     out = subprocess.run(
         [
             sys.executable,
-            str(ROOT / "scripts" / "launch.py"),
+            *("-m", "flexlink_control.cli.launch"),
             str(path),
             "--lockstep",
             "--in-process",
@@ -77,7 +77,7 @@ def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
     and strain, with a recorder: every publisher waits for all of them."""
     exp = load_experiment(ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml")
     exp = dataclasses.replace(exp, standby=[*exp.standby, {"name": "energy"}])
-    params = suite.node_parameters(exp, lockstep=True, bag=tmp_path / "bag", storage="mcap")
+    params = wiring.node_parameters(exp, lockstep=True, bag=tmp_path / "bag", storage="mcap")
     assert params["sliding_mode_controller"]["initial_state"] == "active"
     assert params["inverse_dynamics_controller"]["initial_state"] == "inactive"
     assert params["energy_controller"]["initial_state"] == "inactive"
@@ -96,7 +96,7 @@ def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
 
 def test_force_experiment_gives_the_surface_to_simulator_and_controller(tmp_path):
     exp = load_experiment(ROOT / "experiments" / "deluca_force.yaml")
-    params = suite.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
+    params = wiring.node_parameters(exp, lockstep=False, bag=None, storage="mcap")
     sim, ctrl = params["simulator"], params["force_controller"]
     assert sim["contact_enabled"] is True
     for key in ("contact_point", "contact_normal", "contact_stiffness"):
@@ -152,7 +152,7 @@ def test_the_report_of_a_run_is_right_for_its_number_of_links(tmp_path, stem, jo
         [
             *(
                 sys.executable,
-                str(ROOT / "scripts" / "launch.py"),
+                *("-m", "flexlink_control.cli.launch"),
                 str(ROOT / "experiments" / f"{stem}.yaml"),
             ),
             *("--lockstep", "--in-process", "--duration", "0.3", "--bag", str(bag)),
@@ -165,7 +165,7 @@ def test_the_report_of_a_run_is_right_for_its_number_of_links(tmp_path, stem, jo
     )
     assert run.returncode == 0, run.stdout + run.stderr
     report = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "report.py"), str(bag), "--out", str(out), "--no-animation"],
+        [sys.executable, "-m", "flexlink_control.cli.report", str(bag), "--out", str(out), "--no-animation"],
         capture_output=True,
         text=True,
         timeout=300,

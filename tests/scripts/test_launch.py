@@ -16,13 +16,13 @@ from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from flexlink_control.suite import wiring as suite
+from flexlink_control.suite import wiring
 from flexlink_msgs_py.bag.reader import read_run
 from flexlink_msgs_py.runtime import proc_stats
 from flexlink_sim.model.params import preset_path
 
 ROOT = Path(__file__).resolve().parents[2]
-LAUNCH = ROOT / "scripts" / "launch.py"
+LAUNCH = ("-m", "flexlink_control.cli.launch")
 SEED = ROOT / "experiments" / "seed_5_2_5_1_inverse_dynamics.yaml"
 REQUIRED = ["/joint_states", "/strain", "/sim/true_state", "/joint_command", "/clock"]
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
@@ -30,7 +30,7 @@ TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 
 def launch(*args: str, timeout: float = 120.0, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, str(LAUNCH), *args, "--domain-id", str(fresh_domain_id())],
+        [sys.executable, *LAUNCH, *args, "--domain-id", str(fresh_domain_id())],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -161,7 +161,7 @@ def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
     proc = subprocess.Popen(
         [
             sys.executable,
-            str(LAUNCH),
+            *LAUNCH,
             str(SEED),
             "--duration",
             "600",
@@ -248,7 +248,7 @@ def test_sched_fifo_runs_every_node_under_the_real_time_policy(form):
     """Every node process (or, in one process, the launcher) runs under SCHED_FIFO: the
     policy field of /proc/<pid>/stat, read while the suite runs."""
     proc = subprocess.Popen(
-        [sys.executable, str(LAUNCH), str(SEED), "--sched-fifo", "10", "--duration", "3", *form,
+        [sys.executable, *LAUNCH, str(SEED), "--sched-fifo", "10", "--duration", "3", *form,
          "--domain-id", str(fresh_domain_id())],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
@@ -286,7 +286,7 @@ def test_two_suites_at_once_do_not_cross_talk(multi_process_bag, tmp_path, apart
     suites = {"seed": (SEED, ["--in-process"]), "deluca": (other, [])}
     runs = []
     for name, (experiment, extra) in suites.items():
-        cmd = [sys.executable, str(LAUNCH), str(experiment), "--lockstep", "--duration", "1"]
+        cmd = [sys.executable, *LAUNCH, str(experiment), "--lockstep", "--duration", "1"]
         cmd += ["--bag", str(tmp_path / name), *extra]
         if apart == "domains":
             cmd += ["--domain-id", str(fresh_domain_id())]
@@ -331,7 +331,7 @@ def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
     The control side ends on SIGINT with exit 0."""
     chain = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
     domain = str(fresh_domain_id())
-    base = [sys.executable, str(LAUNCH), str(chain), "--lockstep", "--duration", "0.5", "--domain-id", domain]
+    base = [sys.executable, *LAUNCH, str(chain), "--lockstep", "--duration", "0.5", "--domain-id", domain]
     control = subprocess.Popen(
         [*base, "--only", "estimator", "controllers", "--in-process"],
         stdout=subprocess.PIPE,
@@ -393,7 +393,7 @@ def test_print_params_runs_the_same_suite_by_hand(multi_process_bag, tmp_path):
     ]
     try:
         assert children[-1].wait(timeout=120) == 0, children[-1].stderr.read()
-        suite.drain(children[0])
+        wiring.drain(children[0])
         for child in children[:-1]:
             child.send_signal(signal.SIGINT)
             assert child.wait(timeout=30) == 0
@@ -443,12 +443,12 @@ def test_a_run_that_keeps_real_time_has_no_warning(tmp_path):
     summary.write_text(
         '{"real_time_kept": true, "steps": 1000, "missed_periods": 0, "real_time_factor": 1.0}'
     )
-    assert suite.load_warning(summary) is None
+    assert wiring.load_warning(summary) is None
     summary.write_text(
         '{"real_time_kept": false, "steps": 600, "missed_periods": 400, "real_time_factor": 0.6}'
     )
-    text = suite.load_warning(summary)
+    text = wiring.load_warning(summary)
     assert text is not None
     assert text.startswith("the run was not real time: 0.60× real time, 400 of 1000 periods missed (40 %)")
     summary.write_text("{")
-    assert "unreadable" in (suite.load_warning(summary) or "")
+    assert "unreadable" in (wiring.load_warning(summary) or "")

@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def run_study(out, duration):
     return subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "model_study.py"), "--out", str(out), "--duration", duration],
+        [sys.executable, "-m", "flexlink_control.cli.model_study", "--out", str(out), "--duration", duration],
         capture_output=True,
         text=True,
         timeout=300,

@@ -18,7 +18,7 @@ from flexlink_control.studies.report import commanded_by, compute_metrics, descr
 from flexlink_msgs_py.bag.reader import read_run
 
 ROOT = Path(__file__).resolve().parents[2]
-LAUNCH = ROOT / "scripts" / "launch.py"
+LAUNCH = ("-m", "flexlink_control.cli.launch")
 OUTSIDE = ROOT / "examples" / "outside_controller.py"
 EXPERIMENT = ROOT / "experiments" / "deluca_energy.yaml"
 KP, KD, SETPOINT = np.array([1.9, 0.3]), np.array([1.5, 0.08]), np.array([0.2, 0.3])
@@ -44,7 +44,7 @@ def run_suite(tmp_path: Path, lockstep: bool, duration: float) -> Path:
     try:
         suite = subprocess.run(
             [
-                *(sys.executable, str(LAUNCH), str(EXPERIMENT), "--controller", "external", *mode),
+                *(sys.executable, *LAUNCH, str(EXPERIMENT), "--controller", "external", *mode),
                 *("--duration", str(duration), "--bag", str(bag), "--domain-id", str(domain)),
             ],
             capture_output=True,
@@ -98,7 +98,7 @@ def test_an_outside_node_drives_the_arm_in_real_time(tmp_path):
 @pytest.mark.parametrize("extra", [["--standby", "energy"]])
 def test_external_refuses_what_it_cannot_take_part_in(extra):
     out = subprocess.run(
-        [sys.executable, str(LAUNCH), str(EXPERIMENT), "--controller", "external", "--lockstep", *extra],
+        [sys.executable, *LAUNCH, str(EXPERIMENT), "--controller", "external", "--lockstep", *extra],
         capture_output=True,
         text=True,
         timeout=60,

@@ -20,13 +20,13 @@ from flexlink_msgs_py.bag.reader import read_run
 from flexlink_msgs_py.parameters.table import NONNEGATIVE, POSITIVE, Param
 
 ROOT = Path(__file__).resolve().parents[2]
-LAUNCH = ROOT / "scripts" / "launch.py"
+LAUNCH = ("-m", "flexlink_control.cli.launch")
 EXAMPLE = ROOT / "examples" / "flexlink_example_pd"
 
 
 def launch(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, str(LAUNCH), *args, "--domain-id", str(fresh_domain_id())],
+        [sys.executable, *LAUNCH, *args, "--domain-id", str(fresh_domain_id())],
         capture_output=True,
         text=True,
         timeout=180,

@@ -5,16 +5,15 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "rest_to_rest.py"
+SCRIPT = ("-m", "flexlink_control.cli.rest_to_rest")
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, str(SCRIPT), *args], capture_output=True, text=True, timeout=300, check=False
+        [sys.executable, *SCRIPT, *args], capture_output=True, text=True, timeout=300, check=False
     )
 
 

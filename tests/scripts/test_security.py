@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from flexlink_control.suite import wiring as suite
+from flexlink_control.suite import wiring
 from flexlink_control.suite.experiment import load_experiment
 from flexlink_control.suite.registry import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parents[2]
-LAUNCH = ROOT / "scripts" / "launch.py"
+LAUNCH = ("-m", "flexlink_control.cli.launch")
 VENV_LIB = Path(sys.prefix) / "lib"
 
 #: the names the DDS Security plugins of Fast DDS register under (OMG DDS Security 1.1)
@@ -48,7 +48,7 @@ def profiles(xml: str) -> dict[str, dict[str, set[str]]]:
 def test_the_policy_is_the_suites_topology(tmp_path, experiment):
     path = tmp_path / "policy.xml"
     out = subprocess.run(
-        [sys.executable, str(LAUNCH), str(ROOT / "experiments" / experiment), "--print-policy", str(path)],
+        [sys.executable, *LAUNCH, str(ROOT / "experiments" / experiment), "--print-policy", str(path)],
         capture_output=True,
         text=True,
         timeout=60,
@@ -56,8 +56,8 @@ def test_the_policy_is_the_suites_topology(tmp_path, experiment):
     )
     assert out.returncode == 0, out.stderr
     got = profiles(path.read_text())
-    params = suite.node_parameters(load_experiment(ROOT / "experiments" / experiment), False, None, "mcap")
-    expected = suite.topologies(params)
+    params = wiring.node_parameters(load_experiment(ROOT / "experiments" / experiment), False, None, "mcap")
+    expected = wiring.topologies(params)
     assert set(got) == set(expected)
     for node, io in expected.items():
         assert got[node]["publish"] == {*io.publishes, "/rosout", "/parameter_events"}, node

@@ -5,7 +5,6 @@ from __future__ import annotations
 import subprocess
 import sys
 from collections.abc import Iterator
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from flexlink_control.reference.trajectory import Trajectory
 
 InverseDynamicsNode = controller_node("inverse_dynamics")
 
-SEND = Path(__file__).resolve().parents[2] / "scripts" / "send_trajectory.py"
+SEND = ("-m", "flexlink_control.cli.send_trajectory")
 
 
 @pytest.fixture
@@ -30,7 +29,7 @@ def harness() -> Iterator[RosHarness]:
 def send(harness: RosHarness, *args: str, timeout: float = 30.0) -> subprocess.CompletedProcess[str]:
     """Run the script in the harness's domain while the harness spins its nodes."""
     proc = subprocess.Popen(
-        [sys.executable, str(SEND), "--domain-id", str(harness.domain_id), *args],
+        [sys.executable, *SEND, "--domain-id", str(harness.domain_id), *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -82,7 +81,7 @@ def test_waypoints_with_velocities_are_a_cubic(harness):
 )
 def test_usage_errors_exit_2_with_a_message(args, message):
     out = subprocess.run(
-        [sys.executable, str(SEND), *args], capture_output=True, text=True, timeout=60, check=False
+        [sys.executable, *SEND, *args], capture_output=True, text=True, timeout=60, check=False
     )
     assert out.returncode == 2
     assert message in out.stderr

@@ -14,8 +14,8 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 ROOT = Path(__file__).resolve().parents[2]
-SPLIT = ROOT / "scripts" / "split_hosts.py"
-LAUNCH = ROOT / "scripts" / "launch.py"
+SPLIT = ("-m", "flexlink_control.cli.split_hosts")
+LAUNCH = ("-m", "flexlink_control.cli.launch")
 CHAIN = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"  # simulator → estimator → sliding mode
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 LOOP = ["/sim/true_state", "/joint_states", "/state_estimate", "/joint_command"]
@@ -51,7 +51,7 @@ def loop_data(path: Path) -> dict[str, list[str]]:
 @pytest.fixture(scope="module")
 def one_host_bag(tmp_path_factory) -> Path:
     bag = tmp_path_factory.mktemp("one_host") / "bag"
-    cmd = [sys.executable, str(LAUNCH), str(CHAIN), "--lockstep", "--duration", "1", "--bag", str(bag)]
+    cmd = [sys.executable, *LAUNCH, str(CHAIN), "--lockstep", "--duration", "1", "--bag", str(bag)]
     out = subprocess.run(
         [*cmd, "--domain-id", str(fresh_domain_id())],
         capture_output=True,
@@ -73,7 +73,7 @@ def test_the_loop_closes_across_two_hosts_and_records_what_one_host_records(
     left behind."""
     bag = tmp_path / "bag"
     tag = 5000 + os.getpid() % 1000
-    cmd = [sys.executable, str(SPLIT), str(CHAIN), "--lockstep", "--duration", "1", "--bag", str(bag)]
+    cmd = [sys.executable, *SPLIT, str(CHAIN), "--lockstep", "--duration", "1", "--bag", str(bag)]
     cmd += ["--discovery", discovery, "--domain-id", str(fresh_domain_id()), "--tag", str(tag)]
     cmd += ["--timeout", "120"]  # under this test's own, so the script still removes the namespaces
     out = subprocess.run(

@@ -25,7 +25,7 @@ from flexlink_sim.model.dynamics import build_model
 from flexlink_sim.model.params import load_preset
 
 ROOT = Path(__file__).resolve().parents[2]
-LAUNCH, SWITCH = ROOT / "scripts" / "launch.py", ROOT / "scripts" / "switch_controller.py"
+LAUNCH, SWITCH = ("-m", "flexlink_control.cli.launch"), ("-m", "flexlink_control.cli.switch")
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 SETPOINT = [1.0, 1.4]
 EXPERIMENT = """
@@ -70,7 +70,7 @@ def run_with_switch(
     args += ["--lockstep"] if lockstep else []
     args += ["--in-process"] if in_process else []
     suite = subprocess.Popen(
-        [sys.executable, str(LAUNCH), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        [sys.executable, *LAUNCH, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
     lines: list[str] = []
     reader = threading.Thread(target=lambda: lines.extend(iter(suite.stdout.readline, "")), daemon=True)
@@ -86,7 +86,7 @@ def run_with_switch(
             assert suite.poll() is None, "".join(lines)
             time.sleep(0.05)
         switched = subprocess.run(
-            [sys.executable, str(SWITCH), "--to", to, "--domain-id", domain, "--timeout", "30"],
+            [sys.executable, *SWITCH, "--to", to, "--domain-id", domain, "--timeout", "30"],
             capture_output=True,
             text=True,
             timeout=60,
@@ -186,7 +186,7 @@ def test_switching_to_a_controller_that_is_not_loaded_is_a_clear_error():
     out = subprocess.run(
         [
             sys.executable,
-            str(SWITCH),
+            *SWITCH,
             "--to",
             "force",
             "--domain-id",
@@ -211,7 +211,7 @@ def test_switching_to_a_controller_that_is_not_loaded_is_a_clear_error():
     ],
 )
 def test_bad_arguments_are_usage_errors(bad, says):
-    out = subprocess.run([sys.executable, str(SWITCH), *bad], capture_output=True, text=True, check=False)
+    out = subprocess.run([sys.executable, *SWITCH, *bad], capture_output=True, text=True, check=False)
     assert out.returncode == 2
     assert says in out.stderr
 

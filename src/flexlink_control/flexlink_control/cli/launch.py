@@ -32,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from flexlink_control.suite import wiring as suite
+from flexlink_control.suite import wiring
 from flexlink_control.suite.experiment import EXTERNAL, ExperimentError, load_experiment, with_overrides
 from flexlink_control.suite.registry import CONTROLLERS
 from flexlink_msgs_py import topics
@@ -84,7 +84,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--only",
         nargs="+",
-        choices=suite.PARTS,
+        choices=wiring.PARTS,
         metavar="PART",
         help="start only these parts of the suite, for a suite split across hosts: simulator, "
         "recorder, estimator, controllers or a controller's name (with --network)",
@@ -131,7 +131,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def environment(domain_id: int | None, network: bool) -> dict[str, str]:
     """The children's environment: UDP transport unless set, the domain, the discovery range."""
     env = dict(os.environ)
-    env.update({k: v for k, v in suite.TRANSPORT_ENV.items() if k not in os.environ})
+    env.update({k: v for k, v in wiring.TRANSPORT_ENV.items() if k not in os.environ})
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     if not network:
@@ -142,7 +142,7 @@ def environment(domain_id: int | None, network: bool) -> dict[str, str]:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        problem = suite.check_scheduling(args.sched_fifo) or check_namespace(args.namespace)
+        problem = wiring.check_scheduling(args.sched_fifo) or check_namespace(args.namespace)
         if problem:
             raise ExperimentError(problem)
         exp = with_overrides(
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         if args.bag is not None and args.bag.exists():
             raise ExperimentError(f"--bag {args.bag} exists already; give a new directory")
-        params = suite.node_parameters(
+        params = wiring.node_parameters(
             exp,
             args.lockstep,
             args.bag,
@@ -164,20 +164,20 @@ def main(argv: list[str] | None = None) -> int:
             external_node=args.external_node,
         )
         if args.only:
-            params = {n: params[n] for n in suite.select_nodes(params, args.only)}
+            params = {n: params[n] for n in wiring.select_nodes(params, args.only)}
         if args.lockstep and not args.in_process and "simulator" in params:
-            params["simulator"]["lockstep_settle_s"] = suite.LOCKSTEP_SETTLE_S
+            params["simulator"]["lockstep_settle_s"] = wiring.LOCKSTEP_SETTLE_S
     except ConfigurationError as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return EXIT_CONFIG
     env = environment(args.domain_id, args.network)
     if args.print_policy is not None:
-        args.print_policy.write_text(suite.policy(params, args.namespace), encoding="utf-8")
+        args.print_policy.write_text(wiring.policy(params, args.namespace), encoding="utf-8")
         print(f"launch: wrote {args.print_policy}")
         return 0
     if args.print_params is not None:
-        files = suite.write_parameter_files(params, args.print_params.resolve())
-        print(suite.command_lines(params, files, env, args.namespace), end="")
+        files = wiring.write_parameter_files(params, args.print_params.resolve())
+        print(wiring.command_lines(params, files, env, args.namespace), end="")
         return 0
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "FASTDDS_"))})
     mode = "lockstep" if args.lockstep else "real time"
@@ -190,17 +190,17 @@ def main(argv: list[str] | None = None) -> int:
         + (f"; only {', '.join(params)}" if args.only else ""),
         flush=True,
     )
-    sched = suite.Scheduling(args.sched_fifo)
+    sched = wiring.Scheduling(args.sched_fifo)
     start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="flexlink_run_") as tmp:
         summary = Path(tmp) / "summary.json"
         if "simulator" in params:
             params["simulator"]["run_summary"] = str(summary)
         if args.in_process:
-            rc = suite.run_in_process(params, sched, args.namespace)
+            rc = wiring.run_in_process(params, sched, args.namespace)
         else:
-            rc = suite.run_processes(params, env, sched, args.namespace)
-        warning = suite.load_warning(summary) if rc == 0 and summary.exists() else None
+            rc = wiring.run_processes(params, env, sched, args.namespace)
+        warning = wiring.load_warning(summary) if rc == 0 and summary.exists() else None
     wall = time.monotonic() - start
     if rc == 0:
         where = f"; bag: {args.bag}" if "recorder" in params else ""

@@ -5,7 +5,7 @@ The numpy forms (:func:`flexlink_control.laws.sliding_mode.sliding_mode_torque`,
 :func:`flexlink_control.laws.inverse_dynamics.inverse_dynamics_torque`) stay the reference;
 their controllers call these for one arm (q of shape ``(N,)``) once the model's kernels
 are attached (:meth:`flexlink_sim.model.dynamics.ArmModel.compile`, which every node does), and
-``tests/flexlink_control/test_kernels.py`` holds them equal (≤ 1e-12 relative). A law step
+``tests/flexlink_control/laws/test_compiled.py`` holds them equal (≤ 1e-12 relative). A law step
 is a dozen small numpy calls in the reference; in a node process, where three processes
 share two cores and nothing stays in cache between steps, each costs far more than in a
 loop (the sliding-mode law alone added ~140 µs to the loop's median latency).

@@ -291,12 +291,16 @@ class ControllerNode(LifecycleNode):
 
 class PluginControllerNode(ControllerNode):
     """The generic host: the plugin named by ``controller`` (the argument, else the
-    ``controller`` parameter), started on construction."""
+    ``controller`` parameter), started on construction. Its node name is ``name``, else
+    the plugin's default (``<plugin>_controller``) when the plugin is known before the
+    node exists (the argument, or a ``controller`` parameter override), else
+    ``controller``."""
 
-    def __init__(self, name: str = "controller", controller: str = "", **kwargs: Any):
-        if controller:
-            self.controller = controller
-        super().__init__(name, **kwargs)
+    def __init__(self, name: str = "", controller: str = "", **kwargs: Any):
+        overrides = {p.name: p.value for p in kwargs.get("parameter_overrides") or ()}
+        self.controller = controller or str(overrides.get("controller", ""))
+        known = plugins.plugins().get(self.controller)
+        super().__init__(name or (known.node if known is not None else "controller"), **kwargs)
         self.start()
 
 
@@ -315,14 +319,15 @@ def main(args: list[str] | None = None, controller: str = "") -> int:
     """Run the host; ``controller`` fixes the plugin (the per-law entry points)."""
     argv = sys.argv[1:] if args is None else args
     if controller:
-        node = plugins.get(controller).node
         return run_node(
-            lambda: PluginControllerNode(node, controller),
+            lambda: PluginControllerNode(plugins.get(controller).node, controller),
             controller,
             args=args,
             table=help_table(argv, controller),
         )
-    return run_node(PluginControllerNode, "controller", args=args, table=help_table(argv))
+    return run_node(
+        lambda: PluginControllerNode("controller"), "controller", args=args, table=help_table(argv)
+    )
 
 
 def inverse_dynamics() -> int:

@@ -4,7 +4,7 @@ its Tustin solve.
 
 The reference is the numpy form in :mod:`flexlink_estimation.kalman.filter` (filterpy's
 ``predict``/``update`` with the model from :func:`~flexlink_estimation.kalman.filter.continuous_model`
-and :func:`~flexlink_estimation.kalman.filter.tustin`); ``tests/flexlink_estimation/test_kernels.py``
+and :func:`~flexlink_estimation.kalman.filter.tustin`); ``tests/flexlink_estimation/kalman/test_compiled.py``
 holds these equal to it. The arithmetic is the same: x⁻ = F x + B u, P⁻ = F P Fᵀ + Q;
 y = z − H x, S = H P Hᵀ + R, K = P Hᵀ S⁻¹, x⁺ = x + K y,
 P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (Joseph form), re-symmetrised. The solves are written

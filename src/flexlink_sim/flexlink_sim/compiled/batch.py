@@ -2,7 +2,7 @@
 
 The numpy form, :meth:`flexlink_sim.simulation.population.ArmPopulation.dynamics` under
 :func:`flexlink_sim.model.integrators.rk4_step`, stays the reference;
-``tests/flexlink_sim/test_batch_kernels.py`` holds this equal to it (≤ 1e-12 relative)
+``tests/flexlink_sim/compiled/test_batch.py`` holds this equal to it (≤ 1e-12 relative)
 on every preset, with and without stiffness, damping and payload variations and the
 sine disturbance, for several batch shapes.
 

@@ -2,7 +2,7 @@
 
 The numpy forms (:mod:`flexlink_sim.model.expansion`, :meth:`ArmModel.accelerations`,
 :func:`flexlink_sim.model.integrators.rk4_step` over :func:`flexlink_sim.model.dynamics.dynamics`) stay the
-reference; ``tests/flexlink_sim/test_kernels.py`` holds these equal to them (≤ 1e-12
+reference; ``tests/flexlink_sim/compiled/test_dynamics.py`` holds these equal to them (≤ 1e-12
 relative) on every preset. The arithmetic is the expansion's, term for term, written as
 loops over the few coordinates of one arm: one evaluation of deluca's M and h is ~1 µs
 instead of ~35 µs of small-array numpy calls.

@@ -45,7 +45,7 @@ from flexlink_sim.node.command_inputs import CommandGate
 from flexlink_sim.node.diagnostics import SimStatus
 from flexlink_sim.node.outputs import SimPublisher
 from flexlink_sim.node.robot_parameters import FIRST, declare_model
-from flexlink_sim.simulation import run_summary as run_report
+from flexlink_sim.simulation import run_summary
 from flexlink_sim.simulation.simulator import Simulator
 from flexlink_sim.simulation.stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
 
@@ -91,7 +91,7 @@ class SimulatorNode(Node):
         self.deadline_timers = [] if self.lockstep else [DeadlineTimer(self.config.dt, self.on_realtime_tick)]
         for timer in self.deadline_timers:  # run by the spin loop (flexlink_msgs_py.runtime.runner.Spinner)
             timer.start(time.monotonic())
-        self.get_logger().info(run_report.start_text(origin, self.mode, values))
+        self.get_logger().info(run_summary.start_text(origin, self.mode, values))
 
     @property
     def started(self) -> bool:
@@ -189,7 +189,7 @@ class SimulatorNode(Node):
     @property
     def counters(self) -> dict[str, int]:
         """Every counter of the run by name (those of ``/diagnostics``)."""
-        return {k: v for k, v in self.status_values().items() if k in run_report.COUNTERS}
+        return {k: v for k, v in self.status_values().items() if k in run_summary.COUNTERS}
 
     def on_status_timer(self) -> None:
         if self.finishing is not None and not self.done and time.monotonic() - self.finishing > 2.0:

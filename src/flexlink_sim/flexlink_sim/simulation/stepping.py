@@ -1,7 +1,7 @@
 """When the simulator steps, in each timing mode (docs/interface.md, Timing): pure protocol classes.
 
 Times are float seconds of a monotonic clock, passed in by the caller, so every rule here
-is tested without ROS or a wall clock (``tests/flexlink_sim/test_stepping.py``).
+is tested without ROS or a wall clock (``tests/flexlink_sim/simulation/test_stepping.py``).
 
 * :class:`RealTimeStepping`: a wall-clock tick at ``dt`` with the newest valid command
   held (zero-order hold). A command older than ``command_timeout`` trips the watchdog:

@@ -15,8 +15,8 @@ from flexlink_sim.model.integrators import rk4_step
 from flexlink_sim.model.params import PRESETS, load_preset
 from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
-from ..conftest import model_of as shared_model_of
-from ..conftest import within_range
+from ...conftest import model_of as shared_model_of
+from ...conftest import within_range
 
 RTOL = 1e-12
 

@@ -164,7 +164,7 @@ def schedule_values(**changes):
 def test_waypoints_as_parameters_are_followed_from_the_measured_angles():
     from flexlink_control.node.spec import reference_schedule
 
-    from ..conftest import model_of
+    from ...conftest import model_of
 
     model = model_of("deluca")
     values = schedule_values(
@@ -190,7 +190,7 @@ def test_move_parameters_that_do_not_fit_are_refused(changes, message):
     from flexlink_control.node.spec import reference_schedule
     from flexlink_msgs_py.parameters.table import ParameterError
 
-    from ..conftest import model_of
+    from ...conftest import model_of
 
     with pytest.raises(ParameterError, match=message):
         reference_schedule(model_of("deluca"), schedule_values(**changes))

@@ -11,7 +11,7 @@ from flexlink_sim.model.params import load_preset
 from flexlink_sim.model.validity import ValidityBound, ValidityWatch, deflection_figures, outside
 from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
-from ..conftest import model_of
+from ...conftest import model_of
 
 
 def test_the_figures_are_the_tip_offset_and_slope_of_a_straight_arms_links():

@@ -13,7 +13,7 @@ from flexlink_sim.compiled.dynamics import attach
 from flexlink_sim.model.dynamics import NonPhysicalModelWarning, build_model
 from flexlink_sim.model.params import PRESETS, load_preset
 
-from ..conftest import within_range
+from ...conftest import within_range
 
 RTOL = 1e-12
 

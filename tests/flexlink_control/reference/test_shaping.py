@@ -127,7 +127,7 @@ def test_a_controllers_shaper_is_designed_from_the_arms_locked_modes_at_the_setp
     from flexlink_msgs_py.parameters.table import ParameterError
     from flexlink_sim.model.modal import locked_joint_modes
 
-    from ..conftest import model_of
+    from ...conftest import model_of
 
     model = model_of("single")
     values = {

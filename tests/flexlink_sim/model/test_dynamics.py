@@ -12,7 +12,7 @@ from flexlink_sim.model.dynamics import NonPhysicalModelWarning, build_model, dy
 from flexlink_sim.model.integrators import integrate_rk4, rk4_step
 from flexlink_sim.model.params import load_preset
 
-from ..conftest import within_range
+from ...conftest import within_range
 
 
 def random_state(model, rng, deflection=0.02):

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from flexlink_control.suite import warm_kernels as kernel_cache
+from flexlink_control.suite import warm_kernels
 
 
 def test_warm_builds_every_preset_s_kernels(capsys) -> None:
-    assert kernel_cache.main() == 0
+    assert warm_kernels.main() == 0
     assert "every kernel compiled or loaded" in capsys.readouterr().out

@@ -8,7 +8,7 @@ import pytest
 
 from flexlink_sim.simulation.population import ArmPopulation, SineDisturbance
 
-from .test_kernels import VARIANTS, model_of, vertical
+from .test_dynamics import VARIANTS, model_of, vertical
 
 RTOL = 1e-12
 B = 37  # not a multiple of any block size below
