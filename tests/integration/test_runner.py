@@ -5,10 +5,27 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-from flexlink_control.suite.registry import NODES
+from flexlink_control.suite.registry import NODES, ControllerInfo
+
+
+def node_command(node: str) -> list[str]:
+    """The node as the launcher runs it: its module, and the parameters that say what it
+    is (a controller: its plugin) first after ``--ros-args``."""
+    info = NODES[node]
+    identity = [arg for k, v in info.identity.items() for arg in ("-p", f"{k}:={v}")]
+    return [sys.executable, "-m", info.module, "--ros-args", *identity]
+
+
+def law_entry_point(node: str) -> list[str]:
+    """A built-in controller by its own executable (``ros2 run flexlink_control <law>``)."""
+    info = NODES[node]
+    assert isinstance(info, ControllerInfo)
+    return [str(Path(sys.executable).with_name(info.name)), "--ros-args"]
+
 
 PROGRAM = """
 import sys
@@ -43,12 +60,19 @@ def test_a_bug_shows_its_traceback(error):
 
 
 @pytest.mark.parametrize(
-    "node", ["simulator", "estimator", "inverse_dynamics_controller", "force_controller"]
+    ("node", "form"),
+    [
+        ("simulator", node_command),
+        ("estimator", node_command),
+        ("inverse_dynamics_controller", node_command),
+        ("force_controller", node_command),
+        ("inverse_dynamics_controller", law_entry_point),
+        ("force_controller", law_entry_point),
+    ],
 )
-def test_each_node_refuses_a_bad_parameter_with_one_line(node):
-    info = NODES[node]
+def test_each_node_refuses_a_bad_parameter_with_one_line(node, form):
     out = subprocess.run(
-        [sys.executable, "-m", info.module, "--ros-args", "-p", "preset:=deluca", "-p", "mode:=fast"],
+        [*form(node), "-p", "preset:=deluca", "-p", "mode:=fast"],
         capture_output=True,
         text=True,
         timeout=120,
@@ -110,7 +134,7 @@ def test_a_value_outside_a_declared_range_is_one_line_and_exit_2(node, param, va
     """rclpy refuses a value outside the descriptor's range before the table sees it; the
     node says it the table's way, not with rclpy's 20-line traceback."""
     out = subprocess.run(
-        [sys.executable, "-m", NODES[node].module, "--ros-args", "-p", f"{param}:={value}"],
+        [*node_command(node), "-p", f"{param}:={value}"],
         capture_output=True,
         text=True,
         timeout=120,

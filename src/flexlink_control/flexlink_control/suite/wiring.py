@@ -264,11 +264,15 @@ def ros_arguments(node: str, file: Path, namespace: str = "/") -> list[str]:
 def executable(node: str) -> tuple[str, str]:
     """(package, executable) of a node of the suite: what ``ros2 run`` takes, found among the
     installed console scripts (``<venv>/bin/<executable>`` in the pip venv)."""
-    target = f"{NODES[node].module}:main"
-    for entry in importlib.metadata.entry_points(group="console_scripts"):
-        if entry.value == target:
-            return NODES[node].module.split(".")[0], entry.name
-    raise LookupError(f"no console script runs {target}; is the package installed?")
+    info = NODES[node]
+    # a built-in controller has an executable of its own (ros2 run flexlink_control <law>)
+    targets = [f"{info.module}:{info.name}"] if isinstance(info, ControllerInfo) else []
+    targets.append(f"{info.module}:main")
+    entries = {e.value: e.name for e in importlib.metadata.entry_points(group="console_scripts")}
+    for target in targets:
+        if target in entries:
+            return info.module.split(".")[0], entries[target]
+    raise LookupError(f"no console script runs {targets[-1]}; is the package installed?")
 
 
 def command_lines(
