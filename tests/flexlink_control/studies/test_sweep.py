@@ -13,7 +13,7 @@ from flexlink_control.studies.sweep import SweepError, load_sweep, write_points
 from flexlink_control.suite.experiment import load_experiment
 from flexlink_sim.model.params import load_preset
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 BASE = ROOT / "experiments" / "deluca_energy_disturbed.yaml"
 
 

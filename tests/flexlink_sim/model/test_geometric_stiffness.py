@@ -221,7 +221,7 @@ def test_the_option_is_read_from_a_robot_file_and_refused_where_it_does_not_appl
 
 
 def test_the_shipped_stiffened_deluca_is_the_preset_with_the_option_on():
-    path = Path(__file__).resolve().parents[2] / "experiments" / "robots" / "deluca_geometric.yaml"
+    path = Path(__file__).resolve().parents[3] / "experiments" / "robots" / "deluca_geometric.yaml"
     stiffened, base = load_preset(path), load_preset("deluca")
     assert stiffened.geometric_stiffness is True
     same = dataclasses.replace(

@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--svg", action="store_true", help="SVG beside every PNG")
     parser.add_argument("--no-animation", action="store_true", help="skip the arm GIFs")
     args = parser.parse_args(argv)
-    paths = [p.resolve() for p in args.experiments] or [ROOT / "experiments" / f"{n}.yaml" for n in STUDY]
+    paths = [p.resolve() for p in args.experiments or [ROOT / "experiments" / f"{n}.yaml" for n in STUDY]]
     if args.duration is not None and not args.duration > 0:
         parser.error("--duration must be > 0")
     try:

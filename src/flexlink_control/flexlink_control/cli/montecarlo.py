@@ -53,7 +53,7 @@ import numpy as np
 
 from flexlink_control.studies.dispatch import Job, add_backend_arguments, run_for_command_line
 from flexlink_control.studies.montecarlo import join, run_arms, sample, setup, split, summary
-from flexlink_control.studies.montecarlo_report import _json_array, histograms, markdown
+from flexlink_control.studies.montecarlo_report import histograms, json_array, markdown
 from flexlink_msgs_py.errors import EXIT_CONFIG, EXIT_FAILED, ConfigurationError
 from flexlink_sim.model.validity import ValidityBound
 
@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
             "disturbance_amplitude_Nm": p.disturbance.amplitude.tolist(),
             "disturbance_phase_rad": p.disturbance.phase.tolist(),
             "diverged_at_s": [None if not np.isfinite(v) else float(v) for v in out["diverged_at"]],
-            **{key: _json_array(v) for key, v in values.items()},
+            **{key: json_array(v) for key, v in values.items()},
         },
     }
     args.out.mkdir(parents=True, exist_ok=True)

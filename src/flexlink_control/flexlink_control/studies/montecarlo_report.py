@@ -14,7 +14,7 @@ import numpy as np
 from flexlink_control.studies.montecarlo import PERCENTILES
 from flexlink_sim.model.validity import ValidityBound
 
-__all__ = ["histograms", "markdown"]
+__all__ = ["histograms", "json_array", "markdown"]
 
 
 def histograms(values: dict[str, np.ndarray], path: Path, svg: bool, title: str) -> list[Path]:
@@ -48,7 +48,7 @@ def histograms(values: dict[str, np.ndarray], path: Path, svg: bool, title: str)
     return written
 
 
-def _json_array(values: np.ndarray) -> Any:
+def json_array(values: np.ndarray) -> Any:
     """``values`` as nested lists, NaN (an arm that diverged or never settled) as None."""
     out = values.astype(object)
     out[~np.isfinite(values)] = None

@@ -101,7 +101,7 @@ def run_node(
 
     The command line is ROS's (``--ros-args …``). Before it, ``--help`` (``-h``) prints
     the node's parameter ``table`` and exits 0; any other argument is refused with one
-    line and exit 2 (it would be ignored, and ``--help`` used to start the node)."""
+    line and exit 2 (ROS would ignore it)."""
     argv = list(sys.argv if args is None else args)
     own = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     if "--help" in own or "-h" in own:
