@@ -46,9 +46,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
 import numpy as np
 
 from flexlink_control.studies.dispatch import Job, add_backend_arguments, run_for_command_line

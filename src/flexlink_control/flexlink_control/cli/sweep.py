@@ -28,10 +28,6 @@ import sys
 import time
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
 from flexlink_control.studies.dispatch import DispatchError, Job, add_backend_arguments, run_for_command_line
 from flexlink_control.studies.jobs import LockstepRun, clear_bag, run_and_measure
 from flexlink_control.studies.sweep import load_sweep, table_rows, write_points
