@@ -16,8 +16,8 @@ The law's parameters come from its gains type: a dataclass whose fields are decl
 with :func:`gain` (default, units, description, bound) is the plugin's ``gains_type``;
 each field becomes a parameter declared on the node with those descriptors, and the
 validated values build the gains object (``gains_type(**values)``, which may refuse
-them). A plugin may give its rows and ``make_gains`` by hand instead (the built-in laws
-do, with bounds taken from their gains classes).
+them). Every built-in law and baseline is written that way; a plugin may still give its
+rows and ``make_gains`` by hand instead.
 
 A plugin that cannot be loaded (its import fails, it is not a :class:`ControllerPlugin`,
 its law declares no ``inputs``, two packages claim one name) does not stop the others:
