@@ -82,7 +82,6 @@ class RosHarness:
 def controller_node(controller: str) -> Callable[..., rclpy.node.Node]:
     """The controller node hosting the plugin ``controller``, under its default node name
     (what ``ros2 run flexlink_control <controller>`` starts), as a factory for :meth:`RosHarness.add`."""
-    from flexlink_control.laws import plugins
     from flexlink_control.node.controller_node import PluginControllerNode
 
-    return partial(PluginControllerNode, plugins.get(controller).node, controller)
+    return partial(PluginControllerNode, controller=controller)

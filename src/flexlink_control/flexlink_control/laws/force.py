@@ -52,6 +52,13 @@ __all__ = ["APPROACH", "CONTACT", "PLUGIN", "ForceController", "ForceGains", "ma
 
 FloatArray = NDArray[np.float64]
 APPROACH, CONTACT = 0, 1
+#: the valid range of each scalar gain (its parameter's bound, and the gains' own check)
+_BOUNDS: dict[str, Bound] = {
+    "ik_gain": POSITIVE,
+    "ik_iterations": Bound(1, 1000),
+    "approach_speed": POSITIVE,
+    "contact_tolerance": NONNEGATIVE,
+}
 
 
 @dataclass(frozen=True)
@@ -74,26 +81,36 @@ class ForceGains:
         200.0,
         "1/(m^2 s)",
         "K_P of the inverse kinematics (5.58)",
-        POSITIVE,
+        _BOUNDS["ik_gain"],
         per_joint=False,
         field_default=200.0,
     )
     ik_iterations: int = gain(
-        1, "", "inverse-kinematics iterations per sample", Bound(1, 1000), per_joint=False, field_default=1
+        1,
+        "",
+        "inverse-kinematics iterations per sample",
+        _BOUNDS["ik_iterations"],
+        per_joint=False,
+        field_default=1,
     )
     approach_speed: float = gain(
-        0.05, "m/s", "speed of the approach to the surface", POSITIVE, per_joint=False, field_default=0.05
+        0.05,
+        "m/s",
+        "speed of the approach to the surface",
+        _BOUNDS["approach_speed"],
+        per_joint=False,
+        field_default=0.05,
     )
     contact_tolerance: float = gain(
-        1e-3, "m", "distance that counts as contact", NONNEGATIVE, per_joint=False, field_default=1e-3
+        1e-3,
+        "m",
+        "distance that counts as contact",
+        _BOUNDS["contact_tolerance"],
+        per_joint=False,
+        field_default=1e-3,
     )
-    #: the valid range of each scalar (the fields' parameters have the same)
-    SCALAR_BOUNDS: ClassVar[dict[str, Bound]] = {
-        "ik_gain": POSITIVE,
-        "ik_iterations": Bound(1, 1000),
-        "approach_speed": POSITIVE,
-        "contact_tolerance": NONNEGATIVE,
-    }
+    #: the valid range of each scalar: the fields' parameters are declared with the same
+    SCALAR_BOUNDS: ClassVar[dict[str, Bound]] = _BOUNDS
 
     def __post_init__(self) -> None:
         for name, value in gain_vectors({"k1": self.k1, "k2": self.k2}).items():

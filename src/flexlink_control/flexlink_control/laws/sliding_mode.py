@@ -27,8 +27,8 @@ from numpy.typing import NDArray
 from flexlink_control.laws import compiled as kernels
 from flexlink_control.laws.plugins import ControllerPlugin, gain
 from flexlink_control.laws.protocol import ControlOutput, LawError, Reference, Sample
-from flexlink_msgs_py.parameters.table import NONNEGATIVE, POSITIVE, Bound, PerJoint
-from flexlink_sim.model.checks import InvalidValueError, check_scalars, gain_vectors
+from flexlink_msgs_py.parameters.table import POSITIVE, Bound, PerJoint
+from flexlink_sim.model.checks import InvalidValueError, check_scalars, gain_bound, gain_vectors
 from flexlink_sim.model.dynamics import ArmModel, joint_dynamics
 from flexlink_sim.model.expansion import cholesky_solve
 
@@ -43,6 +43,10 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 BOUNDARIES = ("sign", "sat", "tanh")
+#: ΔF may be 0 (an exact model); Λ and η must be > 0; φ > 0: the parameters' bounds and the
+#: gains' own check
+_NONNEGATIVE = frozenset({"delta_f"})
+_SCALAR_BOUNDS: dict[str, Bound] = {"phi": POSITIVE}
 
 
 @dataclass(frozen=True)
@@ -51,17 +55,23 @@ class SlidingModeGains:
 
     lam: FloatArray = gain(PerJoint((2.0,)), "1/s", "Λ of the surfaces s = ė + Λ e (5.69)")
     eta: FloatArray = gain(PerJoint((1.0,)), "rad/s^2", "η of the reaching condition (5.70)")
-    delta_f: FloatArray = gain(PerJoint((0.0,)), "rad/s^2", "ΔF, bound on |f − f̂| (5.77)", NONNEGATIVE)
+    delta_f: FloatArray = gain(
+        PerJoint((0.0,)), "rad/s^2", "ΔF, bound on |f − f̂| (5.77)", gain_bound("delta_f", _NONNEGATIVE)
+    )
     # the node's default is the boundary layer; gains built in code default to (5.71)'s sign
     boundary: str = gain(
         "sat", "", "switching function", per_joint=False, choices=BOUNDARIES, field_default="sign"
     )
     phi: float = gain(
-        0.05, "rad/s", "boundary-layer width φ (sat, tanh)", POSITIVE, per_joint=False, field_default=0.05
+        0.05,
+        "rad/s",
+        "boundary-layer width φ (sat, tanh)",
+        _SCALAR_BOUNDS["phi"],
+        per_joint=False,
+        field_default=0.05,
     )
-    #: ΔF may be 0 (an exact model); Λ and η must be > 0. φ > 0. (The node's table too.)
-    NONNEGATIVE_GAINS: ClassVar[frozenset[str]] = frozenset({"delta_f"})
-    SCALAR_BOUNDS: ClassVar[dict[str, Bound]] = {"phi": POSITIVE}
+    NONNEGATIVE_GAINS: ClassVar[frozenset[str]] = _NONNEGATIVE
+    SCALAR_BOUNDS: ClassVar[dict[str, Bound]] = _SCALAR_BOUNDS
 
     def __post_init__(self) -> None:
         gains = {"lam": self.lam, "eta": self.eta, "delta_f": self.delta_f}

@@ -320,7 +320,7 @@ def main(args: list[str] | None = None, controller: str = "") -> int:
     argv = sys.argv[1:] if args is None else args
     if controller:
         return run_node(
-            lambda: PluginControllerNode(plugins.get(controller).node, controller),
+            lambda: PluginControllerNode(controller=controller),  # named as the plugin says
             controller,
             args=args,
             table=help_table(argv, controller),
