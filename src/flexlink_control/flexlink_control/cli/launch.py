@@ -7,8 +7,12 @@ The experiment's ``controller`` is loaded active; those under ``standby`` (and
 ``--standby NAME ...``) are loaded configured but inactive, following the state, so
 ``scripts/switch_controller.py --to NAME`` can swap them in while the suite runs.
 
-By default every node is its own process, over DDS (discovery limited to this host
-unless ``--network``); ``--in-process`` runs them in one process on one executor.
+Two forms (docs/realtime.md). ``--form host`` (the default) is the real-time host: the
+simulator, the estimator and the controllers in one process on one loop per period
+(measure, estimate, control, apply), the recorder beside it in a process of its own;
+every topic goes out as ever. ``--form processes`` runs each node as its own process,
+over DDS: what a suite split across hosts (``--only``, which implies it) or a node run on
+its own needs. Discovery is limited to this host unless ``--network``.
 ``--namespace /arm1`` puts every node and topic of the suite under ``/arm1``, ``/clock``
 and ``/diagnostics`` included, so suites in one domain do not hear each other.
 
@@ -34,10 +38,14 @@ from pathlib import Path
 
 from flexlink_control.suite import wiring
 from flexlink_control.suite.experiment import EXTERNAL, ExperimentError, load_experiment, with_overrides
+from flexlink_control.suite.host import DEFAULT_FIFO_PRIORITY
 from flexlink_control.suite.registry import CONTROLLERS
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
 from flexlink_msgs_py.runtime.namespaces import check_namespace
+
+#: the suite's forms: the real-time host, or a process per node
+FORMS = ("host", "processes")
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -49,7 +57,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--duration", type=float, help="simulated seconds (overrides the experiment)")
     parser.add_argument("--bag", type=Path, help="record a rosbag2 into this new directory")
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage")
-    parser.add_argument("--in-process", action="store_true", help="all nodes in one process")
+    parser.add_argument(
+        "--form",
+        choices=FORMS,
+        help="host: one process, one loop per period (default); processes: each node its own "
+        "process over DDS (the default with --only)",
+    )
     known = ", ".join(sorted(CONTROLLERS))
     parser.add_argument(
         "--controller",
@@ -93,10 +106,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--sched-fifo",
         type=int,
-        default=0,
         metavar="PRIO",
-        help="run every node under SCHED_FIFO at this priority (1-99; off by default; needs root, "
-        "CAP_SYS_NICE or an rtprio limit)",
+        default=None,
+        help="SCHED_FIFO priority (1-99, 0: off). The host's loop thread asks for "
+        f"{DEFAULT_FIFO_PRIORITY} in real time by default and runs without it, saying so, if "
+        "refused; --form processes runs every node under it (off by default; refused: exit 2)",
     )
     parser.add_argument(
         "--print-params",
@@ -125,6 +139,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("--domain-id must be in 0..232")
     if args.external_node and args.controller != EXTERNAL:
         parser.error("--external-node goes with --controller external")
+    if args.only and args.form == "host":
+        parser.error("--only splits a suite across hosts: it runs --form processes")
+    args.form = args.form or ("processes" if args.only else "host")
     return args
 
 
@@ -142,7 +159,10 @@ def environment(domain_id: int | None, network: bool) -> dict[str, str]:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        problem = wiring.check_scheduling(args.sched_fifo) or check_namespace(args.namespace)
+        printing = args.print_params is not None or args.print_policy is not None  # by hand: processes
+        hosted = args.form == "host" and not printing
+        strict_fifo = 0 if hosted else (args.sched_fifo or 0)  # the host asks, and goes on if refused
+        problem = wiring.check_scheduling(strict_fifo) or check_namespace(args.namespace)
         if problem:
             raise ExperimentError(problem)
         exp = with_overrides(
@@ -162,10 +182,12 @@ def main(argv: list[str] | None = None) -> int:
             args.namespace,
             progress_json=args.progress_json,
             external_node=args.external_node,
+            hosted=hosted,
         )
         if args.only:
             params = {n: params[n] for n in wiring.select_nodes(params, args.only)}
-        if args.lockstep and not args.in_process and "simulator" in params:
+        others = not hosted or "recorder" in params or exp.controller["name"] == EXTERNAL
+        if args.lockstep and others and "simulator" in params:  # another process must match
             params["simulator"]["lockstep_settle_s"] = wiring.LOCKSTEP_SETTLE_S
     except ConfigurationError as exc:
         print(f"launch: {exc}", file=sys.stderr)
@@ -181,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "FASTDDS_"))})
     mode = "lockstep" if args.lockstep else "real time"
-    form = "in one process" if args.in_process else "as separate processes"
+    form = "in the real-time host (one process, one loop)" if hosted else "as separate processes"
     print(
         f"launch: {exp.name} ({exp.preset}, {exp.controller['name']}"
         + "".join(f", {c['name']} standby" for c in exp.standby)
@@ -190,14 +212,15 @@ def main(argv: list[str] | None = None) -> int:
         + (f"; only {', '.join(params)}" if args.only else ""),
         flush=True,
     )
-    sched = wiring.Scheduling(args.sched_fifo)
+    sched = wiring.Scheduling(strict_fifo)
+    fifo = DEFAULT_FIFO_PRIORITY if args.sched_fifo is None else args.sched_fifo
     start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="flexlink_run_") as tmp:
         summary = Path(tmp) / "summary.json"
         if "simulator" in params:
             params["simulator"]["run_summary"] = str(summary)
-        if args.in_process:
-            rc = wiring.run_in_process(params, sched, args.namespace)
+        if hosted:
+            rc = wiring.run_host(params, env, fifo, args.namespace)
         else:
             rc = wiring.run_processes(params, env, sched, args.namespace)
         warning = wiring.load_warning(summary) if rc == 0 and summary.exists() else None

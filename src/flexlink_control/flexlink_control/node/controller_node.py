@@ -41,6 +41,7 @@ from flexlink_msgs_py.errors import ConfigurationError, FlexlinkError
 from flexlink_msgs_py.parameters.on_node import NodeParameters, given_parameters
 from flexlink_msgs_py.parameters.table import ParameterError, ParamTable
 from flexlink_msgs_py.runtime.clock_jumps import describe_jump, watch_clock_jumps
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.runner import run_node
 from flexlink_sim.node.robot_parameters import FIRST, declare_model
 
@@ -62,8 +63,10 @@ class ControllerNode(LifecycleNode):
 
     controller: str = ""
 
-    def __init__(self, name: str, **kwargs: Any):
+    def __init__(self, name: str, hosting: Hosting | None = None, **kwargs: Any):
         super().__init__(name, **kwargs)
+        if hosting is not None:  # a node of the real-time host (flexlink_msgs_py.runtime.hosting)
+            hosting.join(self.get_fully_qualified_name())
         self.plugin = plugins.get(self.controller or str(given_parameters(self).get("controller", "")))
         self.controller = self.plugin.name
         unknown = set(self.plugin.references) - set(REFERENCE_READERS)
@@ -78,7 +81,7 @@ class ControllerNode(LifecycleNode):
         sizes = {"n": self.model.n_links, "lockstep": int(self.lockstep)}
         self.params = NodeParameters(self, table.without(*FIRST), sizes, self.on_parameters)
         self.ledger = HandoverLedger(self.get_fully_qualified_name(), self.controller)
-        self.io = ControllerIO(self, self.lockstep, Clock(clock_type=ClockType.STEADY_TIME))
+        self.io = ControllerIO(self, self.lockstep, Clock(clock_type=ClockType.STEADY_TIME), hosting)
         self.law: Controller | None = None
         self.inputs: InputTracker | None = None  # both built on configure
         self.schedule = spec.reference_schedule(self.model, self.params.values)  # set-point, trajectories

@@ -10,7 +10,9 @@ The law's inputs are read from raw CDR and the commands written as bytes
 (:mod:`flexlink_msgs_py.codec.cdr`, :mod:`flexlink_msgs_py.codec.command_topics`): ``joint_command`` stamped
 with the state answered, or ``effort_controller/commands`` (``command_topic``). In
 lockstep, an input repeating the stamp last answered (the simulator re-sent a step whose
-answer it did not get) is answered again with the same bytes.
+answer it did not get) is answered again with the same bytes. In the real-time host
+(:mod:`flexlink_msgs_py.runtime.hosting`) the inputs come from the host's loop by a call,
+not over DDS, and the commands go to the simulator by a call before they are published.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.codec.command_topics import CommandWriter
 from flexlink_msgs_py.codec.handoff_status import ControllerStatus
 from flexlink_msgs_py.errors import FlexlinkError
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
 from flexlink_msgs_py.runtime.overload import ComputeLoad
 from flexlink_msgs_py.topology import Topology
@@ -41,8 +44,11 @@ class ControllerIO:
     here: the node gets ``on_sample(kind, sample)``, ``on_peer(status)`` and its
     ``reference`` set, or ``reject(counter, reason)`` for a message that cannot be read."""
 
-    def __init__(self, node: Any, lockstep: bool, steady: Any):
+    def __init__(self, node: Any, lockstep: bool, steady: Any, hosting: Hosting | None = None):
         self.node = node
+        self.hosting = hosting  # a node of the real-time host: inputs and commands by a call
+        self.emit = hosting.publisher(node.get_fully_qualified_name()) if hosting is not None else None
+        self._unhost: list[Callable[[], None]] = []
         self.lockstep = lockstep
         self.steady = steady  # an rclpy steady Clock
         self._timer: Any = None
@@ -88,7 +94,9 @@ class ControllerIO:
         self.gate = MatchGate(node, [(self.command_pub, command_subscribers if lockstep else 0)])
         for i, (kind, topic, names_wanted) in enumerate(inputs):
             assert topic in io.subscribes, topic
-            self.input_subs.append(self._subscribe_input(kind, topic, names_wanted, handler, i == 0))
+            sub = self._subscribe_input(kind, topic, names_wanted, handler, i == 0)
+            if sub is not None:
+                self.input_subs.append(sub)
         joint_names = wanted["joints"][1]
 
         def on_reference(msg: JointTrajectory) -> None:
@@ -136,14 +144,24 @@ class ControllerIO:
             last = self.last_command
             if repeats and last is not None and sample.stamp_ns == last[0]:
                 if handler.ledger.active:
-                    self.command_pub.publish(last[1])  # a re-sent step: its answer again
+                    self._send(last[1])  # a re-sent step: its answer again
                 return
             handler.on_sample(kind, sample)
 
+        if self.hosting is not None:  # the host's loop hands us the message by a call
+            name = self.node.get_fully_qualified_name()
+            resolved = self.node.resolve_topic_name(topic)
+            self._unhost.append(
+                self.hosting.subscribe(resolved, name, lambda data, _sender: on_message(data))
+            )
+            return None
         profile = qos.state_qos(self.lockstep)
         return self.node.create_subscription(JointState, topic, on_message, profile, raw=True)
 
     def teardown(self) -> None:
+        for unhost in self._unhost:
+            unhost()
+        self._unhost = []
         for entity in self._entities:
             if hasattr(entity, "publish"):
                 self.node.destroy_publisher(entity)
@@ -159,8 +177,14 @@ class ControllerIO:
         """τ answering the state of ``stamp`` [ns], and the reference it followed."""
         assert self.writer is not None
         data = self.writer.encode(stamp, tau, reference.theta, reference.theta_dot)
-        self.command_pub.publish(data)
+        self._send(data)
         self.last_command = (stamp, data)
+
+    def _send(self, data: bytes) -> None:
+        if self.emit is not None:  # the host hands it to the simulator, then publishes it
+            self.emit(self.command_pub, data)
+        else:
+            self.command_pub.publish(data)
 
     def publish_status(self, status: ControllerStatus) -> None:
         self.handoff_pub.publish(convert.controller_status(status))
@@ -209,6 +233,8 @@ class ControllerIO:
     def waiting_text(self, latest: tuple[int, Sample] | None) -> str:
         """What an active controller that has not answered yet has seen, for its status."""
         seen = ", ".join(f"{s.topic_name}: {s.get_publisher_count()} publishers" for s in self.input_subs)
+        if self.hosting is not None:
+            seen = "inputs from the host's loop"
         newest = "none" if latest is None else str(latest[0])
         held = self.gate is not None and self.gate.pending is not None
         pending = f"; answer held for {self.command_subscribers} command subscribers" if held else ""

@@ -5,8 +5,8 @@ publisher must see its subscribers matched before it sends (a sample sent before
 subscriber matched would be lost to it): those counts come from the nodes' topologies
 (:mod:`flexlink_msgs_py.topology`, one pure function per node in
 :data:`~flexlink_control.suite.registry.NODES`), never from a list written here.
-:func:`run_processes` runs the nodes as processes,
-:func:`flexlink_msgs_py.runtime.runner.run_in_process` in one.
+:func:`run_host` runs them in the real-time host (:mod:`flexlink_control.suite.host`: one
+process, one loop, the recorder beside it), :func:`run_processes` each as a process.
 :mod:`flexlink_control.cli.launch` (``flexlink-launch``) is the command line over this module.
 """
 
@@ -57,7 +57,7 @@ __all__ = [
     "executable",
     "node_parameters",
     "ros_arguments",
-    "run_in_process",
+    "run_host",
     "run_processes",
     "select_nodes",
     "topologies",
@@ -153,6 +153,7 @@ def node_parameters(
     namespace: str = "/",
     progress_json: bool = False,
     external_node: str = "",
+    hosted: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """ROS parameters of each node of the suite, keyed by node name, in start order
     (consumers first: in lockstep the simulator waits for them).
@@ -164,11 +165,21 @@ def node_parameters(
     subscriptions over the suite's topologies. ``progress_json``: the simulator prints its
     progress as JSON lines (:mod:`flexlink_msgs_py.runtime.progress`), for scripts that follow it.
     ``external_node``: with an external controller, the only node the simulator takes
-    commands from (its ``command_source``)."""
+    commands from (its ``command_source``). ``hosted``: for the real-time host
+    (:mod:`flexlink_control.suite.host`): the counts are of the subscribers outside it
+    (the recorder, an outside controller), and its estimator and controllers are not on
+    sim time themselves (the host sets their clocks from the simulator's)."""
     params = _base_parameters(exp, lockstep, bag, storage, namespace)
-    io = list(topologies(params).values())
+    every = list(topologies(params).values())
     if exp.controller["name"] == EXTERNAL:  # the outside node, as docs/interface.md asks of it
-        io.append(EXTERNAL_TOPOLOGY)
+        every.append(EXTERNAL_TOPOLOGY)
+    io = every
+    if hosted:  # between hosted nodes messages go by a call: only the others subscribe over DDS
+        io = [topo for name, topo in topologies(params).items() if name == "recorder"]
+        io += [EXTERNAL_TOPOLOGY] if exp.controller["name"] == EXTERNAL else []
+        for name, values in params.items():
+            if name != "recorder" and "use_sim_time" in values:
+                values["use_sim_time"] = False  # the host sets their clocks from the simulator's
     counts = subscriber_counts(io)
     if "estimator" in params and lockstep:
         params["estimator"]["lockstep_output_subscribers"] = counts.get(topics.STATE_ESTIMATE, 0)
@@ -182,7 +193,7 @@ def node_parameters(
         f"{t}={counts[t]}" for t in published if counts.get(t, 0) > 0
     ]
     if lockstep:  # the simulator's reader must know every controller's writer before step 0
-        publishers = publisher_counts(io)
+        publishers = publisher_counts(every)
         params["simulator"]["lockstep_command_publishers"] = sum(publishers.get(t, 0) for t in COMMAND_TOPICS)
     if progress_json:
         params["simulator"]["progress_json"] = True
@@ -203,9 +214,14 @@ def policy(params: Mapping[str, Mapping[str, Any]], namespace: str = "/") -> str
 
 def load_warning(summary: Path) -> str | None:
     """What launch.py warns of when the simulator's run summary (its ``run_summary``
-    file, JSON) says the run did not keep real time; None if it did, or in lockstep."""
+    file, JSON) says the integration diverged, or the run did not keep real time; None
+    if neither (a lockstep run always keeps its time)."""
     try:
         values = json.loads(summary.read_text(encoding="utf-8"))
+        if values.get("diverged"):
+            return (
+                f"the integration diverged and stopped at t = {values['sim_time_s']} s: {values['diverged']}"
+            )
         if values.get("real_time_kept", True):
             return None
         steps, missed = int(values["steps"]), int(values["missed_periods"])
@@ -216,7 +232,7 @@ def load_warning(summary: Path) -> str | None:
     return (
         f"the run was not real time: {rtf:.2f}× real time, {missed} of {steps + missed} periods "
         f"missed ({share:.0f} %), {values.get('overloaded_windows', '?')} overloaded seconds; "
-        "fewer processes, --in-process or a lower rate_hz keep up (docs/performance.md)"
+        "the host form (the default), fewer processes or a lower rate_hz keep up (docs/realtime.md)"
     )
 
 
@@ -451,20 +467,45 @@ def _stop_all(children: Mapping[str, subprocess.Popen[bytes]], expect_clean: boo
     return rc
 
 
-def run_in_process(
-    params: dict[str, dict[str, Any]], sched: Scheduling = Scheduling(), namespace: str = "/"
+def run_host(
+    params: dict[str, dict[str, Any]],
+    env: dict[str, str],
+    fifo_priority: int,
+    namespace: str = "/",
 ) -> int:
-    """Every node in this process on one executor, until the simulator is done (or, without
-    a simulator, a signal: then the normal end, exit 0)."""
-    from flexlink_msgs_py.runtime.runner import NodeLaunch
-    from flexlink_msgs_py.runtime.runner import run_in_process as run
+    """The suite in the real-time host (:class:`flexlink_control.suite.host.Host`): every
+    node but the recorder in this process, on one loop; the recorder, an observer, in a
+    process of its own (as ``ros2 bag record``). Until the simulator is done (0), a signal
+    (128 + it), or the recorder dies (1). Prints the host's tick figures at the end."""
+    from flexlink_control.suite.host import Host, host_launches
 
-    remaps = tuple(namespace_remaps(namespace))
-    nodes = [NodeLaunch(name, NODES[name].module, NODES[name].cls, p, remaps) for name, p in params.items()]
-    partial = "simulator" not in params
-
-    def done(made: Mapping[str, Any]) -> bool:
-        return not partial and bool(made["simulator"].done)
-
-    rc = run(nodes, done, before_start=sched.apply)
-    return 0 if partial else rc
+    lockstep = params["simulator"]["mode"] == "lockstep"
+    host = Host(host_launches(params, tuple(namespace_remaps(namespace))), lockstep, fifo_priority)
+    children: dict[str, subprocess.Popen[bytes]] = {}
+    with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
+        try:
+            if "recorder" in params:
+                file = write_parameter_files({"recorder": params["recorder"]}, Path(tmp))["recorder"]
+                cmd = [
+                    sys.executable,
+                    "-m",
+                    NODES["recorder"].module,
+                    *ros_arguments("recorder", file, namespace),
+                ]
+                children["recorder"] = subprocess.Popen(
+                    cmd, env=env, start_new_session=True, preexec_fn=_die_with_parent
+                )
+            recorder = children.get("recorder")
+            rc = host.run(should_stop=lambda: recorder is not None and recorder.poll() is not None)
+            if host.stats is not None and host.stats.ticks:
+                print(f"launch: host: {host.stats.text()}", flush=True)
+            if rc == 1:
+                assert recorder is not None
+                print(f"launch: recorder exited with {recorder.returncode}; stopping", file=sys.stderr)
+                return EXIT_NODE_FAILED
+            if rc == 0:
+                drain(recorder)
+                return _stop_all(children, expect_clean=True)
+            return rc
+        finally:
+            _stop_all(children, expect_clean=False)

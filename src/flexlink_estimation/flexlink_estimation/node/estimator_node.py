@@ -20,11 +20,16 @@ the half-joined measurements of the old time. A joint or strain message whose ot
 half never comes is dropped once 100 newer ones wait (``unpaired_dropped``). In real
 time, a step that takes longer than the measurement period is an overrun: a WARN while
 they exceed 1 % of a second's steps (:class:`~flexlink_msgs_py.runtime.overload.ComputeLoad`).
+
+In the real-time host (``hosting``, :mod:`flexlink_msgs_py.runtime.hosting`) the node
+subscribes to nothing over DDS: the host's loop hands it the simulator's messages, and
+its estimates go to the controllers by a call before they go out on DDS.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -43,6 +48,7 @@ from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.parameters.on_node import NodeParameters
 from flexlink_msgs_py.runtime.clock_jumps import describe_jump, watch_clock_jumps
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
 from flexlink_msgs_py.runtime.overload import ComputeLoad
 from flexlink_msgs_py.runtime.runner import run_node
@@ -53,8 +59,13 @@ __all__ = ["EstimatorNode", "main"]
 
 
 class EstimatorNode(Node):
-    def __init__(self, name: str = "estimator", **kwargs: Any):
+    def __init__(self, name: str = "estimator", hosting: Hosting | None = None, **kwargs: Any):
         super().__init__(name, **kwargs)
+        self.hosting = hosting  # a node of the real-time host (flexlink_msgs_py.runtime.hosting)
+        me = self.get_fully_qualified_name()
+        self.emit = hosting.publisher(me) if hosting is not None else _publish
+        if hosting is not None:
+            hosting.join(me)
         self.model, mode, origin = declare_model(self, spec.PARAMETERS, kernels=("mass_matrix_and_bias",))
         self.lockstep = mode == "lockstep"
         self.params = NodeParameters(self, spec.PARAMETERS.without(*FIRST), {"n": self.model.n_links})
@@ -76,10 +87,13 @@ class EstimatorNode(Node):
         self.encode_modes = cdr.JointStateEncoder(self.modes).encode
         cov_dims = convert.covariance_dims(self.labels)
         self.encode_covariance = cdr.Float64ArrayEncoder(cov_dims, len(self.labels) ** 2).encode
-        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_states, state, raw=True)
         self.use_strain = topics.STRAIN in io.subscribes
-        if self.use_strain:
-            self.create_subscription(JointState, topics.STRAIN, self.on_strain, state, raw=True)
+        inputs = {topics.JOINT_STATES: self.on_joint_states, topics.STRAIN: self.on_strain}
+        for topic, handler in list(inputs.items())[: 2 if self.use_strain else 1]:
+            if hosting is None:
+                self.create_subscription(JointState, topic, handler, state, raw=True)
+            else:  # the host's loop hands us the simulator's message by a call
+                hosting.subscribe(self.resolve_topic_name(topic), me, _hosted(handler))
         self.join: StampJoin[convert.JointSample] = StampJoin(
             ("joints", "strain") if self.use_strain else ("joints",), spec.MAX_BRIDGED_PERIODS
         )
@@ -140,7 +154,7 @@ class EstimatorNode(Node):
         if decision.action is Action.DUPLICATE:
             if self.lockstep:  # the simulator re-sent a step nobody answered: so do we
                 for pub, msg in self.last_output:
-                    pub.publish(msg)
+                    self.emit(pub, msg)
             return
         if decision.backwards:
             self.join.drop_far_from(joint.stamp_ns, self.stream.window_ns)
@@ -188,16 +202,21 @@ class EstimatorNode(Node):
         x = self.filter.x
         out: list[tuple[Any, Any]] = []
         # only to subscribers: the covariance alone is 4N² doubles per step
-        if self.cov_pub.get_subscription_count():
+        if self.wanted(self.cov_pub):
             out.append((self.cov_pub, self.encode_covariance(self.filter.P)))
-        if self.modes_pub.get_subscription_count():
+        if self.wanted(self.modes_pub):
             out.append((self.modes_pub, self.encode_modes(stamp, x[idx.v], x[idx.v_dot])))
         out.append((self.estimate_pub, self.encode_estimate(stamp, x[idx.q], x[idx.qd])))
         for pub, msg in out:
-            pub.publish(msg)
+            self.emit(pub, msg)
         if self.lockstep:
             self.last_output = out
         self._counts["estimates"] += 1
+
+    def wanted(self, pub: Any) -> bool:
+        """Someone takes what ``pub`` publishes: a DDS subscriber, or a node of the same host."""
+        hosted = self.hosting is not None and self.hosting.subscribed(pub.topic_name)
+        return hosted or pub.get_subscription_count() > 0
 
     # -- status -----------------------------------------------------------------------
     @property
@@ -237,6 +256,17 @@ class EstimatorNode(Node):
         response.success = True
         response.message = "the filter restarts from the next measurement"
         return response
+
+
+def _publish(pub: Any, msg: Any) -> None:
+    pub.publish(msg)
+
+
+def _hosted(handler: Callable[[bytes], None]) -> Callable[[bytes, str], None]:
+    def on_hosted(data: bytes, _sender: str) -> None:
+        handler(data)
+
+    return on_hosted
 
 
 def main(args: list[str] | None = None) -> int:

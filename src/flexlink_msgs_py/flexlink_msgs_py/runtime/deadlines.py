@@ -33,6 +33,7 @@ class DeadlineTimer:
         self.next_s: float | None = None  # None: not started
         self.skipped = 0
         self.calls = 0
+        self.due_s: float | None = None  # the deadline of the call running (or the last)
 
     def start(self, now: float) -> None:
         """The first deadline is one period after ``now``."""
@@ -48,6 +49,7 @@ class DeadlineTimer:
             return False
         behind = int((now - self.next_s) / self.period_s)  # whole periods missed
         self.skipped += behind
+        self.due_s = self.next_s + behind * self.period_s
         self.next_s += (behind + 1) * self.period_s
         self.calls += 1
         self.callback()

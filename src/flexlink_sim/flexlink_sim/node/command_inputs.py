@@ -29,6 +29,7 @@ from rclpy.validate_node_name import validate_node_name
 from flexlink_msgs_py import qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.parameters.table import ParameterError
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.publishers import PublisherDirectory, with_message_info
 from flexlink_sim.simulation.command_claim import HANDOFF, CommandClaim, Verdict
 
@@ -74,8 +75,11 @@ class CommandGate:
         source: str,
         on_command: Callable[[str, bytes], None],
         warn: Callable[[str], None],
+        hosting: Hosting | None = None,
     ) -> None:
         self.node, self.on_command, self.warn = node, on_command, warn
+        self.hosting = hosting
+        self._local_gids: set[bytes] = set()  # hosted publishers: their commands came by a call
         self.claim = CommandClaim(check_source(source))
         self.directory = PublisherDirectory(node, retry_s=0.01)
         self._names: dict[bytes, str] = {}
@@ -94,6 +98,11 @@ class CommandGate:
             )
             for topic in command_topics
         ]
+        if hosting is not None:
+            name = node.get_fully_qualified_name()
+            for topic in command_topics:
+                resolved = node.resolve_topic_name(topic)
+                hosting.subscribe(resolved, name, partial(self.on_hosted_command, topic))
         node.create_subscription(
             DiagnosticStatus, topics.CONTROLLER_HANDOFF, self.on_handoff, qos.HANDOFF_QOS
         )
@@ -101,10 +110,18 @@ class CommandGate:
         self._hold_timer = node.create_timer(0.01, self.on_hold_timer)
         self._hold_timer.cancel()
 
+    def on_hosted_command(self, topic: str, data: bytes, sender: str) -> None:
+        """A command of a node of the same host, by a call (see the module docstring)."""
+        key = b"hosted:" + sender.encode()
+        self._names[key] = sender
+        self._judge(topic, data, key, time.monotonic())
+
     def on_raw_command(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         gid = bytes((info.get("publisher_gid") or {}).get("data") or b"")
         if gid and gid == self._holder_gid:  # the steady state: one comparison
             self.on_command(topic, data)
+            return
+        if gid in self._local_gids:  # a hosted node's: it came by a call already
             return
         if not gid:
             self.unidentified += 1
@@ -118,6 +135,11 @@ class CommandGate:
             who = self.directory.lookup(topic, gid.hex())
             if who is not None:
                 self._names[gid] = who
+        hosted_key = gid.startswith(b"hosted:")
+        if self.hosting is not None and not hosted_key and who in self.hosting.members:
+            self._local_gids.add(gid)  # DDS's copy of a hosted node's command: dropped
+            self._held.pop(gid, None)
+            return
         stamp = None
         if topic == topics.JOINT_COMMAND:
             try:
@@ -126,7 +148,7 @@ class CommandGate:
                 stamp = None  # malformed: the simulator rejects it with the reason
         verdict = self.claim.judge(who, stamp)
         if verdict is Verdict.ACCEPT:
-            if who == self.claim.holder:
+            if who == self.claim.holder and not hosted_key:
                 self._holder_gid = gid
             self._held.pop(gid, None)
             self.on_command(topic, data)

@@ -24,6 +24,7 @@ from typing import Any, Protocol
 
 from flexlink_msgs_py.codec import convert
 from flexlink_msgs_py.runtime import progress
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.overload import LoadWindow, OverloadWatch
 from flexlink_sim.model.validity import Excursion
 from flexlink_sim.node.command_inputs import CommandGate
@@ -52,6 +53,7 @@ class SimulatorView(Protocol):
     lockstep_stepping: LockstepStepping
     gate: CommandGate
     out: SimPublisher
+    hosting: Hosting | None
     counts: dict[str, int]
     mode: str
     lockstep: bool
@@ -84,7 +86,8 @@ class SimStatus:
     def values(self) -> dict[str, Any]:
         n = self.node
         extra = {"last_rejection": self.last_rejection, "mode": n.mode, **n.gate.status()}
-        extra["publish_failures"] = n.out.publish_failures
+        hosted = n.hosting.publish_failures if n.hosting is not None else 0  # the host's, all nodes
+        extra["publish_failures"] = n.out.publish_failures + hosted
         if n.sim.validity is not None:
             extra.update(n.sim.validity.values())
             extra["validity_last_change"] = self.last_excursion

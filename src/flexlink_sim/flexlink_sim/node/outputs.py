@@ -23,10 +23,16 @@ from visualization_msgs.msg import Marker
 
 from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_sim.model.dynamics import ArmModel
 from flexlink_sim.simulation.simulator import Simulator
 
 __all__ = ["SimPublisher"]
+
+
+def _nobody(_topic: str) -> bool:
+    return False
+
 
 _NS = 1_000_000_000
 
@@ -38,9 +44,19 @@ class SimPublisher:
         node: the simulator node (an rclpy ``Node``).
         values: its validated parameters (``gauge_links``, ``frame_id``,
             ``marker_decimation``, ``rate_hz``).
+        hosting: the real-time host's deliveries (:mod:`flexlink_msgs_py.runtime.hosting`),
+            when the node is one of its nodes: the messages go through it, and a topic a
+            hosted node takes is wanted as one with a DDS subscriber.
     """
 
-    def __init__(self, node: Any, model: ArmModel, lockstep: bool, values: Mapping[str, Any]):
+    def __init__(
+        self,
+        node: Any,
+        model: ArmModel,
+        lockstep: bool,
+        values: Mapping[str, Any],
+        hosting: Hosting | None = None,
+    ):
         state = qos.state_qos(lockstep)
         types = {
             topics.JOINT_STATES: JointState,
@@ -60,6 +76,8 @@ class SimPublisher:
         self.model = model
         self.lockstep = lockstep
         self.logger = node.get_logger()
+        self.emit = hosting.publisher(node.get_fully_qualified_name()) if hosting is not None else None
+        self.hosted = hosting.subscribed if hosting is not None else _nobody
         #: messages the middleware refused (a reliable writer whose history stayed full for
         #: its blocking time: a subscriber not keeping up), dropped rather than let the loop
         #: die; lockstep re-sends what went unanswered
@@ -77,6 +95,11 @@ class SimPublisher:
         self.encode_wrench = cdr.StampedVectorEncoder(self.frame_id, 6).encode
         self._last_step: list[tuple[str, object]] = []  # lockstep: what the step out sent
 
+    def wanted(self, topic: str) -> bool:
+        """Someone takes ``topic``: a DDS subscriber, or a node of the same host."""
+        pub = self.pub[topic]
+        return pub.get_subscription_count() > 0 or self.hosted(pub.topic_name)
+
     def subscribers_matched(self, required: Mapping[str, int]) -> bool:
         return all(self.pub[t].get_subscription_count() >= c for t, c in required.items())
 
@@ -90,7 +113,6 @@ class SimPublisher:
         idx = self.model.index
         meas = sim.measure()
         q, qd = sim.x[idx.q], sim.x[idx.qd]
-        pub = self.pub
         sent: list[tuple[str, object]] = []
 
         def send(topic: str, msg: object) -> None:
@@ -101,20 +123,21 @@ class SimPublisher:
         joints = self.encode_joints(stamp, meas.position, meas.velocity, sim.applied_effort)
         if not self.lockstep:
             send(topics.JOINT_STATES, joints)
-        if self.lockstep or pub[topics.CLOCK].get_subscription_count():
+        wanted = self.wanted
+        if self.lockstep or wanted(topics.CLOCK):
             send(topics.CLOCK, cdr.encode_clock(sim_ns))
-        if pub[topics.TRUE_STATE].get_subscription_count():
+        if wanted(topics.TRUE_STATE):
             send(topics.TRUE_STATE, self.encode_true_state(stamp, q, qd))
         send(topics.STRAIN, self.encode_strain(stamp, meas.strain, meas.strain_rate))
-        tip_wanted = pub[topics.END_EFFECTOR].get_subscription_count() > 0
-        force_wanted = pub[topics.CONTACT_WRENCH].get_subscription_count() > 0
+        tip_wanted = wanted(topics.END_EFFECTOR)
+        force_wanted = wanted(topics.CONTACT_WRENCH)
         if tip_wanted or force_wanted:
             p, force = sim.tip()
             if tip_wanted:
                 send(topics.END_EFFECTOR, self.encode_point(stamp, p[:2]))
             if force_wanted:
                 send(topics.CONTACT_WRENCH, self.encode_wrench(stamp, force[:2]))
-        if sim.step_index % self.marker_decimation == 0 and pub[topics.ARM_MARKER].get_subscription_count():
+        if sim.step_index % self.marker_decimation == 0 and wanted(topics.ARM_MARKER):
             points = self.model.kinematics.link_points(q, 16)
             send(topics.ARM_MARKER, convert.arm_marker(stamp, self.frame_id, points))
         if self.lockstep:
@@ -129,6 +152,9 @@ class SimPublisher:
             self._put(topic, msg)
 
     def _put(self, topic: str, msg: object) -> None:
+        if self.emit is not None:  # the host publishes it after the tick's command
+            self.emit(self.pub[topic], msg)
+            return
         try:
             self.pub[topic].publish(msg)
         except _rclpy.RCLError as exc:  # seen at 20 kHz: /clock to an in-process recorder

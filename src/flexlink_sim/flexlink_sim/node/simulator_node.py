@@ -39,6 +39,7 @@ from flexlink_msgs_py.codec import convert
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS, CommandReader
 from flexlink_msgs_py.parameters.on_node import NodeParameters
 from flexlink_msgs_py.runtime.deadlines import DeadlineTimer
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.runner import run_node
 from flexlink_sim.node import spec
 from flexlink_sim.node.command_inputs import CommandGate
@@ -55,8 +56,11 @@ __all__ = ["SimulatorNode", "main"]
 class SimulatorNode(Node):
     """See the module docstring. Raises a ConfigurationError on a bad configuration."""
 
-    def __init__(self, name: str = "simulator", **kwargs: Any):
+    def __init__(self, name: str = "simulator", hosting: Hosting | None = None, **kwargs: Any):
         super().__init__(name, **kwargs)
+        self.hosting = hosting  # a node of the real-time host (flexlink_msgs_py.runtime.hosting)
+        if hosting is not None:
+            hosting.join(self.get_fully_qualified_name())
         self.model, self.mode, origin = declare_model(self, spec.PARAMETERS, True, ("rk4", "tip"))
         self.lockstep = self.mode == "lockstep"
         rest = spec.PARAMETERS.without(*FIRST)
@@ -71,12 +75,14 @@ class SimulatorNode(Node):
         self.lockstep_stepping = LockstepStepping(
             values["lockstep_resend_s"], commanders, values["lockstep_settle_s"]
         )
-        self.out = SimPublisher(self, self.model, self.lockstep, values)
+        self.out = SimPublisher(self, self.model, self.lockstep, values, hosting)
         self.commands = CommandReader(self.model.n_links)
         self.status = SimStatus(self, values)
         self.publish_diagnostics = self.status.publish
         warn = partial(self.publish_diagnostics, convert.WARN)  # a refused command's report
-        self.gate = CommandGate(self, COMMAND_TOPICS, values["command_source"], self.on_command, warn)
+        self.gate = CommandGate(
+            self, COMMAND_TOPICS, values["command_source"], self.on_command, warn, hosting
+        )
         self.create_service(Trigger, "~/reset", self.on_reset)
         self.counts = {"steps": 0, "rejected_commands": 0}
         if self.sim.excursion is not None:  # x0 is outside the small-deflection model

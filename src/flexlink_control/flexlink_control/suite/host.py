@@ -1,0 +1,282 @@
+"""The real-time host: the suite in one process, one loop per period, the ros2_control way.
+
+ros2_control's controller_manager runs one thread per period: ``read()`` from the
+hardware, ``update()`` on every active controller, ``write()`` to the hardware; topics
+are for everyone else. The host does the same with the suite's own nodes, built in one
+process (:class:`Host`):
+
+1. the simulator steps: the measurement of step k (its deadline timer, in real time);
+2. the estimator updates on it;
+3. the active controller updates on the estimate (or on the truth, or the joints);
+4. its command goes to the simulator's command gate, the claim judged as ever, and is
+   held for the next step (real time) or advances the arm (lockstep);
+5. then the tick's messages are published, on the same topics, with the same content and
+   QoS as ever: the recorder, rviz, Foxglove and outside nodes see what they always saw.
+
+The nodes are the ones ``ros2 run`` starts, with their parameters, lifecycle, services,
+``/diagnostics``, the hand-over and the command claim; between them the messages go by a
+call (:class:`~flexlink_msgs_py.runtime.hosting.Hosting`), not over DDS. Everything
+from outside (parameters, ``switch_controller.py``, an outside controller's commands,
+``~/reset``) is handled by the same executor between ticks. On sim time (lockstep) the
+hosted estimator and controllers follow the simulator's ``/clock`` by the same call.
+
+The loop thread asks for SCHED_FIFO in real time (:func:`request_fifo`) and goes on
+without it, saying so in one line, when the OS refuses. The host's own node (``host``)
+puts its tick-work percentiles, overruns and where the time goes
+(:class:`~flexlink_control.suite.tick_stats.TickStats`) on ``/diagnostics`` every second.
+
+A law that never returns blocks the loop, and so the arm's simulated steps and every
+topic: on a real arm the drive's own watchdog must then stop it, as with ros2_control
+(docs/realtime.md).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ROSClock
+from rclpy.clock_type import ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
+
+from flexlink_control.suite.tick_stats import TickStats
+from flexlink_msgs_py import qos, topics
+from flexlink_msgs_py.codec import cdr, convert
+from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
+from flexlink_msgs_py.runtime.hosting import Hosting
+from flexlink_msgs_py.runtime.runner import NodeLaunch, Spinner, freeze_heap
+
+__all__ = ["DEFAULT_FIFO_PRIORITY", "Host", "request_fifo"]
+
+#: what the loop thread asks for in real time (ros2_control_node asks for 50)
+DEFAULT_FIFO_PRIORITY = 50
+#: lockstep: the executor gets a turn (parameters, services, outside messages) this often [s]
+_SPIN_EVERY_S = 0.002
+
+
+def request_fifo(priority: int) -> str | None:
+    """Ask SCHED_FIFO at ``priority`` for the calling thread; None if granted, else the one
+    line that says it was refused and the loop goes on without it."""
+    if priority <= 0:
+        return None
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError) as exc:
+        return (
+            f"host: SCHED_FIFO {priority} refused ({exc.strerror or exc}); the loop runs under the "
+            "default policy (grant CAP_SYS_NICE or an rtprio limit: docs/realtime.md)"
+        )
+    return None
+
+
+class Host:
+    """The suite's nodes, built in this process around one :class:`Hosting`, and their loop.
+
+    Args:
+        launches: the nodes, in start order (the simulator among them; a recorder is not
+            hosted: it is an observer, in its own process).
+        lockstep: the suite's timing mode.
+        fifo_priority: SCHED_FIFO priority of the loop thread in real time (0: none).
+        namespace_remaps: remap rules for every node (``--namespace``).
+    """
+
+    def __init__(
+        self,
+        launches: Sequence[NodeLaunch],
+        lockstep: bool,
+        fifo_priority: int = DEFAULT_FIFO_PRIORITY,
+    ) -> None:
+        self.launches = list(launches)
+        self.lockstep = lockstep
+        self.fifo_priority = 0 if lockstep else fifo_priority
+        self.hosting = Hosting()
+        self.nodes: dict[str, Node] = {}
+        self.sim: Any = None
+        self.stats: TickStats | None = None
+        self.roles: dict[str, str] = {}
+        self.fifo_refused: str | None = None
+        self.diverged = ""
+
+    # -- building -------------------------------------------------------------------
+    def build(self, spinner: Spinner) -> None:
+        """Create every node (consumers first) on ``spinner`` and wire the loop."""
+        for launch in self.launches:
+            factory = getattr(importlib.import_module(launch.module), launch.cls)
+            overrides = [Parameter(k, value=v) for k, v in launch.parameters.items()]
+            remaps = [arg for rule in launch.remaps for arg in ("-r", rule)]
+            cli = ["--ros-args", *remaps] if remaps else None
+            node = factory(launch.name, parameter_overrides=overrides, cli_args=cli, hosting=self.hosting)
+            self.nodes[launch.name] = node
+            spinner.add_node(node)
+        self.sim = self.nodes["simulator"]
+        sim_name = self.sim.get_fully_qualified_name()
+        for name, node in self.nodes.items():
+            role = "command" if node is self.sim else ("filter" if name == "estimator" else "law")
+            self.roles[node.get_fully_qualified_name()] = role
+        self.roles[sim_name] = "command"
+        self.barriers = frozenset(self.sim.resolve_topic_name(t) for t in COMMAND_TOPICS)
+        if self.lockstep:  # the hosted nodes follow the simulator's /clock by a call
+            self.clocks: list[ROSClock] = []
+            for node in self.nodes.values():
+                clock = node.get_clock()
+                if node is not self.sim and isinstance(clock, ROSClock):
+                    clock._set_ros_time_is_active(True)
+                    self.clocks.append(clock)
+            self.hosting.subscribe(self.sim.resolve_topic_name(topics.CLOCK), "/host", self.on_clock)
+        self.stats = TickStats(0.0 if self.lockstep else self.sim.config.dt)
+        if not self.lockstep:  # the simulator's deadline timer drives the loop
+            (self.timer,) = self.sim.deadline_timers
+            self.sim_tick = self.timer.callback
+            self.timer.callback = self.on_tick
+        shared = self.launches[0].remaps if self.launches else ()  # the namespace's
+        rules = [a for rule in shared for a in ("-r", rule)]
+        self.node = Node("host", cli_args=["--ros-args", *rules] if rules else None)
+        self.diag_pub = self.node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.STATUS_QOS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.node.create_timer(1.0, self.on_status_timer, clock=steady)
+        spinner.add_node(self.node)
+
+    def on_clock(self, data: bytes, _sender: str) -> None:
+        now = Time(nanoseconds=cdr.leading_stamp_ns(data), clock_type=ClockType.ROS_TIME)
+        for clock in self.clocks:
+            clock.set_ros_time_override(now)
+
+    # -- the loop -----------------------------------------------------------------------
+    def on_tick(self) -> None:
+        """One real-time period: the simulator's tick, then everything it sets off, then
+        the tick's messages out."""
+        assert self.stats is not None
+        start = time.monotonic()
+        self.sim_tick()
+        sim_s = time.monotonic() - start
+        self.hosting.drain()
+        end = time.monotonic()
+        self.stats.add(start, end, self._stages(sim_s), self.timer.due_s)
+
+    def _stages(self, sim_s: float) -> dict[str, float]:
+        stages = {"simulator": sim_s}
+        for owner, seconds in self.hosting.take_stages().items():
+            role = self.roles.get(owner, owner)
+            stages[role] = stages.get(role, 0.0) + seconds
+        return stages
+
+    def step_lockstep(self) -> None:
+        """One lockstep step: deliver until the command has advanced the arm."""
+        assert self.stats is not None
+        start = time.monotonic()
+        self.hosting.drain(self.barriers)
+        end = time.monotonic()
+        stages = self._stages(0.0)
+        # the simulator's step runs inside its command handler: the arithmetic is its
+        stages["simulator"], stages["command"] = stages.get("command", 0.0), 0.0
+        self.stats.add(start, end, stages)
+
+    def run(self, should_stop: Callable[[], bool] = lambda: False, drain_s: float = 0.5) -> int:
+        """Build, loop until the simulator is done (0), ``should_stop()`` (1) or a signal
+        (128 + it); then let in-flight messages out and destroy the nodes."""
+
+        def done() -> bool:
+            return bool(self.sim.done)
+
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        stop = {"signal": 0}
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                signal.signal(sig, lambda signum, _f: stop.update(signal=signum))
+        spinner = Spinner()
+        try:
+            self.build(spinner)
+            freeze_heap()
+            self.fifo_refused = request_fifo(self.fifo_priority)
+            if self.fifo_refused:
+                print(self.fifo_refused, file=sys.stderr, flush=True)
+            hosting = self.hosting
+            last_spin = time.monotonic()
+            while not done() and not stop["signal"]:
+                if should_stop():
+                    return 1
+                if self.lockstep and hosting.pending:
+                    self.step_lockstep()
+                    now = time.monotonic()
+                    if now - last_spin < _SPIN_EVERY_S:
+                        continue
+                    last_spin = now
+                    spinner.spin_once(0.0)
+                else:
+                    spinner.spin_once(0.05)
+                if hosting.pending and not self.lockstep:
+                    hosting.drain()  # what a callback published between ticks (diagnostics)
+            until = time.monotonic() + drain_s
+            while time.monotonic() < until and not stop["signal"]:
+                spinner.spin_once(0.05)
+                hosting.drain()
+            return 0 if done() or not stop["signal"] else 128 + stop["signal"]
+        finally:
+            request_fifo(0)
+            self._close(spinner)
+
+    def _close(self, spinner: Spinner) -> None:
+        if self.sim is not None:
+            self.hosting.drain()
+            self.diverged = self.sim.sim.diverged or ""
+            self.publish_status()
+            self.sim.flush()
+        spinner.shutdown()
+        for node in self.nodes.values():
+            node.destroy_node()
+        if getattr(self, "node", None) is not None:
+            self.node.destroy_node()
+        rclpy.try_shutdown()
+
+    # -- status -------------------------------------------------------------------------
+    def status_values(self) -> dict[str, Any]:
+        assert self.stats is not None
+        values: dict[str, Any] = {"form": "host", "mode": "lockstep" if self.lockstep else "realtime"}
+        values.update(self.stats.summary())
+        values["sched_fifo"] = "refused" if self.fifo_refused else (self.fifo_priority or "off")
+        values["publish_failures"] = self.hosting.publish_failures
+        return values
+
+    def on_status_timer(self) -> None:
+        self.publish_status()
+
+    def publish_status(self) -> None:
+        if self.stats is None:
+            return
+        ticks, overruns = self.stats.take_window()
+        level = convert.OK
+        text = f"{ticks} ticks in the last second"
+        if overruns:
+            level = convert.WARN
+            text += f", {overruns} overran their period"
+        status = convert.diagnostic_status(
+            self.node.get_fully_qualified_name(), level, text, self.status_values()
+        )
+        self.diag_pub.publish(convert.diagnostic_array(self.node.get_clock().now().nanoseconds, [status]))
+
+    def write_summary(self, path: Path) -> None:
+        """The host's figures as JSON (launch.py's ``host_summary``)."""
+        path.write_text(json.dumps(self.status_values(), indent=1), encoding="utf-8")
+
+
+def host_launches(params: Mapping[str, Mapping[str, Any]], remaps: tuple[str, ...]) -> list[NodeLaunch]:
+    """The :class:`NodeLaunch` of each hosted node of a suite (all but the recorder)."""
+    from flexlink_control.suite.registry import NODES
+
+    return [
+        NodeLaunch(name, NODES[name].module, NODES[name].cls, p, remaps)
+        for name, p in params.items()
+        if name != "recorder"
+    ]
