@@ -38,7 +38,7 @@ from pathlib import Path
 
 from flexlink_control.suite import wiring
 from flexlink_control.suite.experiment import EXTERNAL, ExperimentError, load_experiment, with_overrides
-from flexlink_control.suite.host import DEFAULT_FIFO_PRIORITY
+from flexlink_control.suite.host import DEFAULT_FIFO_PRIORITY, PROFILE_ENV
 from flexlink_control.suite.registry import CONTROLLERS
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
@@ -163,6 +163,11 @@ def main(argv: list[str] | None = None) -> int:
         hosted = args.form == "host" and not printing
         strict_fifo = 0 if hosted else (args.sched_fifo or 0)  # the host asks, and goes on if refused
         problem = wiring.check_scheduling(strict_fifo) or check_namespace(args.namespace)
+        if hosted and os.environ.get(PROFILE_ENV):
+            problem = (
+                f"{PROFILE_ENV} is set: the real-time host needs its own Fast DDS profile (its "
+                "process ignores its own endpoints); unset it, or use --form processes"
+            )
         if problem:
             raise ExperimentError(problem)
         exp = with_overrides(

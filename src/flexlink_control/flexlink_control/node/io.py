@@ -117,6 +117,9 @@ class ControllerIO:
                 return
             handler.on_peer(status)
 
+        if self.hosting is not None:  # the hosted peers' statuses come by a call
+            me, resolved = node.get_fully_qualified_name(), node.resolve_topic_name(topics.CONTROLLER_HANDOFF)
+            self._unhost.append(self.hosting.subscribe(resolved, me, lambda msg, _sender: on_handoff(msg)))
         self._entities += [
             *self.input_subs,
             node.create_subscription(JointTrajectory, topics.JOINT_REFERENCE, on_reference, qos.COMMAND_QOS),
@@ -187,7 +190,11 @@ class ControllerIO:
             self.command_pub.publish(data)
 
     def publish_status(self, status: ControllerStatus) -> None:
-        self.handoff_pub.publish(convert.controller_status(status))
+        msg = convert.controller_status(status)
+        if self.emit is not None:
+            self.emit(self.handoff_pub, msg)
+        else:
+            self.handoff_pub.publish(msg)
 
     def publish_diagnostics(self, level: bytes, message: str, values: Mapping[str, object]) -> None:
         status = convert.diagnostic_status(self.node.get_fully_qualified_name(), level, message, dict(values))

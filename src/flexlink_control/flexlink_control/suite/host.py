@@ -35,8 +35,10 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import shutil
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -55,15 +57,19 @@ from flexlink_control.suite.tick_stats import TickStats
 from flexlink_msgs_py import qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
-from flexlink_msgs_py.runtime.hosting import Hosting
+from flexlink_msgs_py.runtime.hosting import IGNORE_LOCAL_PROFILE, Hosting
 from flexlink_msgs_py.runtime.runner import NodeLaunch, Spinner, freeze_heap
 
-__all__ = ["DEFAULT_FIFO_PRIORITY", "Host", "request_fifo"]
+__all__ = ["DEFAULT_FIFO_PRIORITY", "PROFILE_ENV", "Host", "host_launches", "request_fifo"]
+
+#: Fast DDS's variable for an XML profiles file: the host sets its own (it ignores its
+#: own endpoints, :data:`~flexlink_msgs_py.runtime.hosting.IGNORE_LOCAL_PROFILE`)
+PROFILE_ENV = "FASTDDS_DEFAULT_PROFILES_FILE"
 
 #: what the loop thread asks for in real time (ros2_control_node asks for 50)
 DEFAULT_FIFO_PRIORITY = 50
 #: lockstep: the executor gets a turn (parameters, services, outside messages) this often [s]
-_SPIN_EVERY_S = 0.002
+_SPIN_EVERY_S = 0.02
 
 
 def request_fifo(priority: int) -> str | None:
@@ -190,6 +196,9 @@ class Host:
         def done() -> bool:
             return bool(self.sim.done)
 
+        profile = Path(tempfile.mkdtemp(prefix="flexlink_host_")) / "fastdds_profile.xml"
+        profile.write_text(IGNORE_LOCAL_PROFILE, encoding="utf-8")
+        os.environ[PROFILE_ENV] = str(profile)  # read when the first node creates the participant
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         stop = {"signal": 0}
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -199,6 +208,7 @@ class Host:
         try:
             self.build(spinner)
             freeze_heap()
+            self.hosting.start_thread()  # before SCHED_FIFO: it stays under the default policy
             self.fifo_refused = request_fifo(self.fifo_priority)
             if self.fifo_refused:
                 print(self.fifo_refused, file=sys.stderr, flush=True)
@@ -226,10 +236,13 @@ class Host:
         finally:
             request_fifo(0)
             self._close(spinner)
+            os.environ.pop(PROFILE_ENV, None)
+            shutil.rmtree(profile.parent, ignore_errors=True)
 
     def _close(self, spinner: Spinner) -> None:
         if self.sim is not None:
             self.hosting.drain()
+            self.hosting.stop_thread()
             self.diverged = self.sim.sim.diverged or ""
             self.publish_status()
             self.sim.flush()

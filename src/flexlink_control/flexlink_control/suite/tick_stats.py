@@ -27,7 +27,7 @@ def _us(value: float | None) -> float | None:
 
 
 class TickStats:
-    """Histograms of the ticks' work and wake-up, the overruns, and each stage's time.
+    """Histograms of the ticks' work and wake-up, the overruns, and each stage's total time.
 
     Args:
         period_s: the loop's period (> 0); 0 in lockstep (no deadlines, no overruns).
@@ -39,7 +39,6 @@ class TickStats:
         self.period_s = period_s
         self.work = LatencyHistogram(bin_s=5e-6, limit_s=0.05)
         self.wake = LatencyHistogram(bin_s=5e-6, limit_s=0.05)
-        self.stages = {name: LatencyHistogram(bin_s=2e-6, limit_s=0.05) for name in STAGES}
         self.stage_total_s = dict.fromkeys(STAGES, 0.0)
         self.ticks = 0
         self.overruns = 0
@@ -57,10 +56,10 @@ class TickStats:
             self.wake.add(start_s - due_s)
             if end_s > due_s + self.period_s:
                 self.overruns += 1
-        for name in STAGES:
-            seconds = stages.get(name, 0.0)
-            self.stages[name].add(seconds)
-            self.stage_total_s[name] += seconds
+        totals = self.stage_total_s
+        for name, seconds in stages.items():
+            if name in totals:
+                totals[name] += seconds
 
     @property
     def overrun_percent(self) -> float:
@@ -74,7 +73,7 @@ class TickStats:
 
     def summary(self) -> dict[str, Any]:
         """Every figure, in µs: the work's p50, p99, p99.9 and max, the overruns, the
-        wake-up p99, and each stage's mean and p99."""
+        wake-up p99, and each stage's mean."""
         work = self.work
         values: dict[str, Any] = {
             "ticks": self.ticks,
@@ -90,7 +89,6 @@ class TickStats:
         for name in STAGES:
             mean = self.stage_total_s[name] / self.ticks if self.ticks else None
             values[f"{name}_mean_us"] = _us(mean)
-            values[f"{name}_p99_us"] = _us(self.stages[name].percentile(99))
         return values
 
     def text(self) -> str:

@@ -170,10 +170,9 @@ def node_parameters(
     (the recorder, an outside controller), and its estimator and controllers are not on
     sim time themselves (the host sets their clocks from the simulator's)."""
     params = _base_parameters(exp, lockstep, bag, storage, namespace)
-    every = list(topologies(params).values())
+    io = list(topologies(params).values())
     if exp.controller["name"] == EXTERNAL:  # the outside node, as docs/interface.md asks of it
-        every.append(EXTERNAL_TOPOLOGY)
-    io = every
+        io.append(EXTERNAL_TOPOLOGY)
     if hosted:  # between hosted nodes messages go by a call: only the others subscribe over DDS
         io = [topo for name, topo in topologies(params).items() if name == "recorder"]
         io += [EXTERNAL_TOPOLOGY] if exp.controller["name"] == EXTERNAL else []
@@ -193,7 +192,7 @@ def node_parameters(
         f"{t}={counts[t]}" for t in published if counts.get(t, 0) > 0
     ]
     if lockstep:  # the simulator's reader must know every controller's writer before step 0
-        publishers = publisher_counts(every)
+        publishers = publisher_counts(io)  # hosted: the outside controller's (a hosted one is known)
         params["simulator"]["lockstep_command_publishers"] = sum(publishers.get(t, 0) for t in COMMAND_TOPICS)
     if progress_json:
         params["simulator"]["progress_json"] = True

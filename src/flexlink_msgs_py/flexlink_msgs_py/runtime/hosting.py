@@ -12,21 +12,56 @@ delivered, to the node's own callback), which may publish in turn; then it publi
 everything on DDS for everybody else: the recorder, rviz, Foxglove, outside nodes. So
 the tick's command is computed before any of the tick's messages goes out.
 
-Nothing else is re-done here: no queue between threads, no QoS, no discovery. Messages
-between hosted nodes are delivered exactly once, in order (the lockstep's guarantee), and
-a lifecycle publisher that is not active delivers nothing, as it publishes nothing.
+Nothing else is re-done here: no queue between threads, no discovery. Messages between
+hosted nodes are delivered exactly once, in order (the lockstep's guarantee); a lifecycle
+publisher that is not active delivers nothing, as it publishes nothing; and what a
+transient-local publisher (a latched ``controller_handoff`` status) has said is handed to
+a handler subscribed later, as DDS would. The host's process ignores its own endpoints
+over DDS (:data:`IGNORE_LOCAL_PROFILE`): without that, every hosted message would also
+reach the hosted subscribers of outside messages (the simulator's command reader) a
+second time, through the executor, and a reliable writer whose local reader the loop had
+not yet read blocked the loop for good.
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterable
 from typing import Any
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.qos import DurabilityPolicy
 
-__all__ = ["Handler", "Hosting"]
+__all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "Handler", "Hosting"]
+
+_LATCHED = DurabilityPolicy.TRANSIENT_LOCAL
+
+#: batches the publishing thread may be behind before the loop waits for it
+MAX_BEHIND = 256
+
+#: Fast DDS's default participant profile for the host's process: it does not match its
+#: own endpoints (``FASTDDS_DEFAULT_PROFILES_FILE``, set before ``rclpy.init``)
+IGNORE_LOCAL_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com">
+  <profiles>
+    <participant profile_name="flexlink_host" is_default_profile="true">
+      <rtps>
+        <propertiesPolicy>
+          <properties>
+            <property>
+              <name>fastdds.ignore_local_endpoints</name>
+              <value>true</value>
+            </property>
+          </properties>
+        </propertiesPolicy>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
 
 #: a hosted subscriber's callback: the message (bytes for the raw topics) and the
 #: publishing node's fully qualified name
@@ -47,7 +82,12 @@ class Hosting:
         self._clock = clock
         self._handlers: dict[str, list[tuple[str, Handler]]] = {}
         self._queue: deque[tuple[Any, Any, str]] = deque()
+        self._replay: deque[tuple[Handler, Any, str]] = deque()  # latched, for a late handler
+        self._latched: dict[tuple[str, str], Any] = {}  # (topic, sender) → its last message
         self._out: list[tuple[Any, Any]] = []
+        self._names: dict[int, tuple[Any, str, bool]] = {}  # id(publisher) → (it, topic, latched)
+        self._thread: threading.Thread | None = None
+        self._batches: queue.Queue[list[tuple[Any, Any]] | None] = queue.Queue(MAX_BEHIND)
         self.members: set[str] = set()
         self.stage_s: dict[str, float] = {}
         self.publish_failures = 0
@@ -60,9 +100,13 @@ class Hosting:
 
     def subscribe(self, topic: str, owner: str, handler: Handler) -> Callable[[], None]:
         """Hand every message published on ``topic`` (the resolved name) by a hosted node to
-        ``handler``; returns the call that undoes it."""
+        ``handler``, first the last one of each transient-local publisher of it (at the
+        next :meth:`drain`); returns the call that undoes it."""
         entry = (owner, handler)
         self._handlers.setdefault(topic, []).append(entry)
+        for (latched_topic, sender), msg in self._latched.items():
+            if latched_topic == topic:
+                self._replay.append((handler, msg, sender))
 
         def unsubscribe() -> None:
             entries = self._handlers.get(topic, [])
@@ -93,7 +137,7 @@ class Hosting:
 
     @property
     def pending(self) -> bool:
-        return bool(self._queue)
+        return bool(self._queue or self._replay)
 
     def drain(self, barriers: Iterable[str] = ()) -> bool:
         """Deliver the queued messages (and what their handlers publish) to the hosted
@@ -102,11 +146,20 @@ class Hosting:
         barrier with messages still queued (lockstep: the next step is out)."""
         stop = frozenset(barriers)
         clock, stages = self._clock, self.stage_s
-        queue, out = self._queue, self._out
-        while queue:
-            pub, msg, sender = queue.popleft()
+        pending, out = self._queue, self._out
+        while self._replay:
+            handler, msg, sender = self._replay.popleft()
+            handler(msg, sender)
+        names = self._names
+        while pending:
+            pub, msg, sender = pending.popleft()
             out.append((pub, msg))
-            topic = pub.topic_name
+            known = names.get(id(pub))
+            if known is None or known[0] is not pub:  # rclpy asks rcl for it each time: ~3 µs
+                known = names[id(pub)] = (pub, pub.topic_name, pub.qos_profile.durability == _LATCHED)
+            _, topic, latched = known
+            if latched:
+                self._latched[(topic, sender)] = msg
             for owner, handler in self._handlers.get(topic, ()):
                 started = clock()
                 handler(msg, sender)
@@ -114,21 +167,60 @@ class Hosting:
             if topic in stop:
                 break
         self.flush()
-        return bool(queue)
+        return bool(pending)
 
     def flush(self) -> None:
-        """Publish on DDS what was delivered."""
+        """Publish on DDS what was delivered: here, or hand it to the publishing thread
+        (:meth:`start_thread`), which it waits for only when that is :data:`MAX_BEHIND`
+        batches behind (a reliable subscriber not keeping up holds the loop back, as a
+        reliable writer would)."""
         if not self._out:
             return
         started = self._clock()
         out, self._out = self._out, []
+        if self._thread is not None:
+            self._batches.put(out)
+        else:
+            self._send(out)
+        self.stage_s["publish"] = self.stage_s.get("publish", 0.0) + self._clock() - started
+
+    def _send(self, out: list[tuple[Any, Any]]) -> None:
         for pub, msg in out:
             try:
                 pub.publish(msg)
             except _rclpy.RCLError as exc:
                 self.publish_failures += 1
                 self.last_failure = f"{pub.topic_name}: {exc}"
-        self.stage_s["publish"] = self.stage_s.get("publish", 0.0) + self._clock() - started
+
+    # -- the publishing thread -----------------------------------------------------------
+    def start_thread(self) -> None:
+        """Publish from a thread of its own from now on: the loop only queues the batch
+        (rclpy releases the GIL while rcl and Fast DDS write)."""
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._publishing, name="flexlink_publish", daemon=True)
+            self._thread.start()
+
+    def _publishing(self) -> None:
+        while True:
+            out = self._batches.get()
+            try:
+                if out is None:
+                    return
+                self._send(out)
+            finally:
+                self._batches.task_done()
+
+    def published(self) -> None:
+        """Wait until the publishing thread has sent everything handed to it."""
+        if self._thread is not None:
+            self._batches.join()
+
+    def stop_thread(self) -> None:
+        """Send what is queued, then end the publishing thread."""
+        if self._thread is not None:
+            self._batches.put(None)
+            self._thread.join()
+            self._thread = None
 
     def take_stages(self) -> dict[str, float]:
         """:attr:`stage_s`, then restart it."""

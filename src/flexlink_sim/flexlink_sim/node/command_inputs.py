@@ -79,7 +79,6 @@ class CommandGate:
     ) -> None:
         self.node, self.on_command, self.warn = node, on_command, warn
         self.hosting = hosting
-        self._local_gids: set[bytes] = set()  # hosted publishers: their commands came by a call
         self.claim = CommandClaim(check_source(source))
         self.directory = PublisherDirectory(node, retry_s=0.01)
         self._names: dict[bytes, str] = {}
@@ -103,6 +102,8 @@ class CommandGate:
             for topic in command_topics:
                 resolved = node.resolve_topic_name(topic)
                 hosting.subscribe(resolved, name, partial(self.on_hosted_command, topic))
+            handoff = node.resolve_topic_name(topics.CONTROLLER_HANDOFF)
+            hosting.subscribe(handoff, name, lambda msg, _sender: self.on_handoff(msg))
         node.create_subscription(
             DiagnosticStatus, topics.CONTROLLER_HANDOFF, self.on_handoff, qos.HANDOFF_QOS
         )
@@ -121,8 +122,6 @@ class CommandGate:
         if gid and gid == self._holder_gid:  # the steady state: one comparison
             self.on_command(topic, data)
             return
-        if gid in self._local_gids:  # a hosted node's: it came by a call already
-            return
         if not gid:
             self.unidentified += 1
             self.on_command(topic, data)  # nothing to judge by: as without a claim
@@ -136,10 +135,6 @@ class CommandGate:
             if who is not None:
                 self._names[gid] = who
         hosted_key = gid.startswith(b"hosted:")
-        if self.hosting is not None and not hosted_key and who in self.hosting.members:
-            self._local_gids.add(gid)  # DDS's copy of a hosted node's command: dropped
-            self._held.pop(gid, None)
-            return
         stamp = None
         if topic == topics.JOINT_COMMAND:
             try:

@@ -124,6 +124,8 @@ class SimulatorNode(Node):
     def on_lockstep_start(self) -> None:
         matched = self.out.subscribers_matched(self.required_subscribers)
         commanders = sum(sub.get_publisher_count() for sub in self.gate.subscriptions)
+        if self.hosting is not None and self.gate.claim.holder in self.hosting.members:
+            commanders += 1  # the active controller is a node of the same host: known
         if not self.gate.claim.ready:  # a hand-over suite: no active controller has said so yet
             return
         if self.lockstep_stepping.try_start(commanders, matched, time.monotonic()):

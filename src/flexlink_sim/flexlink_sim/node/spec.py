@@ -298,8 +298,9 @@ PARAMETERS = ParamTable(
             1,
             "lockstep: matched command publishers, on joint_command and effort_controller/commands "
             "together (every controller of the suite), before step 0; an answer from a publisher "
-            "not yet matched here would be dropped",
-            bound=Bound(1, 100),
+            "not yet matched here would be dropped. In the real-time host, those outside it (its "
+            "active controller counts as one); at least one in all",
+            bound=Bound(0, 100),
         ),
         Param(
             "command_source",
