@@ -26,7 +26,7 @@ def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
         ):
             r = results["core"][f"{case}/{preset}"]
             assert 0 < r["p50_us"] <= r["p90_us"] <= r["p99_us"], case
-    for form in ("in_process", "processes"):
+    for form in ("host", "host+recorder", "processes"):
         r = results["lockstep"][form]
         assert r["simulated_s"] == 1.0
         assert r["overall_speed"] > 0
@@ -41,9 +41,15 @@ def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
         assert 0.0 <= r["bare"]["late_percent"] <= 100.0, key  # the transport's floor beside it
     assert results["startup"]["simulator"]["warm_s"] > 0
     assert results["startup"]["simulator"]["cold_s"] > 0
-    assert {"processes/500Hz", "processes/1000Hz", "in_process/500Hz", "in_process/1000Hz"} <= set(
+    assert {"processes/500Hz", "processes/1000Hz", "host+recorder/1000Hz", "host+recorder/2000Hz"} <= set(
         results["realtime"]
     )
+    for key in ("host+recorder/1000Hz", "host+recorder/2000Hz"):  # the host's own figures beside
+        host = results["realtime"][key]["host"]
+        assert host["ticks"] > 0, key
+        assert 0 <= host["overrun_percent"] <= 100, key
+        assert host["work_p50_us"] <= host["work_p99_us"] <= host["work_p999_us"], key
+    assert results["lockstep"]["host"]["host"]["ticks"] > 0
     for preset in ("book", "deluca"):
         for size in (1, 100):
             assert results["batched"][f"{preset}/{size}"]["arm_steps_per_s"] > 0

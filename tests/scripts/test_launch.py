@@ -62,7 +62,7 @@ def bag_data(path: Path, namespace: str = "") -> dict[str, list[str]]:
 @pytest.fixture(scope="module")
 def multi_process_bag(tmp_path_factory) -> Path:
     bag = tmp_path_factory.mktemp("launch") / "bag"
-    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(bag))
+    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(bag), "--form", "processes")
     assert out.returncode == 0, out.stdout + out.stderr
     assert "done in" in out.stdout
     return bag
@@ -79,11 +79,11 @@ def test_multi_process_run_writes_an_mcap_bag_with_the_required_topics(multi_pro
     assert len(data["/joint_command"]) == 1001  # the last step is answered too
 
 
-def test_repeated_and_in_process_runs_give_the_same_data(multi_process_bag, tmp_path):
+def test_repeated_and_host_runs_give_the_same_data(multi_process_bag, tmp_path):
     again, inproc = tmp_path / "again", tmp_path / "inproc"
-    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(again))
+    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(again), "--form", "processes")
     assert out.returncode == 0, out.stderr
-    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(inproc), "--in-process")
+    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(inproc), "--form", "host")
     assert out.returncode == 0, out.stderr
     reference = bag_data(multi_process_bag)
     assert bag_data(again) == reference
@@ -102,7 +102,7 @@ def test_bad_experiment_files_are_clear_errors(tmp_path):
     assert "no such file" in missing.stderr
 
 
-@pytest.mark.parametrize("form", [(), ("--in-process",)], ids=["processes", "in-process"])
+@pytest.mark.parametrize("form", [("--form", "processes"), ("--form", "host")], ids=["processes", "host"])
 def test_a_relative_robot_file_resolves_against_the_experiment_file(tmp_path, form):
     """``preset: ../robots/arm.yaml`` is the file beside the experiment's folder, whatever
     the current directory; a missing one is one line and exit 2 before anything starts."""
@@ -140,17 +140,23 @@ def _children_of_launch(marker: str) -> list[int]:
     return pids
 
 
-def test_a_node_failing_at_start_stops_the_suite_with_a_nonzero_exit(tmp_path):
+@pytest.mark.parametrize("form", ["processes", "host"])
+def test_a_node_failing_at_start_stops_the_suite_with_a_nonzero_exit(tmp_path, form):
     # a value only the node's core refuses (what a table refuses, launch.py refuses before
     # anything starts: test_a_bad_table_value_is_refused_before_anything_starts)
     bad = tmp_path / "bad_parameter.yaml"
     bad.write_text(
         SEED.read_text() + "  simulator:\n    contact_enabled: true\n    contact_normal: [0.0, 0.0]\n"
     )
-    out = launch(str(bad), "--lockstep", "--duration", "1")
-    assert out.returncode == 1, out.stderr
-    assert "exited with 2" in out.stderr
+    out = launch(str(bad), "--lockstep", "--duration", "1", "--bag", str(tmp_path / "bag"), "--form", form)
     assert "contact normal must be a finite non-zero 2-vector" in out.stderr
+    assert "Traceback" not in out.stderr
+    if form == "processes":
+        assert out.returncode == 1, out.stderr
+        assert "exited with 2" in out.stderr
+    else:  # the host's node: one line, exit 2, as a node of its own would
+        assert out.returncode == 2, out.stderr
+        assert "launch: simulator: " in out.stderr
     assert _children_of_launch("flexlink_launch_") == []
 
 
@@ -204,9 +210,9 @@ def test_kalman_experiment_runs_the_estimator_in_both_forms_with_the_same_data(t
     """§5.3.4.1 on Kalman estimates: four nodes in lockstep; processes and one process agree."""
     kf = ROOT / "experiments" / "seed_5_3_4_1_inverse_dynamics_kf.yaml"
     procs, inproc = tmp_path / "procs", tmp_path / "inproc"
-    out = launch(str(kf), "--lockstep", "--duration", "0.5", "--bag", str(procs))
+    out = launch(str(kf), "--lockstep", "--duration", "0.5", "--bag", str(procs), "--form", "processes")
     assert out.returncode == 0, out.stdout + out.stderr
-    out = launch(str(kf), "--lockstep", "--duration", "0.5", "--bag", str(inproc), "--in-process")
+    out = launch(str(kf), "--lockstep", "--duration", "0.5", "--bag", str(inproc), "--form", "host")
     assert out.returncode == 0, out.stdout + out.stderr
     data = bag_data(procs)
     for topic in ("/state_estimate", "/vibration_modes", "/state_covariance"):
@@ -243,10 +249,10 @@ def test_a_bad_option_is_refused_before_anything_starts(option, message):
 
 
 @pytest.mark.skipif(not _fifo_allowed(), reason="this user may not use SCHED_FIFO (no root/CAP_SYS_NICE)")
-@pytest.mark.parametrize("form", [[], ["--in-process"]])
+@pytest.mark.parametrize("form", [["--form", "processes"], ["--form", "host"]])
 def test_sched_fifo_runs_every_node_under_the_real_time_policy(form):
-    """Every node process (or, in one process, the launcher) runs under SCHED_FIFO: the
-    policy field of /proc/<pid>/stat, read while the suite runs."""
+    """Every node process (or, in the host, its loop thread: the launcher's main thread) runs
+    under SCHED_FIFO: the policy field of /proc/<pid>/stat, read while the suite runs."""
     proc = subprocess.Popen(
         [sys.executable, *LAUNCH, str(SEED), "--sched-fifo", "10", "--duration", "3", *form,
          "--domain-id", str(fresh_domain_id())],
@@ -268,7 +274,7 @@ def test_sched_fifo_runs_every_node_under_the_real_time_policy(form):
             proc.kill()
             proc.wait()
     assert proc.returncode == 0, out
-    nodes = [pid for pid in policies if pid != proc.pid] if not form else [proc.pid]
+    nodes = [pid for pid in policies if pid != proc.pid] if "processes" in form else [proc.pid]
     assert nodes, "no node process was seen"
     assert all(policies[pid] == 1 for pid in nodes), policies  # 1 = SCHED_FIFO
 
@@ -283,7 +289,7 @@ def test_two_suites_at_once_do_not_cross_talk(multi_process_bag, tmp_path, apart
     inside the suite's namespace, and every diagnostic comes from the suite's own nodes."""
     other = ROOT / "experiments" / "deluca_energy.yaml"
     shared = fresh_domain_id()
-    suites = {"seed": (SEED, ["--in-process"]), "deluca": (other, [])}
+    suites = {"seed": (SEED, ["--form", "host"]), "deluca": (other, [])}
     runs = []
     for name, (experiment, extra) in suites.items():
         cmd = [sys.executable, *LAUNCH, str(experiment), "--lockstep", "--duration", "1"]
@@ -325,15 +331,16 @@ def test_two_suites_at_once_do_not_cross_talk(multi_process_bag, tmp_path, apart
 
 def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
     """The two-machine recipe on one host: one launcher with the simulator and the
-    recorder, another with the estimator and the controllers (in one process, to cover that
-    form too), in one domain. Lockstep closes the loop through both: every step is on the
-    bag. Before the simulator re-sent unanswered steps, 3 of 6 such runs stalled at step 0.
-    The control side ends on SIGINT with exit 0."""
+    recorder, another with the estimator and the controllers, in one domain. Lockstep
+    closes the loop through both: every step is on the bag. Before the simulator re-sent
+    unanswered steps, 3 of 6 such runs stalled at step 0. The control side ends on SIGINT
+    with exit 0.
+    """
     chain = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
     domain = str(fresh_domain_id())
     base = [sys.executable, *LAUNCH, str(chain), "--lockstep", "--duration", "0.5", "--domain-id", domain]
     control = subprocess.Popen(
-        [*base, "--only", "estimator", "controllers", "--in-process"],
+        [*base, "--only", "estimator", "controllers"],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -405,7 +412,7 @@ def test_print_params_runs_the_same_suite_by_hand(multi_process_bag, tmp_path):
     assert bag_data(bag) == bag_data(multi_process_bag)
 
 
-@pytest.mark.parametrize("form", [[], ["--in-process"]], ids=["processes", "in-process"])
+@pytest.mark.parametrize("form", [["--form", "processes"], ["--form", "host"]], ids=["processes", "host"])
 def test_a_bad_table_value_is_refused_before_anything_starts(tmp_path, form):
     """Every node's values are checked against its table first: one line, exit 2 (in one
     process the node used to raise its ParameterError as a traceback)."""

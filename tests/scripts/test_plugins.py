@@ -187,7 +187,7 @@ def test_a_broken_plugin_is_refused_at_start_naming_its_package(broken_env):
     assert node.returncode == 2, node.stderr
     assert "package broken-plugin" in node.stderr.strip().splitlines()[-1]
     # and the other controllers still run
-    ok = launch(str(exp), "--lockstep", "--in-process", "--duration", "0.05", env=broken_env)
+    ok = launch(str(exp), "--lockstep", "--form", "host", "--duration", "0.05", env=broken_env)
     assert ok.returncode == 0, ok.stderr
 
 
@@ -196,14 +196,14 @@ def test_bad_plugin_gains_are_refused_before_anything_starts(tmp_path):
     bad.write_text(
         (EXAMPLE / "deluca_example_pd.yaml").read_text().replace("kp: [1.9, 0.3]", "kp: [-1.0, 0.3]")
     )
-    for form in ([], ["--in-process"]):
+    for form in (["--form", "processes"], ["--form", "host"]):
         out = launch(str(bad), "--lockstep", *form)
         assert out.returncode == 2, out.stdout + out.stderr
         (line,) = out.stderr.strip().splitlines()
         assert line == "launch: example_pd_controller: parameter 'kp[0]' must be > 0, got -1.0"
 
 
-@pytest.mark.parametrize("form", [[], ["--in-process"]], ids=["processes", "in-process"])
+@pytest.mark.parametrize("form", [["--form", "processes"], ["--form", "host"]], ids=["processes", "host"])
 def test_the_example_plugin_drives_the_arm_in_lockstep_through_launch(tmp_path, form):
     bag = tmp_path / "bag"
     out = launch(

@@ -68,7 +68,7 @@ def run_with_switch(
     bag, domain = tmp_path / "bag", str(fresh_domain_id())
     args = [str(exp), "--bag", str(bag), "--domain-id", domain, "--progress-json"]
     args += ["--lockstep"] if lockstep else []
-    args += ["--in-process"] if in_process else []
+    args += ["--form", "host" if in_process else "processes"]
     suite = subprocess.Popen(
         [sys.executable, *LAUNCH, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
@@ -117,7 +117,7 @@ def sim_counters(data: dict) -> dict[str, str]:
     return {kv.key: kv.value for kv in last.values}
 
 
-@pytest.mark.parametrize("in_process", [False, True], ids=["processes", "in-process"])
+@pytest.mark.parametrize("in_process", [False, True], ids=["processes", "host"])
 def test_lockstep_switch_answers_every_step_once_with_the_right_law(tmp_path, in_process):
     # long enough in wall time for switch_controller.py to start and discover the suite
     # mid-run: in one process lockstep runs ~3× real time, and 6 s were over in ~2 s

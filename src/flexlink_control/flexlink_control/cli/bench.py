@@ -214,13 +214,16 @@ def bare_chain(rate_hz: float, duration: float, processes: bool, domain_id: int)
     }
 
 
-def lockstep_speed(experiment: Path, duration: float, processes: bool, domain_id: int) -> dict[str, Any]:
-    """Steady-state lockstep speed of one experiment through launch.py (no recorder)."""
+def lockstep_speed(
+    experiment: Path, duration: float, processes: bool, domain_id: int, bag: Path | None = None
+) -> dict[str, Any]:
+    """Steady-state lockstep speed of one experiment through launch.py, recording every
+    topic into ``bag`` if given."""
     cmd = [sys.executable, "-m", "flexlink_control.cli.launch", str(experiment), "--lockstep"]
     cmd.append("--progress-json")
     cmd += ["--duration", f"{duration:g}", "--domain-id", str(domain_id)]
-    if not processes:
-        cmd.append("--in-process")
+    cmd += ["--form", "processes" if processes else "host"]
+    cmd += ["--bag", str(bag)] if bag is not None else []
     start = time.monotonic()
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
     wall = time.monotonic() - start
@@ -230,12 +233,15 @@ def lockstep_speed(experiment: Path, duration: float, processes: bool, domain_id
     steady = None
     if len(points) >= 2 and points[-1][0] > points[0][0]:
         steady = (points[-1][1] - points[0][1]) / (points[-1][0] - points[0][0])
+    host = progress.parse_lines(out.stdout, progress.HOST)
     return {
         "simulated_s": duration,
         "wall_s": wall,
         "overall_speed": duration / wall,
         "steady_speed": steady,
         "progress_lines": len(points),
+        "recorded": bag is not None,
+        **({"host": host[-1]} if host else {}),
     }
 
 
@@ -252,6 +258,7 @@ def realtime_loop(
     processes: bool,
     domain_id: int,
     tuning: tuple[str, ...] = (),
+    record: bool = False,
 ) -> dict[str, Any]:
     """One real-time run of the chain: late steps and command latency from the simulator,
     CPU per process sampled from /proc over the steady part (between the simulator's first
@@ -264,7 +271,8 @@ def realtime_loop(
         log = Path(tmp) / "log.txt"
         cmd = [sys.executable, "-m", "flexlink_control.cli.launch", str(exp), "--duration", f"{duration:g}"]
         cmd.append("--progress-json")
-        cmd += ["--domain-id", str(domain_id), *tuning] + ([] if processes else ["--in-process"])
+        cmd += ["--domain-id", str(domain_id), *tuning, "--form", "processes" if processes else "host"]
+        cmd += ["--bag", str(Path(tmp) / "bag")] if record else []
         samples: dict[str, list[tuple[float, float]]] = {}
         with log.open("w") as sink:
             proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT)
@@ -292,8 +300,8 @@ def realtime_loop(
     cpu = {}
     for name, series in samples.items():
         inside = [(t, c) for t, c in series if start <= t <= end]
-        if not processes and name != "launch.py":
-            continue  # in one process, launch.py holds every node
+        if not processes and name not in ("launch.py", "recorder"):
+            continue  # in the host, launch.py holds every node but the recorder
         if len(inside) >= 2 and inside[-1][0] > inside[0][0]:
             cpu[name] = round(100.0 * (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0]), 1)
     commanded = int(done["commanded_steps"])
@@ -313,6 +321,8 @@ def realtime_loop(
         "latency_p99_us": done["command_latency_p99_us"],
         "latency_max_us": done["command_latency_max_us"],
         "cpu_percent": cpu,
+        "recorded": record,
+        **({"host": host[-1]} if (host := progress.parse_lines(text, progress.HOST)) else {}),
     }
 
 
@@ -371,13 +381,20 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         experiment = Path(tmp) / "chain.yaml"
         experiment.write_text(yaml.safe_dump(doc))
-        for form, processes in (("in_process", False), ("processes", True)):
-            r = lockstep_speed(experiment, duration, processes, args.domain_id)
+        for form, processes, record in (
+            ("host", False, False),
+            ("host+recorder", False, True),
+            ("processes", True, False),
+        ):
+            bag = Path(tmp) / f"lockstep_{form}" if record else None
+            r = lockstep_speed(experiment, duration, processes, args.domain_id, bag)
             results["lockstep"][form] = r
             steady = f"{r['steady_speed']:.2f}×" if r["steady_speed"] is not None else "—"
+            work = r.get("host", {})
+            tick = f"  tick p50 {work['work_p50_us']} p99 {work['work_p99_us']} µs" if work else ""
             print(
-                f"lockstep {form:<12} steady {steady:>7}  overall {r['overall_speed']:.2f}× "
-                f"({r['wall_s']:.1f} s wall)"
+                f"lockstep {form:<14} steady {steady:>7}  overall {r['overall_speed']:.2f}× "
+                f"({r['wall_s']:.1f} s wall){tick}"
             )
         results["realtime"] = {"experiment": results["lockstep"]["experiment"]}
         print(
@@ -387,20 +404,34 @@ def main(argv: list[str] | None = None) -> int:
         )
         header = f"{'form':<22} {'rate':>6} {'late %':>8} {'p50 µs':>8} {'p99 µs':>8} {'max µs':>8}"
         print(header + "  bare: late %, p50, p99 µs  CPU % per process")
-        forms: list[tuple[str, bool, tuple[str, ...]]] = [("processes", True, ()), ("in_process", False, ())]
+        # the host records every topic (its target), asks SCHED_FIFO itself, and runs to 2 kHz
+        forms: list[tuple[str, bool, tuple[str, ...], tuple[float, ...]]] = [
+            ("processes", True, (), (500.0, 1000.0)),
+            ("host+recorder", False, (), (1000.0, 2000.0)),
+            ("host+recorder,no_fifo", False, ("--sched-fifo", "0"), (1000.0,)),
+        ]
         refused = check_scheduling(FIFO_PRIORITY)
         if refused is None:
-            forms.insert(1, ("processes+sched_fifo", True, ("--sched-fifo", str(FIFO_PRIORITY))))
+            forms.insert(
+                1, ("processes+sched_fifo", True, ("--sched-fifo", str(FIFO_PRIORITY)), (500.0, 1000.0))
+            )
         else:
             results["realtime"]["sched_fifo_skipped"] = refused
             print(f"(SCHED_FIFO case skipped: {refused})")
-        for form, processes, tuning in forms:
-            for rate in (500.0, 1000.0):
-                r = realtime_loop(experiment, rate, rt_duration, processes, args.domain_id, tuning)
+        for form, processes, tuning, rates in forms:
+            for rate in rates:
+                record = form.startswith("host+recorder")
+                r = realtime_loop(experiment, rate, rt_duration, processes, args.domain_id, tuning, record)
                 bare = bare_chain(rate, rt_duration, processes, args.domain_id)
                 r["bare"] = bare
                 results["realtime"][f"{form}/{rate:g}Hz"] = r
                 cpu = ", ".join(f"{k.removesuffix('_node')} {v:g}" for k, v in r["cpu_percent"].items())
+                if "host" in r:
+                    h = r["host"]
+                    cpu += (
+                        f"; host: overruns {h['overrun_percent']:.2f} %, tick p50 {h['work_p50_us']} "
+                        f"p99 {h['work_p99_us']} p99.9 {h['work_p999_us']} µs"
+                    )
                 print(
                     f"{form:<22} {rate:>6g} {r['late_percent']:>8.2f} {r['latency_p50_us'] or 0:>8.0f} "
                     f"{r['latency_p99_us'] or 0:>8.0f} {r['latency_max_us'] or 0:>8.0f}  "

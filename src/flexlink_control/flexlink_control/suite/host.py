@@ -57,10 +57,11 @@ from flexlink_control.suite.tick_stats import TickStats
 from flexlink_msgs_py import qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
+from flexlink_msgs_py.errors import ConfigurationError
 from flexlink_msgs_py.runtime.hosting import IGNORE_LOCAL_PROFILE, Hosting
 from flexlink_msgs_py.runtime.runner import NodeLaunch, Spinner, freeze_heap
 
-__all__ = ["DEFAULT_FIFO_PRIORITY", "PROFILE_ENV", "Host", "host_launches", "request_fifo"]
+__all__ = ["DEFAULT_FIFO_PRIORITY", "PROFILE_ENV", "Host", "HostError", "host_launches", "request_fifo"]
 
 #: Fast DDS's variable for an XML profiles file: the host sets its own (it ignores its
 #: own endpoints, :data:`~flexlink_msgs_py.runtime.hosting.IGNORE_LOCAL_PROFILE`)
@@ -70,6 +71,10 @@ PROFILE_ENV = "FASTDDS_DEFAULT_PROFILES_FILE"
 DEFAULT_FIFO_PRIORITY = 50
 #: lockstep: the executor gets a turn (parameters, services, outside messages) this often [s]
 _SPIN_EVERY_S = 0.02
+
+
+class HostError(ConfigurationError):
+    """A hosted node refused its configuration (the message names the node)."""
 
 
 def request_fifo(priority: int) -> str | None:
@@ -123,7 +128,10 @@ class Host:
             overrides = [Parameter(k, value=v) for k, v in launch.parameters.items()]
             remaps = [arg for rule in launch.remaps for arg in ("-r", rule)]
             cli = ["--ros-args", *remaps] if remaps else None
-            node = factory(launch.name, parameter_overrides=overrides, cli_args=cli, hosting=self.hosting)
+            try:
+                node = factory(launch.name, parameter_overrides=overrides, cli_args=cli, hosting=self.hosting)
+            except ConfigurationError as exc:  # as a node of its own: one line naming it
+                raise HostError(f"{launch.name}: {exc}") from None
             self.nodes[launch.name] = node
             spinner.add_node(node)
         self.sim = self.nodes["simulator"]
@@ -191,7 +199,10 @@ class Host:
 
     def run(self, should_stop: Callable[[], bool] = lambda: False, drain_s: float = 0.5) -> int:
         """Build, loop until the simulator is done (0), ``should_stop()`` (1) or a signal
-        (128 + it); then let in-flight messages out and destroy the nodes."""
+        (128 + it); then let in-flight messages out and destroy the nodes.
+
+        Raises:
+            HostError: a node refused its configuration; nothing ran."""
 
         def done() -> bool:
             return bool(self.sim.done)

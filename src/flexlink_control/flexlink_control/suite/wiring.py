@@ -37,8 +37,8 @@ from flexlink_control.suite.experiment import CONTACT_KEYS, EXTERNAL, Experiment
 from flexlink_control.suite.registry import CONTROLLERS, NODES, ControllerInfo
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
-from flexlink_msgs_py.errors import ConfigurationError
-from flexlink_msgs_py.runtime import proc_stats
+from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
+from flexlink_msgs_py.runtime import proc_stats, progress
 from flexlink_msgs_py.runtime.namespaces import namespace_remaps
 from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
 from flexlink_sim.model.params import load_preset
@@ -476,7 +476,7 @@ def run_host(
     node but the recorder in this process, on one loop; the recorder, an observer, in a
     process of its own (as ``ros2 bag record``). Until the simulator is done (0), a signal
     (128 + it), or the recorder dies (1). Prints the host's tick figures at the end."""
-    from flexlink_control.suite.host import Host, host_launches
+    from flexlink_control.suite.host import Host, HostError, host_launches
 
     lockstep = params["simulator"]["mode"] == "lockstep"
     host = Host(host_launches(params, tuple(namespace_remaps(namespace))), lockstep, fifo_priority)
@@ -495,9 +495,15 @@ def run_host(
                     cmd, env=env, start_new_session=True, preexec_fn=_die_with_parent
                 )
             recorder = children.get("recorder")
-            rc = host.run(should_stop=lambda: recorder is not None and recorder.poll() is not None)
+            try:
+                rc = host.run(should_stop=lambda: recorder is not None and recorder.poll() is not None)
+            except HostError as exc:
+                print(f"launch: {exc}", file=sys.stderr)
+                return EXIT_CONFIG
             if host.stats is not None and host.stats.ticks:
                 print(f"launch: host: {host.stats.text()}", flush=True)
+                if params["simulator"].get("progress_json"):
+                    print(progress.format_line(progress.HOST, host.status_values()), flush=True)
             if rc == 1:
                 assert recorder is not None
                 print(f"launch: recorder exited with {recorder.returncode}; stopping", file=sys.stderr)

@@ -11,6 +11,10 @@ Keys of both: ``node``, ``wall_time`` (Unix time [s]), ``sim_time_s``, ``real_ti
 with ``command_latency_count``, ``command_latency_p50_us``, ``_p99_us`` and ``_max_us``
 (None before the first command). A real-time ``progress`` line also has ``window``: the late
 steps and latency p99 [µs] since the line before (a trend).
+
+The real-time host (``launch.py --form host``) prints one ``"host"`` line at the end:
+its ticks, overruns, tick-work percentiles and each stage's mean, in µs
+(:meth:`flexlink_control.suite.tick_stats.TickStats.summary`).
 """
 
 from __future__ import annotations
@@ -19,11 +23,12 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["DONE", "KEY", "PROGRESS", "format_line", "parse_lines"]
+__all__ = ["DONE", "HOST", "KEY", "PROGRESS", "format_line", "parse_lines"]
 
 KEY = "flexlink_progress"
 PROGRESS = "progress"
 DONE = "done"
+HOST = "host"
 
 
 def format_line(event: str, values: Mapping[str, Any]) -> str:
