@@ -48,6 +48,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ROSClock
 from rclpy.clock_type import ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -119,6 +120,7 @@ class Host:
         self.roles: dict[str, str] = {}
         self.fifo_refused: str | None = None
         self.diverged = ""
+        self.node: Node | None = None  # the host's own: its status on /diagnostics
 
     # -- building -------------------------------------------------------------------
     def build(self, spinner: Spinner) -> None:
@@ -256,13 +258,21 @@ class Host:
             self.hosting.stop_thread()
             self.diverged = self.sim.sim.diverged or ""
             self.publish_status()
-            self.sim.flush()
+            self.flush()
         spinner.shutdown()
         for node in self.nodes.values():
             node.destroy_node()
-        if getattr(self, "node", None) is not None:
+        if self.node is not None:
             self.node.destroy_node()
         rclpy.try_shutdown()
+
+    def flush(self, timeout_s: float = 2.0) -> None:
+        """Wait until reliable subscribers have acknowledged what every hosted node
+        published (a recorder of the last steps), at most ``timeout_s`` per publisher."""
+        timeout = Duration(seconds=timeout_s)
+        for node in [*self.nodes.values(), *([self.node] if self.node is not None else [])]:
+            for pub in node.publishers:
+                pub.wait_for_all_acked(timeout)
 
     # -- status -------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:
@@ -277,7 +287,7 @@ class Host:
         self.publish_status()
 
     def publish_status(self) -> None:
-        if self.stats is None:
+        if self.stats is None or self.node is None:
             return
         ticks, overruns = self.stats.take_window()
         level = convert.OK

@@ -1,0 +1,145 @@
+"""The real-time host (flexlink_control.suite.host): the same suite as the processes form,
+to the bit in lockstep, and what held under faults holds in it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from ros_harness import fresh_domain_id
+from test_launch import bag_data
+
+from flexlink_control.suite.host import request_fifo
+from flexlink_msgs_py.bag.reader import read_run
+
+ROOT = Path(__file__).resolve().parents[2]
+LAUNCH = ("-m", "flexlink_control.cli.launch")
+
+#: a plugin whose law gives up from t = 50 ms on (what command_torque must turn into zero torque)
+FAILING_LAW = """
+from dataclasses import dataclass
+
+import numpy as np
+
+from flexlink_control.laws.plugins import ControllerPlugin, gain
+from flexlink_control.laws.protocol import ControlOutput
+from flexlink_msgs_py.errors import FlexlinkError
+
+
+@dataclass(frozen=True)
+class Gains:
+    kp: np.ndarray = gain(1.0, "N m/rad", "K_p")
+
+
+class GivesUp:
+    inputs = frozenset({"joints"})
+
+    def __init__(self, gains):
+        self.gains = gains
+
+    def reset(self):
+        pass
+
+    def compute(self, sample, reference):
+        if sample.t >= 0.05:
+            raise FlexlinkError("the test law gave up")
+        return ControlOutput(self.gains.kp * (reference.theta - sample.theta))
+
+
+PLUGIN = ControllerPlugin(name="gives_up", law=GivesUp, gains_type=Gains)
+"""
+
+
+def launch(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, *LAUNCH, *args, "--domain-id", str(fresh_domain_id())],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        check=False,
+        env=env,
+    )
+
+
+@pytest.mark.parametrize(
+    "experiment", ["seed_5_3_4_2_sliding_mode", "deluca_force_disturbed", "deluca_lqr_kf_disturbed"]
+)
+def test_lockstep_bags_of_the_host_equal_the_processes_form(tmp_path, experiment):
+    """Every topic but /diagnostics, message by message (the estimator, a standby controller,
+    the contact and the force law, a baseline law on estimates)."""
+    exp = ROOT / "experiments" / f"{experiment}.yaml"
+    bags = {form: tmp_path / form for form in ("host", "processes")}
+    for form, bag in bags.items():
+        out = launch(str(exp), "--lockstep", "--duration", "0.3", "--bag", str(bag), "--form", form)
+        assert out.returncode == 0, out.stdout + out.stderr
+    host, processes = bag_data(bags["host"]), bag_data(bags["processes"])
+    assert set(host) == set(processes)
+    for topic, messages in processes.items():
+        assert host[topic] == messages, topic
+    assert len(processes["/joint_command"]) == 301
+
+
+@pytest.fixture
+def failing_law_env(tmp_path) -> dict[str, str]:
+    """The gives_up plugin, installed on the path through its entry point."""
+    site = tmp_path / "site"
+    dist = site / "gives_up-0.1.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: gives-up\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[flexlink.controllers]\ngives_up = gives_up_law:PLUGIN\n")
+    (site / "gives_up_law.py").write_text(FAILING_LAW)
+    return {**os.environ, "PYTHONPATH": str(site)}
+
+
+@pytest.mark.parametrize("form", ["host", "processes"])
+def test_a_law_that_raises_commands_zero_torque_and_says_why(tmp_path, failing_law_env, form):
+    exp = tmp_path / "gives_up.yaml"
+    exp.write_text(
+        "experiment:\n  name: gives_up\n  preset: deluca\n  duration: 0.1\n  rate_hz: 1000.0\n"
+        "  setpoint: [0.2, 0.3]\n  controller:\n    name: gives_up\n"
+    )
+    bag = tmp_path / "bag"
+    out = launch(str(exp), "--lockstep", "--bag", str(bag), "--form", form, env=failing_law_env)
+    assert out.returncode == 0, out.stdout + out.stderr
+    run = read_run(bag)
+    assert run.command.shape == (101, 2)  # every step answered, the failing ones too
+    given_up = run.command_t >= 0.05
+    assert (run.command[given_up] == 0.0).all()
+    assert (run.command[~given_up] != 0.0).any()
+    errors = [d.message for d in run.diagnostics if d.name == "/gives_up_controller" and d.level == 2]
+    assert errors, [d.message for d in run.diagnostics]
+    assert all(m == "control law failed, commanding zero torque: the test law gave up" for m in errors)
+
+
+def test_the_host_reports_its_ticks_on_diagnostics_and_in_the_summary(tmp_path):
+    """Real time, 1 kHz for 1.5 s: the host's status every second (ticks, overruns, the tick
+    work's percentiles, where the time goes) and its line at the end."""
+    bag = tmp_path / "bag"
+    exp = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
+    out = launch(str(exp), "--duration", "1.5", "--bag", str(bag))
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "in the real-time host (one process, one loop)" in out.stdout
+    (line,) = [x for x in out.stdout.splitlines() if x.startswith("launch: host: ")]
+    assert " ticks, " in line
+    assert " overruns (" in line
+    host = [d for d in read_run(bag).diagnostics if d.name == "/host"]
+    assert host, "no status of the host on /diagnostics"
+    values = host[-1].values
+    assert values["form"] == "host"
+    assert values["mode"] == "realtime"
+    assert int(values["ticks"]) > 0
+    for stage in ("simulator", "filter", "law", "command", "publish"):
+        assert f"{stage}_mean_us" in values, stage
+    assert float(values["work_p50_us"]) <= float(values["work_p99_us"])
+
+
+def test_scheduling_asks_and_falls_back_with_one_line():
+    assert request_fifo(0) is None
+    refused = request_fifo(1000)  # no such priority: refused by the OS as an unprivileged user is
+    assert refused is not None
+    assert refused.startswith("host: SCHED_FIFO 1000 refused (")
+    assert "\n" not in refused
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # nothing changed
