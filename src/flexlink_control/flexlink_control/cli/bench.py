@@ -11,12 +11,16 @@ Each case is a fixed amount of work, so runs are comparable (~3 min in all):
   (predict and update, re-linearised), and one ``compute`` of each controller. These
   are µs per call, as percentiles over repeated blocks.
 - ``lockstep``: simulated seconds per wall second of the §5.3.4.2 chain (simulator →
-  estimator → sliding mode, no recorder), in one process and as separate processes.
+  estimator → sliding mode), in the real-time host without and with the recorder
+  recording every topic, and as separate processes without it.
   The speed is taken between the simulator's first and last JSON progress records
   (``launch.py --progress-json``, :mod:`flexlink_msgs_py.runtime.progress`), so start-up and
   discovery are not counted.
-- ``realtime``: the same chain on the wall clock at 500 Hz and 1 kHz for 6 s, as three
-  processes (also under SCHED_FIFO when this machine allows it) and in one process.
+- ``realtime``: the same chain on the wall clock for 6 s: as three processes at 500 Hz
+  and 1 kHz (also under SCHED_FIFO when this machine allows it); in the real-time host,
+  recording every topic, at 1 and 2 kHz (its loop thread under SCHED_FIFO, as it asks by
+  default) and at 1 kHz without SCHED_FIFO. A host row adds the host's own figures
+  (:mod:`flexlink_control.suite.tick_stats`): overruns, tick-work percentiles, stages.
   A late step is one at whose tick the answer to the previous step's state (the
   ``joint_command`` stamped with it) had not arrived; the latency is a command's arrival
   minus the publication of the state it answers (exact, from the stamps). Both come from

@@ -8,7 +8,8 @@ and write one report comparing them.
     .venv/bin/python scripts/compare.py --scheduler tcp://HOST:8786   # on an existing cluster
 
 Each experiment runs through ``scripts/launch.py --lockstep`` (simulator, estimator when
-the controller needs it, controller, recorder), in one process unless ``--processes``,
+the controller needs it, controller, recorder), in the real-time host (one process, one
+loop, the recorder beside it) unless ``--processes``,
 into ``<out>/bags/<name>``; its log goes to ``<out>/logs/<name>.log``. The runs are
 independent jobs on dask.distributed (flexlink_control.studies.dispatch): by default a
 LocalCluster of one worker per CPU; each run leases its own ROS domain id on its host
@@ -81,7 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--duration", type=float, help="simulated seconds of every run (default: each file's)"
     )
-    parser.add_argument("--processes", action="store_true", help="each node its own process (default: one)")
+    parser.add_argument(
+        "--processes", action="store_true", help="each node its own process (default: the real-time host)"
+    )
     parser.add_argument(
         "--domain-ids",
         default=f"{DEFAULT_RANGE[0]}-{DEFAULT_RANGE[1]}",
@@ -123,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         for path, name, duration in plan
     ]
     total_sim = sum(r.duration for r in runs)
-    form = "as separate processes" if args.processes else "in one process each"
+    form = "as separate processes" if args.processes else "in the real-time host each"
     start = time.monotonic()
     jobs = [Job(r.name, run_lockstep, (r,), cost=r.duration) for r in runs]
     try:

@@ -52,7 +52,8 @@ class LockstepRun:
         bag: the bag directory to write (replaced if it is an earlier run's bag).
         log: launch.py's output goes here.
         duration: simulated seconds.
-        processes: each node its own process (else one process, ``--in-process``).
+        processes: each node its own process (``--form processes``; else the real-time
+            host, ``--form host``: one process, one loop, the recorder beside it).
         domains: the range the run's domain id is leased from (inclusive).
     """
 
@@ -127,8 +128,7 @@ def run_lockstep(run: LockstepRun) -> dict[str, Any]:
     check_visible(run.experiment, run.bag.parent, run.log.parent)
     cmd = [*LAUNCH, str(run.experiment), "--lockstep", "--bag", str(run.bag)]
     cmd += ["--duration", f"{run.duration:g}", "--progress-json"]
-    if not run.processes:
-        cmd.append("--in-process")
+    cmd += ["--form", "processes" if run.processes else "host"]
     start = time.monotonic()
     lease = DomainLease(run.domains)
     with _run_lock(run) as run_fd, lease as domain:

@@ -83,7 +83,7 @@ class EstimatorNode(Node):
         state = qos.state_qos(self.lockstep)
         self.read_joints = cdr.JointStateReader(self.joint_names, required=(True, True, True)).read
         self.read_strain = cdr.JointStateReader(self.gauge_names).read
-        self.encode_estimate = cdr.JointStateEncoder(self.coordinates).encode
+        self.encode_estimate = cdr.JointStateEncoder(self.coordinates, carry=hosting is not None).encode
         self.encode_modes = cdr.JointStateEncoder(self.modes).encode
         cov_dims = convert.covariance_dims(self.labels)
         self.encode_covariance = cdr.Float64ArrayEncoder(cov_dims, len(self.labels) ** 2).encode

@@ -21,7 +21,10 @@ The message types:
   :class:`JointStateEncoder` writes a fixed layout (names, frame id and which arrays are
   known once, the values change) into a template, and :class:`JointStateReader` reads
   the arrays of the expected names, with a fast path when the names arrive as encoded
-  at start-up.
+  at start-up. An encoder made with ``carry=True`` returns :class:`Encoded` bytes that
+  also carry the values they encode: a reader of the same names in the same process (the
+  real-time host's nodes, :mod:`flexlink_msgs_py.runtime.hosting`) takes those instead of
+  parsing, the same float64 values bit for bit, checked as a parsed message is.
 * ``std_msgs/msg/Float64MultiArray``: :func:`encode_float64_array` /
   :func:`decode_float64_array`, and :class:`Float64ArrayEncoder` for a fixed layout.
 * written only: ``geometry_msgs/msg/PointStamped`` and ``WrenchStamped``
@@ -47,6 +50,7 @@ from flexlink_msgs_py.errors import ConversionError
 
 __all__ = [
     "ENCAPSULATION",
+    "Encoded",
     "Float64Array",
     "Float64ArrayEncoder",
     "JointSample",
@@ -361,9 +365,11 @@ class JointStateEncoder:
         names: Sequence[str],
         arrays: tuple[bool, bool, bool] = (True, True, False),
         frame_id: str = "",
+        carry: bool = False,
     ):
         self.names = tuple(names)
         self.arrays = arrays
+        self.carry = carry  # return Encoded bytes, with the values
         n = len(self.names)
         w = _Writer()
         w.buf += bytes(8)
@@ -389,14 +395,38 @@ class JointStateEncoder:
         is filled (ignored otherwise)."""
         buf = self._template
         _STAMP.pack_into(buf, _HEADER, *_stamp(stamp_ns))
+        carried: list[FloatArray | None] = []
         for slot, values in zip(self._slots, (position, velocity, effort), strict=True):
             if slot is None:
+                carried.append(None)
                 continue
-            data = np.ascontiguousarray(values, dtype=_F8)
+            data = np.array(values, dtype=_F8) if self.carry else np.ascontiguousarray(values, dtype=_F8)
             if data.shape != (slot[1],):
                 raise ConversionError(f"{data.size} values for {slot[1]} names")
             buf[slot[0] : slot[0] + 8 * slot[1]] = data.tobytes()
-        return bytes(buf)
+            carried.append(data)
+        if not self.carry:
+            return bytes(buf)
+        out = Encoded(buf)
+        out.names = self.names
+        out.sample = _sample(stamp_ns, carried)
+        return out
+
+
+class Encoded(bytes):
+    """A serialised JointState that also carries its values (an encoder's ``carry``).
+    Every reader of it in the process gets the same arrays: readers do not write into
+    what they read (not marked read-only: numba compiles another specialisation of every
+    kernel for read-only arrays, and calls it slower). The lockstep bags of the host
+    equal the processes form's, where each reader has its own copy (tests/scripts/test_host.py).
+
+    Attributes:
+        names: the names, in the message's order.
+        sample: the values, as :class:`JointStateReader` would read them back.
+    """
+
+    names: tuple[str, ...]
+    sample: JointSample
 
 
 @dataclass(frozen=True)
@@ -438,6 +468,13 @@ class JointStateReader:
         self._layout: _Layout | None = None
 
     def read(self, buf: bytes | bytearray | memoryview) -> JointSample:
+        if type(buf) is Encoded and buf.names == self.names:  # from this process: not parsed again
+            carried = buf.sample
+            arrays = (carried.position, carried.velocity, carried.effort)
+            present = [a is not None and a.size > 0 for a in arrays]
+            if all(p or not r for p, r in zip(present, self.required, strict=True)):
+                _check_finite([a if p else None for a, p in zip(arrays, present, strict=True)])
+                return carried
         data = bytes(buf)
         fast = self._layout
         if fast is not None and len(data) >= fast.end and all(data.startswith(b, at) for at, b in fast.fixed):

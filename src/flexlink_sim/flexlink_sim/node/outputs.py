@@ -88,9 +88,12 @@ class SimPublisher:
         self.joint_names = names.joint_names(model.n_links)
         self.coordinate_names = names.coordinate_names(model.params.modes_per_link)
         self.gauge_names = names.gauge_names(values["gauge_links"])
-        self.encode_joints = cdr.JointStateEncoder(self.joint_names, (True, True, True)).encode
-        self.encode_strain = cdr.JointStateEncoder(self.gauge_names, frame_id=self.frame_id).encode
-        self.encode_true_state = cdr.JointStateEncoder(self.coordinate_names).encode
+        carry = hosting is not None  # the host's nodes read the values, not the bytes
+        self.encode_joints = cdr.JointStateEncoder(self.joint_names, (True, True, True), carry=carry).encode
+        self.encode_strain = cdr.JointStateEncoder(
+            self.gauge_names, frame_id=self.frame_id, carry=carry
+        ).encode
+        self.encode_true_state = cdr.JointStateEncoder(self.coordinate_names, carry=carry).encode
         self.encode_point = cdr.StampedVectorEncoder(self.frame_id, 3).encode
         self.encode_wrench = cdr.StampedVectorEncoder(self.frame_id, 6).encode
         self._last_step: list[tuple[str, object]] = []  # lockstep: what the step out sent
