@@ -1,0 +1,116 @@
+"""The host's deliveries between its nodes (flexlink_msgs_py.runtime.hosting), on real
+rclpy publishers: order, barriers, latched statuses, lifecycle, and DDS for the others."""
+
+from __future__ import annotations
+
+import pytest
+from rclpy.lifecycle import LifecycleNode
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_harness import DISCOVERY_TIMEOUT, RosHarness
+from std_msgs.msg import String
+
+from flexlink_msgs_py.runtime.hosting import Hosting
+
+pytestmark = pytest.mark.ros
+
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
+
+@pytest.fixture
+def ros():
+    harness = RosHarness()
+    yield harness
+    harness.close()
+
+
+def _node(ros: RosHarness, name: str):
+    from rclpy.node import Node
+
+    return ros.add(lambda **kw: Node(name, **kw))
+
+
+def test_messages_reach_the_handlers_in_order_and_stop_at_a_barrier(ros):
+    node = _node(ros, "hosting_order")
+    a, b = node.create_publisher(String, "a", 10), node.create_publisher(String, "b", 10)
+    hosting = Hosting()
+    got: list[tuple[str, str, str]] = []
+    hosting.subscribe("/a", "/x", lambda msg, sender: got.append(("a", msg.data, sender)))
+
+    def on_b(msg: String, sender: str) -> None:  # answers on a, as a controller answers a state
+        got.append(("b", msg.data, sender))
+        hosting.publish(a, String(data=f"answer to {msg.data}"), "/y")
+
+    hosting.subscribe("/b", "/y", on_b)
+    publish = hosting.publisher("/sim")
+    publish(a, String(data="1"))
+    publish(b, String(data="2"))
+    publish(a, String(data="3"))
+    assert got == []  # nothing before the drain
+    assert hosting.drain(barriers={"/b"})  # stopped after /b, "3" and the answer still queued
+    assert got == [("a", "1", "/sim"), ("b", "2", "/sim")]
+    assert not hosting.drain()
+    assert got[2:] == [("a", "3", "/sim"), ("a", "answer to 2", "/y")]
+    assert not hosting.pending
+    assert set(hosting.take_stages()) == {"/x", "/y", "publish"}
+
+
+def test_a_late_subscriber_gets_each_latched_publishers_last_message_once(ros):
+    node = _node(ros, "hosting_latched")
+    status = node.create_publisher(String, "status", LATCHED)
+    hosting = Hosting()
+    early: list[str] = []
+    hosting.subscribe("/status", "/early", lambda msg, _s: early.append(msg.data))
+    hosting.publish(status, String(data="active"), "/c1")
+    hosting.publish(status, String(data="inactive"), "/c2")
+    late: list[str] = []
+    hosting.subscribe("/status", "/late", lambda msg, _s: late.append(msg.data))  # before the drain
+    hosting.drain()
+    assert early == ["active", "inactive"]
+    assert late == ["active", "inactive"]  # delivered as queued, not replayed as well
+    later: list[str] = []
+    hosting.subscribe("/status", "/later", lambda msg, _s: later.append(msg.data))
+    hosting.drain()
+    assert later == ["active", "inactive"]  # the last of each publisher
+    assert early == ["active", "inactive"]  # nobody else twice
+
+
+def test_an_inactive_lifecycle_publisher_delivers_nothing(ros):
+    node = ros.add(lambda **kw: LifecycleNode("hosting_lifecycle", **kw))
+    command = node.create_lifecycle_publisher(String, "command", 10)  # inactive until activated
+    hosting = Hosting()
+    got: list[str] = []
+    unsubscribe = hosting.subscribe("/command", "/sim", lambda msg, _s: got.append(msg.data))
+    hosting.publish(command, String(data="while inactive"), "/c")
+    hosting.drain()
+    assert got == []
+    command.on_activate(None)
+    hosting.publish(command, String(data="active"), "/c")
+    hosting.drain()
+    assert got == ["active"]
+    unsubscribe()
+    hosting.publish(command, String(data="after unsubscribing"), "/c")
+    hosting.drain()
+    assert got == ["active"]
+
+
+@pytest.mark.parametrize("thread", [False, True], ids=["in_the_loop", "publishing_thread"])
+def test_what_is_delivered_is_published_on_dds_in_order(ros, thread):
+    node = _node(ros, "hosting_dds")
+    pub = node.create_publisher(String, "out", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    heard: list[str] = []
+    listener = _node(ros, "hosting_listener")
+    listener.create_subscription(String, "out", lambda msg: heard.append(msg.data), 100)
+    ros.spin_until(lambda: pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT, "the listener")
+    hosting = Hosting()
+    if thread:
+        hosting.start_thread()
+    for k in range(50):
+        hosting.publish(pub, String(data=str(k)), "/sim")
+        hosting.drain()
+    hosting.published()
+    hosting.stop_thread()
+    ros.spin_until(lambda: len(heard) == 50, DISCOVERY_TIMEOUT, "50 messages")
+    assert heard == [str(k) for k in range(50)]
+    assert hosting.publish_failures == 0
