@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from ros_harness import fresh_domain_id
 from test_launch import bag_data
@@ -143,3 +144,34 @@ def test_scheduling_asks_and_falls_back_with_one_line():
     assert refused.startswith("host: SCHED_FIFO 1000 refused (")
     assert "\n" not in refused
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # nothing changed
+
+
+def test_deluca_energy_stays_stable_on_a_loaded_machine_and_says_it_was_overloaded(tmp_path):
+    """Real time for 20 s with both cores taken by two busy loops (the run that spun joint 2
+    to 390 rad as processes): the host still answers each step before the next, so the arm
+    follows what it does in lockstep, and the run is reported as overloaded."""
+    exp = ROOT / "experiments" / "deluca_energy.yaml"
+    reference, loaded = tmp_path / "lockstep", tmp_path / "loaded"
+    out = launch(str(exp), "--lockstep", "--duration", "20", "--bag", str(reference))
+    assert out.returncode == 0, out.stdout + out.stderr
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        out = launch(str(exp), "--duration", "20", "--bag", str(loaded))
+    finally:
+        for proc in busy:
+            proc.kill()
+            proc.wait()
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "diverged" not in out.stdout + out.stderr
+    runs = {name: read_run(bag) for name, bag in (("lockstep", reference), ("loaded", loaded))}
+    setpoint = np.array(runs["lockstep"].experiment["setpoint"])
+    final = {}
+    for name, run in runs.items():
+        theta = run.true_state.position[:, :2]
+        assert np.isfinite(theta).all(), name
+        final[name] = np.abs(theta[run.true_state.t >= run.true_state.t[-1] - 2.0] - setpoint).max()
+    # the loaded run simulates fewer seconds if it fell behind the wall clock; where it got
+    # to, its error is the lockstep's (the same discrete loop: each command answers the step before)
+    assert final["loaded"] <= max(2.0 * final["lockstep"], 0.05), final
+    warnings = [d.message for d in runs["loaded"].diagnostics if d.level == 1]
+    assert any("real time" in m for m in warnings), warnings
