@@ -146,6 +146,45 @@ def test_template_encoder_equals_the_general_one(arrays: tuple[bool, bool, bool]
         encoder.encode(0, *short)
 
 
+@pytest.mark.parametrize("arrays", [(True, True, False), (True, True, True)])
+def test_carried_values_read_as_the_parsed_bytes_bit_for_bit(arrays: tuple[bool, bool, bool]) -> None:
+    """What the host's nodes read (the values an encoder carries) equals what parsing the
+    bytes gives, and the bytes are the plain encoder's."""
+    rng = np.random.default_rng(11)
+    names = ["joint1", "joint2", "joint3"]
+    plain = cdr.JointStateEncoder(names, arrays)
+    carrying = cdr.JointStateEncoder(names, arrays, carry=True)
+    reader = cdr.JointStateReader(names)
+    for _ in range(20):
+        values = [rng.normal(size=3) * 10.0 ** rng.integers(-300, 300) for _ in range(3)]
+        stamp = int(rng.integers(0, 2**31 * 10**9))
+        data = carrying.encode(stamp, *values)
+        assert isinstance(data, cdr.Encoded)
+        assert bytes(data) == plain.encode(stamp, *values)
+        carried, parsed = reader.read(data), reader.read(bytes(data))
+        assert carried is data.sample
+        assert carried.stamp_ns == parsed.stamp_ns == stamp
+        for a, b in zip(
+            (carried.position, carried.velocity, carried.effort),
+            (parsed.position, parsed.velocity, parsed.effort),
+            strict=True,
+        ):
+            assert (a is None) == (b is None)
+            if a is not None:
+                assert a.tobytes() == b.tobytes()  # bit for bit
+    values = [np.array([0.0, np.nan, 1.0])] * 3
+    with pytest.raises(ConversionError, match="non-finite"):
+        reader.read(carrying.encode(0, *values))  # carried or parsed, the same rule
+    # other names, or a required array the message lacks: parsed as any message
+    other = cdr.JointStateReader(["joint3", "joint1"])
+    got = other.read(carrying.encode(5, *[np.array([1.0, 2.0, 3.0])] * 3))
+    assert got.position.tolist() == [3.0, 1.0]
+    if not arrays[2]:
+        wants_effort = cdr.JointStateReader(names, required=(True, True, True))
+        with pytest.raises(ConversionError, match="effort"):
+            wants_effort.read(carrying.encode(5, np.ones(3), np.ones(3)))
+
+
 def test_reader_orders_by_name_and_takes_the_fast_path_only_when_the_layout_holds() -> None:
     names = ["joint1", "joint2", "joint3"]
     reader = cdr.JointStateReader(names, required=(True, True, True))

@@ -470,10 +470,10 @@ class JointStateReader:
     def read(self, buf: bytes | bytearray | memoryview) -> JointSample:
         if type(buf) is Encoded and buf.names == self.names:  # from this process: not parsed again
             carried = buf.sample
-            arrays = (carried.position, carried.velocity, carried.effort)
-            present = [a is not None and a.size > 0 for a in arrays]
+            given = (carried.position, carried.velocity, carried.effort)
+            present = [a is not None and a.size > 0 for a in given]
             if all(p or not r for p, r in zip(present, self.required, strict=True)):
-                _check_finite([a if p else None for a, p in zip(arrays, present, strict=True)])
+                _check_finite([a if p else None for a, p in zip(given, present, strict=True)])
                 return carried
         data = bytes(buf)
         fast = self._layout
