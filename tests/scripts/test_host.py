@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from ros_harness import fresh_domain_id
+from script_module import run_script
 from test_launch import bag_data
 
 from flexlink_control.suite.host import request_fifo
@@ -175,3 +176,14 @@ def test_deluca_energy_stays_stable_on_a_loaded_machine_and_says_it_was_overload
     assert final["loaded"] <= max(2.0 * final["lockstep"], 0.05), final
     warnings = [d.message for d in runs["loaded"].diagnostics if d.level == 1]
     assert any("real time" in m for m in warnings), warnings
+
+
+def test_check_forms_compares_the_two_forms_topic_by_topic():
+    out = run_script("check_forms", str(ROOT / "experiments" / "single_energy.yaml"), "--duration", "0.2")
+    assert out.returncode == 0, out.stdout + out.stderr
+    (line,) = [x for x in out.stdout.splitlines() if x.startswith("single_energy: ")]
+    assert line.endswith(": same")
+    assert "check_forms: 1 of 1 experiments the same" in out.stdout
+    bad = run_script("check_forms", "--duration", "-1")
+    assert bad.returncode == 2
+    assert "--duration must be > 0" in bad.stderr

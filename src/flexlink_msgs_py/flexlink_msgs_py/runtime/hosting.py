@@ -35,7 +35,7 @@ from typing import Any
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import DurabilityPolicy
 
-__all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "Handler", "Hosting"]
+__all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "Deferred", "Handler", "Hosting"]
 
 _LATCHED = DurabilityPolicy.TRANSIENT_LOCAL
 
@@ -68,6 +68,20 @@ IGNORE_LOCAL_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 Handler = Callable[[Any, str], None]
 
 
+class Deferred:
+    """A message built when it is published (in the publishing thread, off the loop), from
+    values taken when it was queued: what rclpy's message classes cost to fill (a Marker,
+    a DiagnosticArray: ~0.1–1 ms) stays out of the tick."""
+
+    __slots__ = ("args", "build")
+
+    def __init__(self, build: Callable[..., Any], *args: Any) -> None:
+        self.build, self.args = build, args
+
+    def __call__(self) -> Any:
+        return self.build(*self.args)
+
+
 class Hosting:
     """The deliveries between the nodes of one host (see the module docstring).
 
@@ -87,6 +101,7 @@ class Hosting:
         self._out: list[tuple[Any, Any]] = []
         self._names: dict[int, tuple[Any, str, bool]] = {}  # id(publisher) → (it, topic, latched)
         self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
         self._batches: queue.Queue[list[tuple[Any, Any]] | None] = queue.Queue(MAX_BEHIND)
         self.members: set[str] = set()
         self.stage_s: dict[str, float] = {}
@@ -160,7 +175,11 @@ class Hosting:
             _, topic, latched = known
             if latched:
                 self._latched[(topic, sender)] = msg
-            for owner, handler in self._handlers.get(topic, ()):
+            handlers = self._handlers.get(topic, ())
+            if handlers and type(msg) is Deferred:  # a hosted reader takes the message itself
+                msg = msg()
+                out[-1] = (pub, msg)
+            for owner, handler in handlers:
                 started = clock()
                 handler(msg, sender)
                 stages[owner] = stages.get(owner, 0.0) + clock() - started
@@ -178,6 +197,9 @@ class Hosting:
             return
         started = self._clock()
         out, self._out = self._out, []
+        if self._error is not None:  # the publishing thread failed: a bug, raised here
+            error, self._error = self._error, None
+            raise error
         if self._thread is not None:
             self._batches.put(out)
         else:
@@ -187,7 +209,7 @@ class Hosting:
     def _send(self, out: list[tuple[Any, Any]]) -> None:
         for pub, msg in out:
             try:
-                pub.publish(msg)
+                pub.publish(msg() if type(msg) is Deferred else msg)
             except _rclpy.RCLError as exc:
                 self.publish_failures += 1
                 self.last_failure = f"{pub.topic_name}: {exc}"
@@ -207,20 +229,27 @@ class Hosting:
                 if out is None:
                     return
                 self._send(out)
+            except BaseException as exc:  # handed to the loop: raised at its next flush
+                self._error = exc
+                return
             finally:
                 self._batches.task_done()
 
     def published(self) -> None:
         """Wait until the publishing thread has sent everything handed to it."""
-        if self._thread is not None:
+        if self._thread is not None and self._thread.is_alive():
             self._batches.join()
 
     def stop_thread(self) -> None:
-        """Send what is queued, then end the publishing thread."""
+        """Send what is queued, then end the publishing thread (raising what failed in it)."""
         if self._thread is not None:
-            self._batches.put(None)
+            if self._thread.is_alive():
+                self._batches.put(None)
             self._thread.join()
             self._thread = None
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error
 
     def take_stages(self) -> dict[str, float]:
         """:attr:`stage_s`, then restart it."""

@@ -11,7 +11,9 @@ re-send.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
+from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -23,15 +25,26 @@ from visualization_msgs.msg import Marker
 
 from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
-from flexlink_msgs_py.runtime.hosting import Hosting
+from flexlink_msgs_py.runtime.hosting import Deferred, Hosting
 from flexlink_sim.model.dynamics import ArmModel
 from flexlink_sim.simulation.simulator import Simulator
 
-__all__ = ["SimPublisher"]
+__all__ = ["WANTED_REFRESH_S", "SimPublisher"]
+
+#: how long a topic's "someone subscribes" is taken as known [s] (a new subscriber's
+#: discovery takes longer than this anyway)
+WANTED_REFRESH_S = 0.1
 
 
 def _nobody(_topic: str) -> bool:
     return False
+
+
+def _diagnostics(
+    name: str, level: bytes, message: str, values: dict[str, Any], hardware: str, now: int
+) -> Any:
+    status = convert.diagnostic_status(name, level, message, values, hardware_id=hardware)
+    return convert.diagnostic_array(now, [status])
 
 
 _NS = 1_000_000_000
@@ -97,11 +110,19 @@ class SimPublisher:
         self.encode_point = cdr.StampedVectorEncoder(self.frame_id, 3).encode
         self.encode_wrench = cdr.StampedVectorEncoder(self.frame_id, 6).encode
         self._last_step: list[tuple[str, object]] = []  # lockstep: what the step out sent
+        self._wanted: dict[str, tuple[bool, float]] = {}  # topic → (wanted, when asked)
 
     def wanted(self, topic: str) -> bool:
-        """Someone takes ``topic``: a DDS subscriber, or a node of the same host."""
+        """Someone takes ``topic``: a DDS subscriber, or a node of the same host. Asked of
+        the middleware at most every :data:`WANTED_REFRESH_S` (~3 µs a topic a step)."""
+        now = time.monotonic()
+        cached = self._wanted.get(topic)
+        if cached is not None and now - cached[1] < WANTED_REFRESH_S:
+            return cached[0]
         pub = self.pub[topic]
-        return pub.get_subscription_count() > 0 or self.hosted(pub.topic_name)
+        wanted = pub.get_subscription_count() > 0 or self.hosted(pub.topic_name)
+        self._wanted[topic] = (wanted, now)
+        return wanted
 
     def subscribers_matched(self, required: Mapping[str, int]) -> bool:
         return all(self.pub[t].get_subscription_count() >= c for t, c in required.items())
@@ -141,12 +162,17 @@ class SimPublisher:
             if force_wanted:
                 send(topics.CONTACT_WRENCH, self.encode_wrench(stamp, force[:2]))
         if sim.step_index % self.marker_decimation == 0 and wanted(topics.ARM_MARKER):
-            points = self.model.kinematics.link_points(q, 16)
-            send(topics.ARM_MARKER, convert.arm_marker(stamp, self.frame_id, points))
+            if self.emit is not None:  # the host builds it in its publishing thread (~0.2 ms)
+                send(topics.ARM_MARKER, Deferred(self._marker, stamp, q.copy()))
+            else:
+                send(topics.ARM_MARKER, self._marker(stamp, q))
         if self.lockstep:
             send(topics.JOINT_STATES, joints)
             self._last_step = sent
         return stamp
+
+    def _marker(self, stamp: int, q: Any) -> Any:
+        return convert.arm_marker(stamp, self.frame_id, self.model.kinematics.link_points(q, 16))
 
     def resend(self) -> None:
         """Lockstep: the step out, again, the same messages (its subscribers take each
@@ -166,8 +192,9 @@ class SimPublisher:
                 self.logger.warning(f"dropped a message on {topic}, the transport refused it: {exc}")
 
     def diagnostics(self, name: str, level: bytes, message: str, values: dict[str, Any], clock: Any) -> None:
-        status = convert.diagnostic_status(name, level, message, values, hardware_id=self.model.params.name)
-        self._put(topics.DIAGNOSTICS, convert.diagnostic_array(clock.now().nanoseconds, [status]))
+        build = partial(_diagnostics, name, level, message, values, self.model.params.name)
+        now = clock.now().nanoseconds
+        self._put(topics.DIAGNOSTICS, Deferred(build, now) if self.emit is not None else build(now))
 
     def flush(self, timeout: Any) -> None:
         """Wait until reliable subscribers have acknowledged everything published."""
