@@ -61,7 +61,10 @@ def test_compare_runs_each_experiment_and_writes_one_report(tmp_path):
         str(tmp_path),
     )
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "compare: 2 runs, 0.4 s simulated in all, lockstep, in one process each, serially" in out.stdout
+    assert (
+        "compare: 2 runs, 0.4 s simulated in all, lockstep, in the real-time host each, serially"
+        in out.stdout
+    )
     assert "compare: deluca_energy_disturbed: done in" in out.stdout
     assert "compare: seed_5_3_4_1_inverse_dynamics_kf: done in" in out.stdout
     assert "compare: 2/2 done, 0 running, 0 failed" in out.stdout

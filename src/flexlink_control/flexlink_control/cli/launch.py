@@ -163,6 +163,8 @@ def main(argv: list[str] | None = None) -> int:
         hosted = args.form == "host" and not printing
         strict_fifo = 0 if hosted else (args.sched_fifo or 0)  # the host asks, and goes on if refused
         problem = wiring.check_scheduling(strict_fifo) or check_namespace(args.namespace)
+        if hosted and args.sched_fifo:  # the host asks, and goes on if refused: the range is checked here
+            problem = problem or wiring.check_priority(args.sched_fifo)
         if hosted and os.environ.get(PROFILE_ENV):
             problem = (
                 f"{PROFILE_ENV} is set: the real-time host needs its own Fast DDS profile (its "

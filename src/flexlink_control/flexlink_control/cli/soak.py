@@ -13,7 +13,8 @@
      ``--max-growth-mb`` per process (default 20 MB).
    - The latency trend is the median of the per-second p99 over the last third of the run
      against the first third, reported. With ``--max-latency-rise`` it is also checked.
-2. **Lockstep**: the same chain recorded to a bag for ``--lockstep-seconds`` simulated. Every
+2. **Lockstep**: the same chain, in the real-time host (launch.py's default), recorded to a
+   bag for ``--lockstep-seconds`` simulated. Every
    step must be in the bag: joint_states, state estimates and commands, 1 + steps each,
    with stamps k·dt and no gap.
 
@@ -57,7 +58,7 @@ def chain(tmp: Path, rate_hz: float = 1000.0) -> Path:
 def real_time(experiment: Path, minutes: float, domain_id: int, log: Path) -> dict[str, Any]:
     seconds = 60.0 * minutes
     cmd = [sys.executable, "-m", "flexlink_control.cli.launch", str(experiment), "--duration", f"{seconds:g}"]
-    cmd += ["--domain-id", str(domain_id), "--progress-json"]
+    cmd += ["--domain-id", str(domain_id), "--progress-json", "--form", "processes"]  # RSS per node
     rss: dict[str, list[tuple[float, float]]] = {}
     start = time.monotonic()
     with log.open("w") as sink:

@@ -70,8 +70,11 @@ PROFILE_ENV = "FASTDDS_DEFAULT_PROFILES_FILE"
 
 #: what the loop thread asks for in real time (ros2_control_node asks for 50)
 DEFAULT_FIFO_PRIORITY = 50
-#: lockstep: the executor gets a turn (parameters, services, outside messages) this often [s]
+#: lockstep: the executor gets a turn (parameters, services, outside messages) this often
+#: [s], for this long (it handles one event a call: 800 commands of an intruder took 16 s
+#: to be read at one call every 20 ms)
 _SPIN_EVERY_S = 0.02
+_SPIN_FOR_S = 0.001
 
 
 class HostError(ConfigurationError):
@@ -236,7 +239,8 @@ class Host:
                     if now - last_spin < _SPIN_EVERY_S:
                         continue
                     last_spin = now
-                    spinner.spin_once(0.0)
+                    while time.monotonic() - now < _SPIN_FOR_S:  # one event a call: several
+                        spinner.spin_once(0.0)
                 else:
                     spinner.spin_once(0.05)
                 if hosting.pending and not self.lockstep:

@@ -51,6 +51,7 @@ __all__ = [
     "PARTS",
     "TRANSPORT_ENV",
     "Scheduling",
+    "check_priority",
     "check_scheduling",
     "command_lines",
     "drain",
@@ -342,9 +343,9 @@ def check_scheduling(priority: int) -> str | None:
     then undone)."""
     if not priority:
         return None
-    low, high = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
-    if not low <= priority <= high:
-        return f"--sched-fifo must be in {low}..{high}"
+    problem = check_priority(priority)
+    if problem:
+        return problem
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except PermissionError:
@@ -355,6 +356,12 @@ def check_scheduling(priority: int) -> str | None:
         )
     os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     return None
+
+
+def check_priority(priority: int) -> str | None:
+    """Why ``priority`` is not a SCHED_FIFO priority here, or None."""
+    low, high = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+    return None if low <= priority <= high else f"--sched-fifo must be in {low}..{high}"
 
 
 def select_nodes(params: Mapping[str, Any], only: list[str]) -> list[str]:
