@@ -66,12 +66,11 @@ def launch(*args: str, env: dict[str, str] | None = None) -> subprocess.Complete
     )
 
 
-@pytest.mark.parametrize(
-    "experiment", ["seed_5_3_4_2_sliding_mode", "deluca_force_disturbed", "deluca_lqr_kf_disturbed"]
-)
+@pytest.mark.parametrize("experiment", ["deluca_force_disturbed", "deluca_lqr_kf_disturbed"])
 def test_lockstep_bags_of_the_host_equal_the_processes_form(tmp_path, experiment):
-    """Every topic but /diagnostics, message by message (the estimator, a standby controller,
-    the contact and the force law, a baseline law on estimates)."""
+    """Every topic but /diagnostics, message by message: the contact and the force law, a
+    baseline law on Kalman estimates with a disturbance estimate (the seed's §5.2.5.1 and
+    §5.3.4.1 with the estimator: tests/scripts/test_launch.py; all 24: scripts/check_forms.py)."""
     exp = ROOT / "experiments" / f"{experiment}.yaml"
     bags = {form: tmp_path / form for form in ("host", "processes")}
     for form, bag in bags.items():

@@ -120,8 +120,8 @@ def sim_counters(data: dict) -> dict[str, str]:
 @pytest.mark.parametrize("in_process", [False, True], ids=["processes", "host"])
 def test_lockstep_switch_answers_every_step_once_with_the_right_law(tmp_path, in_process):
     # long enough in wall time for switch_controller.py to start and discover the suite
-    # mid-run: in one process lockstep runs ~3× real time, and 6 s were over in ~2 s
-    duration = 20.0 if in_process else 6.0
+    # mid-run: the host runs lockstep ~1.6–2.6× real time, so it gets 10 s
+    duration = 10.0 if in_process else 6.0
     data, printed = run_with_switch(tmp_path, lockstep=True, duration=duration, in_process=in_process)
     assert "inverse_dynamics → sliding_mode" in printed
     states, cmds = data["/sim/true_state"], data["/joint_command"]
