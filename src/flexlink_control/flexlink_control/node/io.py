@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
-from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -32,16 +31,12 @@ from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.codec.command_topics import CommandWriter
 from flexlink_msgs_py.codec.handoff_status import ControllerStatus
 from flexlink_msgs_py.errors import FlexlinkError
-from flexlink_msgs_py.runtime.hosting import Deferred, Hosting
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
 from flexlink_msgs_py.runtime.overload import ComputeLoad
 from flexlink_msgs_py.topology import Topology
 
 __all__ = ["ControllerIO"]
-
-
-def _diagnostics(name: str, level: bytes, message: str, values: dict[str, object], now: int) -> Any:
-    return convert.diagnostic_array(now, [convert.diagnostic_status(name, level, message, values)])
 
 
 class ControllerIO:
@@ -202,12 +197,8 @@ class ControllerIO:
             self.handoff_pub.publish(msg)
 
     def publish_diagnostics(self, level: bytes, message: str, values: Mapping[str, object]) -> None:
-        name, now = self.node.get_fully_qualified_name(), self.node.get_clock().now().nanoseconds
-        build = partial(_diagnostics, name, level, message, dict(values))
-        if self.emit is not None:  # built in the host's publishing thread
-            self.emit(self.diag_pub, Deferred(build, now))
-        else:
-            self.diag_pub.publish(build(now))
+        status = convert.diagnostic_status(self.node.get_fully_qualified_name(), level, message, dict(values))
+        self.diag_pub.publish(convert.diagnostic_array(self.node.get_clock().now().nanoseconds, [status]))
 
     def start_timer(self, timeout_s: float, callback: Callable[[], None]) -> None:
         """The hand-over timeout, on the steady clock (sim time may wait for our answer)."""

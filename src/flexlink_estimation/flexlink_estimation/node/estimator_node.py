@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -49,7 +48,7 @@ from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.parameters.on_node import NodeParameters
 from flexlink_msgs_py.runtime.clock_jumps import describe_jump, watch_clock_jumps
-from flexlink_msgs_py.runtime.hosting import Deferred, Hosting
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
 from flexlink_msgs_py.runtime.overload import ComputeLoad
 from flexlink_msgs_py.runtime.runner import run_node
@@ -238,12 +237,10 @@ class EstimatorNode(Node):
         return values
 
     def publish_diagnostics(self, level: bytes, message: str) -> None:
-        build = partial(_diagnostics, self.get_fully_qualified_name(), level, message, self.status_values())
-        now = self.get_clock().now().nanoseconds
-        if self.hosting is not None:  # built in the host's publishing thread
-            self.emit(self.diag_pub, Deferred(build, now))
-        else:
-            self.diag_pub.publish(build(now))
+        status = convert.diagnostic_status(
+            self.get_fully_qualified_name(), level, message, self.status_values()
+        )
+        self.diag_pub.publish(convert.diagnostic_array(self.get_clock().now().nanoseconds, [status]))
 
     def on_status_timer(self) -> None:
         text = "running" if self._counts["estimates"] else "waiting for measurements"
@@ -259,10 +256,6 @@ class EstimatorNode(Node):
         response.success = True
         response.message = "the filter restarts from the next measurement"
         return response
-
-
-def _diagnostics(name: str, level: bytes, message: str, values: dict[str, object], now: int) -> Any:
-    return convert.diagnostic_array(now, [convert.diagnostic_status(name, level, message, values)])
 
 
 def _publish(pub: Any, msg: Any) -> None:

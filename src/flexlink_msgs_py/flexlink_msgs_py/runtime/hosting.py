@@ -35,7 +35,7 @@ from typing import Any
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import DurabilityPolicy
 
-__all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "Deferred", "Handler", "Hosting"]
+__all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "Handler", "Hosting"]
 
 _LATCHED = DurabilityPolicy.TRANSIENT_LOCAL
 
@@ -66,20 +66,6 @@ IGNORE_LOCAL_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 #: a hosted subscriber's callback: the message (bytes for the raw topics) and the
 #: publishing node's fully qualified name
 Handler = Callable[[Any, str], None]
-
-
-class Deferred:
-    """A message built when it is published (in the publishing thread, off the loop), from
-    values taken when it was queued: what rclpy's message classes cost to fill (a Marker,
-    a DiagnosticArray: ~0.1–1 ms) stays out of the tick."""
-
-    __slots__ = ("args", "build")
-
-    def __init__(self, build: Callable[..., Any], *args: Any) -> None:
-        self.build, self.args = build, args
-
-    def __call__(self) -> Any:
-        return self.build(*self.args)
 
 
 class Hosting:
@@ -175,11 +161,7 @@ class Hosting:
             _, topic, latched = known
             if latched:
                 self._latched[(topic, sender)] = msg
-            handlers = self._handlers.get(topic, ())
-            if handlers and type(msg) is Deferred:  # a hosted reader takes the message itself
-                msg = msg()
-                out[-1] = (pub, msg)
-            for owner, handler in handlers:
+            for owner, handler in self._handlers.get(topic, ()):
                 started = clock()
                 handler(msg, sender)
                 stages[owner] = stages.get(owner, 0.0) + clock() - started
@@ -209,7 +191,7 @@ class Hosting:
     def _send(self, out: list[tuple[Any, Any]]) -> None:
         for pub, msg in out:
             try:
-                pub.publish(msg() if type(msg) is Deferred else msg)
+                pub.publish(msg)
             except _rclpy.RCLError as exc:
                 self.publish_failures += 1
                 self.last_failure = f"{pub.topic_name}: {exc}"

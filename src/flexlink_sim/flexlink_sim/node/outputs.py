@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -25,7 +24,7 @@ from visualization_msgs.msg import Marker
 
 from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
-from flexlink_msgs_py.runtime.hosting import Deferred, Hosting
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_sim.model.dynamics import ArmModel
 from flexlink_sim.simulation.simulator import Simulator
 
@@ -162,10 +161,7 @@ class SimPublisher:
             if force_wanted:
                 send(topics.CONTACT_WRENCH, self.encode_wrench(stamp, force[:2]))
         if sim.step_index % self.marker_decimation == 0 and wanted(topics.ARM_MARKER):
-            if self.emit is not None:  # the host builds it in its publishing thread (~0.2 ms)
-                send(topics.ARM_MARKER, Deferred(self._marker, stamp, q.copy()))
-            else:
-                send(topics.ARM_MARKER, self._marker(stamp, q))
+            send(topics.ARM_MARKER, self._marker(stamp, q))
         if self.lockstep:
             send(topics.JOINT_STATES, joints)
             self._last_step = sent
@@ -192,9 +188,10 @@ class SimPublisher:
                 self.logger.warning(f"dropped a message on {topic}, the transport refused it: {exc}")
 
     def diagnostics(self, name: str, level: bytes, message: str, values: dict[str, Any], clock: Any) -> None:
-        build = partial(_diagnostics, name, level, message, values, self.model.params.name)
-        now = clock.now().nanoseconds
-        self._put(topics.DIAGNOSTICS, Deferred(build, now) if self.emit is not None else build(now))
+        self._put(
+            topics.DIAGNOSTICS,
+            _diagnostics(name, level, message, values, self.model.params.name, clock.now().nanoseconds),
+        )
 
     def flush(self, timeout: Any) -> None:
         """Wait until reliable subscribers have acknowledged everything published."""
