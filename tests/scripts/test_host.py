@@ -10,15 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_harness import fresh_domain_id
 from script_module import run_script
 from test_launch import bag_data
+from test_plugins import launch  # launch.py in a fresh domain, with an environment
 
 from flexlink_control.suite.host import request_fifo
 from flexlink_msgs_py.bag.reader import read_run
 
 ROOT = Path(__file__).resolve().parents[2]
-LAUNCH = ("-m", "flexlink_control.cli.launch")
 
 #: a plugin whose law gives up from t = 50 ms on (what command_torque must turn into zero torque)
 FAILING_LAW = """
@@ -53,17 +52,6 @@ class GivesUp:
 
 PLUGIN = ControllerPlugin(name="gives_up", law=GivesUp, gains_type=Gains)
 """
-
-
-def launch(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, *LAUNCH, *args, "--domain-id", str(fresh_domain_id())],
-        capture_output=True,
-        text=True,
-        timeout=240,
-        check=False,
-        env=env,
-    )
 
 
 @pytest.mark.parametrize("experiment", ["deluca_force_disturbed", "deluca_lqr_kf_disturbed"])

@@ -344,6 +344,9 @@ def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        # as at a terminal: a shell without job control starts background jobs (a CI
+        # script run with &) with SIGINT ignored, and launch.py then keeps ignoring it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         robot = subprocess.run(
@@ -355,7 +358,12 @@ def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
         )
     finally:
         control.send_signal(signal.SIGINT)
-        control_out, _ = control.communicate(timeout=60)
+        try:
+            control_out, _ = control.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            control.kill()  # its children get SIGTERM with it: no suite left behind
+            control.communicate()
+            raise
     assert robot.returncode == 0, robot.stdout + robot.stderr
     assert control.returncode == 0, control_out
     assert "stopped after" in control_out

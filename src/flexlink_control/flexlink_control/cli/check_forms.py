@@ -13,33 +13,19 @@ the same messages, byte for byte and in order, on every topic but ``/diagnostics
 from __future__ import annotations
 
 import argparse
-import hashlib
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any
 
-from rosbags.highlevel import AnyReader
-
+from flexlink_msgs_py.bag.reader import topic_digests
 from flexlink_msgs_py.runtime.domains import DomainLease
 
-__all__ = ["bag_digests", "main"]
+__all__ = ["main"]
 
 LAUNCH = (sys.executable, "-m", "flexlink_control.cli.launch")
 #: reports of the wall clock: not part of the comparison
 SKIPPED = ("/diagnostics",)
-
-
-def bag_digests(bag: Path) -> dict[str, tuple[int, str]]:
-    """Per topic, the message count and the SHA-256 of the raw CDR messages in order."""
-    digests: dict[str, tuple[int, Any]] = {}
-    with AnyReader([bag]) as reader:
-        for conn, _t, raw in reader.messages():
-            count, digest = digests.setdefault(conn.topic, (0, hashlib.sha256()))
-            digest.update(raw)
-            digests[conn.topic] = (count + 1, digest)
-    return {topic: (count, digest.hexdigest()) for topic, (count, digest) in digests.items()}
 
 
 def run(experiment: Path, form: str, duration: float, bag: Path, domain: int) -> None:
@@ -72,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
             bags = {form: Path(tmp) / f"{experiment.stem}.{form}" for form in ("host", "processes")}
             for form, bag in bags.items():
                 run(experiment, form, args.duration, bag, domain)
-            host, processes = (bag_digests(bags[f]) for f in ("host", "processes"))
+            host, processes = (topic_digests(bags[f]) for f in ("host", "processes"))
             topics = sorted((set(host) | set(processes)) - set(SKIPPED))
             bad = [t for t in topics if host.get(t) != processes.get(t)]
             messages = sum(processes.get(t, (0, ""))[0] for t in topics)

@@ -104,7 +104,6 @@ class Host:
             hosted: it is an observer, in its own process).
         lockstep: the suite's timing mode.
         fifo_priority: SCHED_FIFO priority of the loop thread in real time (0: none).
-        namespace_remaps: remap rules for every node (``--namespace``).
     """
 
     def __init__(
@@ -122,7 +121,6 @@ class Host:
         self.stats: TickStats | None = None
         self.roles: dict[str, str] = {}
         self.fifo_refused: str | None = None
-        self.diverged = ""
         self.node: Node | None = None  # the host's own: its status on /diagnostics
 
     # -- building -------------------------------------------------------------------
@@ -140,11 +138,9 @@ class Host:
             self.nodes[launch.name] = node
             spinner.add_node(node)
         self.sim = self.nodes["simulator"]
-        sim_name = self.sim.get_fully_qualified_name()
-        for name, node in self.nodes.items():
+        for name, node in self.nodes.items():  # whose handlers' time goes to which stage
             role = "command" if node is self.sim else ("filter" if name == "estimator" else "law")
             self.roles[node.get_fully_qualified_name()] = role
-        self.roles[sim_name] = "command"
         self.barriers = frozenset(self.sim.resolve_topic_name(t) for t in COMMAND_TOPICS)
         if self.lockstep:  # the hosted nodes follow the simulator's /clock by a call
             self.clocks: list[ROSClock] = []
@@ -260,7 +256,6 @@ class Host:
         if self.sim is not None:
             self.hosting.drain()
             self.hosting.stop_thread()
-            self.diverged = self.sim.sim.diverged or ""
             self.publish_status()
             self.flush()
         spinner.shutdown()

@@ -16,6 +16,7 @@ The suite's controllers put the reference they followed into each ``joint_comman
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,6 +45,7 @@ __all__ = [
     "RunData",
     "Signal",
     "read_run",
+    "topic_digests",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -444,6 +446,18 @@ def read_run(
             raise
         raise BagError(f"{path}: messages are not those of a flexlink run: {exc}") from exc
     return run
+
+
+def topic_digests(path: Path) -> dict[str, tuple[int, str]]:
+    """Per topic of the bag at ``path``: the message count and the SHA-256 of its raw CDR
+    messages in order (two bags with equal digests hold the same bytes)."""
+    digests: dict[str, tuple[int, Any]] = {}
+    with Reader(Path(path)) as reader:
+        for conn, _t, raw in reader.messages():
+            count, digest = digests.get(conn.topic, (0, hashlib.sha256()))
+            digest.update(raw)
+            digests[conn.topic] = (count + 1, digest)
+    return {topic: (count, digest.hexdigest()) for topic, (count, digest) in digests.items()}
 
 
 def _clock_ns(msg: Any) -> int:
