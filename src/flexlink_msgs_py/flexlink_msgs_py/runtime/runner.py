@@ -7,7 +7,7 @@ terminal or by a launcher. A configuration error
 as one line and exits 2; anything else is a real error and propagates (non-zero exit,
 traceback).
 
-Every spin loop (a node's ``main()``, an in-process suite, the integration tests' harness)
+Every spin loop (a node's ``main()``, the real-time host, the integration tests' harness)
 goes through :class:`Spinner`, which also runs the nodes' deadline timers
 (:class:`~flexlink_msgs_py.runtime.deadlines.DeadlineTimer`, a node's ``deadline_timers``).
 """
@@ -15,11 +15,10 @@ goes through :class:`Spinner`, which also runs the nodes' deadline timers
 from __future__ import annotations
 
 import gc
-import importlib
 import signal
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import FrameType
 from typing import Any, TypeVar
@@ -29,14 +28,13 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
 from flexlink_msgs_py.parameters.table import ParamTable, help_text
 from flexlink_msgs_py.runtime.deadlines import DeadlineTimer
 
-__all__ = ["NodeLaunch", "Spinner", "freeze_heap", "run_in_process", "run_node"]
+__all__ = ["NodeLaunch", "Spinner", "freeze_heap", "run_node"]
 
 N = TypeVar("N", bound=Node)
 
@@ -149,7 +147,7 @@ def run_node(
 
 @dataclass(frozen=True)
 class NodeLaunch:
-    """One node of an in-process suite: its class (``module``, ``cls``), node name,
+    """One node of the real-time host: its class (``module``, ``cls``), node name,
     parameter overrides and remap rules."""
 
     name: str
@@ -157,49 +155,3 @@ class NodeLaunch:
     cls: str
     parameters: Mapping[str, Any]
     remaps: tuple[str, ...] = ()
-
-
-def run_in_process(
-    nodes: Sequence[NodeLaunch],
-    done: Callable[[dict[str, Node]], bool],
-    before_start: Callable[[], None] = lambda: None,
-    drain_s: float = 0.5,
-) -> int:
-    """Run ``nodes`` in this process on one EventsExecutor (always spun with a timeout),
-    created in the order given, until ``done(nodes by name)`` or SIGINT/SIGTERM; then spin
-    ``drain_s`` more so what is in flight arrives, and destroy them (a node with a
-    ``close()`` is closed first: the recorder's bag). Returns 0, or 128 + the signal.
-
-    ``before_start`` runs before rclpy starts its threads (they inherit, e.g., its
-    scheduling policy)."""
-    before_start()
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"signal": 0}
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _f: stop.update(signal=signum))
-    executor = Spinner()
-    made: dict[str, Node] = {}
-    try:
-        for launch in nodes:
-            factory = getattr(importlib.import_module(launch.module), launch.cls)
-            overrides = [Parameter(k, value=v) for k, v in launch.parameters.items()]
-            remaps = [arg for rule in launch.remaps for arg in ("-r", rule)]
-            cli = ["--ros-args", *remaps] if remaps else None
-            made[launch.name] = factory(launch.name, parameter_overrides=overrides, cli_args=cli)
-            executor.add_node(made[launch.name])
-        freeze_heap()
-        while not done(made) and not stop["signal"]:
-            executor.spin_once(0.1)
-        drain_until = time.monotonic() + drain_s
-        while time.monotonic() < drain_until and not stop["signal"]:
-            executor.spin_once(0.05)
-        return 0 if done(made) or not stop["signal"] else 128 + stop["signal"]
-    finally:
-        for node in made.values():
-            close = getattr(node, "close", None)
-            if callable(close):
-                close()
-        executor.shutdown()
-        for node in made.values():
-            node.destroy_node()
-        rclpy.try_shutdown()

@@ -78,7 +78,6 @@ class CommandGate:
         hosting: Hosting | None = None,
     ) -> None:
         self.node, self.on_command, self.warn = node, on_command, warn
-        self.hosting = hosting
         self.claim = CommandClaim(check_source(source))
         self.directory = PublisherDirectory(node, retry_s=0.01)
         self._names: dict[bytes, str] = {}
