@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import threading
@@ -18,6 +20,7 @@ from flexlink_control.laws.inverse_dynamics import InverseDynamicsController, In
 from flexlink_control.laws.protocol import Reference, Sample
 from flexlink_control.laws.sliding_mode import SlidingModeController, SlidingModeGains
 from flexlink_control.studies.report import commanded_by, compute_metrics, describe
+from flexlink_control.suite.registry import NODES
 from flexlink_msgs_py.bag.reader import read_run
 from flexlink_msgs_py.codec import convert
 from flexlink_msgs_py.runtime import progress
@@ -25,6 +28,7 @@ from flexlink_sim.model.dynamics import build_model
 from flexlink_sim.model.params import load_preset
 
 ROOT = Path(__file__).resolve().parents[2]
+SIMULATOR_MODULE = NODES["simulator"].module
 LAUNCH, SWITCH = ("-m", "flexlink_control.cli.launch"), ("-m", "flexlink_control.cli.switch")
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 SETPOINT = [1.0, 1.4]
@@ -50,6 +54,19 @@ def read_bag(path: Path) -> dict[str, list[tuple[int, object]]]:
                 for _, t, d in reader.messages(connections=[conn])
             ]
     return out
+
+
+def child_pid(parent: int, module: str) -> int:
+    """The PID of ``parent``'s child process running ``python -m module``."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (stat.parent / "cmdline").read_bytes().split(b"\0")
+        except (OSError, IndexError, ValueError):  # a process that ended meanwhile
+            continue
+        if ppid == parent and module.encode() in cmdline:
+            return int(stat.parent.name)
+    raise AssertionError(f"no child of {parent} runs {module}")
 
 
 def run_with_switch(
@@ -85,13 +102,23 @@ def run_with_switch(
             assert time.monotonic() < deadline, "".join(lines)
             assert suite.poll() is None, "".join(lines)
             time.sleep(0.05)
-        switched = subprocess.run(
-            [sys.executable, *SWITCH, "--to", to, "--domain-id", domain, "--timeout", "30"],
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=False,
-        )
+        # lockstep in processes: the simulator waits, stopped, while switch_controller.py
+        # starts and discovers the suite (1.5-4.5 s here), so the switch is mid-run however
+        # fast the steps go (a CI run's 6 s of steps ended before it: nothing handed over)
+        paused = child_pid(suite.pid, SIMULATOR_MODULE) if lockstep and not in_process else None
+        if paused is not None:
+            os.kill(paused, signal.SIGSTOP)
+        try:
+            switched = subprocess.run(
+                [sys.executable, *SWITCH, "--to", to, "--domain-id", domain, "--timeout", "30"],
+                capture_output=True,
+                text=True,
+                timeout=60,
+                check=False,
+            )
+        finally:
+            if paused is not None:
+                os.kill(paused, signal.SIGCONT)
         suite.wait(timeout=120)
         reader.join(timeout=10)
     finally:
@@ -107,7 +134,11 @@ def run_with_switch(
 def handoff(data: dict) -> int:
     """The stamp the inverse-dynamics controller stopped after, from its latched status."""
     statuses = [convert.read_controller_status(m) for _, m in data["/controller_handoff"]]
-    stopped = [s for s in statuses if s.name == "/inverse_dynamics_controller" and not s.active]
+    stopped = [  # its "inactive" of the switch (not the one it announced itself with when configured)
+        s
+        for s in statuses
+        if s.name == "/inverse_dynamics_controller" and not s.active and s.last_answered_ns >= 0
+    ]
     assert len(stopped) == 1, statuses
     return stopped[0].last_answered_ns
 

@@ -152,7 +152,12 @@ class ControllerNode(LifecycleNode):
         kinds = self.io.configure(io, law.inputs, self.strain_gauges(), self.params.values, self)
         self.inputs = InputTracker(kinds, self.model.n_links)  # 64 stamps may wait for their other inputs
         self.configure_extra()
-        return super().on_configure(state)
+        result = super().on_configure(state)
+        # "inactive" on controller_handoff from the start: the simulator knows a standby
+        # controller as a hand-over peer, and holds (not refuses) its first command if that
+        # arrives before its "active" (two topics, no order between them)
+        self.publish_status()
+        return result
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         assert self.law is not None

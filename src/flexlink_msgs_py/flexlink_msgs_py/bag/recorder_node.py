@@ -136,6 +136,18 @@ class RecorderNode(Node):
 
         return with_message_info(on_command)
 
+    def _name_the_unnamed(self) -> None:
+        """Ask the graph once more for publishers it did not name yet: one that commanded
+        for less than the directory's retry interval, before discovery had its node name,
+        was asked only while it was unknown (a CI run's intruder, 0.4 s of commands)."""
+        if not self.context.ok():  # a ROS shutdown: no graph to ask
+            return
+        for span in self.sources.spans:
+            if span.publisher and not self.sources.named(span.publisher):
+                node = self.directory.lookup(span.topic, span.publisher, force=True)
+                if node is not None:
+                    self.sources.name(span.publisher, node)
+
     def _make_callback(self, topic: str) -> Callable[[bytes], int | None]:
         resolved = self.resolve_topic_name(topic)
         type_name = topics.TOPIC_TYPES[topic]
@@ -168,6 +180,7 @@ class RecorderNode(Node):
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            self._name_the_unnamed()
             if self.sources.spans:
                 self.writer.set_custom_data(SOURCES_KEY, dump_spans(self.sources.resolved()))
             self.writer.close()

@@ -58,13 +58,14 @@ class PublisherDirectory:
         self._names: dict[str, str] = {}
         self._asked: dict[str, float] = {}  # topic → when the graph was last asked
 
-    def lookup(self, topic: str, key: str) -> str | None:
-        """The node behind ``key`` on ``topic``, or None while the graph does not list it."""
+    def lookup(self, topic: str, key: str, force: bool = False) -> str | None:
+        """The node behind ``key`` on ``topic``, or None while the graph does not list it.
+        ``force`` asks the graph even if it was asked less than ``retry_s`` ago."""
         name = self._names.get(key)
         if name is not None or not key:
             return name
         now = time.monotonic()
-        if now - self._asked.get(topic, -float("inf")) < self.retry_s:
+        if not force and now - self._asked.get(topic, -float("inf")) < self.retry_s:
             return None
         self._asked[topic] = now
         for info in self.node.get_publishers_info_by_topic(self.node.resolve_topic_name(topic)):
