@@ -79,9 +79,13 @@ def simulator_totals(run) -> dict[str, str]:
 
 def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_path):
     duration, fights_for = 3.0, 0.4  # [s] simulated
-    clean, _ = run(tmp_path, "clean", True, duration, [])
+    # as processes: the simulator's start waits 2 s for the recorder's process to match, and
+    # a step takes ~1 ms, which gives the intruder's discovery the margin below (the host,
+    # recording in its own process, starts at once and runs 3 s in about 1 s)
+    form = ("--form", "processes")
+    clean, _ = run(tmp_path, "clean", True, duration, [], *form)
     fought, printed = run(
-        tmp_path, "fought", True, duration, [[str(INTRUDER), "--answer-for", str(fights_for)]]
+        tmp_path, "fought", True, duration, [[str(INTRUDER), "--answer-for", str(fights_for)]], *form
     )
     # the arm did exactly what the controller alone made it do
     np.testing.assert_array_equal(fought.true_state.position, clean.true_state.position)
@@ -111,7 +115,12 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
         and "commanded by /energy_controller (the active controller of the hand-over)" in d.message
         for d in warnings
     ), [d.message for d in warnings]
-    assert f"refused commands {refused} (/intruder {refused})" in printed  # the final line
+    # the final line names them too: the count at the simulator's last step (answers still
+    # in flight then are counted after it, in its last status above, however fast the run)
+    final = re.search(r"refused commands (\d+) \(/intruder (\d+)\)", printed)
+    assert final, printed
+    assert final.group(1) == final.group(2), printed
+    assert 1 <= int(final.group(1)) <= refused
     # the recorder saw both publishers; the report says so
     assert sorted(c.node for c in fought.commanders()) == ["/energy_controller", "/intruder"]
 

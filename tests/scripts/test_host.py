@@ -69,6 +69,13 @@ def test_lockstep_bags_of_the_host_equal_the_processes_form(tmp_path, experiment
     for topic, messages in processes.items():
         assert host[topic] == messages, topic
     assert len(processes["/joint_command"]) == 301
+    # in lockstep the host records the bag itself: who commanded is in it, as in the
+    # recorder of its own process (a hosted controller's /diagnostics: the failing law below)
+    run, separate = read_run(bags["host"]), read_run(bags["processes"])
+    assert {"/simulator", "/host"} <= {d.name for d in run.diagnostics}
+    assert [(c.node, c.label, c.commands) for c in run.commanders()] == [
+        (c.node, c.label, c.commands) for c in separate.commanders()
+    ]
 
 
 @pytest.fixture

@@ -126,6 +126,9 @@ def run_with_switch(
             suite.kill()
             suite.wait()
     out = "".join(lines)
+    (tmp_path / "launch.log").write_text(
+        out + switched.stdout + switched.stderr
+    )  # for a failure's post-mortem
     assert switched.returncode == 0, switched.stdout + switched.stderr
     assert suite.returncode == 0, out
     return read_bag(bag), switched.stdout

@@ -114,3 +114,33 @@ def test_what_is_delivered_is_published_on_dds_in_order(ros, thread):
     ros.spin_until(lambda: len(heard) == 50, DISCOVERY_TIMEOUT, "50 messages")
     assert heard == [str(k) for k in range(50)]
     assert hosting.publish_failures == 0
+
+
+@pytest.mark.parametrize("thread", [False, True], ids=["in_the_loop", "publishing_thread"])
+def test_a_message_queued_while_active_goes_out_though_its_publisher_was_deactivated_since(ros, thread):
+    """The old controller's last answer of a switch: queued while its lifecycle publisher
+    was active, and deactivated by the switch before it went out on DDS (from the
+    publishing thread, after the service call between two ticks). The simulator applied
+    it, so the recorder must get it too: rclpy's own publish of a deactivated lifecycle
+    publisher dropped it (a CI run's bag lacked it)."""
+    node = ros.add(lambda **kw: LifecycleNode("hosting_switch", **kw))
+    command = node.create_lifecycle_publisher(
+        String, "switch_command", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    )
+    heard: list[str] = []
+    listener = _node(ros, "hosting_switch_listener")
+    listener.create_subscription(String, "switch_command", lambda msg: heard.append(msg.data), 10)
+    ros.spin_until(lambda: command.get_subscription_count() > 0, DISCOVERY_TIMEOUT, "the listener")
+    hosting = Hosting()
+    if thread:
+        hosting.start_thread()
+    got: list[str] = []
+    hosting.subscribe("/switch_command", "/sim", lambda msg, _s: got.append(msg.data))
+    command.on_activate(None)
+    hosting.publish(command, String(data="last answer"), "/c")
+    command.on_deactivate(None)  # the switch, before the message went out
+    hosting.publish(command, String(data="while inactive"), "/c")  # dropped, as ever
+    hosting.drain()
+    hosting.stop_thread()
+    ros.spin_until(lambda: heard == ["last answer"], DISCOVERY_TIMEOUT, "the last answer on DDS")
+    assert got == ["last answer"]

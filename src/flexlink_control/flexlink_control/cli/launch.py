@@ -193,7 +193,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         if args.only:
             params = {n: params[n] for n in wiring.select_nodes(params, args.only)}
-        others = not hosted or "recorder" in params or exp.controller["name"] == EXTERNAL
+        outside_recorder = "recorder" in params and not wiring.hosts_recorder(hosted, args.lockstep)
+        others = not hosted or outside_recorder or exp.controller["name"] == EXTERNAL
         if args.lockstep and others and "simulator" in params:  # another process must match
             params["simulator"]["lockstep_settle_s"] = wiring.LOCKSTEP_SETTLE_S
     except ConfigurationError as exc:

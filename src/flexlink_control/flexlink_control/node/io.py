@@ -198,7 +198,11 @@ class ControllerIO:
 
     def publish_diagnostics(self, level: bytes, message: str, values: Mapping[str, object]) -> None:
         status = convert.diagnostic_status(self.node.get_fully_qualified_name(), level, message, dict(values))
-        self.diag_pub.publish(convert.diagnostic_array(self.node.get_clock().now().nanoseconds, [status]))
+        msg = convert.diagnostic_array(self.node.get_clock().now().nanoseconds, [status])
+        if self.emit is not None:  # through the host: a hosted recorder records it too
+            self.emit(self.diag_pub, msg)
+        else:
+            self.diag_pub.publish(msg)
 
     def start_timer(self, timeout_s: float, callback: Callable[[], None]) -> None:
         """The hand-over timeout, on the steady clock (sim time may wait for our answer)."""

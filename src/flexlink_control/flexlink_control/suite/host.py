@@ -20,6 +20,11 @@ from outside (parameters, ``switch_controller.py``, an outside controller's comm
 ``~/reset``) is handled by the same executor between ticks. On sim time (lockstep) the
 hosted estimator and controllers follow the simulator's ``/clock`` by the same call.
 
+The recorder is an observer in a process of its own in real time, off the loop's core.
+In lockstep, where only throughput counts, it is a hosted node too: the bag is written
+from the same bytes by a call, and its DDS subscriptions record the nodes outside the
+host (the processes of a study are then one per run, not two).
+
 The loop thread asks for SCHED_FIFO in real time (:func:`request_fifo`) and goes on
 without it, saying so in one line, when the OS refuses. The host's own node (``host``)
 puts its tick-work percentiles, overruns and where the time goes
@@ -100,8 +105,8 @@ class Host:
     """The suite's nodes, built in this process around one :class:`Hosting`, and their loop.
 
     Args:
-        launches: the nodes, in start order (the simulator among them; a recorder is not
-            hosted: it is an observer, in its own process).
+        launches: the nodes, in start order (the simulator among them, and in lockstep
+            the recorder: :func:`host_launches`).
         lockstep: the suite's timing mode.
         fifo_priority: SCHED_FIFO priority of the loop thread in real time (0: none).
     """
@@ -139,7 +144,8 @@ class Host:
             spinner.add_node(node)
         self.sim = self.nodes["simulator"]
         for name, node in self.nodes.items():  # whose handlers' time goes to which stage
-            role = "command" if node is self.sim else ("filter" if name == "estimator" else "law")
+            role = {"estimator": "filter", "recorder": "record"}.get(name, "law")
+            role = "command" if node is self.sim else role
             self.roles[node.get_fully_qualified_name()] = role
         self.barriers = frozenset(self.sim.resolve_topic_name(t) for t in COMMAND_TOPICS)
         if self.lockstep:  # the hosted nodes follow the simulator's /clock by a call
@@ -255,9 +261,13 @@ class Host:
     def _close(self, spinner: Spinner) -> None:
         if self.sim is not None:
             self.hosting.drain()
-            self.hosting.stop_thread()
             self.publish_status()
+            self.hosting.drain()
+            self.hosting.stop_thread()
             self.flush()
+        recorder = self.nodes.get("recorder")
+        if recorder is not None:
+            recorder.close()  # type: ignore[attr-defined]  # the bag, after the last message
         spinner.shutdown()
         for node in self.nodes.values():
             node.destroy_node()
@@ -297,19 +307,25 @@ class Host:
         status = convert.diagnostic_status(
             self.node.get_fully_qualified_name(), level, text, self.status_values()
         )
-        self.diag_pub.publish(convert.diagnostic_array(self.node.get_clock().now().nanoseconds, [status]))
+        msg = convert.diagnostic_array(self.node.get_clock().now().nanoseconds, [status])
+        self.hosting.publish(
+            self.diag_pub, msg, self.node.get_fully_qualified_name()
+        )  # a hosted recorder's too
 
     def write_summary(self, path: Path) -> None:
         """The host's figures as JSON (launch.py's ``host_summary``)."""
         path.write_text(json.dumps(self.status_values(), indent=1), encoding="utf-8")
 
 
-def host_launches(params: Mapping[str, Mapping[str, Any]], remaps: tuple[str, ...]) -> list[NodeLaunch]:
-    """The :class:`NodeLaunch` of each hosted node of a suite (all but the recorder)."""
+def host_launches(
+    params: Mapping[str, Mapping[str, Any]], remaps: tuple[str, ...], record: bool = False
+) -> list[NodeLaunch]:
+    """The :class:`NodeLaunch` of each hosted node of a suite: all but the recorder, and
+    the recorder too if ``record`` (lockstep: :func:`~flexlink_control.suite.wiring.hosts_recorder`)."""
     from flexlink_control.suite.registry import NODES
 
     return [
         NodeLaunch(name, NODES[name].module, NODES[name].cls, p, remaps)
         for name, p in params.items()
-        if name != "recorder"
+        if name != "recorder" or record
     ]

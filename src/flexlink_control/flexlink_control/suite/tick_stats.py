@@ -19,7 +19,7 @@ from flexlink_sim.simulation.latency import LatencyHistogram
 __all__ = ["STAGES", "TickStats"]
 
 #: where a tick's work goes, in the order of the loop
-STAGES = ("simulator", "filter", "law", "command", "publish")
+STAGES = ("simulator", "filter", "law", "command", "record", "publish")
 
 
 def _us(value: float | None) -> float | None:

@@ -56,6 +56,7 @@ __all__ = [
     "command_lines",
     "drain",
     "executable",
+    "hosts_recorder",
     "node_parameters",
     "ros_arguments",
     "run_host",
@@ -146,6 +147,13 @@ def topologies(params: Mapping[str, Mapping[str, Any]]) -> dict[str, Topology]:
     return {name: NODES[name].topology(p, bool(p.get("use_sim_time", False))) for name, p in params.items()}
 
 
+def hosts_recorder(hosted: bool, lockstep: bool) -> bool:
+    """Whether the real-time host records the bag itself: in lockstep (the throughput of a
+    study: one process a run, the bag written by a call), not in real time (an observer
+    in its own process, off the loop's core)."""
+    return hosted and lockstep
+
+
 def node_parameters(
     exp: Experiment,
     lockstep: bool,
@@ -175,7 +183,8 @@ def node_parameters(
     if exp.controller["name"] == EXTERNAL:  # the outside node, as docs/interface.md asks of it
         io.append(EXTERNAL_TOPOLOGY)
     if hosted:  # between hosted nodes messages go by a call: only the others subscribe over DDS
-        io = [topo for name, topo in topologies(params).items() if name == "recorder"]
+        outside = not hosts_recorder(hosted, lockstep)
+        io = [topo for name, topo in topologies(params).items() if name == "recorder" and outside]
         io += [EXTERNAL_TOPOLOGY] if exp.controller["name"] == EXTERNAL else []
         for name, values in params.items():
             if name != "recorder" and "use_sim_time" in values:
@@ -480,17 +489,19 @@ def run_host(
     namespace: str = "/",
 ) -> int:
     """The suite in the real-time host (:class:`flexlink_control.suite.host.Host`): every
-    node but the recorder in this process, on one loop; the recorder, an observer, in a
-    process of its own (as ``ros2 bag record``). Until the simulator is done (0), a signal
-    (128 + it), or the recorder dies (1). Prints the host's tick figures at the end."""
+    node in this process, on one loop, but in real time the recorder: an observer, in a
+    process of its own (as ``ros2 bag record``; :func:`hosts_recorder`). Until the
+    simulator is done (0), a signal (128 + it), or that recorder dies (1). Prints the
+    host's tick figures at the end."""
     from flexlink_control.suite.host import Host, HostError, host_launches
 
     lockstep = params["simulator"]["mode"] == "lockstep"
-    host = Host(host_launches(params, tuple(namespace_remaps(namespace))), lockstep, fifo_priority)
+    record = hosts_recorder(True, lockstep) and "recorder" in params
+    host = Host(host_launches(params, tuple(namespace_remaps(namespace)), record), lockstep, fifo_priority)
     children: dict[str, subprocess.Popen[bytes]] = {}
     with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
         try:
-            if "recorder" in params:
+            if "recorder" in params and not record:
                 file = write_parameter_files({"recorder": params["recorder"]}, Path(tmp))["recorder"]
                 cmd = [
                     sys.executable,

@@ -240,7 +240,7 @@ class EstimatorNode(Node):
         status = convert.diagnostic_status(
             self.get_fully_qualified_name(), level, message, self.status_values()
         )
-        self.diag_pub.publish(convert.diagnostic_array(self.get_clock().now().nanoseconds, [status]))
+        self.emit(self.diag_pub, convert.diagnostic_array(self.get_clock().now().nanoseconds, [status]))
 
     def on_status_timer(self) -> None:
         text = "running" if self._counts["estimates"] else "waiting for measurements"

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -28,6 +29,7 @@ from flexlink_msgs_py.bag.sources import SOURCES_KEY, CommandSources, dump_spans
 from flexlink_msgs_py.codec import cdr
 from flexlink_msgs_py.parameters.on_node import declare_table, undeclared_overrides
 from flexlink_msgs_py.parameters.table import ParameterError
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.publishers import PublisherDirectory, gid_key, with_message_info
 from flexlink_msgs_py.runtime.runner import run_node
 
@@ -65,7 +67,15 @@ _LOGGED_AT_STAMP = (_STATE_TOPICS - {topics.STATE_COVARIANCE}) | {  # a Float64M
 
 
 class RecorderNode(Node):
-    def __init__(self, name: str = "recorder", **kwargs: Any):
+    """Records the topics of its ``topics`` parameter into the bag ``bag``.
+
+    ``hosting``: a node of the real-time host (:mod:`flexlink_control.suite.host`, in
+    lockstep) is also handed what the other hosted nodes publish, by a call
+    (:class:`~flexlink_msgs_py.runtime.hosting.Hosting`), the bytes their publishers
+    send; its DDS subscriptions record the nodes outside the host (an intruder, an outside
+    controller), as a recorder of its own process would."""
+
+    def __init__(self, name: str = "recorder", hosting: Hosting | None = None, **kwargs: Any):
         super().__init__(name, **kwargs)
         values = declare_table(self, recorder_spec.PARAMETERS, {})
         for warning in undeclared_overrides(self):
@@ -117,7 +127,35 @@ class RecorderNode(Node):
             log = self._make_callback(topic)
             callback = self._with_source(topic, log) if topic in _COMMAND_TOPICS else log
             self.create_subscription(msg_type, topic, callback, profile, raw=True)  # type: ignore[arg-type]
+            if hosting is not None:
+                own = self.get_fully_qualified_name()
+                hosting.subscribe(self.resolve_topic_name(topic), own, self._hosted(topic, log))
         self.closed = False
+
+    def _hosted(self, topic: str, log: Callable[[bytes], int | None]) -> Callable[[Any, str], None]:
+        """The handler of ``topic``'s hosted messages: bytes from the raw publishers, a
+        message (statuses, diagnostics) serialized as its publisher would."""
+        sources = self.sources if topic in _COMMAND_TOPICS else None
+        type_name, store = topics.TOPIC_TYPES[topic], self.typestore
+
+        def canonical(msg: Any) -> bytes:
+            # rclpy's serialize_message leaves the CDR alignment padding uninitialised (the
+            # same Marker serialized twice differed in it, measured), and Fast DDS pads the
+            # payload to 4 bytes: rosbags writes the padding as zeros, which is what the
+            # recorder of its own process receives for a marker or a hand-over status
+            data = bytes(
+                store.serialize_cdr(store.deserialize_cdr(serialize_message(msg), type_name), type_name)
+            )
+            return data + bytes(-len(data) % 4)
+
+        def on_hosted(msg: Any, sender: str) -> None:
+            log_ns = log(msg if isinstance(msg, bytes) else canonical(msg))
+            if sources is not None and log_ns is not None:
+                key = "hosted:" + sender  # no GID between hosted nodes: the name is known
+                if sources.observe(topic, key, log_ns):
+                    sources.name(key, sender)
+
+        return on_hosted
 
     def _with_source(self, topic: str, log: Callable[[bytes], int | None]) -> Callable[..., None]:
         sources, directory = self.sources, self.directory

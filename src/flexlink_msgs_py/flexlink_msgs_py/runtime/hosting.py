@@ -33,6 +33,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy
 
 __all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "Handler", "Hosting"]
@@ -189,9 +190,14 @@ class Hosting:
         self.stage_s["publish"] = self.stage_s.get("publish", 0.0) + self._clock() - started
 
     def _send(self, out: list[tuple[Any, Any]]) -> None:
+        # Publisher.publish, not the publisher's own: a lifecycle publisher was active when
+        # its message was queued (publish), and a switch may have deactivated it since,
+        # between two ticks; its own publish would drop the message (a CI run's bag lacked
+        # the old controller's last answer, which the simulator had applied)
+        send = Publisher.publish
         for pub, msg in out:
             try:
-                pub.publish(msg)
+                send(pub, msg)
             except _rclpy.RCLError as exc:
                 self.publish_failures += 1
                 self.last_failure = f"{pub.topic_name}: {exc}"

@@ -5,7 +5,10 @@ Each command's publisher is told by its GID (rclpy's message info,
 (:class:`~flexlink_msgs_py.runtime.publishers.PublisherDirectory`); the claim follows the
 controllers' latched ``controller_handoff`` statuses. A command of the holder goes on to
 the simulator (``on_command(topic, data)``); a held one waits, the newest per publisher,
-for the status that may make its node the holder, at most :data:`GRACE_S`; a refused one
+for the status that may make its node the holder: in real time at most :data:`GRACE_S`,
+in lockstep until a status decides (a reliable, latched status always comes, and no step
+is taken meanwhile: a simulator paused for 3 s got the new controller's "active" 2.6 s
+after its first answer, and refused it twice with a wall-clock grace); a refused one
 is counted per node and reported (a WARN on /diagnostics and in the log) naming the node
 on its first refusal, and again at most every :data:`REPORT_EVERY_S` while it goes on. A
 command without a publisher GID (a middleware that gives none) is applied and counted
@@ -14,6 +17,7 @@ command without a publisher GID (a middleware that gives none) is applied and co
 
 from __future__ import annotations
 
+import math
 import struct
 import time
 from collections.abc import Callable, Sequence
@@ -83,6 +87,7 @@ class CommandGate:
         self._names: dict[bytes, str] = {}
         self._holder_gid: bytes | None = None  # the holder's GID, once one of its commands came
         self._held: dict[bytes, tuple[str, bytes, float]] = {}  # gid → (topic, data, since)
+        self.grace_s = math.inf if node.lockstep else GRACE_S  # type: ignore[attr-defined]
         self._reported: dict[str, float] = {}
         self.unidentified = 0  # commands whose publisher the middleware gave no GID for
         profile = qos.LOCKSTEP_QOS if node.lockstep else qos.COMMAND_QOS  # type: ignore[attr-defined]
@@ -147,10 +152,14 @@ class CommandGate:
             self._held.pop(gid, None)
             self.on_command(topic, data)
         elif verdict is Verdict.HOLD:
-            if time.monotonic() - since > GRACE_S:
+            unnamed = f"an unnamed publisher (GID {gid.hex()})"
+            if time.monotonic() - since > self.grace_s:
                 self._held.pop(gid, None)
-                self._refuse(topic, who or f"an unnamed publisher (GID {gid.hex()})")
+                self._refuse(topic, who or unnamed)
             else:
+                older = self._held.get(gid)
+                if older is not None and older[2] != since and older[1] != data:
+                    self.claim.superseded += 1  # a newer one replaces it: never applied, counted
                 self._held[gid] = (topic, data, since)
                 if self._hold_timer.is_canceled():
                     self._hold_timer.reset()
@@ -194,6 +203,13 @@ class CommandGate:
             self._judge(topic, data, gid, since)
         if not self._held:
             self._hold_timer.cancel()
+
+    def finish(self) -> None:
+        """The run is over: what is still held was never applied, and is counted refused."""
+        for gid, (topic, _data, _since) in sorted(self._held.items(), key=lambda kv: kv[1][2]):
+            self._refuse(topic, self._names.get(gid) or f"an unnamed publisher (GID {gid.hex()})")
+        self._held.clear()
+        self._hold_timer.cancel()
 
     def status(self) -> dict[str, Any]:
         """What the simulator's diagnostics add: the holder and the refusals."""

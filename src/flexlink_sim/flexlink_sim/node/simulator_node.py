@@ -188,6 +188,7 @@ class SimulatorNode(Node):
 
     def _finish(self) -> None:
         self.done = True
+        self.gate.finish()
         self.status.finish()
 
     # -- status, reset, parameters --------------------------------------------------
