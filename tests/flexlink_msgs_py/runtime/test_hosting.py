@@ -144,3 +144,24 @@ def test_a_message_queued_while_active_goes_out_though_its_publisher_was_deactiv
     hosting.stop_thread()
     ros.spin_until(lambda: heard == ["last answer"], DISCOVERY_TIMEOUT, "the last answer on DDS")
     assert got == ["last answer"]
+
+
+def test_nothing_is_sent_on_dds_for_nobody_but_a_latched_status_always_is(ros):
+    """A lockstep study records in the host: its ~11 messages a step reach no one over DDS
+    and are not sent (~4 µs each); a transient-local status is, for whoever joins later."""
+    node = _node(ros, "hosting_unsent")
+    volatile = node.create_publisher(String, "nobody", 10)
+    latched = node.create_publisher(String, "nobody_latched", LATCHED)
+    hosting = Hosting()
+    got: list[str] = []
+    hosting.subscribe("/nobody", "/recorder", lambda msg, _s: got.append(msg.data))
+    for k in range(3):
+        hosting.publish(volatile, String(data=str(k)), "/sim")
+    hosting.publish(latched, String(data="status"), "/c")
+    hosting.drain()
+    assert got == ["0", "1", "2"]  # the hosted subscriber has them all
+    assert hosting.unsent == 3  # the volatile ones: nobody over DDS
+    heard: list[str] = []
+    listener = _node(ros, "hosting_unsent_listener")
+    listener.create_subscription(String, "nobody_latched", lambda msg: heard.append(msg.data), LATCHED)
+    ros.spin_until(lambda: heard == ["status"], DISCOVERY_TIMEOUT, "the latched status, sent")

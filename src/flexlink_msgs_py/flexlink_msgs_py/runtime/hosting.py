@@ -36,12 +36,19 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy
 
-__all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "Handler", "Hosting"]
+__all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "SUBSCRIBERS_REFRESH_S", "Handler", "Hosting"]
 
 _LATCHED = DurabilityPolicy.TRANSIENT_LOCAL
 
 #: batches the publishing thread may be behind before the loop waits for it
 MAX_BEHIND = 256
+
+#: how often [s] a publisher's DDS subscriber count is asked again: a message of a
+#: volatile publisher nobody outside the host subscribes to is not sent (a transient-local
+#: one always is). A subscriber matched since gets its messages at most this much later,
+#: as if it had matched that much later; a lockstep start waits longer (2 s) for outside
+#: subscribers.
+SUBSCRIBERS_REFRESH_S = 0.1
 
 #: Fast DDS's default participant profile for the host's process: it does not match its
 #: own endpoints (``FASTDDS_DEFAULT_PROFILES_FILE``, set before ``rclpy.init``)
@@ -77,6 +84,8 @@ class Hosting:
             (``"publish"``) since the last :meth:`take_stages`.
         publish_failures: messages the middleware refused (a reliable writer whose history
             stayed full for its blocking time), dropped.
+        unsent: messages not sent on DDS: nobody outside the host subscribed to their topic
+            (:data:`SUBSCRIBERS_REFRESH_S`).
     """
 
     def __init__(self, clock: Callable[[], float] = time.perf_counter) -> None:
@@ -93,6 +102,8 @@ class Hosting:
         self.members: set[str] = set()
         self.stage_s: dict[str, float] = {}
         self.publish_failures = 0
+        self.unsent = 0  # messages nobody outside the host subscribed to: not sent
+        self._matched: dict[int, tuple[Any, bool, float]] = {}  # id(publisher) → (it, sent?, asked at)
         self.last_failure = ""
 
     # -- the graph --------------------------------------------------------------------
@@ -194,8 +205,16 @@ class Hosting:
         # its message was queued (publish), and a switch may have deactivated it since,
         # between two ticks; its own publish would drop the message (a CI run's bag lacked
         # the old controller's last answer, which the simulator had applied)
-        send = Publisher.publish
+        send, matched = Publisher.publish, self._matched
+        now = time.monotonic()
         for pub, msg in out:
+            known = matched.get(id(pub))
+            if known is None or known[0] is not pub or now - known[2] > SUBSCRIBERS_REFRESH_S:
+                latched = pub.qos_profile.durability == _LATCHED
+                known = matched[id(pub)] = (pub, latched or pub.get_subscription_count() > 0, now)
+            if not known[1]:  # nobody over DDS (a hosted recorder got it by the call)
+                self.unsent += 1
+                continue
             try:
                 send(pub, msg)
             except _rclpy.RCLError as exc:
