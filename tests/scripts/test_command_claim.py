@@ -60,15 +60,18 @@ def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list
         assert out.returncode == 0, out.stdout + out.stderr
         for p in others:
             assert p.poll() is None, p.stderr.read() if p.stderr else ""
-    finally:
+    finally:  # every one is stopped, whatever happened (a CI run left an intruder running)
         for p in others:
             p.send_signal(signal.SIGINT)
+        hung = []
+        for p in others:
             try:
                 p.wait(timeout=30)
-            finally:
-                if p.poll() is None:
-                    p.kill()
-                    p.wait()
+            except subprocess.TimeoutExpired:
+                hung.append(" ".join(map(str, p.args)))
+                p.kill()
+                p.wait()
+    assert not hung, f"not stopped by SIGINT within 30 s: {hung}"
     beside_err = "".join(p.stderr.read() for p in others if p.stderr is not None)
     return read_run(bag, measurements=True), out.stdout + out.stderr + beside_err
 
