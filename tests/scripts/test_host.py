@@ -181,3 +181,31 @@ def test_check_forms_compares_the_two_forms_topic_by_topic():
     bad = run_script("check_forms", "--duration", "-1")
     assert bad.returncode == 2
     assert "--duration must be > 0" in bad.stderr
+
+
+def test_lockstep_speed_paces_the_host_and_bad_values_are_usage_errors(tmp_path):
+    """--lockstep-speed 2: 1 s simulated takes at least 0.5 s of wall time (a lower bound the
+    parameter gives, whatever the machine), every step still answered once."""
+    exp = str(ROOT / "experiments" / "deluca_energy.yaml")
+    bag = tmp_path / "bag"
+    out = launch(exp, "--lockstep", "--duration", "1", "--lockstep-speed", "2", "--bag", str(bag))
+    assert out.returncode == 0, out.stdout + out.stderr
+    (done,) = [
+        x for x in out.stderr.splitlines() + out.stdout.splitlines() if "]: done: 1 s simulated in " in x
+    ]
+    wall = float(done.split(" simulated in ")[1].split(" s wall")[0])
+    assert wall >= 0.5 - 1e-3, done
+    run = read_run(bag)
+    assert run.command.shape[0] == 1001
+    for bad, says in (
+        (["--lockstep-speed", "-1", "--lockstep"], "--lockstep-speed must be a finite number > 0"),
+        (["--lockstep-speed", "nan", "--lockstep"], "--lockstep-speed must be a finite number > 0"),
+        (["--lockstep-speed", "1"], "it goes with --lockstep and --form host"),
+        (
+            ["--lockstep-speed", "1", "--lockstep", "--form", "processes"],
+            "it goes with --lockstep and --form host",
+        ),
+    ):
+        refused = launch(exp, *bad)
+        assert refused.returncode == 2, refused.stderr
+        assert says in refused.stderr

@@ -85,6 +85,7 @@ def run_with_switch(
     bag, domain = tmp_path / "bag", str(fresh_domain_id())
     args = [str(exp), "--bag", str(bag), "--domain-id", domain, "--progress-json"]
     args += ["--lockstep"] if lockstep else []
+    args += ["--lockstep-speed", "1"] if lockstep and in_process else []
     args += ["--form", "host" if in_process else "processes"]
     suite = subprocess.Popen(
         [sys.executable, *LAUNCH, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
@@ -153,8 +154,9 @@ def sim_counters(data: dict) -> dict[str, str]:
 
 @pytest.mark.parametrize("in_process", [False, True], ids=["processes", "host"])
 def test_lockstep_switch_answers_every_step_once_with_the_right_law(tmp_path, in_process):
-    # long enough in wall time for switch_controller.py to start and discover the suite
-    # mid-run: the host runs lockstep ~1.6–2.6× real time, so it gets 10 s
+    # mid-run however fast the steps go: the processes form's simulator is paused while
+    # switch_controller.py works; the host is paced to real time (--lockstep-speed 1), so
+    # its 10 s take >= 10 s of wall time (unpaced, a CI run's 10 s took 4.85 s and ended first)
     duration = 10.0 if in_process else 6.0
     data, printed = run_with_switch(tmp_path, lockstep=True, duration=duration, in_process=in_process)
     assert "inverse_dynamics → sliding_mode" in printed

@@ -30,6 +30,7 @@ SIGTERM if the launcher itself is killed.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import tempfile
@@ -127,6 +128,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "what, docs/security.md) into FILE and exit without starting anything",
     )
     parser.add_argument(
+        "--lockstep-speed",
+        type=float,
+        default=0.0,
+        metavar="X",
+        help="lockstep in the host: at most X simulated seconds per wall second (1: watch it "
+        "in real time; default: as fast as it goes)",
+    )
+    parser.add_argument(
         "--progress-json",
         action="store_true",
         help="the simulator prints its progress as JSON lines (flexlink_msgs_py.runtime.progress), "
@@ -142,6 +151,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if args.only and args.form == "host":
         parser.error("--only splits a suite across hosts: it runs --form processes")
     args.form = args.form or ("processes" if args.only else "host")
+    if args.lockstep_speed:
+        if not (args.lockstep_speed > 0 and math.isfinite(args.lockstep_speed)):
+            parser.error("--lockstep-speed must be a finite number > 0")
+        if not args.lockstep or args.form != "host":
+            parser.error(
+                "--lockstep-speed paces the host's lockstep: it goes with --lockstep and --form host"
+            )
     return args
 
 
@@ -228,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
         if "simulator" in params:
             params["simulator"]["run_summary"] = str(summary)
         if hosted:
-            rc = wiring.run_host(params, env, fifo, args.namespace)
+            rc = wiring.run_host(params, env, fifo, args.namespace, args.lockstep_speed)
         else:
             rc = wiring.run_processes(params, env, sched, args.namespace)
         warning = wiring.load_warning(summary) if rc == 0 and summary.exists() else None

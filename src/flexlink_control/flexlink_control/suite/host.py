@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 import os
 import shutil
 import signal
@@ -109,6 +110,9 @@ class Host:
             the recorder: :func:`host_launches`).
         lockstep: the suite's timing mode.
         fifo_priority: SCHED_FIFO priority of the loop thread in real time (0: none).
+        max_speed: lockstep: at most this many simulated seconds per wall second (0: as
+            fast as the loop goes), as a simulator's real-time factor: a run to watch in
+            rviz at 1, or one that a tool must reach mid-run.
     """
 
     def __init__(
@@ -116,9 +120,13 @@ class Host:
         launches: Sequence[NodeLaunch],
         lockstep: bool,
         fifo_priority: int = DEFAULT_FIFO_PRIORITY,
+        max_speed: float = 0.0,
     ) -> None:
+        if not (max_speed >= 0.0 and math.isfinite(max_speed)):
+            raise ValueError(f"max_speed must be finite and >= 0, got {max_speed}")
         self.launches = list(launches)
         self.lockstep = lockstep
+        self.max_speed = max_speed if lockstep else 0.0
         self.fifo_priority = 0 if lockstep else fifo_priority
         self.hosting = Hosting()
         self.nodes: dict[str, Node] = {}
@@ -232,12 +240,20 @@ class Host:
                 print(self.fifo_refused, file=sys.stderr, flush=True)
             hosting = self.hosting
             last_spin = time.monotonic()
+            paced_from: tuple[float, float] | None = None  # (wall, sim time) of the first step
             while not done() and not stop["signal"]:
                 if should_stop():
                     return 1
                 if self.lockstep and hosting.pending:
                     self.step_lockstep()
                     now = time.monotonic()
+                    if self.max_speed:  # not ahead of max_speed × the wall time since the start
+                        paced_from = paced_from or (now, self.sim.sim.time)
+                        due = paced_from[0] + (self.sim.sim.time - paced_from[1]) / self.max_speed
+                        if due > now:
+                            spinner.spin_once(due - now)  # the executor's turn while it waits
+                            now = last_spin = time.monotonic()
+                            continue
                     if now - last_spin < _SPIN_EVERY_S:
                         continue
                     last_spin = now

@@ -487,6 +487,7 @@ def run_host(
     env: dict[str, str],
     fifo_priority: int,
     namespace: str = "/",
+    max_speed: float = 0.0,
 ) -> int:
     """The suite in the real-time host (:class:`flexlink_control.suite.host.Host`): every
     node in this process, on one loop, but in real time the recorder: an observer, in a
@@ -497,7 +498,8 @@ def run_host(
 
     lockstep = params["simulator"]["mode"] == "lockstep"
     record = hosts_recorder(True, lockstep) and "recorder" in params
-    host = Host(host_launches(params, tuple(namespace_remaps(namespace)), record), lockstep, fifo_priority)
+    launches = host_launches(params, tuple(namespace_remaps(namespace)), record)
+    host = Host(launches, lockstep, fifo_priority, max_speed)
     children: dict[str, subprocess.Popen[bytes]] = {}
     with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
         try:
