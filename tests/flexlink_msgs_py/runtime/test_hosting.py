@@ -31,6 +31,15 @@ def _node(ros: RosHarness, name: str):
     return ros.add(lambda **kw: Node(name, **kw))
 
 
+def _listen(ros: RosHarness, pub, topic: str, depth: int) -> list[str]:
+    """What a listener node outside the hosting hears on ``topic``, once it matched ``pub``."""
+    heard: list[str] = []
+    listener = _node(ros, f"{topic}_listener")
+    listener.create_subscription(String, topic, lambda msg: heard.append(msg.data), depth)
+    ros.spin_until(lambda: pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT, "the listener")
+    return heard
+
+
 def test_messages_reach_the_handlers_in_order_and_stop_at_a_barrier(ros):
     node = _node(ros, "hosting_order")
     a, b = node.create_publisher(String, "a", 10), node.create_publisher(String, "b", 10)
@@ -99,10 +108,7 @@ def test_an_inactive_lifecycle_publisher_delivers_nothing(ros):
 def test_what_is_delivered_is_published_on_dds_in_order(ros, thread):
     node = _node(ros, "hosting_dds")
     pub = node.create_publisher(String, "out", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-    heard: list[str] = []
-    listener = _node(ros, "hosting_listener")
-    listener.create_subscription(String, "out", lambda msg: heard.append(msg.data), 100)
-    ros.spin_until(lambda: pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT, "the listener")
+    heard = _listen(ros, pub, "out", 100)
     hosting = Hosting()
     if thread:
         hosting.start_thread()
@@ -127,10 +133,7 @@ def test_a_message_queued_while_active_goes_out_though_its_publisher_was_deactiv
     command = node.create_lifecycle_publisher(
         String, "switch_command", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     )
-    heard: list[str] = []
-    listener = _node(ros, "hosting_switch_listener")
-    listener.create_subscription(String, "switch_command", lambda msg: heard.append(msg.data), 10)
-    ros.spin_until(lambda: command.get_subscription_count() > 0, DISCOVERY_TIMEOUT, "the listener")
+    heard = _listen(ros, command, "switch_command", 10)
     hosting = Hosting()
     if thread:
         hosting.start_thread()
