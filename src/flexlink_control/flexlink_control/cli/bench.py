@@ -422,11 +422,14 @@ def main(argv: list[str] | None = None) -> int:
         else:
             results["realtime"]["sched_fifo_skipped"] = refused
             print(f"(SCHED_FIFO case skipped: {refused})")
+        bares: dict[tuple[float, bool], dict[str, Any]] = {}  # the same bare chain: run once
         for form, processes, tuning, rates in forms:
             for rate in rates:
                 record = form.startswith("host+recorder")
                 r = realtime_loop(experiment, rate, rt_duration, processes, args.domain_id, tuning, record)
-                bare = bare_chain(rate, rt_duration, processes, args.domain_id)
+                if (rate, processes) not in bares:  # the bare chain has no scheduling or recorder
+                    bares[rate, processes] = bare_chain(rate, rt_duration, processes, args.domain_id)
+                bare = bares[rate, processes]
                 r["bare"] = bare
                 results["realtime"][f"{form}/{rate:g}Hz"] = r
                 cpu = ", ".join(f"{k.removesuffix('_node')} {v:g}" for k, v in r["cpu_percent"].items())
