@@ -210,7 +210,7 @@ class Hosting:
         for pub, msg in out:
             known = matched.get(id(pub))
             if known is None or known[0] is not pub or now - known[2] > SUBSCRIBERS_REFRESH_S:
-                latched = pub.qos_profile.durability == _LATCHED
+                latched = self._names[id(pub)][2]  # drain() named every publisher it delivered
                 known = matched[id(pub)] = (pub, latched or pub.get_subscription_count() > 0, now)
             if not known[1]:  # nobody over DDS (a hosted recorder got it by the call)
                 self.unsent += 1

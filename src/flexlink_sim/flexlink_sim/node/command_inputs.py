@@ -46,6 +46,11 @@ GRACE_S = 0.5
 REPORT_EVERY_S = 1.0
 
 
+def _unnamed(gid: bytes) -> str:
+    """How a refusal names a publisher the graph has not named."""
+    return f"an unnamed publisher (GID {gid.hex()})"
+
+
 def check_source(name: str) -> str:
     """``name`` if it is a ``command_source``: '', ``handoff``, or a fully qualified node
     name (``/ns/node``).
@@ -152,10 +157,9 @@ class CommandGate:
             self._held.pop(gid, None)
             self.on_command(topic, data)
         elif verdict is Verdict.HOLD:
-            unnamed = f"an unnamed publisher (GID {gid.hex()})"
             if time.monotonic() - since > self.grace_s:
                 self._held.pop(gid, None)
-                self._refuse(topic, who or unnamed)
+                self._refuse(topic, who or _unnamed(gid))
             else:
                 older = self._held.get(gid)
                 if older is not None and older[2] != since and older[1] != data:
@@ -207,7 +211,7 @@ class CommandGate:
     def finish(self) -> None:
         """The run is over: what is still held was never applied, and is counted refused."""
         for gid, (topic, _data, _since) in sorted(self._held.items(), key=lambda kv: kv[1][2]):
-            self._refuse(topic, self._names.get(gid) or f"an unnamed publisher (GID {gid.hex()})")
+            self._refuse(topic, self._names.get(gid) or _unnamed(gid))
         self._held.clear()
         self._hold_timer.cancel()
 
