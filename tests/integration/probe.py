@@ -51,5 +51,5 @@ class Probe(Node):
 
 
 def all_sim_topics(count: int = 1) -> list[str]:
-    """``lockstep_subscribers`` entries: ``count`` subscribers on each topic the probe records."""
+    """``start_subscribers`` entries: ``count`` subscribers on each topic the probe records."""
     return [f"{t}={count}" for t in topics.SIMULATOR_TOPICS if t != topics.DIAGNOSTICS]

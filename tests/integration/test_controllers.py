@@ -70,7 +70,7 @@ def add_simulator(ros, preset: str, params: dict, duration: float) -> SimulatorN
             "preset": preset,
             "mode": "lockstep",
             "duration": duration,
-            "lockstep_subscribers": all_sim_topics(),
+            "start_subscribers": all_sim_topics(),
             **params,
         },
     )

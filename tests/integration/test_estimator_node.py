@@ -72,7 +72,7 @@ def test_estimates_have_the_right_names_and_the_measurement_stamps(ros, measurem
             "mode": "lockstep",
             "duration": 0.2,
             "noise_position_std": [1e-3, 1e-3],
-            "lockstep_subscribers": subs,
+            "start_subscribers": subs,
         },
     )
     ros.spin_until(lambda: sim.done, 30.0, "the run")

@@ -55,7 +55,7 @@ def test_recorded_bag_reads_back(ros, tmp_path, storage):
             "preset": "book",
             "mode": "lockstep",
             "duration": 0.2,
-            "lockstep_subscribers": [f"{t}=1" for t in SIM_TOPICS] + ["/clock=2"],
+            "start_subscribers": [f"{t}=1" for t in SIM_TOPICS] + ["/clock=2"],
         },
     )
     ros.spin_until(lambda: sim.done, 30.0, "the run")

@@ -45,7 +45,7 @@ def run_lockstep(
         ros.add(InverseDynamicsNode, ctrl_params)
     sim = ros.add(
         SimulatorNode,
-        {"mode": "lockstep", "duration": duration, "lockstep_subscribers": all_sim_topics(), **sim_params},
+        {"mode": "lockstep", "duration": duration, "start_subscribers": all_sim_topics(), **sim_params},
     )
     ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
     steps = round(duration * 1000)
@@ -153,6 +153,20 @@ def test_5_2_5_1_through_ros_equals_the_pure_loop_and_the_closed_form(ros):
         c1 = (0.0 - r2 * e0) / (r1 - r2)
         e = np.real(c1 * np.exp(r1 * t) + (e0 - c1) * np.exp(r2 * t))
         np.testing.assert_allclose(theta_ros[:, j] - theta_d[j], e, atol=1e-3)
+
+
+def test_a_real_time_run_starts_when_its_subscribers_are_matched_so_a_recorder_gets_step_0(ros):
+    sim = ros.add(
+        SimulatorNode,
+        {"preset": "book", "mode": "realtime", "rate_hz": 200.0, "start_subscribers": all_sim_topics()},
+    )
+    ros.spin_for(0.3)  # 60 periods: a simulator that did not wait would have stepped
+    assert sim.counts["steps"] == 0
+    assert not sim.started
+    probe = ros.add(Probe, lockstep=False)
+    ros.spin_until(lambda: len(probe.got[topics.CLOCK]) >= 10, DISCOVERY_TIMEOUT, "ten steps")
+    first = probe.got[topics.CLOCK][0].clock
+    assert (first.sec, first.nanosec) == (0, 0)  # step 0's /clock: the probe missed nothing
 
 
 def test_watchdog_trips_without_commands_and_recovers(ros):
@@ -276,7 +290,7 @@ def test_controller_refuses_invalid_gains_and_keeps_the_old_ones(ros):
         ({"preset": "book", "initial_positions": [0.0]}, ParameterError, "initial_positions"),
         ({"preset": "book", "mode": "fast"}, ParameterError, "realtime, lockstep"),
         ({"preset": "book", "max_effort": [1.0, -1.0]}, ParameterError, "max_effort"),
-        ({"preset": "book", "lockstep_subscribers": ["nowhere=1"]}, ParameterError, "lockstep_subscribers"),
+        ({"preset": "book", "start_subscribers": ["nowhere=1"]}, ParameterError, "start_subscribers"),
         ({"preset": "book", "gauge_links": [5]}, ParameterError, "gauge_links"),
         ({"preset": "deluca", "validity_max_tip_slope": 0.0}, ParameterError, "validity_max_tip_slope"),
         (
@@ -365,7 +379,7 @@ def test_a_trajectory_is_tracked_in_lockstep_as_inverse_dynamics_promises(ros):
     probe = ros.add(Probe, lockstep=True)
     sim = ros.add(
         SimulatorNode,
-        {"preset": "book", "mode": "lockstep", "duration": 1.5, "lockstep_subscribers": all_sim_topics()},
+        {"preset": "book", "mode": "lockstep", "duration": 1.5, "start_subscribers": all_sim_topics()},
     )
     ros.spin_until(lambda: sim.done, 60.0, "the simulator to finish")
     ros.spin_until(lambda: len(probe.got[topics.JOINT_STATES]) > 1500, DISCOVERY_TIMEOUT, "the last step")
@@ -419,7 +433,7 @@ def test_an_unanswered_lockstep_step_is_re_sent_and_recorded_once(ros, tmp_path)
             "mode": "lockstep",
             "duration": 0.003,
             "lockstep_resend_s": 0.3,
-            "lockstep_subscribers": [*all_sim_topics(2), "joint_states=3"],
+            "start_subscribers": [*all_sim_topics(2), "joint_states=3"],
         },
     )
     ros.spin_until(lambda: len(got[topics.JOINT_STATES]) == 1, DISCOVERY_TIMEOUT, "step 0")

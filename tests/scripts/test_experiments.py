@@ -70,7 +70,7 @@ def test_shipped_experiment_runs_briefly_through_launch(path):
 
 
 def subscribers(params: dict) -> dict[str, int]:
-    return {e.split("=")[0]: int(e.split("=")[1]) for e in params["simulator"]["lockstep_subscribers"]}
+    return {e.split("=")[0]: int(e.split("=")[1]) for e in params["simulator"]["start_subscribers"]}
 
 
 def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):

@@ -121,7 +121,14 @@ def test_the_host_reports_its_ticks_on_diagnostics_and_in_the_summary(tmp_path):
     (line,) = [x for x in out.stdout.splitlines() if x.startswith("launch: host: ")]
     assert " ticks, " in line
     assert " overruns (" in line
-    host = [d for d in read_run(bag).diagnostics if d.name == "/host"]
+    run = read_run(bag)
+    # step 0 waited for the recorder's readers of every topic, the hosted nodes' too
+    assert run.sim_time_from_clock
+    assert run.true_state.t[0] == 0.0
+    assert run.state_estimate is not None
+    assert run.state_estimate.t[0] == 0.0
+    assert run.command_t[0] == 0.0
+    host = [d for d in run.diagnostics if d.name == "/host"]
     assert host, "no status of the host on /diagnostics"
     values = host[-1].values
     assert values["form"] == "host"

@@ -64,11 +64,11 @@ def test_a_gauge_count_mismatch_names_the_parameter():
         TABLE.validate({"gauge_links": [0], "gauge_positions": [0.0]}, spec.sizes(MODEL))
 
 
-def test_lockstep_requirements_take_only_published_topics():
-    assert spec.lockstep_requirements(["", "joint_states=2", "/clock=3"]) == {"joint_states": 2, "/clock": 3}
+def test_start_requirements_take_only_published_topics():
+    assert spec.start_requirements(["", "joint_states=2", "/clock=3"]) == {"joint_states": 2, "/clock": 3}
     for bad in ("state_estimate=1", "joint_states", "joint_states=two"):
-        with pytest.raises(ParameterError, match="lockstep_subscribers"):
-            spec.lockstep_requirements([bad])
+        with pytest.raises(ParameterError, match="start_subscribers"):
+            spec.start_requirements([bad])
 
 
 @pytest.mark.parametrize(

@@ -113,6 +113,10 @@ class Host:
         max_speed: lockstep: at most this many simulated seconds per wall second (0: as
             fast as the loop goes), as a simulator's real-time factor: a run to watch in
             rviz at 1, or one that a tool must reach mid-run.
+        start_subscribers: subscribers outside the host, per topic (relative names, as a
+            :class:`~flexlink_msgs_py.topology.Topology` gives them: the recorder's); step 0
+            waits until every hosted publisher of such a topic has matched that many, so the
+            bag holds the whole run.
     """
 
     def __init__(
@@ -121,6 +125,7 @@ class Host:
         lockstep: bool,
         fifo_priority: int = DEFAULT_FIFO_PRIORITY,
         max_speed: float = 0.0,
+        start_subscribers: Mapping[str, int] | None = None,
     ) -> None:
         if not (max_speed >= 0.0 and math.isfinite(max_speed)):
             raise ValueError(f"max_speed must be finite and >= 0, got {max_speed}")
@@ -135,6 +140,7 @@ class Host:
         self.roles: dict[str, str] = {}
         self.fifo_refused: str | None = None
         self.node: Node | None = None  # the host's own: its status on /diagnostics
+        self.start_subscribers = dict(start_subscribers or {})
 
     # -- building -------------------------------------------------------------------
     def build(self, spinner: Spinner) -> None:
@@ -176,6 +182,18 @@ class Host:
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.node.create_timer(1.0, self.on_status_timer, clock=steady)
         spinner.add_node(self.node)
+        if self.start_subscribers:
+            self.sim.start_conditions.append(self.outside_subscribers_matched)
+
+    def outside_subscribers_matched(self) -> bool:
+        """Every hosted publisher of a topic in ``start_subscribers`` has matched its count."""
+        nodes = [*self.nodes.values(), *([self.node] if self.node is not None else [])]
+        for node in nodes:
+            wanted = {node.resolve_topic_name(t): c for t, c in self.start_subscribers.items()}
+            for pub in node.publishers:
+                if pub.get_subscription_count() < wanted.get(pub.topic_name, 0):
+                    return False
+        return True
 
     def on_clock(self, data: bytes, _sender: str) -> None:
         now = Time(nanoseconds=cdr.leading_stamp_ns(data), clock_type=ClockType.ROS_TIME)

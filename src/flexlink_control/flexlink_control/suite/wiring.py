@@ -168,7 +168,7 @@ def node_parameters(
     (consumers first: in lockstep the simulator waits for them).
 
     In lockstep every publisher is told how many subscribers it must see matched before
-    it starts: the simulator for each topic it publishes (``lockstep_subscribers``), the
+    it starts: the simulator for each topic it publishes (``start_subscribers``), the
     estimator for its outputs, each controller for its commands; and the simulator waits
     for every controller's command publisher (``lockstep_command_publishers``). The counts are the
     subscriptions over the suite's topologies. ``progress_json``: the simulator prints its
@@ -198,9 +198,7 @@ def node_parameters(
             (command,) = set(info.topology(params[info.node], False).publishes) & set(COMMAND_TOPICS)
             params[info.node]["lockstep_command_subscribers"] = counts.get(command, 0)
     published = NODES["simulator"].topology({}, False).publishes
-    params["simulator"]["lockstep_subscribers"] = [
-        f"{t}={counts[t]}" for t in published if counts.get(t, 0) > 0
-    ]
+    params["simulator"]["start_subscribers"] = [f"{t}={counts[t]}" for t in published if counts.get(t, 0) > 0]
     if lockstep:  # the simulator's reader must know every controller's writer before step 0
         publishers = publisher_counts(io)  # hosted: the outside controller's (a hosted one is known)
         params["simulator"]["lockstep_command_publishers"] = sum(publishers.get(t, 0) for t in COMMAND_TOPICS)
@@ -499,7 +497,9 @@ def run_host(
     lockstep = params["simulator"]["mode"] == "lockstep"
     record = hosts_recorder(True, lockstep) and "recorder" in params
     launches = host_launches(params, tuple(namespace_remaps(namespace)), record)
-    host = Host(launches, lockstep, fifo_priority, max_speed)
+    outside = "recorder" in params and not record
+    recording = subscriber_counts([topologies(params)["recorder"]]) if outside else {}
+    host = Host(launches, lockstep, fifo_priority, max_speed, recording)  # a bag from step 0
     children: dict[str, subprocess.Popen[bytes]] = {}
     with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
         try:

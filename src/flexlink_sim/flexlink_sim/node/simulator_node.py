@@ -9,11 +9,12 @@ Publishes joint_states, strain, sim/true_state, end_effector, contact_wrench, ar
   :class:`~flexlink_msgs_py.runtime.deadlines.DeadlineTimer` run by the spin loop, not a ROS
   timer) with the latest command held; the watchdog and the timing figures are
   :class:`~flexlink_sim.simulation.stepping.RealTimeStepping`. Header stamps are the node's clock
-  (wall time); /clock carries the simulated time.
+  (wall time); /clock carries the simulated time. The deadlines start once every topic in
+  ``start_subscribers`` is matched (the recorder's readers: a bag holds step 0).
 * ``mode: lockstep``: step k's measurements are published (stamps = /clock = k·dt); the
   command answering them (a joint_command stamped k·dt, or any unstamped one) advances
   the arm (:class:`~flexlink_sim.simulation.stepping.LockstepStepping`). The run starts once the
-  command publishers and every topic in ``lockstep_subscribers`` are matched; a step
+  command publishers and every topic in ``start_subscribers`` are matched; a step
   unanswered for ``lockstep_resend_s`` is re-sent, the same messages.
 
 Commands count only from the node that holds the command claim
@@ -27,6 +28,7 @@ diverging state stops the integration with an ERROR diagnostic; the node stays u
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from functools import partial
 from typing import Any
 
@@ -69,7 +71,7 @@ class SimulatorNode(Node):
         self.config = spec.sim_config(values, self.model)
         self.sim = Simulator(self.model, self.config)
         self.duration: float = values["duration"]
-        self.required_subscribers = spec.lockstep_requirements(values["lockstep_subscribers"])
+        self.required_subscribers = spec.start_requirements(values["start_subscribers"])
         self.realtime = RealTimeStepping(self.model.n_links, self.config.dt, values["command_timeout"])
         commanders = values["lockstep_command_publishers"]
         self.lockstep_stepping = LockstepStepping(
@@ -94,9 +96,12 @@ class SimulatorNode(Node):
             self._start_timer = self.create_timer(0.01, self.on_lockstep_start)
             if self.lockstep_stepping.resend_after > 0:
                 self.create_timer(min(0.1, self.lockstep_stepping.resend_after), self.on_resend_timer)
+        #: what else step 0 waits for (a host adds its other publishers' subscribers)
+        self.start_conditions: list[Callable[[], bool]] = []
+        # run by the spin loop (flexlink_msgs_py.runtime.runner.Spinner), started by on_realtime_start
         self.deadline_timers = [] if self.lockstep else [DeadlineTimer(self.config.dt, self.on_realtime_tick)]
-        for timer in self.deadline_timers:  # run by the spin loop (flexlink_msgs_py.runtime.runner.Spinner)
-            timer.start(time.monotonic())
+        if not self.lockstep:
+            self._start_timer = self.create_timer(0.01, self.on_realtime_start)
         self.get_logger().info(run_summary.start_text(origin, self.mode, values))
 
     @property
@@ -128,6 +133,7 @@ class SimulatorNode(Node):
             commanders += 1  # the active controller is a node of the same host: known
         if not self.gate.claim.ready:  # a hand-over suite: no active controller has said so yet
             return
+        matched = matched and all(condition() for condition in self.start_conditions)
         if self.lockstep_stepping.try_start(commanders, matched, time.monotonic()):
             self._start_timer.cancel()
             self.get_logger().info("lockstep: controller matched, starting")
@@ -144,6 +150,21 @@ class SimulatorNode(Node):
         )
 
     # -- real time ----------------------------------------------------------------
+    def on_realtime_start(self) -> None:
+        """Start the deadlines once every subscriber of ``start_subscribers`` (the
+        recorder's readers) and every start condition is matched: a bag then holds step 0."""
+        (timer,) = self.deadline_timers
+        if timer.next_s is not None or self.done:
+            return
+        if not self.out.subscribers_matched(self.required_subscribers):
+            return
+        if not all(condition() for condition in self.start_conditions):
+            return
+        self._start_timer.cancel()
+        timer.start(time.monotonic())
+        if self.required_subscribers or self.start_conditions:
+            self.get_logger().info("real time: subscribers matched, starting")
+
     def on_realtime_tick(self) -> None:
         tick = self.realtime.on_tick(time.monotonic())
         if tick.event is WatchdogEvent.TRIPPED:

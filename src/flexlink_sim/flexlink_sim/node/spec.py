@@ -39,9 +39,9 @@ __all__ = [
     "PARAMETERS",
     "PRESET",
     "RATE_HZ",
-    "lockstep_requirements",
     "sim_config",
     "sizes",
+    "start_requirements",
     "topology",
     "with_max_effort",
 ]
@@ -286,11 +286,12 @@ PARAMETERS = ParamTable(
             bound=Bound(0, 100000),
         ),
         Param(
-            "lockstep_subscribers",
+            "start_subscribers",
             "str_list",
             ("",),
-            "lockstep: 'topic=count' subscribers each published topic needs before step 0 "
-            "(scripts/launch.py derives them from the suite's topology)",
+            "'topic=count' subscribers each published topic needs before step 0, in both "
+            "modes (a recorder's readers: the bag then holds step 0; scripts/launch.py derives "
+            "them from the suite's topology)",
         ),
         Param(
             "lockstep_command_publishers",
@@ -389,8 +390,8 @@ def with_max_effort(config: SimConfig, max_effort: list[float]) -> SimConfig:
     return dataclasses.replace(config, max_effort=np.array(max_effort))
 
 
-def lockstep_requirements(entries: list[str]) -> dict[str, int]:
-    """Parse ``["joint_states=2", "/clock=1"]`` (``lockstep_subscribers``); only topics this
+def start_requirements(entries: list[str]) -> dict[str, int]:
+    """Parse ``["joint_states=2", "/clock=1"]`` (``start_subscribers``); only topics this
     node publishes."""
     published = set(topology({}).publishes)
     counts: dict[str, int] = {}
@@ -400,7 +401,7 @@ def lockstep_requirements(entries: list[str]) -> dict[str, int]:
         topic, sep, count = entry.partition("=")
         if not sep or topic not in published or not count.isdigit():
             raise ParameterError(
-                f"parameter 'lockstep_subscribers': {entry!r} is not 'topic=count' for a published topic "
+                f"parameter 'start_subscribers': {entry!r} is not 'topic=count' for a published topic "
                 f"({', '.join(sorted(published))})"
             )
         counts[topic] = int(count)
