@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The project's test command: set up the environment, then lint, type-check and test.
-#   scripts/test.sh                 # everything
+#   scripts/test.sh                 # everything (what CI runs), on every core (pytest-xdist)
+#   scripts/test.sh --quick         # the quick loop: the unit and ros tiers (docs/testing.md)
 #   scripts/test.sh -k energy       # extra arguments go to pytest
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -12,9 +13,14 @@ echo "== ruff check";  "$py" -m ruff check .
 echo "== ruff format"; "$py" -m ruff format --check .
 echo "== mypy";        "$py" -m mypy
 echo "== lint-imports"; "$(dirname "$py")/lint-imports"
+tiers=()
+if [[ "${1:-}" == "--quick" ]]; then
+  shift
+  tiers=(-m "not process and not realtime")
+fi
 echo "== pytest"
 set +e
-"$py" -m pytest "$@"
+"$py" -m pytest -n "${FLEXLINK_TEST_WORKERS:-auto}" --dist loadgroup "${tiers[@]}" "$@"
 rc=$?
 set -e
 if [[ $rc -eq 5 ]]; then

@@ -75,3 +75,46 @@ def importable_by_workers() -> Iterator[None]:
     sys.path.insert(0, root)
     yield
     sys.path.remove(root)
+
+
+# -- tiers ----------------------------------------------------------------------------
+#: the test tiers (docs/testing.md): the quick loop is ``-m "not process and not realtime"``
+TIERS = {
+    "unit": "pure: no ROS, no subprocess",
+    "ros": "real rclpy nodes spun in this process",
+    "process": "subprocesses: a program, the process boundary or signals",
+    "realtime": "wall-clock behaviour (the figures themselves are bench.py's and soak.py's)",
+}
+#: a test file's tier when none of its tests says otherwise, by its directory under tests/
+_TIER_OF_DIRECTORY = {"integration": "ros", "scripts": "process", "packaging": "process"}
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    for tier, what in TIERS.items():
+        config.addinivalue_line("markers", f"{tier}: tier: {what}")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Give every test one tier of :data:`TIERS`: its own marker (or its module's), else
+    ``ros`` if it spins nodes (the ``ros`` fixture), else its directory's."""
+    tests = Path(__file__).resolve().parent
+    for item in items:
+        marked = [m.name for m in item.iter_markers() if m.name in TIERS]
+        if "realtime" in marked:  # one at a time (pytest-xdist --dist loadgroup): not two wall clocks racing
+            item.add_marker(pytest.mark.xdist_group("realtime"))
+        if marked:
+            continue
+        top = Path(item.path).resolve().relative_to(tests).parts[0]
+        tier = _TIER_OF_DIRECTORY.get(top, "unit")
+        if tier == "unit" and "ros" in getattr(item, "fixturenames", ()):
+            tier = "ros"
+        item.add_marker(tier)
+
+
+@pytest.fixture(autouse=True)
+def _own_ros_domain(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every test's programs start in a domain of their own (a program started without
+    ``--domain-id`` never meets another test's, in this run or a parallel worker)."""
+    from ros_harness import fresh_domain_id
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain_id()))

@@ -30,11 +30,24 @@ __all__ = ["DISCOVERY_TIMEOUT", "RosHarness", "fresh_domain_id"]
 
 _domains = itertools.count()
 DISCOVERY_TIMEOUT = 10.0
+#: the domain ids tests take (0 is the user's default; 232 is the last Fast DDS allows)
+_FIRST, _LAST = 1, 230
 
 
-def fresh_domain_id() -> int:
-    """A domain per test, offset by the PID so parallel runs on one machine do not meet."""
-    return 1 + (os.getpid() * 7 + next(_domains)) % 200
+def fresh_domain_id(span: int = 1) -> int:
+    """The first of ``span`` consecutive domain ids no other test of this run uses now.
+
+    Each pytest-xdist worker (``PYTEST_XDIST_WORKER=gwN``) owns a slice of the ids, so
+    parallel workers never meet; within a slice the ids are taken in turn (offset by the
+    PID, for separate pytest runs on one machine)."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
+    size = (_LAST - _FIRST + 1) // max(workers, 1)
+    if not 1 <= span <= size:
+        raise ValueError(f"span {span} does not fit a slice of {size} domain ids")
+    base = _FIRST + worker * size
+    slots = size - span + 1
+    return base + (os.getpid() * 7 + next(_domains) * span) % slots
 
 
 class RosHarness:

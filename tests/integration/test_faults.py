@@ -27,6 +27,8 @@ from flexlink_control.suite.experiment import load_experiment
 from flexlink_control.suite.registry import NODES
 from flexlink_msgs_py import qos, topics
 
+pytestmark = pytest.mark.realtime  # tier (tests/conftest.py): wall-clock behaviour
+
 ROOT = Path(__file__).resolve().parents[2]
 
 START_TIMEOUT = 30.0  # a node process imports numpy, scipy and rclpy, then discovers

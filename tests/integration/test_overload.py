@@ -7,6 +7,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
@@ -14,6 +15,8 @@ from flexlink_control.laws.baselines import JointPD
 from flexlink_control.node.controller_node import ControllerNode
 from flexlink_msgs_py import qos, topics
 from flexlink_sim.node.simulator_node import SimulatorNode
+
+pytestmark = pytest.mark.realtime  # tier (tests/conftest.py): wall-clock behaviour
 
 
 class Listener(Node):

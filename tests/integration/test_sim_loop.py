@@ -169,6 +169,7 @@ def test_a_real_time_run_starts_when_its_subscribers_are_matched_so_a_recorder_g
     assert (first.sec, first.nanosec) == (0, 0)  # step 0's /clock: the probe missed nothing
 
 
+@pytest.mark.realtime
 def test_watchdog_trips_without_commands_and_recovers(ros):
     probe, sim = realtime(ros, command_timeout=5.0)
     probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
@@ -184,6 +185,7 @@ def test_watchdog_trips_without_commands_and_recovers(ros):
     )
 
 
+@pytest.mark.realtime
 def test_real_time_counts_late_commands_and_times_the_answers(ros):
     """A probe answers every joint_states: each answer is timed against the publication;
     once it stops answering, every step is late (the issue's "missed period")."""
@@ -515,6 +517,7 @@ def test_a_move_given_as_parameters_is_followed_from_the_arm_in_lockstep(ros):
     assert np.abs(theta - desired).max() < 1e-3
 
 
+@pytest.mark.realtime
 def test_a_trajectory_stamped_zero_is_followed_in_real_time_from_its_receipt(ros):
     """Real time (wall-clock stamps): a 0.5 s quintic to (0.3, -0.2) stamped 0 starts at
     the controller's newest input time and the arm gets there (inverse dynamics on truth)."""

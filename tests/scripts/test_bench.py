@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from ros_harness import fresh_domain_id
 from script_module import run_script
+
+pytestmark = pytest.mark.realtime  # tier (tests/conftest.py): wall-clock behaviour
 
 
 def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
@@ -41,10 +44,11 @@ def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
         assert 0.0 <= r["bare"]["late_percent"] <= 100.0, key  # the transport's floor beside it
     assert results["startup"]["simulator"]["warm_s"] > 0
     assert results["startup"]["simulator"]["cold_s"] > 0
-    assert {"processes/500Hz", "processes/1000Hz", "host+recorder/1000Hz", "host+recorder/2000Hz"} <= set(
+    # smoke: every form once, at its first rate (the full bench adds 1 kHz and 2 kHz)
+    assert {"processes/500Hz", "host+recorder/1000Hz", "host+recorder,no_fifo/1000Hz"} <= set(
         results["realtime"]
     )
-    for key in ("host+recorder/1000Hz", "host+recorder/2000Hz"):  # the host's own figures beside
+    for key in ("host+recorder/1000Hz", "host+recorder,no_fifo/1000Hz"):  # the host's own figures beside
         host = results["realtime"][key]["host"]
         assert host["ticks"] > 0, key
         assert 0 <= host["overrun_percent"] <= 100, key

@@ -128,6 +128,7 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
     assert sorted(c.node for c in fought.commanders()) == ["/energy_controller", "/intruder"]
 
 
+@pytest.mark.realtime
 def test_an_intruder_is_refused_in_real_time_while_the_controller_keeps_control(tmp_path):
     fought, _ = run(tmp_path, "fought", False, 6.0, [[str(INTRUDER)]])
     totals = simulator_totals(fought)

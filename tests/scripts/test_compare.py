@@ -143,7 +143,7 @@ def test_a_study_on_two_workers_records_the_same_bags_and_metrics_as_serially(tm
     common = [*experiments, "--duration", "0.5", "--no-animation"]
     serial = run_compare(*common, "--out", str(tmp_path / "serial"))
     assert serial.returncode == 0, serial.stdout + serial.stderr
-    first = fresh_domain_id()
+    first = fresh_domain_id(span=2)
     cluster = run_script(
         "compare", *common, "--out", str(tmp_path / "cluster"), "--workers", "2",
         "--domain-ids", f"{first}-{first + 1}", timeout=400,

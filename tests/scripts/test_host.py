@@ -110,6 +110,7 @@ def test_a_law_that_raises_commands_zero_torque_and_says_why(tmp_path, failing_l
     assert all(m == "control law failed, commanding zero torque: the test law gave up" for m in errors)
 
 
+@pytest.mark.realtime
 def test_the_host_reports_its_ticks_on_diagnostics_and_in_the_summary(tmp_path):
     """Real time, 1 kHz for 1.5 s: the host's status every second (ticks, overruns, the tick
     work's percentiles, where the time goes) and its line at the end."""
@@ -148,6 +149,7 @@ def test_scheduling_asks_and_falls_back_with_one_line():
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # nothing changed
 
 
+@pytest.mark.realtime
 def test_deluca_energy_stays_stable_on_a_loaded_machine_and_says_it_was_overloaded(tmp_path):
     """Real time for 20 s with both cores taken by two busy loops (the run that spun joint 2
     to 390 rad as processes): the host still answers each step before the next, so the arm

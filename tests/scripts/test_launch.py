@@ -248,6 +248,7 @@ def test_a_bad_option_is_refused_before_anything_starts(option, message):
     assert "launch: seed" not in out.stdout  # nothing was started
 
 
+@pytest.mark.realtime
 @pytest.mark.skipif(not _fifo_allowed(), reason="this user may not use SCHED_FIFO (no root/CAP_SYS_NICE)")
 @pytest.mark.parametrize("form", [["--form", "processes"], ["--form", "host"]])
 def test_sched_fifo_runs_every_node_under_the_real_time_policy(form):
@@ -432,6 +433,7 @@ def test_a_bad_table_value_is_refused_before_anything_starts(tmp_path, form):
     assert out.stdout == ""  # nothing started
 
 
+@pytest.mark.realtime
 def test_a_run_that_does_not_keep_real_time_ends_with_a_warning(tmp_path):
     """20 kHz in real time: no Python loop here keeps that. The simulator says so on
     /diagnostics every second and at the end, and launch.py ends with the figures."""

@@ -85,6 +85,7 @@ def test_an_outside_node_answers_every_lockstep_step_with_its_own_law(tmp_path):
     np.testing.assert_array_equal(describe(run).reference(), np.tile(SETPOINT, (1001, 1)))
 
 
+@pytest.mark.realtime
 def test_an_outside_node_drives_the_arm_in_real_time(tmp_path):
     """8 s: in real time nothing waits for discovery (up to ~3 s here), so the recorder
     and the outside node join while the arm already runs."""

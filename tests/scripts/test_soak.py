@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from ros_harness import fresh_domain_id
 from script_module import run_script
+
+pytestmark = pytest.mark.realtime  # tier (tests/conftest.py): wall-clock behaviour
 
 
 def test_short_soak_holds_memory_and_loses_no_lockstep_message(tmp_path):

@@ -196,6 +196,7 @@ def test_lockstep_switch_answers_every_step_once_with_the_right_law(tmp_path, in
     assert first["commands"] + second["commands"] == len(cmds)
 
 
+@pytest.mark.realtime
 def test_realtime_switch_hands_the_commands_over(tmp_path):
     """Real time, three processes and the recorder, at 200 Hz (at 1 kHz this 2-core
     machine misses a third of the periods with this many processes, switch or not).

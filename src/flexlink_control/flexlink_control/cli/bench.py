@@ -34,7 +34,8 @@ Each case is a fixed amount of work, so runs are comparable (~3 min in all):
   ``flexlink_sim.simulation.population`` (RK4, 1 ms), B = 1, 100, 1000, 10 000, compiled (the
   default) and, at the largest B, the numpy reference (``…_numpy``).
 
-``--smoke`` runs every case briefly and applies no threshold; CI runs it.
+``--smoke`` runs every case briefly (each real-time form at its first rate only) and
+applies no threshold; the test suite runs it.
 """
 
 from __future__ import annotations
@@ -424,7 +425,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"(SCHED_FIFO case skipped: {refused})")
         bares: dict[tuple[float, bool], dict[str, Any]] = {}  # the same bare chain: run once
         for form, processes, tuning, rates in forms:
-            for rate in rates:
+            for rate in rates[:1] if args.smoke else rates:  # smoke: every form, at its first rate
                 record = form.startswith("host+recorder")
                 r = realtime_loop(experiment, rate, rt_duration, processes, args.domain_id, tuning, record)
                 if (rate, processes) not in bares:  # the bare chain has no scheduling or recorder
