@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from in_process import launch_here
 from ros_harness import fresh_domain_id
 
 from flexlink_control.laws import plugins
@@ -45,26 +46,10 @@ def test_a_three_link_robot_file_ships_with_an_experiment():
     assert "preset: robots/arm3.yaml" in arms[0].read_text()
 
 
+@pytest.mark.ros  # the host runs in this process (in_process.py)
 @pytest.mark.parametrize("path", EXPERIMENTS, ids=lambda p: p.stem)
-def test_shipped_experiment_runs_briefly_through_launch(path):
-    out = subprocess.run(
-        [
-            sys.executable,
-            *("-m", "flexlink_control.cli.launch"),
-            str(path),
-            "--lockstep",
-            "--form",
-            "host",
-            "--duration",
-            "0.05",
-            "--domain-id",
-            str(fresh_domain_id()),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
+def test_shipped_experiment_runs_briefly_through_launch(path, capfd):
+    out = launch_here(capfd, str(path), "--lockstep", "--form", "host", "--duration", "0.05")
     assert out.returncode == 0, out.stdout + out.stderr
     assert "done in" in out.stdout
 

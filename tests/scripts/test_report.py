@@ -10,18 +10,19 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from in_process import Launched, main_here
 from ros_harness import fresh_domain_id
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from script_module import run_script
 
+from flexlink_control.cli import report as report_cli
 from flexlink_sim.model.params import preset_path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -31,8 +32,9 @@ T_ = TS.types
 NAMES = ["joint1", "joint2", "link1_mode1", "link1_mode2", "link2_mode1", "link2_mode2"]
 
 
-def run_report(*args: str) -> subprocess.CompletedProcess[str]:
-    return run_script("report", *args)
+def run_report(*args: str) -> Launched:
+    """scripts/report.py's main() in this process (in_process.py)."""
+    return main_here(report_cli.main, *args)
 
 
 # -- a bag recorded by the suite ------------------------------------------------------

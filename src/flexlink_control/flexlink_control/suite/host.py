@@ -245,8 +245,9 @@ class Host:
         os.environ[PROFILE_ENV] = str(profile)  # read when the first node creates the participant
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         stop = {"signal": 0}
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            if signal.getsignal(sig) is not signal.SIG_IGN:
+        previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+        for sig, handler in previous.items():
+            if handler is not signal.SIG_IGN:
                 signal.signal(sig, lambda signum, _f: stop.update(signal=signum))
         spinner = Spinner()
         try:
@@ -291,6 +292,9 @@ class Host:
             self._close(spinner)
             os.environ.pop(PROFILE_ENV, None)
             shutil.rmtree(profile.parent, ignore_errors=True)
+            for sig, handler in previous.items():  # a caller's own (a host run in a test process)
+                if handler is not None:  # None: set outside Python, cannot be put back from here
+                    signal.signal(sig, handler)
 
     def _close(self, spinner: Spinner) -> None:
         if self.sim is not None:
