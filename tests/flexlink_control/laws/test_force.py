@@ -5,9 +5,8 @@ import pytest
 
 from flexlink_control.laws.force import APPROACH, CONTACT, ForceController, ForceGains
 from flexlink_control.laws.protocol import Reference, Sample
+from flexlink_sim.compiled.dynamics import CompiledDynamics, pack_contact
 from flexlink_sim.model.contact import ContactSurface
-from flexlink_sim.model.dynamics import dynamics
-from flexlink_sim.model.integrators import rk4_step
 
 WALL = ContactSurface(np.array([0.8, 0.0]), np.array([1.0, 0.0]), stiffness=1000.0, damping=2.0)
 GAINS = ForceGains(np.array([2.0, 0.5]), np.array([0.5, 0.05]))
@@ -66,18 +65,21 @@ def test_the_printed_modal_iteration_diverges_and_the_corrected_one_contracts(de
     assert np.abs(ctl.v_d).max() < 0.1
 
 
-@pytest.mark.slow
 def test_force_control_reaches_the_desired_force_on_deluca(deluca):
-    """From 10 cm away: approach, contact, then F → F_d (20 s at 1 kHz, exact state)."""
+    """From 10 cm away: approach, contact, then F → F_d (20 s at 1 kHz, exact state). The
+    arm is stepped by the compiled kernel, whose step in contact equals the numpy
+    ``rk4_step`` over ``dynamics`` (tests/flexlink_sim/compiled/test_dynamics.py)."""
     f_d, dt = 0.5, 1e-3
     ctl = ForceController(deluca, WALL, GAINS, dt=dt, force=f_d)
+    arm, wall = CompiledDynamics(deluca, ("rk4",)), pack_contact(WALL)
+    zeros, rows = np.zeros(2), np.zeros((4, 2))
     x = np.zeros(12)
     x[:2] = [0.8, -1.6]
     forces, phases = [], []
     for k in range(20000):
         out = ctl.compute(Sample.from_state(k * dt, x[:6], x[6:], 2), UNUSED)
-        tau = out.tau
-        x = rk4_step(lambda t, xx, tau=tau: dynamics(t, xx, tau, deluca, WALL), k * dt, x, dt)
+        x, ok = arm.rk4(x, out.tau, zeros, rows, k * dt, dt, 1, wall)
+        assert ok
         force = deluca.tip_force(x[:6], x[6:], WALL)
         assert force is not None
         forces.append(force[0])

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from flexlink_sim.compiled.dynamics import CompiledDynamics
 from flexlink_sim.model.contact import ContactSurface
 from flexlink_sim.model.dynamics import NonPhysicalModelWarning, build_model, dynamics
 from flexlink_sim.model.integrators import integrate_rk4, rk4_step
@@ -105,13 +106,34 @@ def test_gravity_is_the_gradient_of_the_potential():
         np.testing.assert_allclose(model.gravity(q) + model.stiffness @ q, grad, rtol=1e-7, atol=1e-8)
 
 
-def energy_drift(model, x0, dt, duration):
+def energy_drift(model, x0, dt, duration, every=20):
+    """The largest |E(t) − E(0)| / E(0), checked every ``every`` RK4 steps of ``dt``.
+
+    The steps are the compiled kernel's (:class:`CompiledDynamics`: 100 000 steps in
+    ~0.1 s where numpy takes ~30 s); its step equals :func:`rk4_step` over
+    :func:`dynamics` to 1e-12 (tests/flexlink_sim/compiled/test_dynamics.py), and
+    :func:`test_energy_drift_of_the_numpy_form_matches_the_compiled_one` runs the numpy
+    form itself over a shorter span."""
+    compiled = CompiledDynamics(model, ("rk4",))
+    n = model.n_links
+    zeros, rows = np.zeros(n), np.zeros((4, n))
+    E0 = model.energy(x0)
+    x, worst = x0.copy(), 0.0
+    for k in range(round(duration / dt) // every):
+        x, ok = compiled.rk4(x, zeros, zeros, rows, k * every * dt, dt, every)
+        assert ok
+        worst = max(worst, abs(model.energy(x) - E0))
+    return worst / E0
+
+
+def numpy_energy_drift(model, x0, dt, duration, every=20):
+    """:func:`energy_drift` stepped by the numpy reference, :func:`rk4_step` over :func:`dynamics`."""
     u = np.zeros(model.n_links)
     E0 = model.energy(x0)
     x, worst = x0.copy(), 0.0
     for k in range(round(duration / dt)):
         x = rk4_step(dynamics, k * dt, x, dt, u, model)
-        if k % 20 == 19:
+        if k % every == every - 1:
             worst = max(worst, abs(model.energy(x) - E0))
     return worst / E0
 
@@ -119,7 +141,6 @@ def energy_drift(model, x0, dt, duration):
 DELUCA_X0 = np.array([0.3, -0.5, 0.01, -0.002, 0.005, 0.001, 2.0, -3.0, 0.0, 0.05, -0.02, 0.1])
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     ("gravity", "duration", "geometric"), [(0.0, 10.0, False), (9.81, 2.0, False), (0.0, 10.0, True)]
 )
@@ -134,11 +155,20 @@ def test_energy_drift_shrinks_at_rk4_order(gravity, duration, geometric):
     assert np.all(ratios > 14.0), (drifts, ratios)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("geometric", [False, True])
 def test_energy_drift_below_1e_minus_6_at_0_1_ms_over_10_s(geometric):
     model = undamped("deluca", geometric=geometric)
     assert energy_drift(model, DELUCA_X0, 1e-4, 10.0) < 1e-6
+
+
+@pytest.mark.parametrize("geometric", [False, True])
+def test_energy_drift_of_the_numpy_form_matches_the_compiled_one(geometric):
+    """The numpy reference conserves energy itself: over 0.5 s at 0.8 ms its drift is the
+    compiled kernel's (the same arithmetic, to rounding), and it shrinks at RK4's order."""
+    model = undamped("deluca", geometric=geometric)
+    drifts = [numpy_energy_drift(model, DELUCA_X0, dt, 0.5) for dt in (1.6e-3, 8e-4)]
+    assert drifts[0] / drifts[1] > 14.0, drifts
+    np.testing.assert_allclose(drifts[1], energy_drift(model, DELUCA_X0, 8e-4, 0.5), rtol=1e-6)
 
 
 def test_damping_dissipates_energy(deluca):
