@@ -98,7 +98,12 @@ def test_a_killed_workers_job_runs_again_and_the_others_complete(tmp_path, clust
     assert died.attempts == 2
     assert died.value != int((tmp_path / "died").read_text())  # a new worker process ran it
     assert any("dies once: attempt 1 failed, retrying" in line and "KilledWorker" in line for line in lines)
-    assert all(o.ok and o.attempts == 1 for o in outcomes[1:])
+    for outcome in outcomes[1:]:  # a job the dying worker held (dask's scheduling) is lost with it
+        assert outcome.ok, outcome
+        assert outcome.value == square_of_a_draw(int(outcome.key.split()[-1]))
+        if outcome.attempts > 1:
+            retried = f"{outcome.key}: attempt 1 failed, retrying"
+            assert any(retried in line and "KilledWorker" in line for line in lines), lines
 
 
 def test_a_cluster_left_without_workers_fails_the_jobs_with_the_reason(tmp_path, monkeypatch):
