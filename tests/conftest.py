@@ -92,6 +92,8 @@ _TIER_OF_DIRECTORY = {"integration": "ros", "scripts": "process", "packaging": "
 def pytest_configure(config: pytest.Config) -> None:
     for tier, what in TIERS.items():
         config.addinivalue_line("markers", f"{tier}: tier: {what}")
+    # pytest-xdist's, known also when it is not loaded (-p no:xdist)
+    config.addinivalue_line("markers", "xdist_group(name): tests of one group run on one worker")
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -118,3 +120,6 @@ def _own_ros_domain(monkeypatch: pytest.MonkeyPatch) -> None:
     from ros_harness import fresh_domain_id
 
     monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain_id()))
+    # as launch.py sets for its nodes (and the tools, unless --network): a test's own
+    # participants look on this host only, whichever worker ran a RosHarness first
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

@@ -30,8 +30,8 @@ __all__ = ["DISCOVERY_TIMEOUT", "RosHarness", "fresh_domain_id"]
 
 _domains = itertools.count()
 DISCOVERY_TIMEOUT = 10.0
-#: the domain ids tests take (0 is the user's default; 232 is the last Fast DDS allows)
-_FIRST, _LAST = 1, 230
+#: the domain ids tests take (0 is the user's default; 201-232 the studies' own range)
+_FIRST, _LAST = 1, 200
 
 
 def fresh_domain_id(span: int = 1) -> int:

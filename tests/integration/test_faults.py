@@ -195,9 +195,19 @@ def test_a_killed_estimator_stops_the_controller_that_uses_its_estimate(ros, sui
     killed_at = time.time()
     suite.kill("estimator")
     arm.wait_for_torque(nonzero=False, timeout=5.0, after=killed_at)
-    commands = len(arm.probe.got[topics.JOINT_COMMAND])
-    ros.spin_for(0.5)
-    assert len(arm.probe.got[topics.JOINT_COMMAND]) == commands
+    # answers to estimates still in flight at the kill may arrive after the zero torque (a
+    # loaded machine delivered 2 more); then the commands stop: none for 1 s, within 10 s
+    got = arm.probe.got[topics.JOINT_COMMAND]
+    seen = {"count": len(got), "since": time.monotonic()}
+
+    def quiet() -> bool:
+        if len(got) != seen["count"]:
+            seen.update(count=len(got), since=time.monotonic())
+        return time.monotonic() - seen["since"] >= 1.0
+
+    ros.spin_until(quiet, 10.0, "the commands to stop")
+    stamps = [(c.header.stamp.sec, c.header.stamp.nanosec) for c in got]
+    assert len(set(stamps)) == len(stamps)  # each answers an estimate of its own: none reused
 
 
 def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_factory):

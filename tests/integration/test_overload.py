@@ -74,9 +74,9 @@ def test_a_stalled_simulator_warns_with_its_figures_and_says_ok_when_it_recovers
     staller.stalling = False
     ok = wait_for(ros, listener, "/simulator", 0, "real time again: ")
     assert ok[0] > warn[0]
-    # and it stays quiet: the next status is the plain one
-    ros.spin_until(lambda: listener.of("/simulator")[-1][0] > ok[0], 5.0, "the next status")
-    assert listener.of("/simulator")[-1][2:] == (0, "running")
+    # whether it then stays quiet is this machine's load (another test beside it): the
+    # judge's one OK after a WARN and its quiet after that are tested on an injected clock
+    # (tests/flexlink_msgs_py/runtime/test_overload.py)
 
 
 class SlowPD(ControllerNode):

@@ -88,6 +88,63 @@ def test_recorded_bag_reads_back(ros, tmp_path, storage):
     assert any(p.suffix == suffix for p in bag.iterdir())
 
 
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_step_0_waits_for_the_recorder_whose_readers_have_matched_and_the_bag_starts_there(
+    ros, tmp_path, mode
+):
+    """The recorder says 'ready' on recorder/status only once its readers have matched the
+    publishers it expects; a simulator with wait_for_recorder does not step before that, so
+    the bag's first /clock is step 0 (in real time /clock goes out only when subscribed)."""
+    lockstep = mode == "lockstep"
+    sim = ros.add(
+        SimulatorNode,
+        {"preset": "book", "mode": mode, "rate_hz": 200.0, "duration": 0.2, "wait_for_recorder": True},
+    )
+    ros.spin_for(0.3)  # 60 periods: a simulator that did not wait would have stepped
+    assert not sim.started
+    assert sim.counts["steps"] == 0
+    expected = [f"{t}=1" for t in (*SIM_TOPICS, topics.CLOCK, topics.JOINT_COMMAND)]
+    rec = ros.add(
+        RecorderNode,
+        {"bag": str(tmp_path / "bag"), "mode": mode, "use_sim_time": lockstep, "ready_publishers": expected},
+    )
+    ros.spin_for(0.3)  # no controller: its joint_command reader has nothing to match
+    assert not rec.ready
+    assert rec.unmatched() == {topics.JOINT_COMMAND: (0, 1)}
+    assert not sim.started
+    ros.add(
+        InverseDynamicsNode,
+        {
+            "preset": "book",
+            "mode": mode,
+            "state_source": "truth",
+            "setpoint": [1.0, 1.4],
+            "lockstep_command_subscribers": 2,
+            "use_sim_time": lockstep,
+        },
+    )
+    ros.spin_until(lambda: rec.ready, DISCOVERY_TIMEOUT, "the recorder's readers")
+    ros.spin_until(lambda: sim.done, 30.0, "the run")
+    ros.spin_until(lambda: rec.counts.get(topics.CLOCK, 0) >= 41, DISCOVERY_TIMEOUT, "the last step")
+    rec.close()
+    with Reader(tmp_path / "bag") as reader:
+        conn = next(c for c in reader.connections if c.topic == "/clock")
+        first = next(iter(reader.messages(connections=[conn])))
+        clock = get_typestore(Stores.ROS2_KILTED).deserialize_cdr(first[2], conn.msgtype).clock
+        assert (clock.sec, clock.nanosec) == (0, 0)
+        assert not any(c.topic == "/recorder/status" for c in reader.connections)
+
+
+def test_ready_publishers_name_recorded_topics(ros, tmp_path):
+    with pytest.raises(ParameterError, match="'ready_publishers'"):
+        ros.add(RecorderNode, {"bag": str(tmp_path / "a"), "ready_publishers": ["joint_states"]})
+    with pytest.raises(ParameterError, match="'ready_publishers'"):
+        ros.add(
+            RecorderNode,
+            {"bag": str(tmp_path / "b"), "topics": ["strain"], "ready_publishers": ["joint_states=1"]},
+        )
+
+
 def test_recorder_refuses_an_existing_directory(ros, tmp_path):
     with pytest.raises(ParameterError, match="exists"):
         ros.add(RecorderNode, {"bag": str(tmp_path)})

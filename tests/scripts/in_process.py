@@ -33,6 +33,8 @@ def launch_here(capfd: pytest.CaptureFixture[str], *args: str) -> Launched:
     capfd.readouterr()  # what came before is not the run's
     try:
         rc = launch.main(list(args))
+    except SystemExit as exc:  # a usage error (argparse)
+        rc = exc.code if isinstance(exc.code, int) else 1
     finally:
         os.environ.clear()
         os.environ.update(saved)

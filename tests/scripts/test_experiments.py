@@ -80,6 +80,31 @@ def test_standby_controllers_are_counted_in_every_lockstep_wait(tmp_path):
     assert params["simulator"]["lockstep_command_publishers"] == 3
 
 
+@pytest.mark.parametrize(
+    ("lockstep", "hosted", "waits"),
+    [(True, False, True), (False, False, True), (False, True, True), (True, True, False)],
+    ids=["lockstep-processes", "realtime-processes", "realtime-host", "lockstep-host"],
+)
+def test_step_0_waits_for_a_recorder_of_its_own_process_to_match_every_publisher(
+    tmp_path, lockstep, hosted, waits
+):
+    """The recorder expects each recorded topic's publishers over the suite (standby
+    controllers included); the host's lockstep recorder is a hosted node: nothing to wait for."""
+    exp = load_experiment(ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml")
+    params = wiring.node_parameters(exp, lockstep, tmp_path / "bag", "mcap", hosted=hosted)
+    assert params["simulator"].get("wait_for_recorder", False) is waits
+    if not waits:
+        assert "ready_publishers" not in params["recorder"]
+        return
+    expected = dict(e.split("=") for e in params["recorder"]["ready_publishers"])
+    assert expected["joint_states"] == expected["sim/true_state"] == expected["/clock"] == "1"
+    assert expected["state_estimate"] == "1"
+    assert expected["joint_command"] == "2"  # sliding mode, inverse dynamics on standby
+    assert expected["controller_handoff"] == "2"
+    assert int(expected["/diagnostics"]) == 4  # simulator, estimator, two controllers
+    assert "joint_reference" not in expected  # nobody of the suite publishes it
+
+
 def test_force_experiment_gives_the_surface_to_simulator_and_controller(tmp_path):
     exp = load_experiment(ROOT / "experiments" / "deluca_force.yaml")
     params = wiring.node_parameters(exp, lockstep=False, bag=None, storage="mcap")

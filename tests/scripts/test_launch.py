@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from in_process import launch_here
 from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
@@ -28,9 +29,14 @@ REQUIRED = ["/joint_states", "/strain", "/sim/true_state", "/joint_command", "/c
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 
 
+def _domain() -> str:
+    """The test's own domain (tests/conftest.py); a module fixture, set up before it, takes one."""
+    return os.environ.get("ROS_DOMAIN_ID") or str(fresh_domain_id())
+
+
 def launch(*args: str, timeout: float = 120.0, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, *LAUNCH, *args, "--domain-id", str(fresh_domain_id())],
+        [sys.executable, *LAUNCH, *args, "--domain-id", _domain()],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -90,14 +96,15 @@ def test_repeated_and_host_runs_give_the_same_data(multi_process_bag, tmp_path):
     assert bag_data(inproc) == reference
 
 
-def test_bad_experiment_files_are_clear_errors(tmp_path):
+@pytest.mark.unit  # nothing starts: launch.main in this process
+def test_bad_experiment_files_are_clear_errors(tmp_path, capfd):
     bad = tmp_path / "bad.yaml"
     bad.write_text(SEED.read_text().replace("setpoint:", "set_point:"))
-    out = launch(str(bad), "--lockstep")
+    out = launch_here(capfd, str(bad), "--lockstep")
     assert out.returncode == 2
     assert "experiment.set_point: unknown key" in out.stderr
     assert "Traceback" not in out.stderr
-    missing = launch(str(tmp_path / "absent.yaml"))
+    missing = launch_here(capfd, str(tmp_path / "absent.yaml"))
     assert missing.returncode == 2
     assert "no such file" in missing.stderr
 
@@ -127,15 +134,20 @@ def test_a_relative_robot_file_resolves_against_the_experiment_file(tmp_path, fo
     assert "launch:" not in out.stdout  # nothing was started
 
 
-def _children_of_launch(marker: str) -> list[int]:
+def _children_of_launch(marker: str, domain: str | None = None) -> list[int]:
+    """Processes whose command line has ``marker``, started in this test's ROS domain
+    (``domain``, default: the test's own, tests/conftest.py): those of a test running
+    beside it on another pytest-xdist worker are not this test's."""
+    wanted = f"ROS_DOMAIN_ID={domain or os.environ['ROS_DOMAIN_ID']}".encode()
     pids = []
     for proc in Path("/proc").iterdir():
         if proc.name.isdigit():
             try:
                 cmdline = (proc / "cmdline").read_bytes().decode(errors="replace")
+                environ = (proc / "environ").read_bytes().split(b"\0")
             except OSError:
                 continue
-            if marker in cmdline:
+            if marker in cmdline and wanted in environ:
                 pids.append(int(proc.name))
     return pids
 
@@ -174,7 +186,7 @@ def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
             "--bag",
             str(bag),
             "--domain-id",
-            str(fresh_domain_id()),
+            os.environ["ROS_DOMAIN_ID"],  # the test's own: _children_of_launch looks there
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -240,8 +252,9 @@ def _fifo_allowed() -> bool:
         (["--namespace", "/arm-1"], "must not contain characters other than alphanumerics"),
     ],
 )
-def test_a_bad_option_is_refused_before_anything_starts(option, message):
-    out = launch(str(SEED), *option, "--duration", "0.1")
+@pytest.mark.unit  # nothing starts: launch.main in this process
+def test_a_bad_option_is_refused_before_anything_starts(option, message, capfd):
+    out = launch_here(capfd, str(SEED), *option, "--duration", "0.1")
     assert out.returncode == 2
     assert message in out.stderr
     assert "Traceback" not in out.stderr
@@ -373,8 +386,9 @@ def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
         assert len(data[topic]) == 501, (topic, len(data[topic]))
 
 
-def test_only_refuses_a_part_the_suite_does_not_have():
-    out = launch(str(SEED), "--only", "estimator", "--duration", "0.1")
+@pytest.mark.unit  # nothing starts: launch.main in this process
+def test_only_refuses_a_part_the_suite_does_not_have(capfd):
+    out = launch_here(capfd, str(SEED), "--only", "estimator", "--duration", "0.1")
     assert out.returncode == 2
     assert "--only estimator: not part of this suite" in out.stderr
     assert "Traceback" not in out.stderr
@@ -422,12 +436,13 @@ def test_print_params_runs_the_same_suite_by_hand(multi_process_bag, tmp_path):
 
 
 @pytest.mark.parametrize("form", [["--form", "processes"], ["--form", "host"]], ids=["processes", "host"])
-def test_a_bad_table_value_is_refused_before_anything_starts(tmp_path, form):
+@pytest.mark.unit  # nothing starts: launch.main in this process
+def test_a_bad_table_value_is_refused_before_anything_starts(tmp_path, form, capfd):
     """Every node's values are checked against its table first: one line, exit 2 (in one
     process the node used to raise its ParameterError as a traceback)."""
     bad = tmp_path / "bad_parameter.yaml"
     bad.write_text(SEED.read_text() + "  simulator:\n    max_abs_rate: -5.0\n")
-    out = launch(str(bad), "--lockstep", "--duration", "1", *form)
+    out = launch_here(capfd, str(bad), "--lockstep", "--duration", "1", *form)
     assert out.returncode == 2, out.stderr
     assert out.stderr.strip() == "launch: simulator: parameter 'max_abs_rate' must be > 0, got -5.0"
     assert out.stdout == ""  # nothing started

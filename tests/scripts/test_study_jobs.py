@@ -45,7 +45,7 @@ def test_a_worker_killed_mid_run_leaves_no_suite_and_the_retry_writes_the_bag(
     (tmp_path / "logs").mkdir()
     experiment = tmp_path / "deluca_energy.yaml"  # a path of this test's own: pgrep finds its processes
     experiment.write_text((ROOT / "experiments" / "deluca_energy.yaml").read_text())
-    first = fresh_domain_id()
+    first = fresh_domain_id(span=2)
     run = LockstepRun(
         name="deluca_energy",
         experiment=experiment,

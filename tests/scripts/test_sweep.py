@@ -19,7 +19,7 @@ def test_a_gain_grid_runs_every_point_and_tabulates_it(tmp_path):
     doc["sweep"] = {"grid": {"controller.kp": [[1.9, 0.3], [3.8, 0.6]], "robot.payload_mass": [0.1, 0.2]}}
     file = tmp_path / "gains.yaml"
     file.write_text(yaml.safe_dump(doc))
-    first = fresh_domain_id()
+    first = fresh_domain_id(span=2)
     out = run_script(
         "sweep", str(file), "--duration", "0.4", "--workers", "2", "--out", str(tmp_path / "out"),
         "--domain-ids", f"{first}-{first + 1}", timeout=400,

@@ -16,6 +16,8 @@ __all__ = [
     "JOINT_COMMAND",
     "JOINT_REFERENCE",
     "JOINT_STATES",
+    "RECORDER_STATUS",
+    "RECORDER_STATUS_TYPE",
     "SIMULATOR_TOPICS",
     "STATE_COVARIANCE",
     "STATE_ESTIMATE",
@@ -46,6 +48,13 @@ DIAGNOSTICS = "/diagnostics"
 #: latched status of each controller (name, active or not, the last state stamp it
 #: answered): a controller activated next answers the stamps after that one
 CONTROLLER_HANDOFF = "controller_handoff"
+
+#: latched status of a recorder of its own process: level OK, message "ready", once each
+#: of its readers has matched the publishers it was told to expect (its
+#: ``ready_publishers``); the simulator's step 0 waits for it (``wait_for_recorder``).
+#: Not recorded: the recorder's own report, not the run's.
+RECORDER_STATUS = "recorder/status"
+RECORDER_STATUS_TYPE = "diagnostic_msgs/msg/DiagnosticStatus"
 
 #: where a controller's full state comes from, by its ``state_source`` parameter
 STATE_SOURCES = {"estimate": STATE_ESTIMATE, "truth": TRUE_STATE}

@@ -142,6 +142,22 @@ def _base_parameters(
     return {name: params[name] for name in NODES if name in params}
 
 
+def _wait_for_the_recorder(params: dict[str, dict[str, Any]]) -> None:
+    """A recorder of its own process: it says 'ready' once each of its readers has matched
+    the suite's publishers of its topic (``ready_publishers``), and step 0 waits for that
+    (the simulator's ``wait_for_recorder``), so the bag starts at step 0 in both modes. A
+    reader that matches after the first samples gets them repaired only while the writer
+    still holds them (keep-last), and a split suite's recorder once missed the estimator's
+    first steps so. An outside controller is not waited for (it is the user's)."""
+    nodes = topologies(params)
+    recorded = set(nodes["recorder"].subscribes)
+    publishers = publisher_counts(topo for name, topo in nodes.items() if name != "recorder")
+    params["recorder"]["ready_publishers"] = [
+        f"{t}={c}" for t, c in sorted(publishers.items()) if t in recorded and c > 0
+    ]
+    params["simulator"]["wait_for_recorder"] = True
+
+
 def topologies(params: Mapping[str, Mapping[str, Any]]) -> dict[str, Topology]:
     """Each node's topology under its parameters."""
     return {name: NODES[name].topology(p, bool(p.get("use_sim_time", False))) for name, p in params.items()}
@@ -179,6 +195,8 @@ def node_parameters(
     (the recorder, an outside controller), and its estimator and controllers are not on
     sim time themselves (the host sets their clocks from the simulator's)."""
     params = _base_parameters(exp, lockstep, bag, storage, namespace)
+    if "recorder" in params and not hosts_recorder(hosted, lockstep):
+        _wait_for_the_recorder(params)
     io = list(topologies(params).values())
     if exp.controller["name"] == EXTERNAL:  # the outside node, as docs/interface.md asks of it
         io.append(EXTERNAL_TOPOLOGY)

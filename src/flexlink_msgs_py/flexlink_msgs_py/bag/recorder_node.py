@@ -13,12 +13,17 @@ of an MCAP bag up to the kill remain readable with the ``mcap`` package (see REA
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
+from rclpy.subscription import Subscription
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -26,7 +31,7 @@ from flexlink_msgs_py import qos, topics
 from flexlink_msgs_py.bag import recorder_spec
 from flexlink_msgs_py.bag.reader import EXPERIMENT_KEY
 from flexlink_msgs_py.bag.sources import SOURCES_KEY, CommandSources, dump_spans
-from flexlink_msgs_py.codec import cdr
+from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.parameters.on_node import declare_table, undeclared_overrides
 from flexlink_msgs_py.parameters.table import ParameterError
 from flexlink_msgs_py.runtime.hosting import Hosting
@@ -59,6 +64,9 @@ _RESENT_TOPICS = _STATE_TOPICS | {topics.CLOCK, topics.ARM_MARKER, topics.JOINT_
 #: topics whose publishers are told apart (:mod:`flexlink_msgs_py.bag.sources`)
 _COMMAND_TOPICS = (topics.JOINT_COMMAND, topics.EFFORT_COMMANDS)
 
+#: how often a recorder still waiting for publishers says which [s]
+_REPORT_WAIT_S = 5.0
+
 _LOGGED_AT_STAMP = (_STATE_TOPICS - {topics.STATE_COVARIANCE}) | {  # a Float64MultiArray: no stamp
     topics.CLOCK,
     topics.ARM_MARKER,
@@ -89,6 +97,7 @@ class RecorderNode(Node):
             values["experiment"],
         )
         wanted = recorder_spec.topology(values, self.get_parameter("use_sim_time").value).subscribes
+        self.ready_publishers = recorder_spec.ready_requirements(values)
         self.path = Path(bag)
         if self.path.exists():
             raise ParameterError(f"parameter 'bag': {self.path} exists already")
@@ -106,6 +115,7 @@ class RecorderNode(Node):
         self.repeats_dropped = 0
         self.sources = CommandSources()
         self.directory = PublisherDirectory(self)
+        self.readers: dict[str, Subscription[Any]] = {}
         for topic in wanted:
             profile = qos.STATUS_QOS
             if topic in _STATE_TOPICS:
@@ -126,11 +136,52 @@ class RecorderNode(Node):
             msg_type = topics.message_class(topics.TOPIC_TYPES[topic])
             log = self._make_callback(topic)
             callback = self._with_source(topic, log) if topic in _COMMAND_TOPICS else log
-            self.create_subscription(msg_type, topic, callback, profile, raw=True)  # type: ignore[arg-type]
+            self.readers[topic] = self.create_subscription(
+                msg_type,
+                topic,
+                callback,  # type: ignore[arg-type]
+                profile,
+                raw=True,
+            )
             if hosting is not None:
                 own = self.get_fully_qualified_name()
                 hosting.subscribe(self.resolve_topic_name(topic), own, self._hosted(topic, log))
         self.closed = False
+        self.status_pub = self.create_publisher(DiagnosticStatus, topics.RECORDER_STATUS, qos.HANDOFF_QOS)
+        self.ready = False
+        self._waiting_since = time.monotonic()
+        # on the steady clock: on sim time it would wait for the /clock that waits for it
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._ready_timer = self.create_timer(0.02, self.on_ready_timer, clock=steady)
+
+    def unmatched(self) -> dict[str, tuple[int, int]]:
+        """Topics of ``ready_publishers`` whose reader has not matched its count yet:
+        (matched, wanted) each."""
+        out = {}
+        for topic, wanted in self.ready_publishers.items():
+            matched = self.readers[topic].get_publisher_count()
+            if matched < wanted:
+                out[topic] = (matched, wanted)
+        return out
+
+    def on_ready_timer(self) -> None:
+        """Say 'ready' (latched) once every reader has matched its publishers; until then,
+        every 5 s, which ones it still waits for."""
+        missing = self.unmatched()
+        now = time.monotonic()
+        if missing:
+            if now - self._waiting_since >= _REPORT_WAIT_S:
+                self._waiting_since = now
+                waits = ", ".join(f"{t} {m}/{w}" for t, m, w in ((t, *c) for t, c in missing.items()))
+                self.get_logger().info(f"waiting for publishers (matched/wanted): {waits}")
+            return
+        self._ready_timer.cancel()
+        self.ready = True
+        counts: dict[str, object] = {t: self.readers[t].get_publisher_count() for t in self.ready_publishers}
+        name = self.get_fully_qualified_name()
+        self.status_pub.publish(convert.diagnostic_status(name, convert.OK, recorder_spec.READY, counts))
+        if self.ready_publishers:
+            self.get_logger().info("every reader matched its publishers: ready")
 
     def _hosted(self, topic: str, log: Callable[[bytes], int | None]) -> Callable[[Any, str], None]:
         """The handler of ``topic``'s hosted messages: bytes from the raw publishers, a

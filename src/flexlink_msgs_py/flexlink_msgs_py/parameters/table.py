@@ -36,6 +36,7 @@ __all__ = [
     "Sizes",
     "help_text",
     "markdown",
+    "topic_counts",
 ]
 
 Kind = Literal["float", "int", "bool", "str", "float_list", "int_list", "str_list"]
@@ -322,3 +323,25 @@ def help_text(program: str, table: ParamTable) -> str:
 MODES = ("realtime", "lockstep")
 #: the ``mode`` parameter every flexlink node has (it selects timing and QoS)
 MODE = Param("mode", "str", "realtime", "timing mode (selects timing and QoS)", choices=MODES)
+
+
+def topic_counts(entries: Iterable[str], allowed: Iterable[str], parameter: str) -> dict[str, int]:
+    """Parse ``["joint_states=2", "/clock=1"]`` (a ``str_list`` parameter named
+    ``parameter``) into counts per topic; only topics of ``allowed``, empty entries skipped.
+
+    Raises:
+        ParameterError: an entry is not ``topic=count`` for an allowed topic.
+    """
+    known = set(allowed)
+    counts: dict[str, int] = {}
+    for entry in entries:
+        if entry == "":
+            continue
+        topic, sep, count = entry.partition("=")
+        if not sep or topic not in known or not count.isdigit():
+            raise ParameterError(
+                f"parameter '{parameter}': {entry!r} is not 'topic=count' for one of "
+                f"{', '.join(sorted(known))}"
+            )
+        counts[topic] = int(count)
+    return counts

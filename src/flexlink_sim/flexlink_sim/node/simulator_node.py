@@ -33,10 +33,13 @@ from functools import partial
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from flexlink_msgs_py import qos, topics
+from flexlink_msgs_py.bag.recorder_spec import READY
 from flexlink_msgs_py.codec import convert
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS, CommandReader
 from flexlink_msgs_py.parameters.on_node import NodeParameters
@@ -98,6 +101,12 @@ class SimulatorNode(Node):
                 self.create_timer(min(0.1, self.lockstep_stepping.resend_after), self.on_resend_timer)
         #: what else step 0 waits for (a host adds its other publishers' subscribers)
         self.start_conditions: list[Callable[[], bool]] = []
+        self.recorder_ready = not values["wait_for_recorder"]
+        self.create_subscription(
+            DiagnosticStatus, topics.RECORDER_STATUS, self.on_recorder_status, qos.HANDOFF_QOS
+        )
+        if not self.recorder_ready:
+            self.start_conditions.append(lambda: self.recorder_ready)
         # run by the spin loop (flexlink_msgs_py.runtime.runner.Spinner), started by on_realtime_start
         self.deadline_timers = [] if self.lockstep else [DeadlineTimer(self.config.dt, self.on_realtime_tick)]
         if not self.lockstep:
@@ -148,6 +157,12 @@ class SimulatorNode(Node):
             f"lockstep: no answer to step {self.sim.step_index} for "
             f"{self.lockstep_stepping.resend_after:g} s, re-sent it",
         )
+
+    def on_recorder_status(self, msg: DiagnosticStatus) -> None:
+        """The recorder's readers have all matched (``wait_for_recorder``): step 0 may go."""
+        if msg.level == convert.OK and msg.message == READY and not self.recorder_ready:
+            self.recorder_ready = True
+            self.get_logger().info(f"recorder {msg.name} is ready")
 
     # -- real time ----------------------------------------------------------------
     def on_realtime_start(self) -> None:

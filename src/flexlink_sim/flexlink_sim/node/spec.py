@@ -23,8 +23,8 @@ from flexlink_msgs_py.parameters.table import (
     POSITIVE,
     Bound,
     Param,
-    ParameterError,
     ParamTable,
+    topic_counts,
 )
 from flexlink_msgs_py.runtime.overload import MAX_MISSED_FRACTION, MIN_REAL_TIME_FACTOR
 from flexlink_msgs_py.topology import Topology
@@ -294,6 +294,14 @@ PARAMETERS = ParamTable(
             "them from the suite's topology)",
         ),
         Param(
+            "wait_for_recorder",
+            "bool",
+            False,
+            "step 0 waits for the recorder's 'ready' on recorder/status (each of its readers "
+            "has matched the suite's publishers: the bag holds the run from step 0), in both "
+            "modes; scripts/launch.py sets it when the recorder is a process of its own",
+        ),
+        Param(
             "lockstep_command_publishers",
             "int",
             1,
@@ -393,28 +401,21 @@ def with_max_effort(config: SimConfig, max_effort: list[float]) -> SimConfig:
 def start_requirements(entries: list[str]) -> dict[str, int]:
     """Parse ``["joint_states=2", "/clock=1"]`` (``start_subscribers``); only topics this
     node publishes."""
-    published = set(topology({}).publishes)
-    counts: dict[str, int] = {}
-    for entry in entries:
-        if entry == "":
-            continue
-        topic, sep, count = entry.partition("=")
-        if not sep or topic not in published or not count.isdigit():
-            raise ParameterError(
-                f"parameter 'start_subscribers': {entry!r} is not 'topic=count' for a published topic "
-                f"({', '.join(sorted(published))})"
-            )
-        counts[topic] = int(count)
-    return counts
+    return topic_counts(entries, topology({}).publishes, "start_subscribers")
 
 
 def topology(values: Mapping[str, Any]) -> Topology:
     """What the simulator subscribes (both command topics: joint_command from the suite's
-    controllers, effort_controller/commands from ros2_control-style senders, and the
-    controllers' controller_handoff statuses, which say who holds the command claim) and
-    publishes; the same in every configuration."""
+    controllers, effort_controller/commands from ros2_control-style senders, the
+    controllers' controller_handoff statuses, which say who holds the command claim, and
+    the recorder's recorder/status) and publishes; the same in every configuration."""
     del values
     return Topology(
-        subscribes=(topics.JOINT_COMMAND, topics.EFFORT_COMMANDS, topics.CONTROLLER_HANDOFF),
+        subscribes=(
+            topics.JOINT_COMMAND,
+            topics.EFFORT_COMMANDS,
+            topics.CONTROLLER_HANDOFF,
+            topics.RECORDER_STATUS,
+        ),
         publishes=topics.SIMULATOR_TOPICS,
     )
