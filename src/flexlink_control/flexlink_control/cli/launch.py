@@ -209,9 +209,10 @@ def main(argv: list[str] | None = None) -> int:
         )
         if args.only:
             params = {n: params[n] for n in wiring.select_nodes(params, args.only)}
-        outside_recorder = "recorder" in params and not wiring.hosts_recorder(hosted, args.lockstep)
-        others = not hosted or outside_recorder or exp.controller["name"] == EXTERNAL
-        if args.lockstep and others and "simulator" in params:  # another process must match
+        # the recorder says when its readers have matched (wait_for_recorder), the suite's
+        # own readers get a step re-sent (lockstep_resend_s); an outside controller says
+        # nothing: for its readers' side of discovery the simulator waits a while
+        if args.lockstep and exp.controller["name"] == EXTERNAL and "simulator" in params:
             params["simulator"]["lockstep_settle_s"] = wiring.LOCKSTEP_SETTLE_S
     except ConfigurationError as exc:
         print(f"launch: {exc}", file=sys.stderr)

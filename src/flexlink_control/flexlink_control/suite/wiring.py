@@ -75,9 +75,10 @@ EXIT_NODE_FAILED = 1
 #: was the same either way (../shared/ROS2_NOTES.md).
 TRANSPORT_ENV = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
 
-#: lockstep across processes: how long the simulator waits, once everything is matched
-#: from its side, before step 0 (a recorder across hosts matched the estimator's writer
-#: ~1.3 s after the writer matched it, and lost the first 256 estimates)
+#: lockstep with an outside controller: how long the simulator waits, once everything is
+#: matched from its side, before step 0, for the readers' side of discovery (a recorder
+#: across hosts matched the estimator's writer ~1.3 s after the writer matched it, and
+#: lost the first 256 estimates; the recorder now says when its readers have matched)
 LOCKSTEP_SETTLE_S = 2.0
 
 #: what ``--only`` accepts: a node, or "controllers" for every controller the suite loads
