@@ -10,11 +10,13 @@ Publishes joint_states, strain, sim/true_state, end_effector, contact_wrench, ar
   timer) with the latest command held; the watchdog and the timing figures are
   :class:`~flexlink_sim.simulation.stepping.RealTimeStepping`. Header stamps are the node's clock
   (wall time); /clock carries the simulated time. The deadlines start once every topic in
-  ``start_subscribers`` is matched (the recorder's readers: a bag holds step 0).
+  ``start_subscribers`` is matched and, with ``wait_for_recorder``, the recorder has said
+  ``ready`` on recorder/status (its readers have matched too): a bag holds step 0.
 * ``mode: lockstep``: step k's measurements are published (stamps = /clock = k·dt); the
   command answering them (a joint_command stamped k·dt, or any unstamped one) advances
   the arm (:class:`~flexlink_sim.simulation.stepping.LockstepStepping`). The run starts once the
-  command publishers and every topic in ``start_subscribers`` are matched; a step
+  command publishers and every topic in ``start_subscribers`` are matched (and the
+  recorder is ready, with ``wait_for_recorder``); a step
   unanswered for ``lockstep_resend_s`` is re-sent, the same messages.
 
 Commands count only from the node that holds the command claim
