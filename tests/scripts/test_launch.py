@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from in_process import launch_here
 from ros_harness import fresh_domain_id
 from rosbags.rosbag2 import Reader
@@ -353,6 +354,7 @@ def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
     chain = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
     domain = str(fresh_domain_id())
     base = [sys.executable, *LAUNCH, str(chain), "--lockstep", "--duration", "0.5", "--domain-id", domain]
+    base += ["--bag", str(tmp_path / "bag")]  # both sides: the controllers wait for the recorder's readers
     control = subprocess.Popen(
         [*base, "--only", "estimator", "controllers"],
         stdout=subprocess.PIPE,
@@ -364,7 +366,7 @@ def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
     )
     try:
         robot = subprocess.run(
-            [*base, "--only", "simulator", "recorder", "--bag", str(tmp_path / "bag")],
+            [*base, "--only", "simulator", "recorder"],
             capture_output=True,
             text=True,
             timeout=120,
@@ -384,6 +386,34 @@ def test_a_suite_split_over_two_launchers_records_every_step(tmp_path):
     data = bag_data(tmp_path / "bag")
     for topic in ("/sim/true_state", "/joint_states", "/state_estimate", "/joint_command"):
         assert len(data[topic]) == 501, (topic, len(data[topic]))
+
+
+@pytest.mark.unit  # nothing starts: launch.main in this process (--print-params)
+def test_each_side_of_a_split_suite_has_the_whole_suites_parameters(tmp_path, capfd):
+    """Both sides of a split suite given the same options compute each node's parameters
+    as one launcher of the whole suite does: the control side's controllers count the
+    recorder's readers among their command subscribers, so none of their commands is sent
+    before the recorder's reader is matched on their side too (a split bag once lacked its
+    first 16 commands). --bag on the side without the recorder is no error, even once the
+    recorder's side has made the directory."""
+    chain = ROOT / "experiments" / "seed_5_3_4_2_sliding_mode.yaml"
+    bag = tmp_path / "bag"
+    base = [str(chain), "--lockstep", "--bag", str(bag), "--print-params"]
+    whole = launch_here(capfd, *base, str(tmp_path / "whole"))
+    assert whole.returncode == 0, whole.stderr
+    bag.mkdir()  # the robot side has started
+    control = launch_here(capfd, *base, str(tmp_path / "control"), "--only", "estimator", "controllers")
+    assert control.returncode == 0, control.stderr
+    files = sorted(p.name for p in (tmp_path / "control").iterdir())
+    everything = sorted(p.name for p in (tmp_path / "whole").iterdir())
+    assert files == [f for f in everything if f not in ("simulator.yaml", "recorder.yaml")]
+    for name in files:
+        assert (tmp_path / "control" / name).read_text() == (tmp_path / "whole" / name).read_text(), name
+    values = yaml.safe_load((tmp_path / "control" / "sliding_mode_controller.yaml").read_text())
+    assert values["/**"]["ros__parameters"]["lockstep_command_subscribers"] == 2  # simulator, recorder
+    robot = launch_here(capfd, *base, str(tmp_path / "robot"), "--only", "simulator", "recorder")
+    assert robot.returncode == 2
+    assert f"--bag {bag} exists already" in robot.stderr
 
 
 @pytest.mark.unit  # nothing starts: launch.main in this process

@@ -18,7 +18,10 @@ and ``/diagnostics`` included, so suites in one domain do not hear each other.
 
 ``--only`` starts part of the suite, for a suite split across hosts (the simulator and
 recorder on the robot computer, the estimator and controllers on a control PC, each
-side with ``--network`` and the same domain; docs/reliability.md). The part without the
+side with ``--network`` and the same domain; docs/reliability.md). Give both sides the
+same options, ``--bag`` included: each side counts the subscribers of the whole suite
+(the controllers wait for the recorder's readers too), and only the side that runs the
+recorder writes the bag. The part without the
 simulator runs until Ctrl-C or SIGTERM, which is then its normal end (exit 0). The
 run ends when the simulator has simulated ``duration`` seconds: the recorder gets a
 moment to drain, then every node is stopped with SIGINT, and the bag is closed. Ctrl-C
@@ -101,7 +104,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         choices=wiring.PARTS,
         metavar="PART",
         help="start only these parts of the suite, for a suite split across hosts: simulator, "
-        "recorder, estimator, controllers or a controller's name (with --network)",
+        "recorder, estimator, controllers or a controller's name (with --network); give every "
+        "side the same options, --bag included (only the recorder's side writes it)",
     )
     parser.add_argument("--network", action="store_true", help="discover beyond localhost")
     parser.add_argument(
@@ -195,8 +199,6 @@ def main(argv: list[str] | None = None) -> int:
             standby=args.standby,
             state_source=args.state_source,
         )
-        if args.bag is not None and args.bag.exists():
-            raise ExperimentError(f"--bag {args.bag} exists already; give a new directory")
         params = wiring.node_parameters(
             exp,
             args.lockstep,
@@ -207,8 +209,10 @@ def main(argv: list[str] | None = None) -> int:
             external_node=args.external_node,
             hosted=hosted,
         )
-        if args.only:
+        if args.only:  # the counts stay the whole suite's: a side without the recorder counts its readers
             params = {n: params[n] for n in wiring.select_nodes(params, args.only)}
+        if "recorder" in params and args.bag is not None and args.bag.exists():
+            raise ExperimentError(f"--bag {args.bag} exists already; give a new directory")
         # the recorder says when its readers have matched (wait_for_recorder), the suite's
         # own readers get a step re-sent (lockstep_resend_s); an outside controller says
         # nothing: for its readers' side of discovery the simulator waits a while

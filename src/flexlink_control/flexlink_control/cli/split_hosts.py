@@ -125,20 +125,23 @@ def run(args: argparse.Namespace) -> int:
     robot, control = make_link(tag)
     children: list[subprocess.Popen[str]] = []
     try:
+        # both sides the same options, --bag too: the control side's controllers then wait
+        # for the recorder's readers (a split run's bag once lacked its first 16 commands)
         common = [str(args.experiment), "--domain-id", str(args.domain_id)]
+        common += ["--bag", str(args.bag)] if args.bag else []
         if args.lockstep:
             common.append("--lockstep")
         if args.duration is not None:
             common += ["--duration", str(args.duration)]
         sides = []
         robot_parts = ROBOT_PARTS if args.bag else ROBOT_PARTS[:1]
-        for host, peer, parts, extra in (
-            (control, robot, CONTROL_PARTS, []),
-            (robot, control, robot_parts, ["--bag", str(args.bag)] if args.bag else []),
+        for host, peer, parts in (
+            (control, robot, CONTROL_PARTS),
+            (robot, control, robot_parts),
         ):
             env, options = side_env(args.discovery, peer)
             cmd = ["ip", "netns", "exec", host.name, sys.executable, *LAUNCH, *common, *options]
-            cmd += ["--only", *parts, *extra]
+            cmd += ["--only", *parts]
             proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             children.append(proc)
             sides.append((host, proc))
