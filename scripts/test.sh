@@ -20,7 +20,7 @@ if [[ "${1:-}" == "--quick" ]]; then
 fi
 echo "== pytest"
 set +e
-"$py" -m pytest -n "${FLEXLINK_TEST_WORKERS:-auto}" --dist loadgroup "${tiers[@]}" "$@"
+"$py" -m pytest -n "${FLEXLINK_TEST_WORKERS:-auto}" --dist loadgroup --durations=25 "${tiers[@]}" "$@"
 rc=$?
 set -e
 if [[ $rc -eq 5 ]]; then

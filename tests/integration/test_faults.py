@@ -212,7 +212,11 @@ def test_a_killed_estimator_stops_the_controller_that_uses_its_estimate(ros, sui
 
 def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_factory):
     """The energy law reads joint_states and strain itself: killing the estimator beside
-    it changes nothing."""
+    it changes nothing. After the kill the controller goes on answering the simulator's
+    new states (stamps after the kill, each answered once) and its torque is applied. How
+    many commands a wall second holds, and whether a loaded machine's stall trips the
+    watchdog, are not this test's: a CI run whose other worker loaded both cores got 2
+    commands in the second after the kill."""
     arm = Arm(ros)
     suite = suite_factory("deluca_energy")
     suite.start("simulator")
@@ -223,13 +227,19 @@ def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_f
     ros.spin_until(
         lambda: arm.probe.statuses("/estimator") != [], DISCOVERY_TIMEOUT, "the estimator's diagnostics"
     )
-    trips = len(arm.warnings("watchdog: no command"))  # start-up load may have caused one
+    killed_at_ns = time.time_ns()  # real time: the stamps are the simulator's wall clock
     suite.kill("estimator")
-    before = len(arm.probe.got[topics.JOINT_COMMAND])
-    ros.spin_for(1.0)
-    assert len(arm.probe.got[topics.JOINT_COMMAND]) - before > 300  # ~1000 at 1 kHz
-    assert np.any(arm.samples[-1][1] != 0.0)
-    assert len(arm.warnings("watchdog: no command")) == trips  # none after the kill
+    got = arm.probe.got[topics.JOINT_COMMAND]
+    before = len(got)
+
+    def after_kill() -> list[int]:
+        stamps = [c.header.stamp.sec * 10**9 + c.header.stamp.nanosec for c in got[before:]]
+        return [s for s in stamps if s > killed_at_ns]
+
+    ros.spin_until(lambda: len(after_kill()) >= 300, 30.0, "300 answers to states after the kill")
+    fresh = after_kill()
+    assert len(set(fresh)) == len(fresh)  # each answers a state of its own
+    ros.spin_until(lambda: bool(np.any(arm.samples[-1][1] != 0.0)), 10.0, "its torque applied")
 
 
 def _status_values(probe: Probe, name: str) -> dict[str, str]:
