@@ -171,3 +171,44 @@ def test_lockstep_waits_settle_s_with_everything_matched_before_step_0():
     assert not ls.try_start(1, True, now=14.4)
     assert ls.try_start(1, True, now=14.5)
     assert ls.started
+
+
+def test_a_stamped_command_is_as_old_as_the_state_it_answers():
+    """The watchdog times a stamped command from its state's publication: an answer held
+    up in a queue (a stalled simulator process, a killed controller's last samples
+    delivered late) is refused when its state is older than command_timeout, whenever it
+    arrives, and an answer held is zeroed command_timeout after its state went out."""
+    rt = RealTimeStepping(1, DT, command_timeout=0.05)
+    rt.on_tick(0.0)
+    rt.on_published(0.0, stamp=1_000_000)
+    assert rt.on_command(np.array([1.0]), 0.04, stamp=1_000_000)  # 40 ms after its state
+    assert list(rt.on_tick(0.049).tau) == [1.0]
+    tick = rt.on_tick(0.051)  # 51 ms after the state: arrival time would keep it to 0.09 s
+    assert list(tick.tau) == [0.0] and tick.event is WatchdogEvent.TRIPPED
+    rt.on_published(0.051, stamp=52_000_000)
+    # a 3 s stall; then the answer to the state of 0.051 s comes out of a queue
+    assert not rt.on_command(np.array([2.0]), 3.05, stamp=52_000_000)
+    assert rt.expired_commands == 1
+    assert list(rt.on_tick(3.051).tau) == [0.0]
+    # an answer to a state no longer among the recent ones is timed by the stamps' difference
+    for k in range(1, 100):
+        rt.on_published(3.051 + k * DT, stamp=52_000_000 + k * 1_000_000)
+    assert not rt.on_command(np.array([3.0]), 3.051 + 99 * DT, stamp=53_000_000)  # 98 ms old
+    assert rt.expired_commands == 2
+    assert rt.on_command(np.array([4.0]), 3.051 + 99 * DT, stamp=52_000_000 + 99 * 1_000_000)
+    assert list(rt.on_tick(3.051 + 100 * DT).tau) == [4.0]
+
+
+def test_a_command_answering_no_state_published_is_refused_and_locks_nothing():
+    """A command stamped after the newest state (2**31 - 1 s: a spoof, a clock gone wrong)
+    answers nothing the simulator published: refused, counted, and the held stamp is not
+    moved, so the next valid answer is taken (before, one such command made every later
+    valid one 'stale' for the rest of the run)."""
+    rt = RealTimeStepping(1, DT, command_timeout=0.05)
+    rt.on_tick(0.0)
+    rt.on_published(0.0, stamp=1_000_000)
+    assert not rt.on_command(np.array([9.0]), 0.0002, stamp=(2**31 - 1) * 10**9)
+    assert rt.future_commands == 1
+    assert rt.on_command(np.array([1.0]), 0.0003, stamp=1_000_000)
+    assert list(rt.on_tick(DT).tau) == [1.0]
+    assert rt.stale_commands == 0

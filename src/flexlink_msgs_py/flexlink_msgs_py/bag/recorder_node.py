@@ -114,7 +114,10 @@ class RecorderNode(Node):
         self._dedupe = _RESENT_TOPICS if lockstep else set()
         self.repeats_dropped = 0
         self.sources = CommandSources()
-        self.directory = PublisherDirectory(self)
+        # a command publisher is named by the graph as soon as it lists the node, asked at
+        # most every 50 ms: a 0.3 s lockstep run was over before a 0.5 s retry asked again,
+        # and at the end the controllers had left the graph (its bag said "gid:…")
+        self.directory = PublisherDirectory(self, retry_s=0.05)
         self.readers: dict[str, Subscription[Any]] = {}
         for topic in wanted:
             profile = qos.STATUS_QOS
@@ -153,6 +156,7 @@ class RecorderNode(Node):
         # on the steady clock: on sim time it would wait for the /clock that waits for it
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._ready_timer = self.create_timer(0.02, self.on_ready_timer, clock=steady)
+        self._naming_timer = self.create_timer(0.05, self.on_naming_timer, clock=steady)
 
     def unmatched(self) -> dict[str, tuple[int, int]]:
         """Topics of ``ready_publishers`` whose reader has not matched its count yet:
@@ -224,6 +228,16 @@ class RecorderNode(Node):
                     self.get_logger().info(f"{topic}: commands from {node}")
 
         return with_message_info(on_command)
+
+    def on_naming_timer(self) -> None:
+        """Name the publishers the graph did not list yet while they are still in it: one
+        that stopped commanding (a short run, an intruder's burst) is asked again too."""
+        for span in self.sources.spans:
+            if span.publisher and not self.sources.named(span.publisher):
+                node = self.directory.lookup(span.topic, span.publisher)
+                if node is not None:
+                    self.sources.name(span.publisher, node)
+                    self.get_logger().info(f"{span.topic}: commands from {node}")
 
     def _name_the_unnamed(self) -> None:
         """Ask the graph once more for publishers it did not name yet: one that commanded

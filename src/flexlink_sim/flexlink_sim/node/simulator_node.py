@@ -92,6 +92,7 @@ class SimulatorNode(Node):
         )
         self.create_service(Trigger, "~/reset", self.on_reset)
         self.counts = {"steps": 0, "rejected_commands": 0}
+        self._future_warned_s: float | None = None  # the last WARN of a command answering no state
         if self.sim.excursion is not None:  # x0 is outside the small-deflection model
             self.status.on_excursion(self.sim.excursion)
         self.done = False
@@ -130,11 +131,28 @@ class SimulatorNode(Node):
             self.publish_diagnostics(convert.WARN, f"rejected command on {topic}: {exc}")
         action = self.lockstep_stepping.on_command(stamp) if self.lockstep else None
         if tau is not None and action is not LockstepAction.IGNORE:  # lockstep: only the step's answer
+            future = self.realtime.future_commands
             self.realtime.on_command(tau, time.monotonic(), stamp)
+            if self.realtime.future_commands > future:
+                self.warn_future_command(topic, stamp)
         if action is LockstepAction.FINISH:
             self._finish()  # the answer to the last step: recorded, not applied
         elif action is LockstepAction.ADVANCE:
             self.advance(self.realtime.command)  # a rejected answer holds the last valid command
+
+    def warn_future_command(self, topic: str, stamp: int | None) -> None:
+        """A WARN on /diagnostics for a command answering a state not published yet: on
+        the first, then at most once a second while they go on (each is counted)."""
+        now = time.monotonic()
+        if self._future_warned_s is not None and now - self._future_warned_s < 1.0:
+            return
+        self._future_warned_s = now
+        ahead = 1e-9 * ((stamp or 0) - (self.realtime.newest_stamp or 0))
+        self.publish_diagnostics(
+            convert.WARN,
+            f"refused a command on {topic} stamped {ahead:.3g} s after the newest state: it answers "
+            f"no state published ({self.realtime.future_commands} so far); later valid ones are taken",
+        )
 
     # -- lockstep -----------------------------------------------------------------
     def on_lockstep_start(self) -> None:

@@ -21,6 +21,8 @@ COUNTERS = (
     "commanded_steps",
     "unexpected_commands",
     "stale_commands",
+    "future_commands",  # real time: answering no state published yet (refused)
+    "expired_commands",  # real time: answering a state older than command_timeout (refused)
     "lockstep_resends",
     # from nodes that do not hold the command claim (flexlink_sim.simulation.command_claim)
     "refused_commands",
@@ -52,6 +54,8 @@ def status_values(
         "commanded_steps": rt.commanded_steps,
         "unexpected_commands": ls.unexpected_commands,
         "stale_commands": rt.stale_commands + ls.stale_commands,
+        "future_commands": rt.future_commands,
+        "expired_commands": rt.expired_commands,
         "lockstep_resends": ls.resends,
         "sim_time_s": round(sim.time, 6),
         "wall_s": round(wall_s, 3),
@@ -93,9 +97,17 @@ def done_text(values: dict[str, Any], lockstep: bool) -> str:
             if lat["count"]
             else "no commands received"
         )
+        dropped = "".join(
+            f", {values[key]} {what}"
+            for key, what in (
+                ("expired_commands", "commands answering a state older than command_timeout"),
+                ("future_commands", "commands answering no state published yet"),
+            )
+            if values.get(key)
+        )
         timing = (
             f", late commands {values['late_commands']} of {values['commanded_steps']} steps "
-            f"since the first, {latency}"
+            f"since the first, {latency}{dropped}"
         )
     elif values["lockstep_resends"]:
         timing = f", lockstep re-sends {values['lockstep_resends']}"

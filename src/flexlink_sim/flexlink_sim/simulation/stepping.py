@@ -6,8 +6,10 @@ is tested without ROS or a wall clock (``tests/flexlink_sim/simulation/test_step
 * :class:`RealTimeStepping`: a wall-clock tick at ``dt`` with the newest valid command
   held (zero-order hold). A command older than ``command_timeout`` trips the watchdog:
   zero torque until commands return. A stamped command (``joint_command``: its stamp is
-  the state it answers) older than the one held is dropped (``stale_commands``), never
-  applied. It also keeps the timing figures: periods the tick missed, steps whose answer
+  the state it answers) is as old as that state: its age runs from the state's
+  publication, and one that answers a state older than ``command_timeout``
+  (``expired_commands``), older than the held command's (``stale_commands``), or no
+  state published yet (``future_commands``) is dropped, never applied. It also keeps the timing figures: periods the tick missed, steps whose answer
   came late (no answer to the step's state between its publication and the next tick),
   and the command latency: a stamped command's arrival minus the publication of the
   state it answers (exact); an unstamped one's (``effort_controller/commands``) minus the
@@ -71,6 +73,8 @@ class RealTimeStepping:
         self.steps_without_command = 0  # no command at all since the state went out
         self.commanded_steps = 0
         self.stale_commands = 0
+        self.future_commands = 0  # answering no state published yet: refused
+        self.expired_commands = 0  # answering a state older than command_timeout: refused
         self.latency = LatencyHistogram()
         self.window_latency = LatencyHistogram()  # since the last take_window()
         self._window_late = 0
@@ -84,22 +88,46 @@ class RealTimeStepping:
         self._zero = np.zeros(n_joints)
 
     @property
+    def newest_stamp(self) -> int | None:
+        """The stamp [ns] of the newest state published (None: none yet)."""
+        stamp = self._published_stamp
+        return stamp if stamp is not None and stamp >= 0 else None
+
+    @property
     def started(self) -> bool:
         """The first tick has come (it publishes the initial state)."""
         return self._last_tick is not None
 
     def on_command(self, tau: FloatArray, now: float, stamp: int | None = None) -> bool:
         """A valid command arrived at ``now``, answering the state of ``stamp`` [ns] (None:
-        unstamped). Returns False, and holds nothing, for a stamped command older than the
-        one held."""
-        if stamp is not None:
+        unstamped). Returns False, and holds nothing, for a stamped command that answers
+        no state published yet (``future_commands``), a state older than the held
+        command's (``stale_commands``), or a state that went out more than
+        ``command_timeout`` ago (``expired_commands``).
+
+        A stamped command is as old as the state it answers: the watchdog times it from
+        that state's publication, not from its arrival, so answers held up in a queue
+        (a stalled process, a dead controller's last samples delivered late) are never
+        applied as fresh."""
+        sent = self._published_s if stamp is None else self._sent(stamp)
+        newest = self.newest_stamp
+        if stamp is not None and newest is not None:
+            if stamp > newest:
+                self.future_commands += 1
+                return False
             if stamp < self._held_stamp:
                 self.stale_commands += 1
                 return False
+            if sent is not None and now - sent > self.command_timeout:
+                self.expired_commands += 1
+                return False
+        elif stamp is not None and stamp < self._held_stamp:  # nothing published: lockstep
+            self.stale_commands += 1
+            return False
+        if stamp is not None:
             self._held_stamp = stamp
         self.command = tau
-        self.last_command_s = now
-        sent = self._published_s if stamp is None else self._sent(stamp)
+        self.last_command_s = now if stamp is None or sent is None else sent
         if sent is not None:
             self.latency.add(now - sent)
             self.window_latency.add(now - sent)
@@ -109,10 +137,16 @@ class RealTimeStepping:
         return True
 
     def _sent(self, stamp: int) -> float | None:
-        """When the state of ``stamp`` went out (None: not one of the recent ones)."""
+        """When the state of ``stamp`` went out: exact for one of the recent states; for
+        an older one, from the oldest recent state and the stamps' difference (real-time
+        stamps are the simulator's wall clock, which runs at the monotonic clock's rate);
+        None if no state went out yet, or ``stamp`` is newer than any that did."""
         for got, sent in reversed(self._recent):
             if got == stamp:
                 return sent
+        if self._recent and stamp < self._recent[0][0]:
+            oldest_stamp, oldest_sent = self._recent[0]
+            return oldest_sent - 1e-9 * (oldest_stamp - stamp)
         return None
 
     def on_published(self, now: float, stamp: int = -1) -> None:
