@@ -98,7 +98,8 @@ def pytest_configure(config: pytest.Config) -> None:
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Give every test one tier of :data:`TIERS`: its own marker (or its module's), else
-    ``ros`` if it spins nodes (the ``ros`` fixture), else its directory's."""
+    ``ros`` if it spins nodes (the ``ros`` fixture), else its directory's; a test of
+    ``integration/`` that spins no node here starts its nodes as programs: ``process``."""
     tests = Path(__file__).resolve().parent
     for item in items:
         marked = [m.name for m in item.iter_markers() if m.name in TIERS]
@@ -108,8 +109,11 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             continue
         top = Path(item.path).resolve().relative_to(tests).parts[0]
         tier = _TIER_OF_DIRECTORY.get(top, "unit")
-        if tier == "unit" and "ros" in getattr(item, "fixturenames", ()):
+        spins = "ros" in getattr(item, "fixturenames", ())
+        if tier == "unit" and spins:
             tier = "ros"
+        elif tier == "ros" and not spins:
+            tier = "process"
         item.add_marker(tier)
 
 

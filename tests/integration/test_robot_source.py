@@ -30,6 +30,7 @@ def robot_block(path: Path) -> dict[str, object]:
     return {f"robot.{k}": v for k, v in robot.items()}
 
 
+@pytest.mark.unit  # a fact of the node table: nothing starts
 def test_only_the_recorder_holds_no_model():
     assert sorted(set(NODES) - set(MODEL_NODES)) == ["recorder"]
 
