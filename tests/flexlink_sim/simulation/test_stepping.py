@@ -184,7 +184,8 @@ def test_a_stamped_command_is_as_old_as_the_state_it_answers():
     assert rt.on_command(np.array([1.0]), 0.04, stamp=1_000_000)  # 40 ms after its state
     assert list(rt.on_tick(0.049).tau) == [1.0]
     tick = rt.on_tick(0.051)  # 51 ms after the state: arrival time would keep it to 0.09 s
-    assert list(tick.tau) == [0.0] and tick.event is WatchdogEvent.TRIPPED
+    assert list(tick.tau) == [0.0]
+    assert tick.event is WatchdogEvent.TRIPPED
     rt.on_published(0.051, stamp=52_000_000)
     # a 3 s stall; then the answer to the state of 0.051 s comes out of a queue
     assert not rt.on_command(np.array([2.0]), 3.05, stamp=52_000_000)

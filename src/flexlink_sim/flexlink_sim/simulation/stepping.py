@@ -9,8 +9,9 @@ is tested without ROS or a wall clock (``tests/flexlink_sim/simulation/test_step
   the state it answers) is as old as that state: its age runs from the state's
   publication, and one that answers a state older than ``command_timeout``
   (``expired_commands``), older than the held command's (``stale_commands``), or no
-  state published yet (``future_commands``) is dropped, never applied. It also keeps the timing figures: periods the tick missed, steps whose answer
-  came late (no answer to the step's state between its publication and the next tick),
+  state published yet (``future_commands``) is dropped, never applied. It also keeps
+  the timing figures: periods the tick missed, steps whose answer came late (no answer
+  to the step's state between its publication and the next tick),
   and the command latency: a stamped command's arrival minus the publication of the
   state it answers (exact); an unstamped one's (``effort_controller/commands``) minus the
   publication of the newest state (a lower bound).
