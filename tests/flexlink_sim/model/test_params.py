@@ -5,7 +5,14 @@ import textwrap
 import numpy as np
 import pytest
 
-from flexlink_sim.model.params import PRESETS, PresetError, load_preset, preset_path
+from flexlink_sim.model.params import (
+    DEFAULT_ACTUATOR_LIMIT,
+    PRESETS,
+    PresetError,
+    effort_beyond_limit,
+    load_preset,
+    preset_path,
+)
 
 DELUCA = """
 /**:
@@ -96,6 +103,21 @@ def test_unknown_preset_name_lists_the_shipped_ones():
         (("      link_density: [0.2, 0.2]\n", ""), "robot.link_density", "missing"),
         (("payload_inertia: 0.0005", "payload_inertia: .inf"), "robot.payload_inertia", "finite"),
         (("hub_inertia: [0.1, 0.1]", "hub_inertia: 0.1"), "robot.hub_inertia", "list"),
+        (
+            ("payload_mass: 0.1", "payload_mass: 0.1\n      actuator_limit: [5.0, 0.0]"),
+            "robot.actuator_limit[1]",
+            "> 0",
+        ),
+        (
+            ("payload_mass: 0.1", "payload_mass: 0.1\n      actuator_limit: [5.0]"),
+            "robot.actuator_limit",
+            "2 entries",
+        ),
+        (
+            ("payload_mass: 0.1", "payload_mass: 0.1\n      actuator_limit: [5.0, 1.0e+300]"),
+            "robot.actuator_limit",
+            "<= 10000",
+        ),
     ],
 )
 def test_invalid_values_name_the_key(tmp_path, edit, key, message):
@@ -145,3 +167,23 @@ def test_constant_inertia_matrix_must_have_n_squared_entries(tmp_path):
     )
     with pytest.raises(PresetError, match="36 entries"):
         load_preset(write(tmp_path, text))
+
+
+def test_the_actuator_limit_tops_max_effort_per_joint(tmp_path):
+    """``actuator_limit`` (per joint, N m) is read from the robot file, defaults to
+    DEFAULT_ACTUATOR_LIMIT for each joint (the shipped presets state none), and a
+    max_effort above it is named joint by joint."""
+    assert all(
+        load_preset(p).actuator_limit == (DEFAULT_ACTUATOR_LIMIT,) * load_preset(p).n_links for p in PRESETS
+    )
+    arm = load_preset(
+        write(
+            tmp_path,
+            DELUCA.replace("payload_mass: 0.1", "payload_mass: 0.1\n      actuator_limit: [2.0, 1.5]"),
+        )
+    )
+    assert arm.actuator_limit == (2.0, 1.5)
+    assert effort_beyond_limit([2.0, 1.5], arm) is None
+    assert effort_beyond_limit([1e308, 1.0], arm) == (
+        "max_effort may not exceed the robot's actuator_limit (joint 1: 1e+308 > 2 N m)"
+    )

@@ -43,6 +43,7 @@ from flexlink_msgs_py.parameters.table import ParameterError, ParamTable
 from flexlink_msgs_py.runtime.clock_jumps import describe_jump, watch_clock_jumps
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.runner import run_node
+from flexlink_sim.model.params import effort_beyond_limit
 from flexlink_sim.node.robot_parameters import FIRST, declare_model
 
 __all__ = ["REFERENCE_READERS", "ControllerNode", "PluginControllerNode", "main"]
@@ -86,6 +87,9 @@ class ControllerNode(LifecycleNode):
         self.inputs: InputTracker | None = None  # both built on configure
         self.schedule = spec.reference_schedule(self.model, self.params.values)  # set-point, trajectories
         self.reference_time = 0.0  # the newest input's stamp [s]: "now" of a joint_reference stamped 0
+        problem = effort_beyond_limit(self.params["max_effort"], self.model.params)
+        if problem is not None:
+            raise ParameterError(f"parameter 'max_effort': {problem}")
         self._limit = np.array(self.params["max_effort"])
         keys = ("commands", "rejected_inputs", "rejected_references", "saturated", "law_errors", "time_jumps")
         self._counts = dict.fromkeys(keys, 0)
@@ -277,8 +281,6 @@ class ControllerNode(LifecycleNode):
             self.law.gains = spec.make_gains(self.controller, {**self.params.values, **changes})  # type: ignore[attr-defined]
         if "setpoint" in changes:
             self.schedule.set_point(Reference.setpoint(np.array(changes["setpoint"])), self.reference_time)
-        if "max_effort" in changes:
-            self._limit = np.array(changes["max_effort"])
         for name in set(changes) & set(self.plugin.setters):
             if self.law is not None:
                 getattr(self.law, self.plugin.setters[name])(changes[name])

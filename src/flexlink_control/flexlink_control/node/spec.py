@@ -123,11 +123,11 @@ COMMON = ParamTable(
             "max_effort",
             "float_list",
             PerJoint((100.0,)),
-            "command saturation per joint",
+            "command saturation per joint, at most the robot's actuator_limit (the safety "
+            "envelope: fixed at launch)",
             "N m",
             POSITIVE,
             length="n",
-            dynamic=True,
         ),
         Param(
             "command_topic",

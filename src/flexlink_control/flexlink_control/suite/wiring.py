@@ -38,10 +38,11 @@ from flexlink_control.suite.registry import CONTROLLERS, NODES, ControllerInfo
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
+from flexlink_msgs_py.parameters.table import ParameterError
 from flexlink_msgs_py.runtime import proc_stats, progress
 from flexlink_msgs_py.runtime.namespaces import namespace_remaps
 from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
-from flexlink_sim.model.params import load_preset
+from flexlink_sim.model.params import effort_beyond_limit, load_preset
 from flexlink_sim.node.command_inputs import check_source
 from flexlink_sim.simulation.command_claim import HANDOFF
 
@@ -283,6 +284,9 @@ def check_parameters(params: Mapping[str, Mapping[str, Any]], preset: str, locks
             valid = table.validate({k: v for k, v in values.items() if k in table}, sizes)
             if isinstance(info, ControllerInfo):  # and the plugin's own verdict on its gains
                 plugins.get(info.name).gains(valid)
+            problem = effort_beyond_limit(valid["max_effort"], robot) if "max_effort" in valid else None
+            if problem is not None:  # the safety envelope against the arm
+                raise ParameterError(f"parameter 'max_effort': {problem}")
         except ConfigurationError as exc:
             raise ExperimentError(f"{node}: {exc}") from None
 

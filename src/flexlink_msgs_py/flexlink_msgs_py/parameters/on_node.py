@@ -4,7 +4,9 @@
 (description with units, read-only unless the row is ``dynamic``, the range where ROS can
 express it, and the constraint in words), then validates the values the node was given.
 :class:`NodeParameters` holds the validated values and judges every later set request
-with the same table: an invalid value is refused with the reason and never applied.
+with the same table: an invalid value is refused with the reason and never applied, a
+read-only one (the safety envelope, everything but set-points and gains) is refused by
+rclpy, and each accepted change is logged with its new value.
 
 Parameters are declared with dynamic typing, so YAML integers given for a float
 (``[1, 1.4]``) are accepted and coerced; the table enforces the real type.
@@ -116,6 +118,7 @@ class NodeParameters:
     ):
         self.table = table
         self.sizes = dict(sizes)
+        self._logger = node.get_logger()
         self.values = declare_table(node, table, sizes)
         self._on_change = on_change
         node.add_on_set_parameters_callback(self.on_set_parameters)
@@ -136,4 +139,6 @@ class NodeParameters:
         except ConfigurationError as exc:  # the table's verdict, or the core's on the new values
             return SetParametersResult(successful=False, reason=str(exc))
         self.values.update(validated)
+        for name, value in validated.items():  # who steers a running suite is on the record
+            self._logger.info(f"parameter {name!r} set to {value!r} at run time")
         return SetParametersResult(successful=True)

@@ -19,7 +19,7 @@ both. Every error names the offending key.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from importlib import resources
@@ -33,12 +33,15 @@ from numpy.typing import NDArray
 from flexlink_msgs_py.errors import ConfigurationError
 
 __all__ = [
+    "DEFAULT_ACTUATOR_LIMIT",
+    "MAX_ACTUATOR_LIMIT",
     "PRESETS",
     "ConstantInertia",
     "LinkParams",
     "ModelKind",
     "PresetError",
     "RobotParams",
+    "effort_beyond_limit",
     "load_preset",
     "params_from_mapping",
     "preset_mapping",
@@ -136,6 +139,10 @@ class RobotParams:
             linear-deformation model of De Luca & Siciliano.
         constant: the published matrices of a constant-inertia model.
         description: free text from the file.
+        actuator_limit: the largest torque each joint's actuator can give [N·m], ``(n,)``
+            (key ``actuator_limit``; :data:`DEFAULT_ACTUATOR_LIMIT` per joint when the file
+            gives none). The simulator's and the controllers' ``max_effort`` may not exceed
+            it: it is the top of the safety envelope fixed at launch.
     """
 
     name: str
@@ -150,6 +157,11 @@ class RobotParams:
     geometric_stiffness: bool = False
     constant: ConstantInertia | None = None
     description: str = ""
+    actuator_limit: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.actuator_limit:
+            object.__setattr__(self, "actuator_limit", (DEFAULT_ACTUATOR_LIMIT,) * len(self.links))
 
     @property
     def physical(self) -> bool:
@@ -175,6 +187,12 @@ class RobotParams:
         return self.n_links + self.n_modes
 
 
+#: a joint's actuator limit [N·m] when the robot file states none (the shipped presets do
+#: not: their papers give no actuator), the saturation the suite has always defaulted to
+DEFAULT_ACTUATOR_LIMIT = 100.0
+#: the largest actuator limit a robot file may state [N·m]: beyond any arm this suite models
+MAX_ACTUATOR_LIMIT = 1.0e4
+
 _KEYS = {
     "name": "name of the preset",
     "description": "free text",
@@ -187,6 +205,10 @@ _KEYS = {
     "modal_damping_ratio": "per link, in [0, 1)",
     "hub_inertia": "per joint, kg m^2",
     "hub_mass": "per joint, kg",
+    "actuator_limit": (
+        f"per joint, N m, > 0 and <= {MAX_ACTUATOR_LIMIT:g}: the largest torque the actuator gives "
+        f"(default {DEFAULT_ACTUATOR_LIMIT:g}); max_effort may not exceed it"
+    ),
     "payload_mass": "kg",
     "payload_inertia": "kg m^2",
     "gravity": "m/s^2 along -y",
@@ -195,6 +217,19 @@ _KEYS = {
     "damping_matrix_diagonal": "per mode, constant_inertia only",
     "stiffness_matrix_diagonal": "per mode, constant_inertia only",
 }
+
+
+def effort_beyond_limit(max_effort: Sequence[float], params: RobotParams) -> str | None:
+    """Why ``max_effort`` [N·m, one per joint] exceeds the arm's actuator limit (the top of
+    the safety envelope), or None if every joint's is within it."""
+    over = [
+        f"joint {i + 1}: {m:g} > {lim:g}"
+        for i, (m, lim) in enumerate(zip(max_effort, params.actuator_limit, strict=False))
+        if m > lim
+    ]
+    if not over:
+        return None
+    return f"max_effort may not exceed the robot's actuator_limit ({'; '.join(over)} N m)"
 
 
 def robot_keys() -> dict[str, str]:
@@ -395,6 +430,9 @@ def params_from_mapping(
     )
     hub_inertia = r.numbers("hub_inertia", n, minimum=0.0, default=[0.0] * n)
     hub_mass = r.numbers("hub_mass", n, minimum=0.0, default=[0.0] * n)
+    limit = r.numbers("actuator_limit", n, minimum=0.0, strict=True, default=[DEFAULT_ACTUATOR_LIMIT] * n)
+    if max(limit) > MAX_ACTUATOR_LIMIT:
+        raise r.error("actuator_limit", f"must be <= {MAX_ACTUATOR_LIMIT:g} N m, got {max(limit):g}")
     payload_mass = r.number("payload_mass", 0.0, minimum=0.0)
     payload_inertia = r.number("payload_inertia", 0.0, minimum=0.0)
     gravity = r.number("gravity", 0.0, minimum=0.0)
@@ -435,4 +473,5 @@ def params_from_mapping(
         geometric_stiffness=geometric,
         constant=constant,
         description=r.string("description", default=""),
+        actuator_limit=tuple(limit),
     )

@@ -71,8 +71,9 @@ class SimulatorNode(Node):
         self.model, self.mode, origin = declare_model(self, spec.PARAMETERS, True, ("rk4", "tip"))
         self.lockstep = self.mode == "lockstep"
         rest = spec.PARAMETERS.without(*FIRST)
-        self.params = NodeParameters(self, rest, spec.sizes(self.model), self.on_parameters)
+        self.params = NodeParameters(self, rest, spec.sizes(self.model))  # every one read-only
         values = self.params.values
+        spec.check_envelope(values, self.model)
         self.config = spec.sim_config(values, self.model)
         self.sim = Simulator(self.model, self.config)
         self.duration: float = values["duration"]
@@ -273,13 +274,6 @@ class SimulatorNode(Node):
         response.message = f"state reset to x0 at t = {self.sim.time:g} s"
         self.publish_diagnostics(convert.OK, response.message)
         return response
-
-    def on_parameters(self, changes: dict[str, Any]) -> None:
-        """Run-time changes, already validated by the table: the limits and the watchdog."""
-        if "max_effort" in changes:
-            self.sim.config = self.config = spec.with_max_effort(self.config, changes["max_effort"])
-        if "command_timeout" in changes:
-            self.realtime.command_timeout = changes["command_timeout"]
 
 
 def main(args: list[str] | None = None) -> int:

@@ -9,7 +9,6 @@ them from here.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -23,6 +22,7 @@ from flexlink_msgs_py.parameters.table import (
     POSITIVE,
     Bound,
     Param,
+    ParameterError,
     ParamTable,
     topic_counts,
 )
@@ -30,21 +30,27 @@ from flexlink_msgs_py.runtime.overload import MAX_MISSED_FRACTION, MIN_REAL_TIME
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.model.contact import ContactSurface
 from flexlink_sim.model.dynamics import ArmModel
+from flexlink_sim.model.params import effort_beyond_limit
 from flexlink_sim.model.validity import DEFLECTION_RATIO_BOUND, TIP_SLOPE_BOUND, ValidityBound
 from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig
 
 __all__ = [
     "GAUGE_LINKS",
     "GAUGE_POSITIONS",
+    "MAX_COMMAND_TIMEOUT",
     "PARAMETERS",
     "PRESET",
     "RATE_HZ",
+    "check_envelope",
     "sim_config",
     "sizes",
     "start_requirements",
     "topology",
-    "with_max_effort",
 ]
+
+#: the longest watchdog a run may have [s]: a controller silent for longer is dead, and
+#: an arm held on its last torque for a minute (60 s was the bound) is not commanded
+MAX_COMMAND_TIMEOUT = 1.0
 
 
 def _zeros(key: str) -> Any:
@@ -216,21 +222,20 @@ PARAMETERS = ParamTable(
             "max_effort",
             "float_list",
             lambda s: [100.0] * s["n"],
-            "actuator saturation per joint",
+            "actuator saturation per joint, at most the robot's actuator_limit (the safety "
+            "envelope: fixed at launch)",
             "N m",
             POSITIVE,
             length="n",
-            dynamic=True,
             default_text="[100.0] × n",
         ),
         Param(
             "command_timeout",
             "float",
             0.05,
-            "watchdog: zero torque after this command age (realtime)",
+            "watchdog: zero torque after this command age (realtime; the safety envelope: fixed at launch)",
             "s",
-            Bound(1e-4, 60.0),
-            dynamic=True,
+            Bound(1e-4, MAX_COMMAND_TIMEOUT),
         ),
         Param(
             "lockstep_settle_s",
@@ -238,7 +243,7 @@ PARAMETERS = ParamTable(
             0.0,
             "lockstep: once every command publisher and subscriber is matched, wait this long "
             "before step 0, so the readers' side of discovery settles too (launch.py sets 2 s "
-            "for separate processes)",
+            "for an outside controller, which says nothing of its readers)",
             "s",
             Bound(0.0, 60.0),
         ),
@@ -393,9 +398,15 @@ def sim_config(values: Mapping[str, Any], model: ArmModel) -> SimConfig:
     )
 
 
-def with_max_effort(config: SimConfig, max_effort: list[float]) -> SimConfig:
-    """``config`` with new actuator limits (a run-time parameter change)."""
-    return dataclasses.replace(config, max_effort=np.array(max_effort))
+def check_envelope(values: Mapping[str, Any], model: ArmModel) -> None:
+    """The safety envelope against the arm: ``max_effort`` within the robot's
+    ``actuator_limit``.
+
+    Raises:
+        ParameterError: one line naming the parameter, the joints and the limits."""
+    problem = effort_beyond_limit(values["max_effort"], model.params)
+    if problem is not None:
+        raise ParameterError(f"parameter 'max_effort': {problem}")
 
 
 def start_requirements(entries: list[str]) -> dict[str, int]:
