@@ -118,9 +118,13 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 
 @pytest.fixture(autouse=True)
-def _own_ros_domain(monkeypatch: pytest.MonkeyPatch) -> None:
+def _own_ros_domain(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
     """Every test's programs start in a domain of their own (a program started without
-    ``--domain-id`` never meets another test's, in this run or a parallel worker)."""
+    ``--domain-id`` never meets another test's, in this run or a parallel worker). A unit
+    test starts none, and takes no id: the ids of a worker's slice then come round again
+    minutes apart, not seconds."""
+    if request.node.get_closest_marker("unit") is not None:
+        return
     from ros_harness import fresh_domain_id
 
     monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain_id()))

@@ -32,6 +32,12 @@ _domains = itertools.count()
 DISCOVERY_TIMEOUT = 10.0
 #: the domain ids tests take (0 is the user's default; 201-232 the studies' own range)
 _FIRST, _LAST = 1, 200
+#: an id is handed out again only this long [s] after it last was: a participant that
+#: died without saying goodbye (a SIGKILLed node) stays in its domain's graph for its
+#: lease (Fast DDS: 20 s), and a CI run's switch found such a ghost controller of an
+#: earlier test in a domain reused seconds later ("/energy_controller/get_state: no answer")
+REUSE_AFTER_S = 30.0
+_handed: dict[int, float] = {}  # id → when it was last handed out (this process's monotonic clock)
 
 
 def fresh_domain_id(span: int = 1) -> int:
@@ -39,7 +45,8 @@ def fresh_domain_id(span: int = 1) -> int:
 
     Each pytest-xdist worker (``PYTEST_XDIST_WORKER=gwN``) owns a slice of the ids, so
     parallel workers never meet; within a slice the ids are taken in turn (offset by the
-    PID, for separate pytest runs on one machine)."""
+    PID, for separate pytest runs on one machine), skipping any handed out less than
+    :data:`REUSE_AFTER_S` ago (if every one was, the least recently handed out)."""
     workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
     size = (_LAST - _FIRST + 1) // max(workers, 1)
@@ -47,7 +54,18 @@ def fresh_domain_id(span: int = 1) -> int:
         raise ValueError(f"span {span} does not fit a slice of {size} domain ids")
     base = _FIRST + worker * size
     slots = size - span + 1
-    return base + (os.getpid() * 7 + next(_domains) * span) % slots
+    now = time.monotonic()
+    start = os.getpid() * 7 + next(_domains) * span
+
+    def last_handed(first: int) -> float:
+        return max(_handed.get(first + i, -float("inf")) for i in range(span))
+
+    candidates = [base + (start + k) % slots for k in range(slots)]
+    free = [c for c in candidates if now - last_handed(c) >= REUSE_AFTER_S]
+    first = free[0] if free else min(candidates, key=last_handed)
+    for i in range(span):
+        _handed[first + i] = now
+    return first
 
 
 class RosHarness:

@@ -5,7 +5,10 @@ effort_controller/commands, as a forgotten test node or a second launcher would.
     python tests/scripts/intruder.py [--lockstep] [--answer-for SECONDS]
 
 ``--answer-for``: answer only the states stamped within SECONDS (simulated) of the first
-one it answers, then stay silent (default: all of them).
+one it answers, then stay silent (default: all of them). ``--subscribers N``: answer only
+once each of its command writers has matched N readers (the simulator's, and the
+recorder's if one runs), as the suite's own publishers wait: an answer sent before its
+writer knew the simulator's reader never reached it (a CI run counted 801 of 802).
 """
 
 from __future__ import annotations
@@ -26,9 +29,10 @@ TORQUE = [3.0, -3.0]
 
 
 class Intruder(Node):
-    def __init__(self, lockstep: bool, answer_for: float):
+    def __init__(self, lockstep: bool, answer_for: float, subscribers: int = 1):
         super().__init__("intruder")
         self.answer_for = answer_for
+        self.subscribers = subscribers
         command_qos = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
         self.stamped = self.create_publisher(JointState, topics.JOINT_COMMAND, command_qos)
         self.effort = self.create_publisher(Float64MultiArray, topics.EFFORT_COMMANDS, command_qos)
@@ -40,6 +44,9 @@ class Intruder(Node):
 
     def on_joint_states(self, msg: JointState) -> None:
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        writers = (self.stamped, self.effort)
+        if any(w.get_subscription_count() < self.subscribers for w in writers):
+            return  # its answer would reach nobody yet: not an answer
         if self.sent and stamp - self.first > self.answer_for:
             return
         self.first = stamp if not self.sent else self.first
@@ -53,9 +60,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--lockstep", action="store_true")
     parser.add_argument("--answer-for", type=float, default=math.inf, metavar="SECONDS")
+    parser.add_argument("--subscribers", type=int, default=1, metavar="N")
     options = parser.parse_args()
     rclpy.init()
-    node = Intruder(options.lockstep, options.answer_for)
+    node = Intruder(options.lockstep, options.answer_for, options.subscribers)
     executor = EventsExecutor()
     executor.add_node(node)
     try:

@@ -88,7 +88,12 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
     form = ("--form", "processes")
     clean, _ = run(tmp_path, "clean", True, duration, [], *form)
     fought, printed = run(
-        tmp_path, "fought", True, duration, [[str(INTRUDER), "--answer-for", str(fights_for)]], *form
+        tmp_path,
+        "fought",
+        True,
+        duration,
+        [[str(INTRUDER), "--answer-for", str(fights_for), "--subscribers", "2"]],  # simulator, recorder
+        *form,
     )
     # the arm did exactly what the controller alone made it do
     np.testing.assert_array_equal(fought.true_state.position, clean.true_state.position)
