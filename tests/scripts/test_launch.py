@@ -478,6 +478,20 @@ def test_a_bad_table_value_is_refused_before_anything_starts(tmp_path, form, cap
     assert out.stdout == ""  # nothing started
 
 
+@pytest.mark.unit  # nothing starts: launch.main in this process
+def test_a_max_effort_beyond_the_actuator_limit_is_refused_before_anything_starts(tmp_path, capfd):
+    """The safety envelope against the arm (the seed's book preset: 100 N m per joint)."""
+    bad = tmp_path / "too_strong.yaml"
+    bad.write_text(SEED.read_text() + "  simulator:\n    max_effort: [1.0e+308, 1.0]\n")
+    out = launch_here(capfd, str(bad), "--lockstep", "--duration", "1")
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip() == (
+        "launch: simulator: parameter 'max_effort': max_effort may not exceed the robot's "
+        "actuator_limit (joint 1: 1e+308 > 100 N m)"
+    )
+    assert out.stdout == ""
+
+
 @pytest.mark.realtime
 def test_a_run_that_does_not_keep_real_time_ends_with_a_warning(tmp_path):
     """20 kHz in real time: no Python loop here keeps that. The simulator says so on
