@@ -256,15 +256,18 @@ def test_bad_commands_from_another_process_are_rejected_counted_and_never_applie
     suite = suite_factory("seed_5_2_5_1_inverse_dynamics")
     # a simulator on its own, commanded by this test's probe: the first node to command holds
     # the claim (the suite's own would take commands only from a hand-over controller)
-    suite.start("simulator", command_timeout=5.0, command_source="")
+    suite.start("simulator", command_timeout=1.0, command_source="")
     ros.spin_until(lambda: arm.probe.commands.get_subscription_count() >= 1, START_TIMEOUT, "the simulator")
-
-    def applied() -> bool:  # resent until it arrives: discovery is not symmetric
-        arm.probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
-        ros.spin_for(0.05)
-        return bool(arm.samples) and list(arm.samples[-1][1]) == [0.1, 0.2]
-
-    ros.spin_until(applied, START_TIMEOUT, "the valid command applied")
+    # the valid command every 20 ms, as a controller would (a command_timeout is at most
+    # 1 s, shorter than the wait for the rejections on /diagnostics); resent also because
+    # discovery is not symmetric: the first ones may reach nobody
+    valid = convert.effort_command(np.array([0.1, 0.2]))
+    commanding = arm.probe.create_timer(0.02, lambda: arm.probe.commands.publish(valid))
+    ros.spin_until(
+        lambda: bool(arm.samples) and list(arm.samples[-1][1]) == [0.1, 0.2],
+        START_TIMEOUT,
+        "the valid command applied",
+    )
     for data in ([np.nan, 0.0], [0.0, np.inf], [1.0], [], [1.0, 2.0, 3.0]):
         arm.probe.commands.publish(Float64MultiArray(data=data))
     ros.spin_until(
@@ -275,6 +278,7 @@ def test_bad_commands_from_another_process_are_rejected_counted_and_never_applie
     assert arm.warnings("rejected command")
     ros.spin_for(0.05)
     assert list(arm.samples[-1][1]) == [0.1, 0.2]  # the last valid command is still applied
+    commanding.cancel()
     arm.probe.commands.publish(convert.effort_command(np.array([1e9, -1e9])))
     ros.spin_until(lambda: list(arm.samples[-1][1]) == [100.0, -100.0], DISCOVERY_TIMEOUT, "saturation")
 

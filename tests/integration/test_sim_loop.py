@@ -171,8 +171,9 @@ def test_a_real_time_run_starts_when_its_subscribers_are_matched_so_a_recorder_g
 
 @pytest.mark.realtime
 def test_watchdog_trips_without_commands_and_recovers(ros):
-    probe, sim = realtime(ros, command_timeout=5.0)
-    probe.commands.publish(convert.effort_command(np.array([0.1, 0.2])))
+    probe, sim = realtime(ros, command_timeout=1.0)
+    good = convert.effort_command(np.array([0.1, 0.2]))  # every 20 ms, as a controller sends
+    probe.create_timer(0.02, lambda: probe.commands.publish(good))
     ros.spin_until(lambda: list(sim.realtime.command) == [0.1, 0.2], DISCOVERY_TIMEOUT, "the good command")
     for data in ([np.nan, 0.0], [1.0], [], [0.0, np.inf], [1.0, 2.0, 3.0]):
         probe.commands.publish(Float64MultiArray(data=data))
@@ -189,7 +190,7 @@ def test_watchdog_trips_without_commands_and_recovers(ros):
 def test_real_time_counts_late_commands_and_times_the_answers(ros):
     """A probe answers every joint_states: each answer is timed against the publication;
     once it stops answering, every step is late (the issue's "missed period")."""
-    probe, sim = realtime(ros, command_timeout=5.0)
+    probe, sim = realtime(ros, command_timeout=1.0)
     answering = {"on": True}
 
     def answer(_msg: JointState) -> None:
@@ -213,13 +214,14 @@ def test_real_time_counts_late_commands_and_times_the_answers(ros):
 
 
 def test_saturation_limits_the_applied_torque(ros):
-    probe, _ = realtime(ros, command_timeout=5.0, max_effort=[0.5, 0.5])
-    probe.commands.publish(convert.effort_command(np.array([3.0, -0.2])))
+    probe, _ = realtime(ros, command_timeout=1.0, max_effort=[0.5, 0.5])
+    strong = convert.effort_command(np.array([3.0, -0.2]))
+    probe.create_timer(0.02, lambda: probe.commands.publish(strong))
     ros.spin_until(lambda: probe.last_effort() == [0.5, -0.2], DISCOVERY_TIMEOUT, "the saturated command")
 
 
 def test_divergence_stops_integration_and_reset_restores_x0(ros):
-    probe, sim = realtime(ros, preset="deluca", command_timeout=5.0, max_abs_rate=2.0)
+    probe, sim = realtime(ros, preset="deluca", command_timeout=1.0, max_abs_rate=2.0)
     probe.commands.publish(convert.effort_command(np.array([50.0, 50.0])))
     ros.spin_until(lambda: sim.sim.diverged is not None, DISCOVERY_TIMEOUT, "divergence")
     ros.spin_until(
@@ -244,7 +246,7 @@ def test_a_run_that_leaves_the_small_deflection_model_says_so_with_the_step_and_
     default bound from the initial state, a WARN on /diagnostics that names the step, the
     link and the figures, and the counts in the status values; a bound that holds the
     deflection counts nothing."""
-    probe, sim = realtime(ros, preset="deluca", initial_modes=[0.3, 0.0, 0.0, 0.0], command_timeout=5.0)
+    probe, sim = realtime(ros, preset="deluca", initial_modes=[0.3, 0.0, 0.0, 0.0], command_timeout=1.0)
 
     def left() -> list:
         return [s for s in probe.statuses() if "left the small-deflection model" in s.message]
@@ -266,7 +268,7 @@ def test_a_looser_validity_bound_counts_nothing(ros):
         ros,
         preset="deluca",
         initial_modes=[0.3, 0.0, 0.0, 0.0],
-        command_timeout=5.0,
+        command_timeout=1.0,
         validity_max_tip_slope=0.5,
         validity_max_deflection_ratio=0.5,
     )
