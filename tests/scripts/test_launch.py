@@ -478,6 +478,35 @@ def test_a_bad_table_value_is_refused_before_anything_starts(tmp_path, form, cap
     assert out.stdout == ""  # nothing started
 
 
+@pytest.mark.parametrize(
+    ("edit", "line"),
+    [
+        (
+            ("    kd: [0.1, 0.1]", "    kd: [0.1, 0.1]\n    kpp: [5.0, 5.0]"),
+            "launch: inverse_dynamics_controller: 'kpp' is not a parameter of this node; did you mean 'kp'?",
+        ),
+        (
+            ("", "  simulator:\n    command_timout: 0.1\n"),
+            "launch: simulator: 'command_timout' is not a parameter of this node; "
+            "did you mean 'command_timeout'?",
+        ),
+    ],
+    ids=["gain", "simulator"],
+)
+@pytest.mark.unit  # nothing starts: launch.main in this process
+def test_a_typo_in_an_experiment_s_parameters_is_exit_2_with_the_closest_name(tmp_path, capfd, edit, line):
+    """Before, the node warned that the parameter was ignored and ran on its default, exit 0."""
+    old, new = edit
+    text = SEED.read_text()
+    assert old in text
+    bad = tmp_path / "typo.yaml"
+    bad.write_text(text.replace(old, new, 1) if old else text + new)
+    out = launch_here(capfd, str(bad), "--lockstep", "--duration", "1")
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip() == line
+    assert out.stdout == ""
+
+
 @pytest.mark.unit  # nothing starts: launch.main in this process
 def test_a_max_effort_beyond_the_actuator_limit_is_refused_before_anything_starts(tmp_path, capfd):
     """The safety envelope against the arm (the seed's book preset: 100 N m per joint)."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import difflib
 import importlib.metadata
 import json
 import os
@@ -268,6 +269,10 @@ def load_warning(summary: Path) -> str | None:
 EXTERNAL_TOPOLOGY = Topology((topics.JOINT_STATES,), (topics.JOINT_COMMAND,), False)
 
 
+#: parameters every ROS node has besides its table
+_ROS_OWN_PARAMETERS = frozenset({"use_sim_time"})
+
+
 def check_parameters(params: Mapping[str, Mapping[str, Any]], preset: str, lockstep: bool) -> None:
     """Every node's values against its table, before anything starts (a node would refuse
     them at start: in one process with a traceback, as processes after the others began).
@@ -280,6 +285,11 @@ def check_parameters(params: Mapping[str, Mapping[str, Any]], preset: str, locks
     for node, values in params.items():
         table = NODES[node].table
         info = NODES[node]
+        for key in values:  # a typo'd gain would be ignored by the node, its default used
+            if key not in table and key not in _ROS_OWN_PARAMETERS:
+                close = difflib.get_close_matches(key, [p.name for p in table], n=1, cutoff=0.6)
+                hint = f"; did you mean {close[0]!r}?" if close else f" (see {info.module} --help)"
+                raise ExperimentError(f"{node}: {key!r} is not a parameter of this node{hint}")
         try:
             valid = table.validate({k: v for k, v in values.items() if k in table}, sizes)
             if isinstance(info, ControllerInfo):  # and the plugin's own verdict on its gains
