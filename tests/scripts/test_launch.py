@@ -110,6 +110,36 @@ def test_bad_experiment_files_are_clear_errors(tmp_path, capfd):
     assert "no such file" in missing.stderr
 
 
+@pytest.mark.parametrize(
+    ("content", "line"),
+    [
+        (
+            lambda text: text.replace("rate_hz: 1000.0", "rate_hz: abc"),
+            "experiment.rate_hz: must be a number, got 'abc'",
+        ),
+        (lambda text: text.replace("  setpoint: [1.0, 1.4]", "  setpoint: [1.0, 1.4"), ": line 11, column "),
+        (lambda text: text.encode() + b"\xff\xfe", "not a text file (byte "),
+        (None, "is a directory, not a file"),
+    ],
+    ids=["type", "yaml", "binary", "directory"],
+)
+@pytest.mark.unit  # nothing starts: launch.main in this process
+def test_an_experiment_file_s_error_is_one_line_in_plain_words(tmp_path, capfd, content, line):
+    """Before: ``expected (<class 'int'>, <class 'float'>), got 'abc'``, 5-8 lines of a YAML
+    error, a UnicodeDecodeError or IsADirectoryError traceback."""
+    bad = tmp_path / "bad.yaml"
+    if content is None:
+        bad.mkdir()
+    else:
+        made = content(SEED.read_text())
+        bad.write_bytes(made) if isinstance(made, bytes) else bad.write_text(made)
+    out = launch_here(capfd, str(bad), "--lockstep")
+    assert out.returncode == 2, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert line in out.stderr
+    assert out.stderr.startswith(f"launch: {bad}")
+
+
 @pytest.mark.parametrize("form", [("--form", "processes"), ("--form", "host")], ids=["processes", "host"])
 def test_a_relative_robot_file_resolves_against_the_experiment_file(tmp_path, form):
     """``preset: ../robots/arm.yaml`` is the file beside the experiment's folder, whatever

@@ -187,3 +187,15 @@ def test_the_actuator_limit_tops_max_effort_per_joint(tmp_path):
     assert effort_beyond_limit([1e308, 1.0], arm) == (
         "max_effort may not exceed the robot's actuator_limit (joint 1: 1e+308 > 2 N m)"
     )
+
+
+def test_numbers_are_parsed_as_the_nodes_parse_them(tmp_path):
+    """``2.0e0`` in a robot file: the node (yaml-cpp) took it, the loader said "must be a
+    number"; now both read 2.0."""
+    arm = load_preset(
+        write(
+            tmp_path,
+            DELUCA.replace("link_flexural_rigidity: [1.0, 1.0]", "link_flexural_rigidity: [1.0e0, 2.0e0]"),
+        )
+    )
+    assert [link.flexural_rigidity for link in arm.links] == [1.0, 2.0]

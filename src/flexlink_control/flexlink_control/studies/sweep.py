@@ -41,6 +41,7 @@ import yaml
 from flexlink_control.suite.experiment import Experiment, ExperimentError, load_experiment
 from flexlink_msgs_py.errors import ConfigurationError
 from flexlink_msgs_py.parameters.table import ParameterError
+from flexlink_msgs_py.yaml_files import read_yaml
 from flexlink_sim.model.params import PresetError, params_from_mapping, preset_mapping, robot_keys
 from flexlink_sim.node.spec import sizes as simulator_sizes
 
@@ -172,7 +173,7 @@ def load_sweep(path: Path, name_width: int = 3) -> Sweep:
     """Read the experiment and its ``sweep:`` block; check every key (not yet the values:
     :func:`write_points` does, point by point)."""
     exp = load_experiment(path)
-    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    doc = read_yaml(path)  # read once already, by load_experiment: valid
     where = f"{path}: sweep"
     block = doc.get("sweep")
     if not isinstance(block, Mapping):

@@ -30,11 +30,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from flexlink_control.laws import plugins
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.errors import ConfigurationError
+from flexlink_msgs_py.yaml_files import YamlFileError, read_yaml
 from flexlink_sim.model.params import PRESETS, PresetError, load_preset
 
 __all__ = [
@@ -96,6 +95,13 @@ _TOP_KEYS = {
     "estimator",
 }
 _CONTACT_FIELDS = {"point", "normal", "stiffness", "damping"}
+#: a type the experiment file's keys take, in the words of an error message
+_KIND_WORDS: dict[Any, str] = {
+    (int, float): "a number",
+    str: "a string",
+    list: "a list",
+    Mapping: "a mapping",
+}
 
 
 def _preset(value: str, path: Path, where: str) -> str:
@@ -119,11 +125,9 @@ def load_experiment(path: Path) -> Experiment:
     """Read and validate an experiment file; errors name the key."""
     where = str(path)
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ExperimentError(f"{where}: no such file") from None
-    except yaml.YAMLError as exc:
-        raise ExperimentError(f"{where}: not valid YAML: {exc}") from exc
+        doc = read_yaml(path)
+    except YamlFileError as exc:
+        raise ExperimentError(str(exc)) from None
     if not isinstance(doc, Mapping) or not isinstance(doc.get("experiment"), Mapping):
         raise ExperimentError(f"{where}: not an experiment file: expected a top-level 'experiment:' mapping")
     e = doc["experiment"]
@@ -140,7 +144,7 @@ def load_experiment(path: Path) -> Experiment:
             return default
         value = e[key]
         if isinstance(value, bool) or not isinstance(value, kind):
-            raise ExperimentError(f"{where}: experiment.{key}: expected {kind}, got {value!r}")
+            raise ExperimentError(f"{where}: experiment.{key}: must be {_KIND_WORDS[kind]}, got {value!r}")
         return value
 
     duration = float(need("duration", (int, float)))

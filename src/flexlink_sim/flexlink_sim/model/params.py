@@ -27,10 +27,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from flexlink_msgs_py.errors import ConfigurationError
+from flexlink_msgs_py.yaml_files import YamlFileError, read_yaml
 
 __all__ = [
     "DEFAULT_ACTUATOR_LIMIT",
@@ -255,18 +255,12 @@ def preset_mapping(name_or_path: str | Path) -> tuple[dict[str, Any], str]:
     text_name = str(name_or_path)
     path = preset_path(text_name) if text_name in PRESETS else Path(text_name)
     source = str(path)
+    if not path.exists():
+        raise PresetError(f"no such preset or file (shipped presets: {', '.join(PRESETS)})", source=source)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PresetError(
-            f"no such preset or file (shipped presets: {', '.join(PRESETS)})", source=source
-        ) from None
-    except OSError as exc:
-        raise PresetError(f"cannot read: {exc}", source=source) from exc
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise PresetError(f"not valid YAML: {exc}", source=source) from exc
+        document = read_yaml(path)
+    except YamlFileError as exc:
+        raise PresetError(exc.detail, source=source) from None
     return _robot_section(document, source), source
 
 
