@@ -87,7 +87,7 @@ def test_unknown_preset_name_lists_the_shipped_ones():
 @pytest.mark.parametrize(
     ("edit", "key", "message"),
     [
-        (("link_length: [0.5, 0.5]", "link_length: [0.5, -0.5]"), "robot.link_length[1]", "> 0"),
+        (("link_length: [0.5, 0.5]", "link_length: [0.5, -0.5]"), "robot.link_length[1]", ">= 0.001"),
         (("link_density: [0.2, 0.2]", "link_density: [0.2]"), "robot.link_density", "2 entries"),
         (
             ("link_flexural_rigidity: [1.0, 1.0]", "link_flexural_rigidity: [1.0, .nan]"),
@@ -115,7 +115,7 @@ def test_unknown_preset_name_lists_the_shipped_ones():
         ),
         (
             ("payload_mass: 0.1", "payload_mass: 0.1\n      actuator_limit: [5.0, 1.0e+300]"),
-            "robot.actuator_limit",
+            "robot.actuator_limit[1]",
             "<= 10000",
         ),
     ],
@@ -199,3 +199,38 @@ def test_numbers_are_parsed_as_the_nodes_parse_them(tmp_path):
         )
     )
     assert [link.flexural_rigidity for link in arm.links] == [1.0, 2.0]
+
+
+@pytest.mark.parametrize(
+    ("edit", "key", "message"),
+    [
+        (("link_length: [0.5, 0.5]", "link_length: [1.0e-300, 0.5]"), "robot.link_length[0]", ">= 0.001"),
+        (("link_length: [0.5, 0.5]", "link_length: [1.0e+200, 0.5]"), "robot.link_length[0]", "<= 100"),
+        (("modes_per_link: [2, 2]", "modes_per_link: [200, 2]"), "robot.modes_per_link[0]", "<= 10"),
+        (
+            ("link_flexural_rigidity: [1.0, 1.0]", "link_flexural_rigidity: [1.0e+300, 1.0]"),
+            "robot.link_flexural_rigidity[0]",
+            r"<= 1e\+09",
+        ),
+        (("link_density: [0.2, 0.2]", "link_density: [1.0e+308, 0.2]"), "robot.link_density[0]", "<= 100000"),
+        (("payload_mass: 0.1", "payload_mass: 1.0e+9"), "robot.payload_mass", "<= 10000"),
+    ],
+    ids=["tiny-link", "huge-link", "200-modes", "huge-EI", "huge-density", "huge-payload"],
+)
+def test_a_robot_beyond_the_physical_bounds_is_one_line_naming_the_key(tmp_path, edit, key, message):
+    """Before: ZeroDivisionError, OverflowError, "Unable to allocate 92.1 GiB", or a run at
+    modes of 1e150 Hz that ended in "integration stopped" with exit 0."""
+    old, new = edit
+    assert old in DELUCA
+    with pytest.raises(PresetError, match=message) as info:
+        load_preset(write(tmp_path, DELUCA.replace(old, new)))
+    assert info.value.key == key
+
+
+def test_every_bound_is_in_the_robot_key_reference():
+    from flexlink_sim.model.params import PHYSICAL_BOUNDS, robot_keys
+
+    keys = robot_keys()
+    for key, (lo, hi) in PHYSICAL_BOUNDS.items():
+        assert keys[key].endswith(f", in [{lo:g}, {hi:g}]"), key
+    assert keys["modes_per_link"] == "per link, integer in [1, 10]"

@@ -35,6 +35,8 @@ from flexlink_msgs_py.yaml_files import YamlFileError, read_yaml
 __all__ = [
     "DEFAULT_ACTUATOR_LIMIT",
     "MAX_ACTUATOR_LIMIT",
+    "MAX_MODES_PER_LINK",
+    "PHYSICAL_BOUNDS",
     "PRESETS",
     "ConstantInertia",
     "LinkParams",
@@ -192,6 +194,22 @@ class RobotParams:
 DEFAULT_ACTUATOR_LIMIT = 100.0
 #: the largest actuator limit a robot file may state [N·m]: beyond any arm this suite models
 MAX_ACTUATOR_LIMIT = 1.0e4
+#: the most assumed modes a link may have: the model's cost grows with their square, and
+#: 200 per link asked numpy for 92 GiB
+MAX_MODES_PER_LINK = 10
+#: (lowest, highest) value of a robot key, inclusive: a lightweight arm of a laboratory or a
+#: factory is well inside; beyond them the numbers stop being an arm (a link of 1e-300 m
+#: divided by zero, one of 1e200 m overflowed, an EI of 1e300 put modes at 1e150 Hz)
+PHYSICAL_BOUNDS: dict[str, tuple[float, float]] = {
+    "link_length": (1e-3, 100.0),  # m
+    "link_density": (1e-4, 1e5),  # kg/m
+    "link_flexural_rigidity": (1e-6, 1e9),  # N m^2
+    "hub_inertia": (0.0, 1e3),  # kg m^2
+    "hub_mass": (0.0, 1e4),  # kg
+    "payload_mass": (0.0, 1e4),  # kg
+    "payload_inertia": (0.0, 1e3),  # kg m^2
+    "gravity": (0.0, 100.0),  # m/s^2
+}
 
 _KEYS = {
     "name": "name of the preset",
@@ -233,8 +251,12 @@ def effort_beyond_limit(max_effort: Sequence[float], params: RobotParams) -> str
 
 
 def robot_keys() -> dict[str, str]:
-    """Every key a ``robot:`` block may hold, with its meaning and units."""
-    return dict(_KEYS)
+    """Every key a ``robot:`` block may hold, with its meaning, units and valid range."""
+    keys = dict(_KEYS)
+    for key, (lo, hi) in PHYSICAL_BOUNDS.items():
+        keys[key] += f", in [{lo:g}, {hi:g}]"
+    keys["modes_per_link"] = f"per link, integer in [1, {MAX_MODES_PER_LINK}]"
+    return keys
 
 
 def preset_path(name: str) -> Path:
@@ -333,14 +355,17 @@ class _Reader:
         minimum: float = -math.inf,
         strict: bool = False,
         below: float = math.inf,
+        maximum: float = math.inf,
     ) -> float:
         if key not in self.values:
             if default is None:
                 raise self.error(key, "missing")
             return default
-        return self._check_number(key, self.values[key], minimum, strict, below)
+        return self._check_number(key, self.values[key], minimum, strict, below, maximum)
 
-    def _check_number(self, key: str, value: Any, minimum: float, strict: bool, below: float) -> float:
+    def _check_number(
+        self, key: str, value: Any, minimum: float, strict: bool, below: float, maximum: float = math.inf
+    ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(key, f"must be a number, got {value!r}")
         x = float(value)
@@ -350,6 +375,8 @@ class _Reader:
             raise self.error(key, f"must be {'>' if strict else '>='} {minimum:g}, got {x:g}")
         if x >= below:
             raise self.error(key, f"must be < {below:g}, got {x:g}")
+        if x > maximum:
+            raise self.error(key, f"must be <= {maximum:g}, got {x:g}")
         return x
 
     def numbers(
@@ -360,6 +387,7 @@ class _Reader:
         strict: bool = False,
         below: float = math.inf,
         default: list[float] | None = None,
+        maximum: float = math.inf,
     ) -> list[float]:
         if key not in self.values:
             if default is None:
@@ -370,7 +398,9 @@ class _Reader:
             raise self.error(key, f"must be a list, got {value!r}")
         if length is not None and len(value) != length:
             raise self.error(key, f"must have {length} entries, got {len(value)}")
-        return [self._check_number(f"{key}[{i}]", v, minimum, strict, below) for i, v in enumerate(value)]
+        return [
+            self._check_number(f"{key}[{i}]", v, minimum, strict, below, maximum) for i, v in enumerate(value)
+        ]
 
     def integers(self, key: str) -> list[int]:
         value = self.values.get(key)
@@ -382,6 +412,8 @@ class _Reader:
         for i, v in enumerate(value):
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise self.error(f"{key}[{i}]", f"must be an integer >= 1, got {v!r}")
+            if v > MAX_MODES_PER_LINK:
+                raise self.error(f"{key}[{i}]", f"must be <= {MAX_MODES_PER_LINK}, got {v!r}")
             out.append(int(v))
         return out
 
@@ -395,7 +427,12 @@ def params_from_mapping(
     r = _Reader(values, source)
     model = ModelKind(r.string("model", MODELS))
     mode_shapes = r.string("mode_shapes", MODE_SHAPES)
-    lengths = r.numbers("link_length", None, minimum=0.0, strict=True)
+    lengths = r.numbers(
+        "link_length",
+        None,
+        minimum=PHYSICAL_BOUNDS["link_length"][0],
+        maximum=PHYSICAL_BOUNDS["link_length"][1],
+    )
     n = len(lengths)
     if n == 0:
         raise r.error("link_length", "needs at least one link")
@@ -404,11 +441,25 @@ def params_from_mapping(
         raise r.error("modes_per_link", f"must have {n} entries (one per link), got {len(modes)}")
     physical = model is ModelKind.ASSUMED_MODES
     if physical or r.has("link_density"):
-        density: list[float | None] = list(r.numbers("link_density", n, minimum=0.0, strict=True))
+        density: list[float | None] = list(
+            r.numbers(
+                "link_density",
+                n,
+                minimum=PHYSICAL_BOUNDS["link_density"][0],
+                maximum=PHYSICAL_BOUNDS["link_density"][1],
+            )
+        )
     else:
         density = [None] * n
     if physical or r.has("link_flexural_rigidity"):
-        rigidity: list[float | None] = list(r.numbers("link_flexural_rigidity", n, minimum=0.0, strict=True))
+        rigidity: list[float | None] = list(
+            r.numbers(
+                "link_flexural_rigidity",
+                n,
+                minimum=PHYSICAL_BOUNDS["link_flexural_rigidity"][0],
+                maximum=PHYSICAL_BOUNDS["link_flexural_rigidity"][1],
+            )
+        )
     else:
         rigidity = [None] * n
     zeta = r.numbers("modal_damping_ratio", n, minimum=0.0, below=1.0, default=[0.0] * n)
@@ -422,14 +473,43 @@ def params_from_mapping(
         )
         for i in range(n)
     )
-    hub_inertia = r.numbers("hub_inertia", n, minimum=0.0, default=[0.0] * n)
-    hub_mass = r.numbers("hub_mass", n, minimum=0.0, default=[0.0] * n)
-    limit = r.numbers("actuator_limit", n, minimum=0.0, strict=True, default=[DEFAULT_ACTUATOR_LIMIT] * n)
-    if max(limit) > MAX_ACTUATOR_LIMIT:
-        raise r.error("actuator_limit", f"must be <= {MAX_ACTUATOR_LIMIT:g} N m, got {max(limit):g}")
-    payload_mass = r.number("payload_mass", 0.0, minimum=0.0)
-    payload_inertia = r.number("payload_inertia", 0.0, minimum=0.0)
-    gravity = r.number("gravity", 0.0, minimum=0.0)
+    hub_inertia = r.numbers(
+        "hub_inertia",
+        n,
+        minimum=PHYSICAL_BOUNDS["hub_inertia"][0],
+        maximum=PHYSICAL_BOUNDS["hub_inertia"][1],
+        default=[0.0] * n,
+    )
+    hub_mass = r.numbers(
+        "hub_mass",
+        n,
+        minimum=PHYSICAL_BOUNDS["hub_mass"][0],
+        maximum=PHYSICAL_BOUNDS["hub_mass"][1],
+        default=[0.0] * n,
+    )
+    limit = r.numbers(
+        "actuator_limit",
+        n,
+        minimum=0.0,
+        strict=True,
+        default=[DEFAULT_ACTUATOR_LIMIT] * n,
+        maximum=MAX_ACTUATOR_LIMIT,
+    )
+    payload_mass = r.number(
+        "payload_mass",
+        0.0,
+        minimum=PHYSICAL_BOUNDS["payload_mass"][0],
+        maximum=PHYSICAL_BOUNDS["payload_mass"][1],
+    )
+    payload_inertia = r.number(
+        "payload_inertia",
+        0.0,
+        minimum=PHYSICAL_BOUNDS["payload_inertia"][0],
+        maximum=PHYSICAL_BOUNDS["payload_inertia"][1],
+    )
+    gravity = r.number(
+        "gravity", 0.0, minimum=PHYSICAL_BOUNDS["gravity"][0], maximum=PHYSICAL_BOUNDS["gravity"][1]
+    )
     geometric = r.flag("geometric_stiffness", False)
     if geometric and not physical:
         raise r.error("geometric_stiffness", "only for model: assumed_modes")
