@@ -92,6 +92,9 @@ class CommandGate:
         self._names: dict[bytes, str] = {}
         self._holder_gid: bytes | None = None  # the holder's GID, once one of its commands came
         self._held: dict[bytes, tuple[str, bytes, float]] = {}  # gid → (topic, data, since)
+        # held commands a newer one of the same publisher replaced, by gid: never applied,
+        # and counted by the verdict its publisher finally gets (refused, or superseded)
+        self._replaced: dict[bytes, int] = {}
         self.grace_s = math.inf if node.lockstep else GRACE_S  # type: ignore[attr-defined]
         self._reported: dict[str, float] = {}
         self.unidentified = 0  # commands whose publisher the middleware gave no GID for
@@ -155,28 +158,33 @@ class CommandGate:
             if who == self.claim.holder and not hosted_key:
                 self._holder_gid = gid
             self._held.pop(gid, None)
+            self.claim.superseded += self._replaced.pop(gid, 0)  # its own newer ones replaced them
             self.on_command(topic, data)
         elif verdict is Verdict.HOLD:
             if time.monotonic() - since > self.grace_s:
                 self._held.pop(gid, None)
-                self._refuse(topic, who or _unnamed(gid))
+                self._refuse(topic, who or _unnamed(gid), 1 + self._replaced.pop(gid, 0))
             else:
                 older = self._held.get(gid)
                 if older is not None and older[2] != since and older[1] != data:
-                    self.claim.superseded += 1  # a newer one replaces it: never applied, counted
+                    self._replaced[gid] = self._replaced.get(gid, 0) + 1  # never applied: counted later
                 self._held[gid] = (topic, data, since)
                 if self._hold_timer.is_canceled():
                     self._hold_timer.reset()
         elif verdict is Verdict.SUPERSEDED:
             self._held.pop(gid, None)
-            self.claim.superseded += 1
+            self.claim.superseded += 1 + self._replaced.pop(gid, 0)
         else:
             self._held.pop(gid, None)
             assert who is not None
-            self._refuse(topic, who)
+            self._refuse(topic, who, 1 + self._replaced.pop(gid, 0))
 
-    def _refuse(self, topic: str, who: str) -> None:
-        first = self.claim.refuse(who)
+    def _refuse(self, topic: str, who: str, count: int = 1) -> None:
+        """Count ``count`` refused commands of ``who`` (a held one and those it replaced),
+        and report them."""
+        first = False
+        for _ in range(count):
+            first = self.claim.refuse(who) or first
         now = time.monotonic()
         if first or now - self._reported.get(who, -float("inf")) >= REPORT_EVERY_S:
             self._reported[who] = now
@@ -211,7 +219,7 @@ class CommandGate:
     def finish(self) -> None:
         """The run is over: what is still held was never applied, and is counted refused."""
         for gid, (topic, _data, _since) in sorted(self._held.items(), key=lambda kv: kv[1][2]):
-            self._refuse(topic, self._names.get(gid) or _unnamed(gid))
+            self._refuse(topic, self._names.get(gid) or _unnamed(gid), 1 + self._replaced.pop(gid, 0))
         self._held.clear()
         self._hold_timer.cancel()
 
