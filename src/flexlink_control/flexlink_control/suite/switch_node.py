@@ -39,6 +39,10 @@ EXIT_FAILED, EXIT_USAGE = 1, 2
 DISCOVERY_TIME = 3.0  # s: the slow discovery measured here takes ~2.7 s
 
 
+#: how long a controller other than the target may take to say its state [s]
+QUERY_TIMEOUT_S = 5.0
+
+
 class SwitchError(FlexlinkError):
     """A controller is missing or a lifecycle transition failed."""
 
@@ -64,14 +68,22 @@ def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = prin
     executor = EventsExecutor()
     executor.add_node(node)
 
-    def call(client: Any, request: Any) -> Any:
-        future = client.call_async(request)
-        deadline = time.monotonic() + timeout
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise SwitchError(f"{client.srv_name}: no answer within {timeout:g} s")
+    def call(client: Any, request: Any, resend_s: float | None = None, within: float = timeout) -> Any:
+        """The answer to ``request``; ``resend_s``: ask again that often (for a query, which
+        may be asked twice: a service's reply is lost to a client whose reader the server
+        has not matched yet, and is never sent again)."""
+        futures = [client.call_async(request)]
+        deadline = time.monotonic() + within
+        asked = time.monotonic()
+        while not any(f.done() for f in futures):
+            now = time.monotonic()
+            if now > deadline:
+                raise SwitchError(f"{client.srv_name}: no answer within {within:g} s")
+            if resend_s is not None and now - asked >= resend_s:
+                futures.append(client.call_async(request))
+                asked = now
             executor.spin_once(timeout_sec=0.01)
-        return future.result()
+        return next(f for f in futures if f.done()).result()
 
     try:
         clients: dict[str, tuple[Any, Any]] = {
@@ -96,10 +108,23 @@ def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = prin
             executor.spin_once(timeout_sec=0.05)
         settle = time.monotonic() + DISCOVERY_TIME
         states: dict[str, int] = {}
+        silent: set[str] = set()
         while True:
             for name, (get, _) in clients.items():
-                if name not in states and get.service_is_ready():
-                    states[name] = call(get, GetState.Request()).current_state.id
+                if name not in states and name not in silent and get.service_is_ready():
+                    try:
+                        # a live controller answers in milliseconds: the others' silence
+                        # is not waited for as long as the target's
+                        within = timeout if name == to else min(timeout, QUERY_TIMEOUT_S)
+                        states[name] = call(get, GetState.Request(), 1.0, within).current_state.id
+                    except SwitchError:
+                        if name == to:
+                            raise
+                        # listed by the graph, but no answer: a participant that died
+                        # without goodbye stays listed for its lease (~20 s). Not a
+                        # controller that can be switched off, nor one that commands
+                        silent.add(name)
+                        log(f"{get.srv_name}: listed, but no answer within {within:g} s: left out")
             if any(s == State.PRIMARY_STATE_ACTIVE for n, s in states.items() if n != to):
                 break
             if time.monotonic() > settle:
