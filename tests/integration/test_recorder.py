@@ -183,6 +183,7 @@ def test_a_killed_recorder_leaves_what_it_wrote_recoverable(tmp_path):
     """SIGKILL leaves an MCAP file without footer or metadata.yaml, which rosbags cannot
     open; scripts/recover_bag.py rewrites every message of the chunks on disk into a
     complete bag: a gap-free prefix of what was sent, in order."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.node import Node
     from ros_harness import RosHarness
     from script_module import run_script
@@ -203,7 +204,15 @@ def test_a_killed_recorder_leaves_what_it_wrote_recoverable(tmp_path):
         ros.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0, "the recorder")
         sent = 30_000
         for k in range(sent):
-            pub.publish(convert.joint_state(k * 1_000_000, ["joint1", "joint2"], np.full(2, k), np.zeros(2)))
+            message = convert.joint_state(k * 1_000_000, ["joint1", "joint2"], np.full(2, k), np.zeros(2))
+            for _ in range(100):  # a full history (keep-all, 1000) blocks 100 ms, then refuses:
+                try:  # the recorder is behind (a loaded machine); it is given time, as a writer's pace
+                    pub.publish(message)
+                    break
+                except _rclpy.RCLError:
+                    ros.spin_for(0.05)
+            else:
+                raise AssertionError(f"the recorder took no message for 15 s at {k}")
         mcap = bag / "bag.mcap"
         ros.spin_until(lambda: mcap.exists() and mcap.stat().st_size > 1_500_000, 30.0, "chunks on disk")
         proc.send_signal(signal.SIGKILL)
