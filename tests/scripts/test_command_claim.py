@@ -82,9 +82,10 @@ def simulator_totals(run) -> dict[str, str]:
 
 def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_path):
     duration, fights_for = 3.0, 0.4  # [s] simulated
-    # as processes: the simulator's start waits 2 s for the recorder's process to match, and
+    # as processes: the simulator's start waits for the recorder's readers (its "ready"), and
     # a step takes ~1 ms, which gives the intruder's discovery the margin below (the host,
-    # recording in its own process, starts at once and runs 3 s in about 1 s)
+    # recording in its own process, runs 3 s in about 1 s); the intruder, started before the
+    # launcher, answers once its writers have matched the simulator's and the recorder's readers
     form = ("--form", "processes")
     clean, _ = run(tmp_path, "clean", True, duration, [], *form)
     fought, printed = run(
