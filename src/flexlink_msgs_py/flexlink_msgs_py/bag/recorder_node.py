@@ -232,24 +232,21 @@ class RecorderNode(Node):
     def on_naming_timer(self) -> None:
         """Name the publishers the graph did not list yet while they are still in it: one
         that stopped commanding (a short run, an intruder's burst) is asked again too."""
-        for span in self.sources.spans:
-            if span.publisher and not self.sources.named(span.publisher):
-                node = self.directory.lookup(span.topic, span.publisher)
-                if node is not None:
-                    self.sources.name(span.publisher, node)
-                    self.get_logger().info(f"{span.topic}: commands from {node}")
+        self._name_the_unnamed(force=False)
 
-    def _name_the_unnamed(self) -> None:
-        """Ask the graph once more for publishers it did not name yet: one that commanded
-        for less than the directory's retry interval, before discovery had its node name,
-        was asked only while it was unknown (a CI run's intruder, 0.4 s of commands)."""
+    def _name_the_unnamed(self, force: bool = True) -> None:
+        """Ask the graph for publishers it did not name yet (``force``: even if it was asked
+        less than the directory's retry interval ago, as at close: one that commanded for
+        less than that interval, before discovery had its node name, was asked only while
+        it was unknown: a CI run's intruder, 0.4 s of commands)."""
         if not self.context.ok():  # a ROS shutdown: no graph to ask
             return
         for span in self.sources.spans:
             if span.publisher and not self.sources.named(span.publisher):
-                node = self.directory.lookup(span.topic, span.publisher, force=True)
+                node = self.directory.lookup(span.topic, span.publisher, force=force)
                 if node is not None:
                     self.sources.name(span.publisher, node)
+                    self.get_logger().info(f"{span.topic}: commands from {node}")
 
     def _make_callback(self, topic: str) -> Callable[[bytes], int | None]:
         resolved = self.resolve_topic_name(topic)
