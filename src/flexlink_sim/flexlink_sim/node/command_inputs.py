@@ -166,7 +166,9 @@ class CommandGate:
                 self._refuse(topic, who or _unnamed(gid), 1 + self._replaced.pop(gid, 0))
             else:
                 older = self._held.get(gid)
-                if older is not None and older[2] != since and older[1] != data:
+                # every arrival counts, equal bytes too: a constant unstamped effort repeats
+                # itself exactly (a CI run lost 50 of an unnamed intruder's 802 that way)
+                if older is not None and older[2] != since:
                     self._replaced[gid] = self._replaced.get(gid, 0) + 1  # never applied: counted later
                 self._held[gid] = (topic, data, since)
                 if self._hold_timer.is_canceled():
