@@ -2,10 +2,11 @@
 joint_states message with its own torque on joint_command (the same stamp) and on
 effort_controller/commands, as a forgotten test node or a second launcher would.
 
-    python tests/scripts/intruder.py [--lockstep] [--answer-for SECONDS]
+    python tests/scripts/intruder.py [--lockstep] [--answer-for SECONDS] [--until STAMP]
 
 ``--answer-for``: answer only the states stamped within SECONDS (simulated) of the first
-one it answers, then stay silent (default: all of them). ``--subscribers N``: answer only
+one it answers, then stay silent (default: all of them); ``--until``: and none stamped
+later than STAMP [s]. ``--subscribers N``: answer only
 once each of its command writers has matched N readers (the simulator's, and the
 recorder's if one runs), as the suite's own publishers wait: an answer sent before its
 writer knew the simulator's reader never reached it (a CI run counted 801 of 802).
@@ -29,9 +30,9 @@ TORQUE = [3.0, -3.0]
 
 
 class Intruder(Node):
-    def __init__(self, lockstep: bool, answer_for: float, subscribers: int = 1):
+    def __init__(self, lockstep: bool, answer_for: float, subscribers: int = 1, until: float = math.inf):
         super().__init__("intruder")
-        self.answer_for = answer_for
+        self.answer_for, self.until = answer_for, until
         self.subscribers = subscribers
         command_qos = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
         self.stamped = self.create_publisher(JointState, topics.JOINT_COMMAND, command_qos)
@@ -47,7 +48,7 @@ class Intruder(Node):
         writers = (self.stamped, self.effort)
         if any(w.get_subscription_count() < self.subscribers for w in writers):
             return  # its answer would reach nobody yet: not an answer
-        if self.sent and stamp - self.first > self.answer_for:
+        if stamp > self.until or (self.sent and stamp - self.first > self.answer_for):
             return
         self.first = stamp if not self.sent else self.first
         self.last = stamp
@@ -61,9 +62,10 @@ def main() -> int:
     parser.add_argument("--lockstep", action="store_true")
     parser.add_argument("--answer-for", type=float, default=math.inf, metavar="SECONDS")
     parser.add_argument("--subscribers", type=int, default=1, metavar="N")
+    parser.add_argument("--until", type=float, default=math.inf, metavar="STAMP")
     options = parser.parse_args()
     rclpy.init()
-    node = Intruder(options.lockstep, options.answer_for, options.subscribers)
+    node = Intruder(options.lockstep, options.answer_for, options.subscribers, options.until)
     executor = EventsExecutor()
     executor.add_node(node)
     try:

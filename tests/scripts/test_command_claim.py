@@ -81,20 +81,32 @@ def simulator_totals(run) -> dict[str, str]:
 
 
 def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_path):
-    duration, fights_for = 3.0, 0.4  # [s] simulated
-    # as processes: the simulator's start waits for the recorder's readers (its "ready"), and
-    # a step takes ~1 ms, which gives the intruder's discovery the margin below (the host,
-    # recording in its own process, runs 3 s in about 1 s); the intruder, started before the
-    # launcher, answers once its writers have matched the simulator's and the recorder's readers
-    form = ("--form", "processes")
+    # The intruder answers the states it gets, twice each (two topics), from the moment DDS
+    # discovery matched it (~0-3 s after the host started), for 0.4 s of them and none
+    # stamped after 4 s. Each of its answers must reach the simulator before the run ends,
+    # on a reliable keep-all reader, and be refused and counted. A datagram UDP dropped
+    # (a loaded CI machine: 800 of 802, the last of them with nothing behind to reveal
+    # the gap) is sent again on the writer's next heartbeat, Fast DDS's default period
+    # 3 s: so the host is paced (--lockstep-speed 1, at most real time) and the run goes on
+    # for >= 4 s of simulated, so of wall, time past the last answer. The clean run needs
+    # no pace: pacing changes no step.
+    duration, fights_for, until = 8.0, 0.4, 4.0  # [s] simulated
+    heartbeat_s = 3.0
+    form = ("--form", "host")
     clean, _ = run(tmp_path, "clean", True, duration, [], *form)
     fought, printed = run(
         tmp_path,
         "fought",
         True,
         duration,
-        [[str(INTRUDER), "--answer-for", str(fights_for), "--subscribers", "2"]],  # simulator, recorder
+        [
+            [
+                *(str(INTRUDER), "--answer-for", str(fights_for), "--until", str(until)),
+                *("--subscribers", "2"),  # the simulator's reader, the recorder's
+            ]
+        ],
         *form,
+        *("--lockstep-speed", "1"),
     )
     # the arm did exactly what the controller alone made it do
     np.testing.assert_array_equal(fought.true_state.position, clean.true_state.position)
@@ -102,19 +114,12 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
     totals = simulator_totals(fought)
     assert totals["command_claim"] == "/energy_controller"
     refused = int(totals["refused_commands"])
-    # the intruder answers the states it gets, twice each (two topics), from the moment DDS
-    # discovery matched it (~0-3 s here, so not always from the first step), for 0.4 s of
-    # them. 3 s of run leave room for a match 2.7 s late (~2 s of steps here, 0.85 ms a
-    # step) and still go on for >= 0.3 s more (~250 ms wall), so every one of its
-    # answers has reached the simulator before the end, on a reliable keep-all reader:
-    # each must have been refused and counted. (Answering to the end, a CI run saw 7 of its
-    # answers to the last steps still in flight when the simulator finished.)
     found = re.search(r"intruder: answered (\d+) states, stamped ([\d.]+) to ([\d.]+) s", printed)
     assert found, printed
     answered, last = int(found.group(1)), float(found.group(3))
     assert answered >= 1, printed
-    assert last <= duration - 0.3, printed
-    assert refused == 2 * answered, (answered, totals)
+    assert last <= until <= duration - heartbeat_s - 1.0, printed
+    assert refused == 2 * answered, (answered, totals, printed[-2000:])
     assert totals["refused_by_node"] == f"/intruder {refused}"
     assert simulator_totals(clean)["refused_commands"] == "0"
     warnings = [d for d in fought.diagnostics if d.name == "/simulator" and d.level == 1]
