@@ -165,6 +165,9 @@ def write_bag(
     logged=None,
     switch_at: float | None = None,
     followed_offset: list[float] | None = None,
+    junk: list[tuple[str, float, bytes]] = (),
+    junk_topics: tuple[str, ...] = (),
+    start_at: float = 0.0,
 ) -> None:
     """10 s at 200 Hz: θ = θd(1 − e^{−t/τ}), every mode AMP·sin(ωt), τ = (sin t, 2 cos t),
     simulator diagnostics (missed periods 3, one watchdog trip); with ``force``, a contact
@@ -174,8 +177,10 @@ def write_bag(
     ``switch_at``, a live hand-over from sliding mode to inverse dynamics then; with
     ``followed_offset`` c, the commands are joint_command answering each state and
     carrying the reference followed, θ_d = θ + c (so e = −c), and every 50th step also an
-    intruder's command of effort only. Messages are written in log-time order, as a
-    recorder writes them."""
+    intruder's command of effort only; ``junk`` (topic, t, bytes): those bytes logged too
+    at t; ``junk_topics``: each of their messages replaced by bytes no decoder takes;
+    ``start_at``: nothing before that time recorded (a recorder that matched late).
+    Messages are written in log-time order, as a recorder writes them."""
     wanted = topics or [
         "/sim/true_state",
         "/joint_states",
@@ -217,9 +222,10 @@ def write_bag(
             if wall is not None and topic != "/clock":
                 t += 2e-6  # logged after the step's /clock, which is sent after the stamp
             log = t if logged is None else logged(topic, k * DT, t)
-            pending.append((round(log * 1e9), len(pending), topic, TS.serialize_cdr(msg, types[topic])))
+            data = TS.serialize_cdr(msg, types[topic]) if topic not in junk_topics else JUNK
+            pending.append((round(log * 1e9), len(pending), topic, data))
 
-    for k in range(round(DURATION / DT) + 1):
+    for k in range(round(start_at / DT), round(DURATION / DT) + 1):
         t = k * DT
         ts = t if wall is None else wall(t)  # stamps and log times
         if wall is not None:  # the step's /clock: stamped states first, then the clock, sent and logged
@@ -323,9 +329,15 @@ def write_bag(
                 ts,
                 T_["diagnostic_msgs/msg/DiagnosticArray"](header=header(ts), status=[status]),
             )
+    for topic, t, data in junk:
+        pending.append((round(t * 1e9), len(pending), topic, data))
     for log, _, topic, data in sorted(pending):
         writer.write(conns[topic], log, data)
     writer.close()
+
+
+#: bytes no CDR decoder takes: a little-endian header, then a string length past the end
+JUNK = b"\x00\x01\x00\x00" + b"\xff\xff\xff\x7f" + bytes(5)
 
 
 def experiment(name: str, controller: dict, **extra) -> dict:
@@ -373,6 +385,130 @@ def test_tracking_is_measured_against_the_reference_the_controller_followed(tmp_
     assert j["steady_state_error_rms_rad"] == pytest.approx([abs(x) for x in c], abs=1e-12)
     assert j["iae_rad_s"] == pytest.approx([abs(x) * DURATION for x in c], rel=1e-9)
     assert m["torque"]["peak_Nm"] == pytest.approx([3.0, 3.0])  # the intruder's commands are read too
+
+
+def _metrics_of(bag: Path) -> dict:
+    from flexlink_control.studies.report import compute_metrics, describe
+    from flexlink_msgs_py.bag.reader import read_run
+
+    m = compute_metrics(describe(read_run(bag)))
+    return {k: v for k, v in m.items() if k not in ("bag", "skipped_messages")}
+
+
+def test_junk_in_a_bag_is_left_out_counted_and_named_and_the_rest_reported_as_usual(tmp_path):
+    """A foreign node in the run's domain, a corrupt sample: the recorder keeps what it got,
+    the report skips what it cannot use, says so, and measures the rest as without it."""
+    clean, dirty = tmp_path / "clean", tmp_path / "dirty"
+    spec = experiment("junk", {"name": "energy"}, mode="lockstep")
+    write_bag(clean, experiment=spec)
+    layout = T_["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+    three = T_["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.array([9.0, 9.0, 9.0]))
+    foreign = joint_state(1.0, ["wheel_left", "wheel_right"], [1.0, 2.0], [0.0, 0.0])
+    junk = [
+        ("/effort_controller/commands", 1.0025, JUNK),
+        ("/effort_controller/commands", 2.0025, JUNK),
+        ("/effort_controller/commands", 3.0025, TS.serialize_cdr(three, "std_msgs/msg/Float64MultiArray")),
+        ("/joint_states", 1.0025, TS.serialize_cdr(foreign, "sensor_msgs/msg/JointState")),
+        ("/sim/true_state", 4.0025, JUNK),
+        ("/diagnostics", 5.0025, JUNK),
+    ]
+    write_bag(dirty, experiment=spec, junk=junk)
+    from flexlink_msgs_py.bag.reader import read_run
+
+    steps = round(DURATION / DT) + 1
+    run = read_run(dirty, measurements=True)
+    got = {(k.topic, k.reason.split(":")[0]): (k.count, k.of) for k in run.skipped}
+    assert got == {
+        ("effort_controller/commands", "undecodable"): (2, steps + 3),
+        ("effort_controller/commands", "of a foreign layout"): (1, steps + 3),
+        ("joint_states", "of a foreign layout"): (1, steps + 1),
+        ("sim/true_state", "undecodable"): (1, steps + 1),
+        ("/diagnostics", "undecodable"): (1, steps // 200 + 2),
+    }
+    assert run.joint_states is not None
+    assert run.joint_states.names == ("joint1", "joint2")
+    # everything else is read as from the clean bag
+    assert _metrics_of(dirty) == _metrics_of(clean)
+    out = run_report(str(dirty), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    assert "report: junk: effort_controller/commands: 2 of" in out.stdout
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert {(k["topic"], k["count"]) for k in m["skipped_messages"]} == {
+        (topic, count) for (topic, _), (count, _) in got.items() if topic != "joint_states"
+    }  # the report reads no measurements
+    index = (tmp_path / "r" / "index.md").read_text()
+    assert "**Left out**" in index
+    assert "- sim/true_state: 1 of 2002 messages undecodable, skipped" in index
+    # a topic of nothing but junk is read as absent, and said to be
+    write_bag(tmp_path / "measureless", experiment=spec, junk_topics=("/joint_states",))
+    run = read_run(tmp_path / "measureless", measurements=True)
+    assert run.joint_states is None
+    (skipped,) = run.skipped
+    assert skipped.whole_topic
+    assert skipped.text() == "joint_states: all 2001 messages undecodable: the topic is read as absent"
+
+
+def test_junk_on_a_command_topic_names_the_publishers_sending_then(tmp_path):
+    """The recorder's spans say who was sending on a command topic when junk was logged."""
+    from flexlink_msgs_py.bag.reader import read_run
+    from flexlink_msgs_py.bag.sources import SOURCES_KEY, Span, dump_spans
+
+    bag = tmp_path / "bag"
+    junk = [("/effort_controller/commands", 6.5, JUNK)]
+    write_bag(bag, experiment=experiment("x", {"name": "energy"}), junk=junk)
+    spans = [
+        Span("/effort_controller/commands", "/energy_controller", 0, round(DURATION * 1e9), 2001),
+        Span("/effort_controller/commands", "/foreign", 6_000_000_000, 7_000_000_000, 1),
+        Span("/effort_controller/commands", "/gone", 1_000_000_000, 2_000_000_000, 5),
+    ]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    meta["rosbag2_bagfile_information"]["custom_data"][SOURCES_KEY] = dump_spans(spans)
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    (skipped,) = read_run(bag).skipped
+    assert skipped.publishers == ("/energy_controller", "/foreign")
+    assert "(sent while /energy_controller, /foreign commanded)" in skipped.text()
+
+
+def test_a_bag_whose_true_state_is_all_junk_is_one_line_and_exit_2(tmp_path):
+    bag = tmp_path / "bag"
+    write_bag(bag, experiment=experiment("x", {"name": "energy"}), junk_topics=("/sim/true_state",))
+    out = run_report(str(bag), "--out", str(tmp_path / "r"))
+    assert out.returncode == 2, out.stdout + out.stderr
+    said = "no sim/true_state message can be read: sim/true_state: all 2001 messages undecodable"
+    assert said in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_bag_that_starts_late_is_reported_on_the_runs_own_time_with_a_note(tmp_path, mode):
+    """The recorder matched 2 s into the run: nothing is shifted to 0; settling is the run's
+    own time; the report says where the bag starts."""
+    bag = tmp_path / "bag"
+    wall = (lambda t: 1.7e9 + 1.25 * t) if mode == "realtime" else None  # stamps in wall time
+    write_bag(bag, experiment=experiment("late", {"name": "energy"}, mode=mode), start_at=2.0, wall=wall)
+    from flexlink_msgs_py.bag.reader import read_run
+
+    run = read_run(bag)
+    assert run.recorded_from_s == pytest.approx(2.0, abs=1e-9)
+    assert run.starts_late
+    assert run.true_state.t[-1] == pytest.approx(DURATION, abs=1e-9)
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    assert "report: late: recorded from t = 2.000 s" in out.stdout
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert m["recorded_from_s"] == pytest.approx(2.0, abs=1e-9)
+    from flexlink_control.studies.report import LAST_WINDOW_S
+
+    steady = [DURATION - LAST_WINDOW_S, DURATION]
+    assert m["windows"]["steady_s"] == pytest.approx(steady, abs=1e-9)
+    # θ = θd(1 − e^{−t/τ}), the step taken from the first recorded state θ(2 s): inside 2 %
+    # of it once θd e^{−t/τ} <= 0.02 θd e^{−2/τ}, at t = 2 + τ ln 50 on the run's clock
+    theta2 = [x * (1 - math.exp(-2.0 / TAU)) for x in SETPOINT]
+    for j, settled in enumerate(m["joints"]["settling_time_s"]):
+        band = 0.02 * abs(SETPOINT[j] - theta2[j])
+        exact = -TAU * math.log(band / abs(SETPOINT[j]))
+        assert exact - DT <= settled <= exact + DT, (j, settled, exact)
+    assert "**Recorded from t = 2.000 s**" in (tmp_path / "r" / "index.md").read_text()
 
 
 def test_a_diverged_run_is_reported_with_the_simulated_time_it_stopped(tmp_path):

@@ -155,7 +155,7 @@ class Run:
                 t = diag.t
                 if self.data.experiment.get("mode") == "lockstep":  # stamps are sim time
                     with contextlib.suppress(KeyError, ValueError):
-                        t = float(diag.values["sim_time_s"]) - self.data.t0_ns * 1e-9
+                        t = float(diag.values["sim_time_s"]) - self.data.t0_ns * 1e-9  # t0: sim time 0
                 return t, diag.message.removeprefix("integration stopped: ")
         return None
 
@@ -266,7 +266,12 @@ def compute_metrics(run: Run) -> dict[str, Any]:
         "state_source": run.state_source,
         "mode": run.data.experiment.get("mode"),
         "duration_s": float(t[-1] - t[0]),
+        "recorded_from_s": run.data.recorded_from_s,  # > 0: the recorder missed the first steps
     }
+    out["skipped_messages"] = [
+        {"topic": k.topic, "reason": k.reason, "count": k.count, "of": k.of, "publishers": list(k.publishers)}
+        for k in run.data.skipped
+    ]
     div = run.divergence()
     out["diverged"] = {"t_s": div[0], "reason": div[1]} if div else None
     joint_target = run.controller != "force"  # the force law has no joint set-point
@@ -283,7 +288,7 @@ def compute_metrics(run: Run) -> dict[str, Any]:
     modes = run.data.true_state.position[:, n:]
     out["vibration"] = {"names": run.mode_names(), "rms_last_5s": _floats(metrics.rms(modes[last]))}
     # the windows actually used: "last 5 s" of a 2 s run is the whole run
-    out["windows"] = {"steady_s": [float(t[last][0] - t[0]), float(t[-1] - t[0])], "force_s": None}
+    out["windows"] = {"steady_s": [float(t[last][0]), float(t[-1])], "force_s": None}
     out["model_validity"] = None
     if _physical(run):  # the book's (5.86) coordinates are not deflections: no slope bound
         assert run.model is not None
@@ -1015,6 +1020,16 @@ def write_index(
                 f"{c['commands']} commands"
                 for c in spans
             ]
+        if run.data.starts_late:
+            lines += [
+                "",
+                f"**Recorded from t = {run.data.recorded_from_s:.3f} s**: the bag holds no earlier "
+                "step (its recorder matched late). Times are the run's own; the step response "
+                "is measured from the first recorded state.",
+            ]
+        if run.data.skipped:
+            lines += ["", "**Left out**: messages the reader could not use (docs/reliability.md):", ""]
+            lines += [f"- {k.text()}" for k in run.data.skipped]
         if m["diverged"]:
             lines += ["", f"**Diverged** at t = {m['diverged']['t_s']:.2f} s: {m['diverged']['reason']}."]
         elif outcome(m) != "ran":
@@ -1062,6 +1077,10 @@ def report(
     all_metrics = [compute_metrics(r) for r in runs]
     figures: dict[str, list[Path]] = {}
     for run in runs:
+        if run.data.starts_late:
+            log(f"report: {run.name}: recorded from t = {run.data.recorded_from_s:.3f} s (the run's time)")
+        for skipped in run.data.skipped:
+            log(f"report: {run.name}: {skipped.text()}")
         log(f"report: {run.name}: figures")
         figures[run.name] = run_figures(run, out / run.name, svg, animate, instants)
     figures["overlay"] = overlay_figures(runs, out, svg)

@@ -1,7 +1,10 @@
 """Read a flexlink rosbag2 (written by the recorder) into numpy arrays, without a ROS graph.
 
-Uses ``rosbags`` only: no rclpy, no running nodes. Times are seconds of simulated time
-since the first ``sim/true_state``. Stamped messages use their header stamp; commands
+Uses ``rosbags`` only: no rclpy, no running nodes. Times are seconds of simulated time,
+the run's own: a bag whose recorder missed the first steps starts where it started
+(:attr:`RunData.recorded_from_s` > 0), it is never shifted to 0. Only a real-time bag
+without ``/clock`` (wall stamps, nothing to map them) counts from its first
+``sim/true_state``. Stamped messages use their header stamp; commands
 (``Float64MultiArray``, no header) use the recorder's log time, which in lockstep is the
 sim clock of the step they answer. In real time, stamps and log times are wall time,
 and the recorded ``/clock`` maps them to sim time (see ``_Clock``).
@@ -12,6 +15,13 @@ spans of each command publisher (``custom_data[SOURCES_KEY]``): :meth:`RunData.c
 says which node, and which controller plugin (from its hand-over status), commanded when.
 The suite's controllers put the reference they followed into each ``joint_command``
 (position θ_d, velocity θ̇_d): :attr:`RunData.followed` is what was tracked, step by step.
+
+A bag with junk is still a bag: the recorder keeps whatever it received (a foreign node
+in the run's domain, a corrupt sample), and the reader leaves out, and counts per topic
+(:attr:`RunData.skipped`), each message it cannot decode and each one whose layout is not
+its topic's (a JointState with other joint names or array sizes than the topic's most
+common, a command of another width). On the command topics the recorder's spans say
+which publishers were sending then. A topic left with no message is read as absent.
 """
 
 from __future__ import annotations
@@ -27,11 +37,12 @@ import yaml
 from numpy.typing import NDArray
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.bag.recorder_spec import EXPERIMENT_KEY
-from flexlink_msgs_py.bag.sources import SOURCES_KEY, SourcesError, load_spans
+from flexlink_msgs_py.bag.sources import SOURCES_KEY, SourcesError, Span, load_spans
 from flexlink_msgs_py.codec import cdr
 from flexlink_msgs_py.errors import ConversionError, InputError
 
@@ -44,6 +55,7 @@ __all__ = [
     "MissingTopicsError",
     "RunData",
     "Signal",
+    "Skipped",
     "read_run",
     "topic_digests",
 ]
@@ -120,6 +132,59 @@ class Commander:
         return self.controller or self.node
 
 
+@dataclass(frozen=True)
+class Skipped:
+    """Messages of one topic the reader left out: ``count`` of the topic's ``of``, and why
+    (``reason``: 'undecodable', or what is foreign about their layout); ``publishers``:
+    on a command topic, the nodes the recorder saw sending on it while they were logged
+    (its spans), else empty (the bag does not say)."""
+
+    topic: str
+    reason: str
+    count: int
+    of: int
+    publishers: tuple[str, ...] = ()
+
+    @property
+    def whole_topic(self) -> bool:
+        """Nothing of the topic could be read: it is reported as absent."""
+        return self.count >= self.of
+
+    def text(self) -> str:
+        """One line for a report, e.g. ``joint_command: 3 of 2001 messages undecodable
+        (sent while /intruder, /energy_controller commanded), skipped``."""
+        what = f"all {self.count} messages" if self.whole_topic else f"{self.count} of {self.of} messages"
+        who = f" (sent while {', '.join(self.publishers)} commanded)" if self.publishers else ""
+        end = ": the topic is read as absent" if self.whole_topic else ", skipped"
+        return f"{self.topic}: {what} {self.reason}{who}{end}"
+
+
+class _Skips:
+    """What :func:`read_run` leaves out, by topic and reason: the log times [ns]."""
+
+    def __init__(self) -> None:
+        self.times: dict[tuple[str, str], list[int]] = {}
+
+    def add(self, topic: str, reason: str, log_ns: int) -> None:
+        self.times.setdefault((topic, reason), []).append(log_ns)
+
+    def resolve(self, counts: Mapping[str, int], spans: list[Span]) -> list[Skipped]:
+        out = []
+        for (topic, reason), times in self.times.items():
+            lo, hi = min(times), max(times)
+            senders = sorted(
+                {
+                    s.publisher
+                    for s in spans
+                    if _relative(s.topic) == topic and s.first_ns <= hi and s.last_ns >= lo
+                }
+            )
+            out.append(
+                Skipped(topic, reason, len(times), max(counts.get(topic, 0), len(times)), tuple(senders))
+            )
+        return sorted(out, key=lambda k: (k.topic, k.reason))
+
+
 @dataclass
 class RunData:
     """One recorded run. Arrays ``(k, ·)`` per topic; ``None`` for a topic not recorded."""
@@ -127,7 +192,7 @@ class RunData:
     path: Path
     topics: dict[str, int]  # topic → message count
     experiment: dict[str, Any]  # the launcher's description; {} if the bag has none
-    t0_ns: int  # the first sim/true_state stamp
+    t0_ns: int  # the stamp [ns] of t = 0: sim time 0, or a bag without /clock's first true state
     sim_time_from_clock: bool  # real time: times mapped to sim time through /clock
     true_state: Signal
     command_t: FloatArray  # (k,) [s]
@@ -156,6 +221,8 @@ class RunData:
     #: who sent the commands read into ``command``, in the order they started; empty for
     #: a bag recorded before the recorder kept them
     command_sources: list[Commander] = field(default_factory=list)
+    #: messages left out (junk, foreign layouts), by topic and reason
+    skipped: list[Skipped] = field(default_factory=list)
 
     def commanders(self) -> list[Commander]:
         """:attr:`command_sources`, each named by the plugin its node announced."""
@@ -181,13 +248,27 @@ class RunData:
     def n_joints(self) -> int:
         return int(self.command.shape[1])
 
+    @property
+    def recorded_from_s(self) -> float:
+        """The time [s] of the first recorded true state: 0 when the bag holds the run
+        from its first step."""
+        return float(self.true_state.t[0])
+
+    @property
+    def starts_late(self) -> bool:
+        """The recorder missed the run's first steps (more than one period)."""
+        t = self.true_state.t
+        period = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        return t.size > 1 and self.recorded_from_s > 1.5 * period
+
 
 def _stamp_ns(msg: Any) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
 class _Clock:
-    """Recorded nanoseconds → seconds of simulated time since the first true state.
+    """Recorded nanoseconds → seconds of simulated time (``sim_stamps``: the stamps are
+    sim time already; else, without a ``/clock`` to map them, since the first true state).
 
     In lockstep every stamp and log time is sim time already. In real time they are wall
     time, and a simulator that misses periods simulates less than the wall clock shows.
@@ -205,8 +286,8 @@ class _Clock:
     tip) is that step; commands, references and diagnostics are the step of the last
     ``/clock`` logged before them (a command is applied when it arrives)."""
 
-    def __init__(self, truth: _Series, clock: list[tuple[int, Any]]):
-        first = int(truth.data.stamp_ns[0])
+    def __init__(self, truth: _Series, clock: list[tuple[int, Any]], sim_stamps: bool = False):
+        first = 0 if sim_stamps else int(truth.data.stamp_ns[0])
         self.mapped = len(clock) >= 2
         self.stamp_sim: dict[int, int] = {}
         if self.mapped:
@@ -214,7 +295,7 @@ class _Clock:
             self.clock_sim = np.array([_clock_ns(m) for _, m in clock], dtype=np.int64)
             sims = self._match_stamps(truth.data.stamp_ns)
             self.stamp_sim = dict(zip(truth.data.stamp_ns.tolist(), sims.tolist(), strict=True))
-            first = self.stamp_sim[first]
+            first = 0  # the recorded /clock is the run's sim time
         self.origin = first
 
     def _match_stamps(self, stamps: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -261,13 +342,59 @@ class _Series:
 
 
 def _series(
-    logged: list[tuple[int, bytes]], optional: tuple[bool, bool, bool] = (False, False, False)
-) -> _Series:
+    logged: list[tuple[int, bytes]],
+    topic: str,
+    skips: _Skips,
+    optional: tuple[bool, bool, bool] = (False, False, False),
+) -> _Series | None:
+    """The JointStates of ``topic`` decoded; those that are junk or of a foreign layout
+    left out into ``skips``; None if none is left."""
+    if not logged:
+        return None
     try:
         data = cdr.decode_joint_states([raw for _, raw in logged], optional)
-    except ConversionError as exc:
-        raise BagError(str(exc)) from exc
-    return _Series(np.array([log for log, _ in logged], dtype=np.int64), data)
+        return _Series(np.array([log for log, _ in logged], dtype=np.int64), data)
+    except ConversionError:
+        pass  # one message at a time, below: the fast path stays the one for clean bags
+    decoded: list[tuple[int, bytes, cdr.JointStateData]] = []
+    for log_ns, raw in logged:
+        try:
+            decoded.append((log_ns, raw, cdr.decode_joint_state(raw)))
+        except ConversionError:
+            skips.add(topic, "undecodable", log_ns)
+    groups: dict[tuple[Any, ...], list[tuple[int, bytes]]] = {}
+    for log_ns, raw, msg in decoded:
+        m = len(msg.names)
+        sizes = (msg.position.size, msg.velocity.size, msg.effort.size)
+        layout = tuple(size if not opt else size in (0, m) for size, opt in zip(sizes, optional, strict=True))
+        consistent = all(size in (0, m) for size in sizes)
+        groups.setdefault((msg.names, layout, consistent), []).append((log_ns, raw))
+    good = [key for key in groups if key[2]]
+    if not good:
+        for (_names, _layout, _ok), items in groups.items():
+            for log_ns, _ in items:
+                skips.add(topic, "malformed: arrays neither empty nor one value per name", log_ns)
+        return None
+    best = max(good, key=lambda key: len(groups[key]))  # the topic's layout: its most messages'
+    for key, items in groups.items():
+        if key != best:
+            reason = _foreign(key, best)
+            for log_ns, _ in items:
+                skips.add(topic, reason, log_ns)
+    kept = groups[best]  # in log order, as the bag has them
+    data = cdr.decode_joint_states([raw for _, raw in kept], optional)
+    return _Series(np.array([log for log, _ in kept], dtype=np.int64), data)
+
+
+def _foreign(key: tuple[Any, ...], best: tuple[Any, ...]) -> str:
+    """Why JointStates of the layout ``key`` are not the topic's (``best``)."""
+    names, layout, consistent = key
+    if not consistent:
+        return "malformed: arrays neither empty nor one value per name"
+    if names != best[0]:
+        shown = ", ".join(names[:4]) + (", …" if len(names) > 4 else "")
+        return f"of a foreign layout: names ({shown}), not the topic's ({len(best[0])} names)"
+    return f"of a foreign layout: arrays of {layout} values, not the topic's {best[1]}"
 
 
 def _joint_signal(series: _Series, clock: _Clock) -> Signal:
@@ -328,6 +455,7 @@ def read_run(
     if experiment.get("contact") or not experiment:
         wanted |= {topics.END_EFFECTOR, topics.CONTACT_WRENCH, topics.FORCE_REFERENCE}
     rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
+    skips = _Skips()
     try:
         with Reader(path) as reader:
             counts: dict[str, int] = {}
@@ -348,8 +476,11 @@ def read_run(
                 topic = selected[conn.id]
                 if conn.msgtype == _JOINT_STATE:
                     rows[topic].append((log_ns, raw))  # decoded below, all at once
-                else:
+                    continue
+                try:
                     rows[topic].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
+                except SerdeError:
+                    skips.add(topic, "undecodable", log_ns)
     except MissingTopicsError:
         raise
     except (ReaderError, OSError, KeyError, ValueError, AssertionError, IndexError, EOFError) as exc:
@@ -359,25 +490,25 @@ def read_run(
             raise MissingTopicsError(path, [topic], present)
 
     try:
-        truth = _series(rows[topics.TRUE_STATE])
-        t0 = int(truth.data.stamp_ns[0])
-        clock = _Clock(truth, rows.get(topics.CLOCK, []))
+        spans = load_spans(custom[SOURCES_KEY]) if SOURCES_KEY in custom else []
+        truth = _series(rows[topics.TRUE_STATE], topics.TRUE_STATE, skips)
+        if truth is None:
+            lost = "; ".join(k.text() for k in skips.resolve(counts, spans) if k.topic == topics.TRUE_STATE)
+            raise BagError(f"{path}: no {topics.TRUE_STATE} message can be read: {lost}")
+        clock = _Clock(truth, rows.get(topics.CLOCK, []), sim_stamps=experiment.get("mode") == "lockstep")
+        t0 = clock.origin
         true_state = _joint_signal(truth, clock)
-        stamped = bool(rows[topics.JOINT_COMMAND])
-        commands = rows[topics.JOINT_COMMAND] if stamped else rows[topics.EFFORT_COMMANDS]
-        if not commands:
+        sent = _series(rows[topics.JOINT_COMMAND], topics.JOINT_COMMAND, skips, optional=(True, True, False))
+        stamped = sent is not None
+        efforts = _widest_agreed(rows[topics.EFFORT_COMMANDS], skips) if not stamped else []
+        if not stamped and not efforts:
             raise MissingTopicsError(path, [f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})"], present)
-        command_t = clock.logs([log for log, _ in commands])
-        sent = None
-        if stamped:  # position and velocity: the reference followed, from the suite's controllers
-            sent = _series(commands, optional=(True, True, False))
+        if sent is not None:  # position and velocity: the reference followed, from the suite's controllers
+            command_t = clock.logs(sent.logs)
             command = sent.data.effort
         else:
-            efforts = [m.data for _, m in commands]
-            widths = {len(v) for v in efforts}
-            if len(widths) != 1:
-                raise BagError(f"{path}: commands of different lengths {sorted(widths)}")
-            command = np.array(efforts, dtype=float).reshape(len(commands), widths.pop())
+            command_t = clock.logs([log for log, _ in efforts])
+            command = np.array([v for _, v in efforts], dtype=float)
         run = RunData(
             path=path,
             topics=counts,
@@ -396,10 +527,12 @@ def read_run(
                 order = np.argsort(answered, kind="stable")  # arrival order: by the state answered
                 run.followed_t = answered[order]
                 run.followed, run.followed_rate = d.position[carried][order], d.velocity[carried][order]
-        if rows.get(topics.JOINT_STATES):
-            run.joint_states = _joint_signal(_series(rows[topics.JOINT_STATES]), clock)
-        if rows[topics.STATE_ESTIMATE]:
-            run.state_estimate = _joint_signal(_series(rows[topics.STATE_ESTIMATE]), clock)
+        measured = _series(rows.get(topics.JOINT_STATES, []), topics.JOINT_STATES, skips)
+        if measured is not None:
+            run.joint_states = _joint_signal(measured, clock)
+        estimate = _series(rows[topics.STATE_ESTIMATE], topics.STATE_ESTIMATE, skips)
+        if estimate is not None:
+            run.state_estimate = _joint_signal(estimate, clock)
         if rows.get(topics.END_EFFECTOR):
             ee = [m for _, m in rows[topics.END_EFFECTOR]]
             run.end_effector_t = clock.stamps(
@@ -433,12 +566,14 @@ def read_run(
                 plugin = next((kv.value for kv in st.values if kv.key == "controller"), "")
                 if plugin:
                     run.handoff_controllers[str(st.name)] = str(plugin)
-        if SOURCES_KEY in custom:
-            used = topics.JOINT_COMMAND if stamped else topics.EFFORT_COMMANDS
-            spans = [s for s in load_spans(custom[SOURCES_KEY]) if _relative(s.topic) == used]
-            for s in spans:
-                t_from, t_to = clock.logs([s.first_ns, s.last_ns])
-                run.command_sources.append(Commander(float(t_from), float(t_to), s.publisher, "", s.count))
+        used = topics.JOINT_COMMAND if stamped else topics.EFFORT_COMMANDS
+        for span in spans:
+            if _relative(span.topic) == used:
+                t_from, t_to = clock.logs([span.first_ns, span.last_ns])
+                run.command_sources.append(
+                    Commander(float(t_from), float(t_to), span.publisher, "", span.count)
+                )
+        run.skipped = skips.resolve(counts, spans)
     except SourcesError as exc:
         raise BagError(f"{path}: metadata {exc}") from exc
     except (AttributeError, TypeError, ValueError) as exc:
@@ -446,6 +581,26 @@ def read_run(
             raise
         raise BagError(f"{path}: messages are not those of a flexlink run: {exc}") from exc
     return run
+
+
+def _widest_agreed(logged: list[tuple[int, Any]], skips: _Skips) -> list[tuple[int, Any]]:
+    """The Float64MultiArray commands of the width most of them have, as (log time,
+    values); the others left out into ``skips``."""
+    widths: dict[int, int] = {}
+    for _, msg in logged:
+        widths[len(msg.data)] = widths.get(len(msg.data), 0) + 1
+    if not widths:
+        return []
+    width = max(widths, key=lambda w: widths[w])
+    kept = []
+    for log_ns, msg in logged:
+        if len(msg.data) == width:
+            kept.append((log_ns, msg.data))
+        else:
+            skips.add(
+                topics.EFFORT_COMMANDS, f"of a foreign layout: {len(msg.data)} values, not {width}", log_ns
+            )
+    return kept
 
 
 def topic_digests(path: Path) -> dict[str, tuple[int, str]]:
