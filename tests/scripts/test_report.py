@@ -737,6 +737,7 @@ def test_a_bag_without_metadata_needs_the_setpoint_and_takes_it_from_the_command
         ("empty_dir", "cannot read the bag"),
         ("no_such_dir", "not a rosbag2 directory"),
         ("corrupt_storage", "cannot read the bag"),
+        ("killed_recorder", "rewrites what reached the disk into a new bag"),
         ("corrupt_metadata", "cannot read the bag"),
         ("wrong_preset", "preset 'single' has 3 coordinates"),
         ("malformed_metadata", "experiment metadata is malformed"),
@@ -754,6 +755,12 @@ def test_broken_bags_give_a_clear_message_and_exit_2(tmp_path, make, message):
         (storage,) = bag.glob("*.mcap")
         data = storage.read_bytes()
         storage.write_bytes(data[: len(data) // 3])
+    elif make == "killed_recorder":  # no metadata.yaml, the MCAP cut: scripts/recover_bag.py's case
+        write_bag(bag, experiment=experiment("x", {"name": "energy"}))
+        (bag / "metadata.yaml").unlink()
+        (storage,) = bag.glob("*.mcap")
+        storage.write_bytes(storage.read_bytes()[:-100])
+        message = f"recorder was killed, `scripts/recover_bag.py {bag} NEW` rewrites what reached the disk"
     elif make == "corrupt_metadata":
         write_bag(bag, experiment=experiment("x", {"name": "energy"}))
         (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")

@@ -429,7 +429,7 @@ def read_run(
     try:
         custom = _custom_data(path)
     except (OSError, yaml.YAMLError) as exc:
-        raise BagError(f"{path}: cannot read the bag: {exc}") from exc
+        raise BagError(f"{path}: cannot read the bag: {exc}{_recovery_hint(path)}") from exc
     experiment: dict[str, Any] = {}
     if EXPERIMENT_KEY in custom:
         try:
@@ -484,7 +484,7 @@ def read_run(
     except MissingTopicsError:
         raise
     except (ReaderError, OSError, KeyError, ValueError, AssertionError, IndexError, EOFError) as exc:
-        raise BagError(f"{path}: cannot read the bag: {exc}") from exc
+        raise BagError(f"{path}: cannot read the bag: {exc}{_recovery_hint(path)}") from exc
     for topic in require:  # counted in the metadata but absent from the storage
         if not rows.get(topic):
             raise MissingTopicsError(path, [topic], present)
@@ -581,6 +581,17 @@ def read_run(
             raise
         raise BagError(f"{path}: messages are not those of a flexlink run: {exc}") from exc
     return run
+
+
+def _recovery_hint(path: Path) -> str:
+    """What to try on an unreadable bag with an MCAP file: the recorder may have been
+    killed before it wrote the file's end and ``metadata.yaml``."""
+    if not any(path.glob("*.mcap")):
+        return ""
+    return (
+        f" (if its recorder was killed, `scripts/recover_bag.py {path} NEW` rewrites what "
+        "reached the disk into a new bag)"
+    )
 
 
 def _widest_agreed(logged: list[tuple[int, Any]], skips: _Skips) -> list[tuple[int, Any]]:
