@@ -27,13 +27,13 @@ which publishers were sending then. A topic left with no message is read as abse
 from __future__ import annotations
 
 import hashlib
+import struct
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
@@ -45,6 +45,7 @@ from flexlink_msgs_py.bag.recorder_spec import EXPERIMENT_KEY
 from flexlink_msgs_py.bag.sources import SOURCES_KEY, SourcesError, Span, load_spans
 from flexlink_msgs_py.codec import cdr
 from flexlink_msgs_py.errors import ConversionError, InputError
+from flexlink_msgs_py.yaml_files import YamlFileError, parse_yaml, read_yaml
 
 __all__ = [
     "EXPERIMENT_KEY",
@@ -428,14 +429,14 @@ def read_run(
     typestore = get_typestore(Stores.ROS2_KILTED)
     try:
         custom = _custom_data(path)
-    except (OSError, yaml.YAMLError) as exc:
-        raise BagError(f"{path}: cannot read the bag: {exc}{_recovery_hint(path)}") from exc
+    except YamlFileError as exc:
+        raise BagError(f"{path}: cannot read the bag: {exc.detail}{_recovery_hint(path)}") from None
     experiment: dict[str, Any] = {}
     if EXPERIMENT_KEY in custom:
         try:
-            loaded = yaml.safe_load(custom[EXPERIMENT_KEY])
-        except yaml.YAMLError as exc:
-            raise BagError(f"{path}: metadata {EXPERIMENT_KEY} is not valid YAML: {exc}") from exc
+            loaded = parse_yaml(custom[EXPERIMENT_KEY], f"metadata {EXPERIMENT_KEY}")
+        except YamlFileError as exc:
+            raise BagError(f"{path}: {exc}") from None
         if isinstance(loaded, dict):
             experiment = loaded
     wanted = {
@@ -483,8 +484,23 @@ def read_run(
                     skips.add(topic, "undecodable", log_ns)
     except MissingTopicsError:
         raise
-    except (ReaderError, OSError, KeyError, ValueError, AssertionError, IndexError, EOFError) as exc:
-        raise BagError(f"{path}: cannot read the bag: {exc}{_recovery_hint(path)}") from exc
+    except (
+        ReaderError,
+        OSError,
+        KeyError,
+        ValueError,
+        AssertionError,
+        IndexError,
+        EOFError,
+        struct.error,
+        TypeError,
+    ) as exc:  # rosbags' own, and what its MCAP and metadata parsers let through (found by fuzzing)
+        raise BagError(f"{path}: cannot read the bag: {_one_line(exc)}{_recovery_hint(path)}") from exc
+    except (MemoryError, OverflowError) as exc:  # rosbags allocates what a record's size field says
+        raise BagError(
+            f"{path}: cannot read the bag: a record claims more bytes than can be read "
+            f"({type(exc).__name__}): the storage is corrupt{_recovery_hint(path)}"
+        ) from None
     for topic in require:  # counted in the metadata but absent from the storage
         if not rows.get(topic):
             raise MissingTopicsError(path, [topic], present)
@@ -631,11 +647,22 @@ def _clock_ns(msg: Any) -> int:
 
 
 def _custom_data(path: Path) -> dict[str, str]:
-    """The ``custom_data`` of the bag's ``metadata.yaml`` (rosbag2 format version ≥ 6)."""
-    doc = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+    """The ``custom_data`` of the bag's ``metadata.yaml`` (rosbag2 format version ≥ 6);
+    entries that are not text are left out.
+
+    Raises:
+        YamlFileError: no such file, not a file, not text or not YAML (one line)."""
+    doc = read_yaml(path / "metadata.yaml")
     info = doc.get("rosbag2_bagfile_information", {}) if isinstance(doc, dict) else {}
     custom = info.get("custom_data") if isinstance(info, dict) else None
-    return dict(custom) if isinstance(custom, dict) else {}
+    if not isinstance(custom, dict):
+        return {}
+    return {str(k): v for k, v in custom.items() if isinstance(v, str)}
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line (YAML's and rosbags' span several)."""
+    return " ".join(str(exc).split())
 
 
 def _relative(topic: str) -> str:
