@@ -238,6 +238,7 @@ def test_divergence_stops_integration_and_reset_restores_x0(ros):
     ros.spin_until(future.done, DISCOVERY_TIMEOUT, "the reset")
     assert future.result().success
     assert sim.sim.diverged is None
+    assert sim.sim.diverged_at is None
     np.testing.assert_array_equal(sim.sim.x[:6], np.zeros(6))
 
 

@@ -585,5 +585,30 @@ def test_a_run_that_keeps_real_time_has_no_warning(tmp_path):
     text = wiring.load_warning(summary)
     assert text is not None
     assert text.startswith("the run was not real time: 0.60× real time, 400 of 1000 periods missed (40 %)")
+    summary.write_text('{"diverged": "state is not finite", "diverged_at_s": 3.418, "sim_time_s": 4.0}')
+    assert (
+        wiring.load_warning(summary)
+        == "the integration diverged and stopped at t = 3.418 s: state is not finite"
+    )
     summary.write_text("{")
     assert "unreadable" in (wiring.load_warning(summary) or "")
+
+
+def test_a_diverged_run_is_said_in_the_log_on_diagnostics_at_the_end_and_exits_0(tmp_path, capfd):
+    """§5.2.5.2's energy law on the book's model diverges (README, 'What the seed gets
+    wrong'): the simulator stops integrating and says so with an ERROR in its log and on
+    /diagnostics, launch.py's last line says when and why, and the exit status is 0 (a
+    run that diverges is a result, several shipped experiments do on purpose; docs/realtime.md)."""
+    bag = tmp_path / "bag"
+    exp = ROOT / "experiments" / "seed_5_2_5_2_energy.yaml"
+    out = launch_here(capfd, str(exp), "--lockstep", "--form", "host", "--duration", "4", "--bag", str(bag))
+    assert out.returncode == 0, out.stdout + out.stderr
+    logged = [x for x in (out.stdout + out.stderr).splitlines() if "integration stopped" in x]
+    assert any("[ERROR]" in x and "simulator" in x for x in logged), out.stdout + out.stderr
+    (last,) = [x for x in out.stderr.splitlines() if x.startswith("launch: WARNING: ")]
+    # when it diverged, not when the run ended (4 s: before, the summary said the end)
+    assert last.startswith("launch: WARNING: the integration diverged and stopped at t = 3.4"), last
+    assert any("integration stopped at t = 3.4" in x for x in logged), logged
+    errors = [d for d in read_run(bag).diagnostics if d.name == "/simulator" and d.level == 2]
+    assert errors, "no ERROR of the simulator on /diagnostics"
+    assert errors[0].message.startswith("integration stopped: ")

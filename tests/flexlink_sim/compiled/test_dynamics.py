@@ -94,8 +94,15 @@ def test_a_state_that_is_not_finite_fails_the_solve_and_diverges_the_simulator()
         1e-3, np.zeros(2 * N), np.ones(n), (), Disturbance.none(n), MeasurementNoise.none(n, 0)
     )
     sim = Simulator(model, config)
+    assert sim.step(np.zeros(2))
     assert not sim.step(np.array([np.nan, 0.0]))
     assert sim.diverged == "state is not finite"
+    assert sim.diverged_at == pytest.approx(2e-3)  # the state of step 2 left the bounds
+    assert not sim.step(np.zeros(2))  # time runs on, the divergence keeps its time
+    assert sim.diverged_at == pytest.approx(2e-3)
+    sim.reset()
+    assert sim.diverged is None
+    assert sim.diverged_at is None
 
 
 @pytest.mark.parametrize("preset", VARIANTS)

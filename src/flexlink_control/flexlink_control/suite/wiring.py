@@ -247,9 +247,9 @@ def load_warning(summary: Path) -> str | None:
     try:
         values = json.loads(summary.read_text(encoding="utf-8"))
         if values.get("diverged"):
-            return (
-                f"the integration diverged and stopped at t = {values['sim_time_s']} s: {values['diverged']}"
-            )
+            at = values.get("diverged_at_s")
+            when = values["sim_time_s"] if at in (None, "") else at  # a summary from before diverged_at_s
+            return f"the integration diverged and stopped at t = {when} s: {values['diverged']}"
         if values.get("real_time_kept", True):
             return None
         steps, missed = int(values["steps"]), int(values["missed_periods"])

@@ -225,7 +225,9 @@ class SimulatorNode(Node):
         if self.sim.excursion is not None:
             self.status.on_excursion(self.sim.excursion)
         if self.sim.diverged is not None and not was_diverged:
-            self.get_logger().error(f"integration stopped: {self.sim.diverged}")
+            self.get_logger().error(
+                f"integration stopped at t = {self.sim.diverged_at:.4f} s: {self.sim.diverged}"
+            )
             self.publish_diagnostics(convert.ERROR, f"integration stopped: {self.sim.diverged}")
         last = bool(self.duration) and self.sim.time >= self.duration - 0.5 * self.config.dt
         if last:

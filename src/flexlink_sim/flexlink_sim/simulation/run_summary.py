@@ -63,6 +63,7 @@ def status_values(
         "watchdog_tripped": rt.watchdog_tripped,
         **{f"command_latency_{k}": v for k, v in rt.latency.summary_us().items()},
         "diverged": sim.diverged or "",
+        "diverged_at_s": round(sim.diverged_at, 6) if sim.diverged_at is not None else "",
         **extra,
     }
 

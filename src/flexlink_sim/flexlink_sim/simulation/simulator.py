@@ -149,6 +149,8 @@ class Simulator:
         self.x = np.array(config.x0, dtype=float)
         self.applied_effort = np.zeros(n)
         self.diverged: str | None = None
+        #: the simulated time [s] of the step whose state left the bounds, while diverged
+        self.diverged_at: float | None = None
         self.compiled: CompiledDynamics | None = None
         if compiled:
             self.compiled = compiled_for(model, "rk4", "tip")
@@ -174,6 +176,7 @@ class Simulator:
         self.x = np.array(self.config.x0, dtype=float)
         self.applied_effort = np.zeros(self.model.n_links)
         self.diverged = None
+        self.diverged_at = None
 
     def saturate(self, tau: FloatArray) -> FloatArray:
         limit = self.config.max_effort
@@ -207,7 +210,7 @@ class Simulator:
         self.step_index += 1
         reason = self._divergence(x) or reason
         if reason is not None:
-            self.diverged = reason
+            self.diverged, self.diverged_at = reason, self.time
             return False
         self.x = x
         if self.validity is not None:
