@@ -58,8 +58,8 @@ def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list
             check=False,
         )
         assert out.returncode == 0, out.stdout + out.stderr
-        for p in others:
-            assert p.poll() is None, p.stderr.read() if p.stderr else ""
+        for p in others:  # still up, or ended by itself (the outside recipe, once the simulator went)
+            assert p.poll() in (None, 0), p.stderr.read() if p.stderr else ""
     finally:  # every one is stopped, whatever happened (a CI run left an intruder running)
         for p in others:
             p.send_signal(signal.SIGINT)

@@ -5,7 +5,6 @@ simulator that ``launch.py --controller external`` starts, in lockstep and real 
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -25,17 +24,19 @@ KP, KD, SETPOINT = np.array([1.9, 0.3]), np.array([1.5, 0.08]), np.array([0.2, 0
 
 
 def run_suite(tmp_path: Path, lockstep: bool, duration: float) -> Path:
+    """The suite with --controller external, and the recipe beside it in the domain it is
+    given by --domain-id; the recipe exits by itself, status 0, once the simulator has gone."""
     domain = fresh_domain_id()
     env = {
         **os.environ,
-        "ROS_DOMAIN_ID": str(domain),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
     }
+    env.pop("ROS_DOMAIN_ID", None)  # the recipe's own --domain-id puts it in the suite's domain
     bag = tmp_path / "bag"
     mode = ["--lockstep"] if lockstep else []
     outside = subprocess.Popen(
-        [sys.executable, str(OUTSIDE), *mode],
+        [sys.executable, str(OUTSIDE), *mode, "--domain-id", str(domain)],
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
@@ -53,15 +54,17 @@ def run_suite(tmp_path: Path, lockstep: bool, duration: float) -> Path:
             check=False,
         )
         assert suite.returncode == 0, suite.stdout + suite.stderr
-        assert outside.poll() is None, outside.stderr.read() if outside.stderr else ""
-    finally:
-        outside.send_signal(signal.SIGINT)
         try:
-            assert outside.wait(timeout=30) == 0
-        finally:
-            if outside.poll() is None:
-                outside.kill()
-                outside.wait()
+            rc = outside.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            rc = None
+        said = outside.stderr.read() if outside.stderr else ""
+        assert rc == 0, f"the recipe did not end by itself with 0 ({rc}): {said}"
+        assert "the simulator has gone: the run is over" in said
+    finally:
+        if outside.poll() is None:
+            outside.kill()
+            outside.wait()
     return bag
 
 
