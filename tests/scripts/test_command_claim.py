@@ -84,12 +84,12 @@ def test_an_intruder_is_refused_reported_and_changes_nothing_in_lockstep(tmp_pat
     # The intruder answers the states it gets, twice each (two topics), from the moment DDS
     # discovery matched it (~0-3 s after the host started), for 0.4 s of them and none
     # stamped after 4 s. Each of its answers must reach the simulator before the run ends,
-    # on a reliable keep-all reader, and be refused and counted. A datagram UDP dropped
-    # (a loaded CI machine: 800 of 802, the last of them with nothing behind to reveal
-    # the gap) is sent again on the writer's next heartbeat, Fast DDS's default period
-    # 3 s: so the host is paced (--lockstep-speed 1, at most real time) and the run goes on
-    # for >= 4 s of simulated, so of wall, time past the last answer. The clean run needs
-    # no pace: pacing changes no step.
+    # on a reliable keep-all reader, and be refused and counted (800 of 802 in two CI runs:
+    # the simulator dropped a held command uncounted, tests/flexlink_sim/node/
+    # test_command_inputs.py). A datagram UDP drops is sent again on the writer's next
+    # heartbeat (Fast DDS's default period: 3 s), so the host is paced (--lockstep-speed 1,
+    # at most real time) and the run goes on for >= 4 s of simulated, so of wall, time past
+    # the last answer. The clean run needs no pace: pacing changes no step.
     duration, fights_for, until = 8.0, 0.4, 4.0  # [s] simulated
     heartbeat_s = 3.0
     form = ("--form", "host")

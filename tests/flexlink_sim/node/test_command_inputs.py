@@ -9,9 +9,11 @@ import pytest
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from ros_harness import RosHarness
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from flexlink_msgs_py import topics
+from flexlink_msgs_py.codec.handoff_status import ControllerStatus
 from flexlink_sim.node.command_inputs import CommandGate
 
 
@@ -28,6 +30,12 @@ def ros() -> Iterator[RosHarness]:
     harness = RosHarness()
     yield harness
     harness.close()
+
+
+def _stamped(t: float) -> bytes:
+    msg = JointState(name=["joint1", "joint2"], effort=[3.0, -3.0])
+    msg.header.stamp.nanosec = round(t * 1e9)
+    return bytes(serialize_message(msg))
 
 
 def _effort(values: list[float]) -> bytes:
@@ -64,3 +72,34 @@ def test_a_command_without_a_gid_is_applied_and_counted(ros):
     gate.on_raw_command(topics.EFFORT_COMMANDS, data, {})
     assert applied == [data]
     assert gate.unidentified == 1
+
+
+class _NamedAfter:
+    """A publisher directory whose graph names the publisher only from its ``after``-th
+    lookup on (discovery catching up between two commands)."""
+
+    def __init__(self, name: str, after: int) -> None:
+        self.name, self.after, self.calls = name, after, 0
+
+    def lookup(self, _topic: str, _gid: str, force: bool = False) -> str | None:
+        self.calls += 1
+        return self.name if self.calls >= self.after else None
+
+
+@pytest.mark.parametrize("topic", [topics.EFFORT_COMMANDS, topics.JOINT_COMMAND])
+def test_a_held_command_is_counted_when_its_publisher_is_named_before_the_timer_judges_it(ros, topic):
+    """The first command waits (its publisher not named yet); the second comes once the
+    graph names it, before the 10 ms hold timer judged the first again: both are refused
+    (before, the held one was dropped uncounted: 800 of 802 in two CI runs)."""
+    warnings: list[str] = []
+    host = ros.add(_Host, lockstep=True)
+    gate = CommandGate(host, [topic], "handoff", lambda _t, _d: pytest.fail("applied"), warnings.append)
+    gate.claim.on_status(ControllerStatus("/energy_controller", True, -1))
+    gate.directory = _NamedAfter("/intruder", after=2)
+    gid = bytes(range(16))
+    data = _effort([3.0, -3.0]) if topic == topics.EFFORT_COMMANDS else _stamped(0.001)
+    for _ in range(2):
+        gate.on_raw_command(topic, data, {"publisher_gid": {"data": gid}})
+    assert gate.claim.refused == {"/intruder": 2}
+    gate.finish()  # nothing is held any more: nothing more is counted
+    assert gate.claim.refused == {"/intruder": 2}

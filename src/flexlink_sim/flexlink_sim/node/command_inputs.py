@@ -154,16 +154,22 @@ class CommandGate:
             except struct.error:
                 stamp = None  # malformed: the simulator rejects it with the reason
         verdict = self.claim.judge(who, stamp)
+        expired = verdict is Verdict.HOLD and time.monotonic() - since > self.grace_s
+        earlier = 0
+        if verdict is not Verdict.HOLD or expired:
+            # a verdict: this one and every earlier one of its publisher still waiting, the one
+            # held (the hold timer had not judged it again yet: a CI run lost one a topic,
+            # 800 of 802) and those it replaced, are never applied and are counted with it
+            held = self._held.pop(gid, None)
+            earlier = self._replaced.pop(gid, 0) + int(held is not None and held[2] != since)
         if verdict is Verdict.ACCEPT:
             if who == self.claim.holder and not hosted_key:
                 self._holder_gid = gid
-            self._held.pop(gid, None)
-            self.claim.superseded += self._replaced.pop(gid, 0)  # its own newer ones replaced them
+            self.claim.superseded += earlier  # its own newer one replaced them
             self.on_command(topic, data)
         elif verdict is Verdict.HOLD:
-            if time.monotonic() - since > self.grace_s:
-                self._held.pop(gid, None)
-                self._refuse(topic, who or _unnamed(gid), 1 + self._replaced.pop(gid, 0))
+            if expired:
+                self._refuse(topic, who or _unnamed(gid), 1 + earlier)
             else:
                 older = self._held.get(gid)
                 # every arrival counts, equal bytes too: a constant unstamped effort repeats
@@ -174,12 +180,10 @@ class CommandGate:
                 if self._hold_timer.is_canceled():
                     self._hold_timer.reset()
         elif verdict is Verdict.SUPERSEDED:
-            self._held.pop(gid, None)
-            self.claim.superseded += 1 + self._replaced.pop(gid, 0)
+            self.claim.superseded += 1 + earlier
         else:
-            self._held.pop(gid, None)
             assert who is not None
-            self._refuse(topic, who, 1 + self._replaced.pop(gid, 0))
+            self._refuse(topic, who, 1 + earlier)
 
     def _refuse(self, topic: str, who: str, count: int = 1) -> None:
         """Count ``count`` refused commands of ``who`` (a held one and those it replaced),
