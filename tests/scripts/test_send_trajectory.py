@@ -2,19 +2,30 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
+import threading
+import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_harness import RosHarness, controller_node
+from rclpy.node import Node
+from ros_harness import RosHarness, controller_node, fresh_domain_id
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_control.reference.trajectory import Trajectory
+from flexlink_msgs_py import qos
+from flexlink_msgs_py.bag.reader import read_run
+from flexlink_msgs_py.runtime import progress
 
 InverseDynamicsNode = controller_node("inverse_dynamics")
 
 SEND = ("-m", "flexlink_control.cli.send_trajectory")
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture
@@ -48,7 +59,7 @@ def test_a_rest_to_rest_move_reaches_the_controller_as_a_quintic(harness):
     ctrl = harness.add(InverseDynamicsNode, {"preset": "book", "setpoint": [0.1, 0.2]})
     out = send(harness, "--to", "0.5,-0.3", "--duration", "2")
     assert out.returncode == 0, out.stderr
-    assert "sent 1 points over 2 s to 1 subscriber(s)" in out.stdout
+    assert "1 points over 2 s, starting on receipt, accepted by /inverse_dynamics_controller" in out.stdout
     harness.spin_until(lambda: isinstance(ctrl.schedule.latest, Trajectory), 10.0, "the trajectory")
     traj = ctrl.schedule.latest
     assert traj.kind == "quintic"
@@ -92,4 +103,118 @@ def test_usage_errors_exit_2_with_a_message(args, message):
 def test_without_a_controller_it_says_so_and_exits_1(harness):
     out = send(harness, "--to", "0.5,0.1", "--duration", "1", "--timeout", "1")
     assert out.returncode == 1
-    assert "no controller subscribes /joint_reference" in out.stderr
+    assert "no controller of the suite (none on controller_handoff) within 1 s" in out.stderr
+
+
+@pytest.mark.ros
+def test_a_reader_that_is_no_controller_is_not_a_delivery(harness):
+    """A recorder's reader of joint_reference matched first: before, the trajectory went
+    out to it, "sent … to 1 subscriber(s)", exit 0, and no controller ever followed it."""
+    recorder = harness.add(lambda **kw: Node("recorder", **kw))
+    recorder.create_subscription(JointTrajectory, "joint_reference", lambda _m: None, 10)
+    out = send(harness, "--to", "0.5,0.1", "--duration", "1", "--timeout", "2")
+    assert out.returncode == 1, out.stdout
+    assert "no controller of the suite" in out.stderr
+
+
+@pytest.mark.ros
+def test_a_trajectory_the_controller_refuses_exits_1_with_its_reason(harness):
+    ctrl = harness.add(InverseDynamicsNode, {"preset": "book"})
+    out = send(harness, "--point", "2:0.2,0.1", "--point", "1:0.4,0.0")  # back in time
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "send_trajectory: /inverse_dynamics_controller refused it: " in out.stderr
+    assert ctrl.counters["rejected_references"] == 1
+    assert ctrl.counters["accepted_references"] == 0
+    assert not isinstance(ctrl.schedule.latest, Trajectory)  # the motion it had goes on
+
+
+@pytest.mark.ros
+def test_start_in_counts_on_the_suites_clock_its_joint_states_stamps(harness):
+    """Lockstep's sim time is not the wall clock: the start is the newest joint_states
+    stamp plus --start-in (before, the wall clock's now: the move never started)."""
+    ctrl = harness.add(InverseDynamicsNode, {"preset": "book"})
+    sim = harness.add(lambda **kw: Node("fake_simulator", **kw))
+    states = sim.create_publisher(JointState, "joint_states", qos.state_qos(False))
+    at_100_s = JointState(name=["joint1", "joint2"], position=[0.0, 0.0], velocity=[0.0, 0.0])
+    at_100_s.header.stamp.sec = 100
+    sim.create_timer(0.05, lambda: states.publish(at_100_s))
+    out = send(harness, "--to", "0.5,-0.3", "--duration", "2", "--start-in", "1.5")
+    assert out.returncode == 0, out.stderr
+    assert "starting at t = 101.500 s" in out.stdout
+    traj = ctrl.schedule.latest
+    assert isinstance(traj, Trajectory)
+    assert traj.start == pytest.approx(101.5)
+
+
+@pytest.mark.parametrize(
+    ("mode", "count"),
+    [("lockstep", 10), pytest.param("realtime", 5, marks=pytest.mark.realtime)],
+)
+def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, mode, count):
+    """The suite in its own process with its recorder (host form; lockstep paced at real
+    time, so the run outlasts the sends), send_trajectory run ``count`` times beside it,
+    each a move to its own target: every send exits 0 and every target is followed, in
+    order. Before, a trajectory "sent … to 2 subscriber(s)" (the recorder among them)
+    was never followed in two of three lockstep runs, and in real time the first of two
+    was lost."""
+    domain = str(fresh_domain_id())
+    bag = tmp_path / "bag"
+    paced = ["--lockstep", "--lockstep-speed", "1"] if mode == "lockstep" else []
+    experiment = ROOT / "experiments" / "deluca_inverse_dynamics.yaml"
+    suite = subprocess.Popen(
+        [
+            *(sys.executable, "-m", "flexlink_control.cli.launch", str(experiment), *paced),
+            *("--form", "host", "--duration", "120", "--bag", str(bag), "--domain-id", domain),
+            "--progress-json",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        # as at a terminal: a shell without job control (CI's background jobs) starts it
+        # with SIGINT ignored, and the Ctrl-C below would then not stop it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    printed: list[str] = []
+    reader = threading.Thread(target=lambda: printed.extend(suite.stdout or []), daemon=True)
+    reader.start()
+
+    def sim_time() -> float:
+        """The suite's simulated time, from its latest progress line (one a second)."""
+        records = progress.parse_lines("".join(printed), progress.PROGRESS)
+        return float(records[-1]["sim_time_s"]) if records else 0.0
+
+    targets = [(0.2 + 0.05 * k, 0.3 - 0.04 * k) for k in range(count)]
+    try:
+        for k, target in enumerate(targets):
+            out = subprocess.run(
+                [
+                    *(sys.executable, *SEND, "--domain-id", domain, "--to", "{:g},{:g}".format(*target)),
+                    *("--duration", "0.3", "--start-in", "0.1", "--timeout", "30"),
+                ],
+                capture_output=True,
+                text=True,
+                timeout=120,
+                check=False,
+            )
+            assert out.returncode == 0, (k, out.stdout + out.stderr, "".join(printed)[-3000:])
+            assert "accepted by /inverse_dynamics_controller" in out.stdout
+        # the last move ends 0.4 s of the suite's time after it was accepted: wait for the
+        # suite's own clock to pass that (its progress lines), not for the wall clock
+        accepted_by = sim_time()
+        deadline = time.monotonic() + 60
+        while sim_time() < accepted_by + 1.5 and suite.poll() is None and time.monotonic() < deadline:
+            reader.join(0.1)
+    finally:
+        suite.send_signal(signal.SIGINT)
+        suite.wait(timeout=60)
+        reader.join(10)
+    assert suite.returncode == 130, "".join(printed)  # stopped by the Ctrl-C, the bag closed
+    run = read_run(bag)
+    assert run.followed is not None
+    assert run.followed_t is not None
+    reached = []
+    for target in targets:
+        hits = np.flatnonzero(np.all(np.abs(run.followed - target) < 1e-9, axis=1))
+        assert hits.size, (target, "".join(printed)[-2000:])
+        reached.append(float(run.followed_t[hits[0]]))
+    assert reached == sorted(reached)

@@ -11,22 +11,33 @@ ros2_control's joint_trajectory_controller.
 controller moves from the reference it follows (at rest) along the quintic that reaches
 P at rest. Each controller interpolates (flexlink_control.reference.trajectory) and replaces what
 it followed from the trajectory's start: now (header stamp 0, the default), or
-``--start-in S`` seconds later on the suite's clock (ROS time; sim time in lockstep).
+``--start-in S`` seconds later on the suite's clock: the stamps of its ``joint_states``
+(sim time in lockstep, wall time in real time), read here before sending.
 A trajectory a controller cannot follow is refused whole with a WARN on /diagnostics
 that says why, and the current motion goes on.
 
-Exit status: 0 sent and acknowledged by every matched controller, 1 no controller
-subscribed within ``--timeout``, 2 a usage error.
+Delivery is confirmed, never assumed: the script learns the suite's controllers from
+their ``controller_handoff`` statuses, waits until each one's ``joint_reference``
+reader is matched (a recorder's reader is not a controller) and its /diagnostics are
+heard, sends once, and waits for every controller's verdict on /diagnostics
+("accepted joint_reference: …" or "rejected joint_reference: <why>").
+
+Exit status: 0 accepted by every controller; 1 refused by one (its reason is printed),
+no controller within ``--timeout``, or no verdict within it; 2 a usage error.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+import time
+from typing import Any
 
 import rclpy
-from rclpy.duration import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_msgs_py import names, qos, topics
@@ -96,33 +107,123 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init()
     node = Node("send_trajectory", namespace=args.namespace)
     try:
-        publisher = node.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
-        deadline = node.get_clock().now().nanoseconds + int(args.timeout * 1e9)
-        while publisher.get_subscription_count() == 0:
-            if node.get_clock().now().nanoseconds > deadline:
-                print(f"send_trajectory: no controller subscribes {publisher.topic_name}", file=sys.stderr)
-                return 1
-            rclpy.spin_once(node, timeout_sec=0.05)
-        stamp = 0 if args.start_in == 0 else node.get_clock().now().nanoseconds + round(args.start_in * 1e9)
+        return Sender(node, args.namespace).send(args, parser, n, times, positions, velocities, accelerations)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+ACCEPTED, REJECTED = "accepted joint_reference", "rejected joint_reference"
+
+
+class Sender:
+    """What send_trajectory listens to: the controllers' hand-over statuses, their
+    /diagnostics, and (for ``--start-in``) the suite's clock in its joint_states stamps."""
+
+    def __init__(self, node: Node, namespace: str) -> None:
+        self.node = node
+        self.controllers: set[str] = set()  # fully qualified names, from controller_handoff
+        self.heard: set[str] = set()  # nodes whose /diagnostics reached us
+        self.verdicts: dict[str, str] = {}  # node → its verdict message, once sending
+        self.sending = False
+        self.clock_ns: int | None = None  # the newest joint_states stamp
+        self.publisher = node.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
+        diagnostics = topics.DIAGNOSTICS if namespace == "/" else namespace.rstrip("/") + topics.DIAGNOSTICS
+        node.create_subscription(
+            DiagnosticStatus, topics.CONTROLLER_HANDOFF, self.on_handoff, qos.HANDOFF_QOS
+        )
+        # keep all: the verdict is one status among every node's; a shallow history lost
+        # it under the others while this waited (a test's 5th of 10 sends)
+        node.create_subscription(DiagnosticArray, diagnostics, self.on_diagnostics, qos.LOCKSTEP_QOS)
+        node.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_states, qos.SENSOR_QOS)
+
+    def on_handoff(self, msg: DiagnosticStatus) -> None:
+        with contextlib.suppress(ConversionError):  # not a controller's status: nothing to wait for
+            self.controllers.add(convert.read_controller_status(msg).name)
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            self.heard.add(status.name)
+            if self.sending and status.message.startswith((ACCEPTED, REJECTED)):
+                self.verdicts.setdefault(status.name, status.message)
+
+    def on_joint_states(self, msg: JointState) -> None:
+        self.clock_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    def readers(self) -> set[str]:
+        """The nodes whose joint_reference readers the graph shows."""
+        infos = self.node.get_subscriptions_info_by_topic(self.publisher.topic_name)
+        return {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos}
+
+    def ready(self, need_clock: bool) -> bool:
+        """Every controller known reads joint_reference, every reader is matched, and
+        every controller's /diagnostics are heard."""
+        if not self.controllers or (need_clock and self.clock_ns is None):
+            return False
+        readers = self.readers()
+        matched = self.publisher.get_subscription_count() >= len(readers)
+        return self.controllers <= readers and matched and self.controllers <= self.heard
+
+    def spin_until(self, done: Any, deadline: float) -> bool:
+        while not done():
+            if time.monotonic() > deadline:
+                return False
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        return True
+
+    def send(
+        self,
+        args: argparse.Namespace,
+        parser: argparse.ArgumentParser,
+        n: int,
+        times: list[float],
+        positions: Rows,
+        velocities: Rows | None,
+        accelerations: Rows | None,
+    ) -> int:
+        deadline = time.monotonic() + args.timeout
+        need_clock = args.start_in > 0
+        if not self.spin_until(lambda: self.ready(need_clock), deadline):
+            what = sorted(self.controllers - self.readers()) or sorted(self.controllers - self.heard)
+            if not self.controllers:
+                problem = f"no controller of the suite (none on {topics.CONTROLLER_HANDOFF})"
+            elif need_clock and self.clock_ns is None:
+                problem = f"no {topics.JOINT_STATES}: the suite's clock for --start-in is unknown"
+            else:
+                problem = f"{', '.join(what) or 'a controller'} not ready on {self.publisher.topic_name}"
+            print(f"send_trajectory: {problem} within {args.timeout:g} s", file=sys.stderr)
+            return 1
+        stamp = 0 if not need_clock else (self.clock_ns or 0) + round(args.start_in * 1e9)
         try:
             msg = convert.joint_trajectory(
                 names.joint_names(n), stamp, times, positions, velocities, accelerations
             )
         except ConversionError as exc:
             parser.error(str(exc))
-        publisher.publish(msg)
-        if not publisher.wait_for_all_acked(Duration(seconds=args.timeout)):
-            print("send_trajectory: not every subscriber acknowledged the trajectory", file=sys.stderr)
+        controllers = sorted(self.controllers)
+        self.sending = True
+        self.publisher.publish(msg)  # the verdicts are the acknowledgement: spin for them
+        answered = self.spin_until(lambda: set(controllers) <= set(self.verdicts), deadline + args.timeout)
+        refused = {c: v for c, v in self.verdicts.items() if v.startswith(REJECTED)}
+        for c, verdict in sorted(refused.items()):
+            print(
+                f"send_trajectory: {c} refused it: {verdict.removeprefix(REJECTED + ': ')}", file=sys.stderr
+            )
+        if not answered:
+            silent = [c for c in controllers if c not in self.verdicts]
+            print(
+                f"send_trajectory: no verdict from {', '.join(silent)} within {args.timeout:g} s",
+                file=sys.stderr,
+            )
+        if refused or not answered:
             return 1
-        count = publisher.get_subscription_count()
+        start = "on receipt" if stamp == 0 else f"at t = {stamp * 1e-9:.3f} s"
         print(
-            f"send_trajectory: sent {len(times)} points over {times[-1]:g} s to {count} subscriber(s)",
+            f"send_trajectory: {len(times)} points over {times[-1]:g} s, starting {start}, "
+            f"accepted by {', '.join(controllers)}",
             flush=True,
         )
         return 0
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

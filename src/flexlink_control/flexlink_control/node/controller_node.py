@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -91,7 +91,10 @@ class ControllerNode(LifecycleNode):
         if problem is not None:
             raise ParameterError(f"parameter 'max_effort': {problem}")
         self._limit = np.array(self.params["max_effort"])
-        keys = ("commands", "rejected_inputs", "rejected_references", "saturated", "law_errors", "time_jumps")
+        keys = (
+            *("commands", "rejected_inputs", "accepted_references", "rejected_references"),
+            *("saturated", "law_errors", "time_jumps"),
+        )
         self._counts = dict.fromkeys(keys, 0)
         self.create_timer(1.0, self.on_status_timer, clock=self.io.steady)
         self.clock_jumps = watch_clock_jumps(self, self.on_clock_jump, _CLOCK_JUMP_FORWARD_S)
@@ -225,6 +228,13 @@ class ControllerNode(LifecycleNode):
         """An input message could not be read (``io`` says which and why)."""
         self._counts[counter] += 1
         self.publish_diagnostics(convert.WARN, reason)
+
+    def accept_reference(self, start: float, times: Sequence[float]) -> None:
+        """A joint_reference is scheduled: counted, and said at once on /diagnostics (what
+        ``scripts/send_trajectory.py`` waits for; a refusal is said by :meth:`reject`)."""
+        self._counts["accepted_references"] += 1
+        text = f"accepted joint_reference: {len(times)} point(s) over {times[-1]:g} s from t = {start:.6f} s"
+        self.publish_diagnostics(convert.OK, text)
 
     def on_sample(self, kind: str, sample: convert.JointSample) -> None:
         self.reference_time = sample.stamp_ns * 1e-9

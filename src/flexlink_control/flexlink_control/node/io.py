@@ -108,6 +108,8 @@ class ControllerIO:
                 handler.schedule.follow(start, times, positions, velocities, accelerations)
             except FlexlinkError as exc:  # refused whole: the current motion goes on
                 handler.reject("rejected_references", f"rejected joint_reference: {exc}")
+                return
+            handler.accept_reference(start, times)
 
         def on_handoff(msg: DiagnosticStatus) -> None:
             try:
