@@ -69,6 +69,20 @@ def test_a_rest_to_rest_move_reaches_the_controller_as_a_quintic(harness):
 
 
 @pytest.mark.ros
+def test_an_active_and_a_standby_controller_both_accept_it(harness):
+    """A suite with a standby (configured, inactive): both follow joint_reference, so a
+    switch keeps the move, and the script waits for both verdicts."""
+    active = harness.add(InverseDynamicsNode, {"preset": "book"})
+    standby = harness.add(controller_node("sliding_mode"), {"preset": "book", "initial_state": "inactive"})
+    out = send(harness, "--to", "0.5,-0.3", "--duration", "2")
+    assert out.returncode == 0, out.stderr
+    assert "accepted by /inverse_dynamics_controller, /sliding_mode_controller" in out.stdout
+    for ctrl in (active, standby):
+        assert ctrl.counters["accepted_references"] == 1
+        assert isinstance(ctrl.schedule.latest, Trajectory)
+
+
+@pytest.mark.ros
 def test_waypoints_with_velocities_are_a_cubic(harness):
     ctrl = harness.add(InverseDynamicsNode, {"preset": "book"})
     out = send(harness, "--point", "1:0.2,0.1:0.1,0", "--point", "2:0.4,0:0,0")
