@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import hashlib
 import struct
+from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -613,12 +614,10 @@ def _recovery_hint(path: Path) -> str:
 def _widest_agreed(logged: list[tuple[int, Any]], skips: _Skips) -> list[tuple[int, Any]]:
     """The Float64MultiArray commands of the width most of them have, as (log time,
     values); the others left out into ``skips``."""
-    widths: dict[int, int] = {}
-    for _, msg in logged:
-        widths[len(msg.data)] = widths.get(len(msg.data), 0) + 1
+    widths = Counter(len(msg.data) for _, msg in logged)
     if not widths:
         return []
-    width = max(widths, key=lambda w: widths[w])
+    ((width, _),) = widths.most_common(1)
     kept = []
     for log_ns, msg in logged:
         if len(msg.data) == width:
