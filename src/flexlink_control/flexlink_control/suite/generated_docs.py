@@ -44,6 +44,12 @@ layout of the shipped presets); both at once is an error. Whichever way, the nod
 declares the robot's keys read-only under `robot.` (`ros2 param dump` gives the robot
 file back). Keys marked per link or per joint have one entry each.
 
+A robot file, an experiment and a sweep are read as a node reads its `--params-file`
+(`rcl_yaml_param_parser`; `flexlink_msgs_py.yaml_files`): an unquoted `2.0e0`, `1e5`,
+`-.5`, `0x1F`, `017` (octal) or `inf` is a number, `y`/`yes`/`on` and `n`/`no`/`off`
+are bools, and `1_000`, `1:20`, `~` and `1e400` are text, so the loader and the nodes
+never disagree about a value (plain YAML 1.1 reads several of these the other way).
+
 | name | meaning |
 |---|---|
 """

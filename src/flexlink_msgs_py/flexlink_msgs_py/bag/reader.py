@@ -651,7 +651,7 @@ def _custom_data(path: Path) -> dict[str, str]:
 
     Raises:
         YamlFileError: no such file, not a file, not text or not YAML (one line)."""
-    doc = read_yaml(path / "metadata.yaml")
+    doc = read_yaml(path / "metadata.yaml", scalars="yaml")  # rosbags writes plain YAML
     info = doc.get("rosbag2_bagfile_information", {}) if isinstance(doc, dict) else {}
     custom = info.get("custom_data") if isinstance(info, dict) else None
     if not isinstance(custom, dict):
