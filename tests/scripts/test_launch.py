@@ -203,15 +203,18 @@ def test_a_node_failing_at_start_stops_the_suite_with_a_nonzero_exit(tmp_path, f
     assert _children_of_launch("flexlink_launch_") == []
 
 
-def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
-    """Real time: once the recorder reports recording /joint_states, Ctrl-C must leave a
-    closed, readable bag and no child process."""
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path, mode):
+    """Once the recorder reports recording /joint_states, Ctrl-C must leave a closed,
+    readable bag and no child process, and end the run there: in lockstep the host's
+    last delivery used to run the rest of the run (every step to the 600 s) first."""
     bag = tmp_path / "bag"
     proc = subprocess.Popen(
         [
             sys.executable,
             *LAUNCH,
             str(SEED),
+            *(["--lockstep"] if mode == "lockstep" else []),
             "--duration",
             "600",
             "--bag",
@@ -235,7 +238,7 @@ def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
             assert time.monotonic() < deadline, "".join(lines)
             assert proc.poll() is None, "".join(lines)
             time.sleep(0.05)
-        time.sleep(0.5)  # record for a while (real time, 1 kHz)
+        time.sleep(0.5)  # record for a while
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
     finally:  # a 600 s real-time suite left running would load every later test
@@ -247,6 +250,7 @@ def test_ctrl_c_stops_every_child_and_closes_the_bag(tmp_path):
     assert _children_of_launch("flexlink_launch_") == []
     data = bag_data(bag)
     assert len(data["/joint_states"]) > 100
+    assert len(data["/joint_states"]) < 600_001 // 2  # stopped where it was: not run to the end
 
 
 def test_kalman_experiment_runs_the_estimator_in_both_forms_with_the_same_data(tmp_path):

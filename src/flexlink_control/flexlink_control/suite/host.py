@@ -298,6 +298,10 @@ class Host:
 
     def _close(self, spinner: Spinner) -> None:
         if self.sim is not None:
+            # before the last delivery: in lockstep each delivered answer steps the arm and
+            # publishes the next step, so a drain after a Ctrl-C ran the rest of the run
+            # (the remaining 115 s of a 120 s run, 48 s of wall time) before the host ended
+            self.sim.stop()
             self.hosting.drain()
             self.publish_status()
             self.hosting.drain()
@@ -315,11 +319,23 @@ class Host:
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait until reliable subscribers have acknowledged what every hosted node
-        published (a recorder of the last steps), at most ``timeout_s`` per publisher."""
-        timeout = Duration(seconds=timeout_s)
-        for node in [*self.nodes.values(), *([self.node] if self.node is not None else [])]:
-            for pub in node.publishers:
-                pub.wait_for_all_acked(timeout)
+        published (a recorder of the last steps), at most ``timeout_s`` in all.
+
+        The publishers are asked in turn without waiting, not one after the other with a
+        timeout each: a reader that has gone without leaving the graph yet (a
+        send_trajectory.py that exited, its participant's lease not yet over) never
+        acknowledges, and with 2 s a publisher a Ctrl-C took 48 s to end the host."""
+        pending = [
+            pub
+            for node in [*self.nodes.values(), *([self.node] if self.node is not None else [])]
+            for pub in node.publishers
+        ]
+        deadline = time.monotonic() + timeout_s
+        now = Duration(seconds=0)
+        while pending and time.monotonic() < deadline:
+            pending = [pub for pub in pending if not pub.wait_for_all_acked(now)]
+            if pending:
+                time.sleep(0.01)
 
     # -- status -------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:

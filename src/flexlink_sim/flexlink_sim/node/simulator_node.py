@@ -250,6 +250,12 @@ class SimulatorNode(Node):
         self.gate.finish()
         self.status.finish()
 
+    def stop(self) -> None:
+        """End the run here (a signal, a host that stops): no step after this one, the
+        commands held by the gate judged, the totals final. Nothing if it is over."""
+        if not self.done:
+            self._finish()
+
     # -- status, reset, parameters --------------------------------------------------
     def status_values(self) -> dict[str, Any]:
         return self.status.values()
