@@ -161,24 +161,31 @@ def test_start_in_counts_on_the_suites_clock_its_joint_states_stamps(harness):
 
 
 @pytest.mark.parametrize(
-    ("mode", "count"),
-    [("lockstep", 10), pytest.param("realtime", 5, marks=pytest.mark.realtime)],
+    ("form", "mode", "count"),
+    [
+        ("host", "lockstep", 10),
+        pytest.param("host", "realtime", 5, marks=pytest.mark.realtime),
+        ("processes", "lockstep", 10),
+        pytest.param("processes", "realtime", 5, marks=pytest.mark.realtime),
+    ],
 )
-def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, mode, count):
-    """The suite in its own process with its recorder (host form; lockstep paced at real
-    time, so the run outlasts the sends), send_trajectory run ``count`` times beside it,
+def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, form, mode, count):
+    """The suite started by launch.py with its recorder (in the host, its lockstep paced
+    at real time so the run outlasts the sends; as processes, lockstep goes about as fast
+    by itself), send_trajectory run ``count`` times beside it,
     each a move to its own target: every send exits 0 and every target is followed, in
     order. Before, a trajectory "sent … to 2 subscriber(s)" (the recorder among them)
     was never followed in two of three lockstep runs, and in real time the first of two
     was lost."""
     domain = str(fresh_domain_id())
     bag = tmp_path / "bag"
-    paced = ["--lockstep", "--lockstep-speed", "1"] if mode == "lockstep" else []
+    paced = ["--lockstep"] if mode == "lockstep" else []
+    paced += ["--lockstep-speed", "1"] if mode == "lockstep" and form == "host" else []
     experiment = ROOT / "experiments" / "deluca_inverse_dynamics.yaml"
     suite = subprocess.Popen(
         [
             *(sys.executable, "-m", "flexlink_control.cli.launch", str(experiment), *paced),
-            *("--form", "host", "--duration", "120", "--bag", str(bag), "--domain-id", domain),
+            *("--form", form, "--duration", "120", "--bag", str(bag), "--domain-id", domain),
             "--progress-json",
         ],
         stdout=subprocess.PIPE,
