@@ -13,19 +13,33 @@ echo "== ruff check";  "$py" -m ruff check .
 echo "== ruff format"; "$py" -m ruff format --check .
 echo "== mypy";        "$py" -m mypy
 echo "== lint-imports"; "$(dirname "$py")/lint-imports"
-tiers=()
+quick=0
+tiers=(-m "not machine")
 if [[ "${1:-}" == "--quick" ]]; then
   shift
-  tiers=(-m "not process and not realtime")
+  quick=1
+  tiers=(-m "not process and not realtime and not machine")
 fi
 echo "== pytest"
 set +e
 "$py" -m pytest -n "${FLEXLINK_TEST_WORKERS:-auto}" --dist loadgroup --durations=25 "${tiers[@]}" "$@"
 rc=$?
+machine_rc=5
+if [[ $quick -eq 0 ]]; then
+  # the tests that load the whole machine, alone: no other test shares their load
+  echo "== pytest: the machine-loading tests, alone"
+  "$py" -m pytest -p no:xdist --durations=5 -m machine "$@"
+  machine_rc=$?
+fi
 set -e
-if [[ $rc -eq 5 ]]; then
+if [[ $rc -eq 5 && $machine_rc -eq 5 ]]; then
   # pytest's "no tests collected": a test command that tests nothing has failed.
   echo "test.sh: pytest collected no tests" >&2
   exit 1
 fi
-exit $rc
+for code in $rc $machine_rc; do
+  if [[ $code -ne 0 && $code -ne 5 ]]; then
+    exit "$code"
+  fi
+done
+exit 0

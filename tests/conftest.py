@@ -92,6 +92,11 @@ _TIER_OF_DIRECTORY = {"integration": "ros", "scripts": "process", "packaging": "
 def pytest_configure(config: pytest.Config) -> None:
     for tier, what in TIERS.items():
         config.addinivalue_line("markers", f"{tier}: tier: {what}")
+    config.addinivalue_line(
+        "markers",
+        "machine: loads the whole machine (busy loops): scripts/test.sh runs these alone, after "
+        "the others, so that no other test shares the load it makes",
+    )
     # pytest-xdist's, known also when it is not loaded (-p no:xdist)
     config.addinivalue_line("markers", "xdist_group(name): tests of one group run on one worker")
 

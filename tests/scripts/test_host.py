@@ -150,6 +150,7 @@ def test_scheduling_asks_and_falls_back_with_one_line():
 
 
 @pytest.mark.realtime
+@pytest.mark.machine  # its two busy loops starved a parallel worker's tests into their timeouts
 def test_deluca_energy_stays_stable_on_a_loaded_machine_and_says_it_was_overloaded(tmp_path):
     """Real time for 20 s with both cores taken by two busy loops (the run that spun joint 2
     to 390 rad as processes): the host still answers each step before the next, so the arm
