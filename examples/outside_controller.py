@@ -46,10 +46,10 @@ LOCKSTEP = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: commands in real time (flexlink_msgs_py.qos.COMMAND_QOS)
+#: a command writer in real time (flexlink_msgs_py.qos.COMMAND_WRITER_QOS)
 COMMANDS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

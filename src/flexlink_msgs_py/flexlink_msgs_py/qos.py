@@ -11,8 +11,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 __all__ = [
     "COMMAND_QOS",
+    "COMMAND_WRITER_QOS",
     "HANDOFF_QOS",
     "LOCKSTEP_QOS",
+    "RECORD_COMMAND_QOS",
     "RECORD_SENSOR_QOS",
     "SENSOR_QOS",
     "STATUS_QOS",
@@ -38,10 +40,33 @@ RECORD_SENSOR_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: effort commands and references (both modes)
+#: effort commands and references (both modes); the readers of commands in real time
 COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: a controller's command writer in real time: reliable, and a history of 1000 (1 s at
+#: 1 kHz), so a reader that stalls for a moment (the recorder, a Python process on a busy
+#: core) is repaired from it. A reliable KEEP_LAST writer drops its oldest unacknowledged
+#: sample when the history is full: with a depth of 10 (20 ms at 500 Hz) a 240 s bag at
+#: 500 Hz lacked 1 of 120 001 commands, idle and with a busy loop (docs/reliability.md).
+#: KEEP_LAST never blocks the loop, as KEEP_ALL would once a reader stops acknowledging.
+COMMAND_WRITER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: the recorder's reader of commands and references in real time: reliable, KEEP_ALL (as
+#: :data:`RECORD_SENSOR_QOS` for the states): a recorder that stalls keeps every sample
+#: its writer repaired, where KEEP_LAST(10) would drop the oldest of a longer stall
+RECORD_COMMAND_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

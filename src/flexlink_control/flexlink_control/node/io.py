@@ -83,7 +83,7 @@ class ControllerIO:
         }
         inputs = [(kind, *wanted[kind]) for kind in INPUTS if kind in law_inputs]
         command_subscribers = self.command_subscribers = values["lockstep_command_subscribers"]
-        command_qos = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
+        command_qos = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_WRITER_QOS
         command_topic = values["command_topic"]
         assert command_topic in io.publishes, command_topic
         self.writer = CommandWriter(model.n_links, command_topic)

@@ -129,7 +129,7 @@ class RecorderNode(Node):
                 topics.JOINT_REFERENCE,
                 topics.FORCE_REFERENCE,
             ):
-                profile = qos.LOCKSTEP_QOS if lockstep else qos.COMMAND_QOS
+                profile = qos.LOCKSTEP_QOS if lockstep else qos.RECORD_COMMAND_QOS
             elif topic == topics.ARM_MARKER:
                 profile = qos.marker_qos(lockstep)
             elif topic == topics.CLOCK:
