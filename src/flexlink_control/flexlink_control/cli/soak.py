@@ -2,12 +2,16 @@
 """Long-run check of the node suite: memory, latency trend, and no lost messages.
 
     .venv/bin/python scripts/soak.py                       # 10 min real time + 2 min lockstep
-    .venv/bin/python scripts/soak.py --minutes 0.6 --lockstep-seconds 3   # what CI runs
+    .venv/bin/python scripts/soak.py --minutes 4 --rate-hz 500 --form host   # every command kept?
+    .venv/bin/python scripts/soak.py --minutes 0.6 --lockstep-seconds 3 --form processes  # CI
 
-1. **Real time**: the §5.3.4.2 chain (simulator → estimator → sliding mode) as separate
-   processes for ``--minutes``. Every 2 s the resident memory (RSS) of each node process
-   is read from /proc, and each second the simulator logs that second's late steps and
-   command-latency p99.
+1. **Real time**: the §5.3.4.2 chain (simulator → estimator → sliding mode) at
+   ``--rate-hz`` for ``--minutes``, in launch.py's ``--form`` (the host by default; the
+   processes form gives a memory figure per node), recorded to a bag. Every 2 s the
+   resident memory (RSS) of each process is read from /proc, and each second the
+   simulator logs that second's late steps and command-latency p99.
+   - Nothing lost: the bag must start at step 0 and hold every command the suite sent
+     (:func:`recorded`: in the host one a step, without a gap).
    - Memory growth is RSS at the end minus RSS once the first fifth of the run, and at
      least 15 s, is over (imports, discovery and allocator warm-up done). It must stay under
      ``--max-growth-mb`` per process (default 20 MB).
@@ -24,12 +28,14 @@ Exit 0 when every check holds, 1 otherwise; ``--json`` writes every figure.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +43,7 @@ import yaml
 
 from flexlink_msgs_py.bag.reader import read_run
 from flexlink_msgs_py.runtime import proc_stats, progress
+from flexlink_msgs_py.yaml_files import read_yaml
 
 ROOT = Path()  # experiments/ is the working directory's (the repository's)
 
@@ -47,18 +54,27 @@ WARM_UP_S = 15.0
 
 
 def chain(tmp: Path, rate_hz: float = 1000.0) -> Path:
-    doc = yaml.safe_load(EXPERIMENT.read_text())
+    """The soak's experiment at ``rate_hz``, written into ``tmp``."""
+    doc = read_yaml(EXPERIMENT)
     doc["experiment"].pop("standby", None)
     doc["experiment"]["rate_hz"] = rate_hz
-    path = tmp / "chain.yaml"
+    path = tmp / f"chain_{rate_hz:g}hz.yaml"
     path.write_text(yaml.safe_dump(doc))
     return path
 
 
-def real_time(experiment: Path, minutes: float, domain_id: int, log: Path) -> dict[str, Any]:
+def real_time(
+    experiment: Path,
+    minutes: float,
+    domain_id: int,
+    log: Path,
+    bag: Path,
+    form: str = "host",
+    rate_hz: float = 1000.0,
+) -> dict[str, Any]:
     seconds = 60.0 * minutes
     cmd = [sys.executable, "-m", "flexlink_control.cli.launch", str(experiment), "--duration", f"{seconds:g}"]
-    cmd += ["--domain-id", str(domain_id), "--progress-json", "--form", "processes"]  # RSS per node
+    cmd += ["--domain-id", str(domain_id), "--progress-json", "--form", form, "--bag", str(bag)]
     rss: dict[str, list[tuple[float, float]]] = {}
     start = time.monotonic()
     with log.open("w") as sink:
@@ -67,8 +83,10 @@ def real_time(experiment: Path, minutes: float, domain_id: int, log: Path) -> di
             while proc.poll() is None:
                 if time.monotonic() - start > seconds + 120:
                     raise RuntimeError("the real-time run did not finish")
-                for pid in proc_stats.children(proc.pid):
-                    name, mb = proc_stats.node_name(pid), proc_stats.rss_mb(pid)
+                hosted = [proc.pid] if form == "host" else []  # the host is launch.py itself
+                for pid in hosted + proc_stats.children(proc.pid):
+                    name = "host" if pid == proc.pid else proc_stats.node_name(pid)
+                    mb = proc_stats.rss_mb(pid)
                     if name is not None and mb is not None:
                         rss.setdefault(name, []).append((time.monotonic() - start, mb))
                 time.sleep(2.0)
@@ -97,12 +115,56 @@ def real_time(experiment: Path, minutes: float, domain_id: int, log: Path) -> di
     first, last = (statistics.median(p99[:third]), statistics.median(p99[-third:])) if p99 else (None, None)
     return {
         "minutes": minutes,
+        "form": form,
         "memory": growth,
+        "recorded": recorded(bag, rate_hz),
         "windows": len(windows),
         "late_steps": sum(w[1] for w in windows),
         "latency_p99_us_first_third": first,
         "latency_p99_us_last_third": last,
     }
+
+
+def recorded(bag: Path, rate_hz: float) -> dict[str, Any]:
+    """What a real-time bag holds against what the suite sent.
+
+    The host answers every step it takes, so its commands must be one per step, 0 … the
+    simulator's last (its final ``steps`` on ``/diagnostics``), without a gap. In the
+    processes form a controller answers the states that reach it: the bag must hold at
+    least its own count of commands in its last status (one a second, so the commands of
+    its last second may come after it). Where the states start is checked in both."""
+    run = read_run(bag)
+    last: dict[str, Mapping[str, str]] = {}
+    for d in run.diagnostics:
+        last[d.name] = d.values
+    said = sum(int(v["commands"]) for v in last.values() if "commands" in v and "activations" in v)
+    steps = next((int(v["steps"]) for name, v in last.items() if name.endswith("/simulator")), None)
+    states, commands = run.true_state.t, run.command_t
+    indices = [-1] + [round(t * rate_hz) for t in commands]  # from step 0 on
+    return {
+        "commands_said": said,
+        "commands_recorded": len(commands),
+        "command_gaps": sum(1 for a, b in itertools.pairwise(indices) if b != a + 1),
+        "steps": steps,
+        "states_recorded": len(states),
+        "first_state_s": float(states[0]) if len(states) else None,
+        "first_command_s": float(commands[0]) if len(commands) else None,
+        "starts_late": run.starts_late,
+    }
+
+
+def recording_failures(rec: Mapping[str, Any], form: str) -> list[str]:
+    """What :func:`recorded` found missing, one line each."""
+    failures = []
+    kept = f"{rec['commands_recorded']} commands in the bag"
+    if form == "host":
+        if rec["steps"] is None or rec["commands_recorded"] != rec["steps"] + 1 or rec["command_gaps"]:
+            failures.append(f"{kept} for {rec['steps']} steps ({rec['command_gaps']} gaps)")
+    elif not rec["commands_said"] or rec["commands_recorded"] < rec["commands_said"]:
+        failures.append(f"{kept}, the controller said it sent {rec['commands_said']}")
+    if rec["first_state_s"] != 0.0 or rec["starts_late"]:
+        failures.append(f"the bag's states start at {rec['first_state_s']} s, not at step 0")
+    return [f"real time: {f}" for f in failures]
 
 
 def lockstep(experiment: Path, seconds: float, domain_id: int, bag: Path, log: Path) -> dict[str, Any]:
@@ -148,20 +210,51 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         help="fail if the last third's p99 exceeds the first's by this factor",
     )
+    parser.add_argument("--rate-hz", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    parser.add_argument(
+        "--form", choices=("host", "processes"), default="host", help="launch.py's form in real time (host)"
+    )
     parser.add_argument("--domain-id", type=int, default=95)
+    parser.add_argument(
+        "--keep",
+        type=Path,
+        metavar="DIR",
+        help="a new directory to keep the bags and logs in (default: none)",
+    )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     if not args.minutes > 0 or not args.lockstep_seconds > 0:
         print("soak: --minutes and --lockstep-seconds must be > 0", file=sys.stderr)
         return 2
+    if not 1.0 <= args.rate_hz <= 10_000.0:
+        print("soak: --rate-hz must be in [1, 10000]", file=sys.stderr)
+        return 2
     failures: list[str] = []
-    with tempfile.TemporaryDirectory(prefix="flexlink_soak_") as tmp:
-        experiment = chain(Path(tmp))
-        print(f"soak: real time, {args.minutes:g} min", flush=True)
-        rt = real_time(experiment, args.minutes, args.domain_id, Path(tmp) / "realtime.log")
+    if args.keep is not None and args.keep.exists():
+        print(f"soak: --keep {args.keep} exists already", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory(prefix="flexlink_soak_") as scratch:
+        tmp = scratch if args.keep is None else str(args.keep)
+        Path(tmp).mkdir(parents=True, exist_ok=True)
+        experiment = chain(Path(tmp), args.rate_hz)
+        print(f"soak: real time, {args.minutes:g} min at {args.rate_hz:g} Hz, {args.form} form", flush=True)
+        rt = real_time(
+            experiment,
+            args.minutes,
+            args.domain_id,
+            Path(tmp) / "realtime.log",
+            Path(tmp) / "realtime_bag",
+            args.form,
+            args.rate_hz,
+        )
+        lockstep_experiment = chain(Path(tmp), 1000.0)  # its checks count 1 kHz steps
         print(f"soak: lockstep, {args.lockstep_seconds:g} s simulated, recorded", flush=True)
         ls = lockstep(
-            experiment, args.lockstep_seconds, args.domain_id, Path(tmp) / "bag", Path(tmp) / "lockstep.log"
+            lockstep_experiment,
+            args.lockstep_seconds,
+            args.domain_id,
+            Path(tmp) / "lockstep_bag",
+            Path(tmp) / "lockstep.log",
         )
     for name, m in rt["memory"].items():
         print(f"memory {name:<24} {m['settled_mb']:>8.1f} → {m['end_mb']:>8.1f} MB ({m['growth_mb']:+.2f})")
@@ -174,6 +267,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"late steps in real time: {rt['late_steps']}")
     if args.max_latency_rise and first and last and last > args.max_latency_rise * first:
         failures.append(f"latency p99 rose from {first:g} to {last:g} µs")
+    rec = rt["recorded"]
+    print(
+        f"real time, recorded: {rec['commands_recorded']} commands ({rec['command_gaps']} gaps; the "
+        f"controller said {rec['commands_said']}), {rec['states_recorded']} states for {rec['steps']} "
+        f"steps, the first at {rec['first_state_s']} s"
+    )
+    failures += recording_failures(rec, rt["form"])
     counts = f"{ls['true_state']} states, {ls['estimates']} estimates, {ls['commands']} commands"
     print(f"lockstep: {counts} for {ls['steps']} steps")
     for key in ("true_state", "estimates", "commands"):
