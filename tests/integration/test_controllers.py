@@ -397,3 +397,59 @@ def test_a_lockstep_controller_answers_a_re_sent_stamp_again_with_the_same_bytes
     assert again == first
     assert convert.time_to_ns(first.header.stamp) == 3_000_000
     assert ctrl.counters["commands"] == 1
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_a_far_future_state_is_refused_and_the_controller_answers_on(ros, mode):
+    """One sim/true_state stamped 2147483000 s (an attacker's, or a broken clock's): before,
+    the controller answered it and then refused every real state as older than the newest
+    answered, for good, while saying "running". Now it is refused on the node's own clock
+    (sim time in lockstep, the wall clock in real time), counted and said, and the next
+    real states are answered as before."""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    lockstep = mode == "lockstep"
+    probe = ros.add(Probe, lockstep=lockstep)
+    extra = {"use_sim_time": True, "lockstep_command_subscribers": 1} if lockstep else {"mode": "realtime"}
+    ctrl = add_controller(ros, "inverse_dynamics", "book", {"setpoint": [0.2, 0.3]}, **extra)
+    coords = names.coordinate_names(ctrl.model.params.modes_per_link)
+    state = probe.create_publisher(JointState, topics.TRUE_STATE, qos.state_qos(lockstep))
+    clock = probe.create_publisher(Clock, topics.CLOCK, qos.LOCKSTEP_QOS)
+    pubs = [state, clock] if lockstep else [state]
+    for pub in pubs:
+        ros.spin_until(lambda p=pub: p.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: ctrl.io.command_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    N = len(coords)
+
+    def send(t_ns: int | None, *, answered: bool = True) -> int:
+        if lockstep:
+            assert t_ns is not None
+            clock.publish(convert.clock(t_ns))
+            ros.spin_until(lambda: ctrl.get_clock().now().nanoseconds == t_ns, DISCOVERY_TIMEOUT, "the clock")
+        stamp = ctrl.get_clock().now().nanoseconds if t_ns is None else t_ns
+        before = ctrl.counters["commands"]
+        state.publish(convert.joint_state(stamp, coords, np.full(N, 0.05), np.full(N, 0.01)))
+        if answered:
+            ros.spin_until(lambda: ctrl.counters["commands"] == before + 1, DISCOVERY_TIMEOUT, "the answer")
+        return stamp
+
+    ms = 1_000_000
+    for k in range(3):
+        send(k * ms if lockstep else None)
+    far = 2_147_483_000 * 1_000_000_000
+    before = ctrl.counters["future_inputs"]
+    state.publish(convert.joint_state(far, coords, np.full(N, 9.0), np.full(N, 9.0)))
+    ros.spin_until(lambda: ctrl.counters["future_inputs"] == before + 1, DISCOVERY_TIMEOUT, "the refusal")
+    last = 0
+    for k in range(3, 6):
+        last = send(k * ms if lockstep else None)
+    assert ctrl.counters["commands"] == 6
+    assert ctrl.ledger.last_answered == last
+    stamps = [convert.time_to_ns(m.header.stamp) for m in probe.got[topics.JOINT_COMMAND]]
+    assert far not in stamps
+    statuses = probe.statuses(ctrl.get_fully_qualified_name())
+    warnings = [st.message for st in statuses if st.level == convert.WARN]
+    said = [w for w in warnings if w.startswith("refused a state input stamped ")]
+    assert said, warnings
+    assert "s ahead of this node's clock (max_stamp_lead 1 s; 1 so far)" in said[0]

@@ -251,3 +251,45 @@ def test_joint_messages_whose_strain_never_comes_are_dropped_not_hoarded(ros):
     assert est.counters["unpaired_dropped"] == 30
     assert est.join.pending_stamps("joints") == [k * 1_000_000 for k in range(30, 130)]
     assert est.counters["estimates"] == 0
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_a_far_future_measurement_is_refused_not_filtered(ros, mode):
+    """One joint_states stamped 2147483000 s: before, the estimator restarted on it and
+    published an estimate stamped there, which silenced every controller. Now it is
+    refused on the node's own clock (sim time in lockstep, the wall clock in real time),
+    counted and said; the real measurements before and after are filtered as one stream."""
+    lockstep = mode == "lockstep"
+    listener = ros.add(Listener, lockstep=lockstep)
+    params = {"preset": "book", "mode": mode, "use_sim_time": lockstep}
+    if lockstep:
+        params["lockstep_output_subscribers"] = 1
+    est = ros.add(EstimatorNode, params)
+    clock = listener.create_publisher(Clock, topics.CLOCK, qos.LOCKSTEP_QOS)
+    for pub in [listener.measurements, *([clock] if lockstep else [])]:
+        ros.spin_until(lambda p=pub: p.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    ros.spin_until(lambda: est.estimate_pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    dt = round(est.config.dt * 1e9)
+    base = 0 if lockstep else est.get_clock().now().nanoseconds
+
+    def send(k: int) -> None:
+        t = base + k * dt
+        if lockstep:
+            clock.publish(convert.clock(t))
+            ros.spin_until(lambda: est.get_clock().now().nanoseconds == t, DISCOVERY_TIMEOUT, "the clock")
+        listener.measurements.publish(joint_state(t, [0.01 * k, 0.0]))
+        ros.spin_until(lambda: est.stream.last_stamp == t, DISCOVERY_TIMEOUT, "a step")
+
+    for k in range(3):
+        send(k)
+    far = 2_147_483_000 * 1_000_000_000
+    listener.measurements.publish(joint_state(far, [1e3, 1e3]))
+    ros.spin_until(lambda: est.counters["future_measurements"] == 1, DISCOVERY_TIMEOUT, "the refusal")
+    for k in range(3, 6):
+        send(k)
+    assert est.counters["estimates"] == 6
+    assert est.counters["resets"] == 1  # the first measurement only: no restart on the far one
+    assert est.counters["time_jumps"] == 0
+    ros.spin_until(lambda: len(listener.got[topics.STATE_ESTIMATE]) == 6, DISCOVERY_TIMEOUT, "the estimates")
+    stamps = [convert.time_to_ns(m.header.stamp) for m in listener.got[topics.STATE_ESTIMATE]]
+    assert stamps == [base + k * dt for k in range(6)]

@@ -43,6 +43,7 @@ from flexlink_msgs_py.parameters.table import ParameterError, ParamTable
 from flexlink_msgs_py.runtime.clock_jumps import describe_jump, watch_clock_jumps
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.runner import run_node
+from flexlink_msgs_py.runtime.stamps import FutureStamps
 from flexlink_sim.model.params import effort_beyond_limit
 from flexlink_sim.node.robot_parameters import FIRST, declare_model
 
@@ -91,9 +92,10 @@ class ControllerNode(LifecycleNode):
         if problem is not None:
             raise ParameterError(f"parameter 'max_effort': {problem}")
         self._limit = np.array(self.params["max_effort"])
+        self.future_stamps = FutureStamps(self.params["max_stamp_lead"])
         keys = (
             *("commands", "rejected_inputs", "accepted_references", "rejected_references"),
-            *("saturated", "law_errors", "time_jumps"),
+            *("saturated", "law_errors", "time_jumps", "future_inputs"),
         )
         self._counts = dict.fromkeys(keys, 0)
         self.create_timer(1.0, self.on_status_timer, clock=self.io.steady)
@@ -237,6 +239,17 @@ class ControllerNode(LifecycleNode):
         self.publish_diagnostics(convert.OK, text)
 
     def on_sample(self, kind: str, sample: convert.JointSample) -> None:
+        ahead = self.future_stamps.ahead_s(sample.stamp_ns, self.get_clock().now().nanoseconds)
+        if ahead is not None:  # never answered, never remembered: later inputs go on
+            self._counts["future_inputs"] += 1
+            if self.future_stamps.warn_due(time.monotonic()):
+                self.publish_diagnostics(
+                    convert.WARN,
+                    f"refused a {kind} input stamped {ahead:.6g} s ahead of this node's clock "
+                    f"(max_stamp_lead {self.params['max_stamp_lead']:g} s; "
+                    f"{self.future_stamps.refused} so far)",
+                )
+            return
         self.reference_time = sample.stamp_ns * 1e-9
         latest = None if self.inputs is None else self.inputs.offer(kind, sample.stamp_ns, sample)
         if latest is not None and self.ledger.may_answer(latest[0]) and self.io.gate is not None:

@@ -27,6 +27,7 @@ from flexlink_msgs_py.parameters.table import (
     ParamTable,
     PerJoint,
 )
+from flexlink_msgs_py.runtime.stamps import MAX_STAMP_LEAD
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.model.dynamics import ArmModel
 from flexlink_sim.model.modal import ModalAnalysisError, locked_joint_modes
@@ -145,6 +146,7 @@ COMMON = ParamTable(
             "lockstep: matched subscribers the command topic needs before the first answer",
             bound=Bound(0, 100),
         ),
+        MAX_STAMP_LEAD,
         Param("initial_state", "str", "active", "lifecycle state reached at start", choices=INITIAL_STATES),
         Param(
             "handoff_timeout",

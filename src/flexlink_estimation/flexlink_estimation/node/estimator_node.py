@@ -53,6 +53,7 @@ from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
 from flexlink_msgs_py.runtime.overload import ComputeLoad
 from flexlink_msgs_py.runtime.runner import run_node
 from flexlink_msgs_py.runtime.stamp_join import StampJoin
+from flexlink_msgs_py.runtime.stamps import FutureStamps
 from flexlink_sim.node.robot_parameters import FIRST, declare_model
 
 __all__ = ["EstimatorNode", "main"]
@@ -113,8 +114,17 @@ class EstimatorNode(Node):
         self.stream = MeasurementStream(round(self.config.dt * 1e9), spec.MAX_BRIDGED_PERIODS)
         self.last_output: list[tuple[Any, Any]] = []  # lockstep: the last step's messages
         self.load = ComputeLoad()
+        self.future_stamps = FutureStamps(values["max_stamp_lead"])
         self._counts = dict.fromkeys(
-            ("estimates", "rejected_measurements", "gated", "resets", "filter_failures"), 0
+            (
+                "estimates",
+                "rejected_measurements",
+                "gated",
+                "resets",
+                "filter_failures",
+                "future_measurements",
+            ),
+            0,
         )
         window_s = spec.MAX_BRIDGED_PERIODS * self.config.dt
         self.clock_jumps = watch_clock_jumps(self, self.on_clock_jump, window_s)
@@ -143,6 +153,17 @@ class EstimatorNode(Node):
         self.publish_diagnostics(convert.WARN, f"rejected measurement: {reason}")
 
     def offer(self, kind: str, sample: convert.JointSample) -> None:
+        ahead = self.future_stamps.ahead_s(sample.stamp_ns, self.get_clock().now().nanoseconds)
+        if ahead is not None:  # not joined, not filtered: its estimate would silence the controllers
+            self._counts["future_measurements"] += 1
+            if self.future_stamps.warn_due(time.monotonic()):
+                lead = self.params.values["max_stamp_lead"]
+                self.publish_diagnostics(
+                    convert.WARN,
+                    f"rejected measurement: {kind} stamped {ahead:.6g} s ahead of this node's clock "
+                    f"(max_stamp_lead {lead:g} s; {self.future_stamps.refused} so far)",
+                )
+            return
         joined = self.join.offer(kind, sample.stamp_ns, sample)
         if joined is not None:
             self.gate.call(self.step, joined["joints"], joined.get("strain"))
