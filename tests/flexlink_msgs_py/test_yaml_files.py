@@ -87,7 +87,12 @@ def test_huge_exponents_are_read_at_once(text):
 
 
 def test_a_bags_metadata_is_plain_yaml():
-    assert parse_yaml("a: ~\nb: 1_000\n", "metadata.yaml", scalars="yaml") == {"a": None, "b": 1000}
+    assert parse_yaml("a: ~\nb: 1_000\nc: 1e5\n", "metadata.yaml", scalars="yaml") == {
+        "a": None,
+        "b": 1000,
+        "c": 1e5,
+    }
+    assert parse_yaml("c: 1e5\nd: y\n", "exp", scalars="pyyaml") == {"c": "1e5", "d": "y"}
 
 
 def test_a_node_reads_every_value_as_the_loader_does(ros, tmp_path):

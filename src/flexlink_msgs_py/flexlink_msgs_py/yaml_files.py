@@ -11,7 +11,9 @@
   other way round. :func:`parse_yaml` reads every value by the node's rules
   (``scalars="ros"``); keys stay strings, a quoted value is a string, an explicit tag
   (``!!float 1``) is kept, and an empty value is ``None`` (the node refuses it:
-  "No value"). ``scalars="yaml"`` is plain YAML (a rosbag2 ``metadata.yaml``).
+  "No value"). ``scalars="yaml"`` is plain YAML with YAML 1.2's floats (a rosbag2
+  ``metadata.yaml``, which rosbags writes with ruamel's 1.2), ``scalars="pyyaml"`` PyYAML's
+  own 1.1 (what PyYAML's ``safe_dump`` wrote: it leaves ``1e5`` and ``y`` unquoted).
 * **One line per error**, with the file, the line and the column: PyYAML's own message
   takes 5–8 lines with the offending text drawn under it.
 """
@@ -32,7 +34,7 @@ from flexlink_msgs_py.errors import ConfigurationError
 
 __all__ = ["Loader", "RosLoader", "YamlFileError", "parse_yaml", "read_yaml", "ros_scalar"]
 
-Scalars = Literal["ros", "yaml"]
+Scalars = Literal["ros", "yaml", "pyyaml"]
 
 
 class YamlFileError(ConfigurationError):
@@ -158,15 +160,18 @@ def _construct_ros_scalar(loader: RosLoader, node: yaml.ScalarNode) -> Any:
 
 RosLoader.add_constructor(_ROS_TAG, _construct_ros_scalar)
 
+_LOADERS: dict[str, type[yaml.SafeLoader]] = {"ros": RosLoader, "yaml": Loader, "pyyaml": yaml.SafeLoader}
+
 
 def parse_yaml(text: str, source: str, scalars: Scalars = "ros") -> Any:
     """The document in ``text`` (from ``source``, for the message); its values typed as the
-    nodes type them (``scalars="ros"``, the module docstring) or as plain YAML (``"yaml"``).
+    nodes type them (``scalars="ros"``, the module docstring) or as plain YAML (``"yaml"``,
+    ``"pyyaml"``).
 
     Raises:
         YamlFileError: ``source: line L, column C: problem`` on one line."""
     try:
-        return yaml.load(text, Loader=RosLoader if scalars == "ros" else Loader)
+        return yaml.load(text, Loader=_LOADERS[scalars])
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""

@@ -435,7 +435,9 @@ def read_run(
     experiment: dict[str, Any] = {}
     if EXPERIMENT_KEY in custom:
         try:
-            loaded = parse_yaml(custom[EXPERIMENT_KEY], f"metadata {EXPERIMENT_KEY}")
+            # written by PyYAML (the launcher's yaml.safe_dump), so read back by PyYAML's
+            # rules: its null and its unquoted "y" or "1e5" mean what PyYAML meant by them
+            loaded = parse_yaml(custom[EXPERIMENT_KEY], f"metadata {EXPERIMENT_KEY}", scalars="pyyaml")
         except YamlFileError as exc:
             raise BagError(f"{path}: {exc}") from None
         if isinstance(loaded, dict):
