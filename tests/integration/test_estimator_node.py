@@ -253,12 +253,9 @@ def test_joint_messages_whose_strain_never_comes_are_dropped_not_hoarded(ros):
     assert est.counters["estimates"] == 0
 
 
-@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
-def test_a_far_future_measurement_is_refused_not_filtered(ros, mode):
-    """One joint_states stamped 2147483000 s: before, the estimator restarted on it and
-    published an estimate stamped there, which silenced every controller. Now it is
-    refused on the node's own clock (sim time in lockstep, the wall clock in real time),
-    counted and said; the real measurements before and after are filtered as one stream."""
+def _fed_estimator(ros, mode: str):
+    """An estimator in ``mode`` and ``send(k)``: step k's measurement (θ = (0.01 k, 0)) on
+    the estimator's own clock (a /clock first in lockstep), once it has been filtered."""
     lockstep = mode == "lockstep"
     listener = ros.add(Listener, lockstep=lockstep)
     params = {"preset": "book", "mode": mode, "use_sim_time": lockstep}
@@ -272,14 +269,27 @@ def test_a_far_future_measurement_is_refused_not_filtered(ros, mode):
     dt = round(est.config.dt * 1e9)
     base = 0 if lockstep else est.get_clock().now().nanoseconds
 
-    def send(k: int) -> None:
-        t = base + k * dt
-        if lockstep:
-            clock.publish(convert.clock(t))
-            ros.spin_until(lambda: est.get_clock().now().nanoseconds == t, DISCOVERY_TIMEOUT, "the clock")
-        listener.measurements.publish(joint_state(t, [0.01 * k, 0.0]))
-        ros.spin_until(lambda: est.stream.last_stamp == t, DISCOVERY_TIMEOUT, "a step")
+    def stamp(k: int) -> int:
+        return base + k * dt
 
+    def send(k: int) -> None:
+        if lockstep:
+            clock.publish(convert.clock(stamp(k)))
+            now = est.get_clock().now
+            ros.spin_until(lambda: now().nanoseconds == stamp(k), DISCOVERY_TIMEOUT, "the clock")
+        listener.measurements.publish(joint_state(stamp(k), [0.01 * k, 0.0]))
+        ros.spin_until(lambda: est.stream.last_stamp == stamp(k), DISCOVERY_TIMEOUT, "a step")
+
+    return listener, est, send, stamp
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_a_far_future_measurement_is_refused_not_filtered(ros, mode):
+    """One joint_states stamped 2147483000 s: before, the estimator restarted on it and
+    published an estimate stamped there, which silenced every controller. Now it is
+    refused on the node's own clock (sim time in lockstep, the wall clock in real time),
+    counted and said; the real measurements before and after are filtered as one stream."""
+    listener, est, send, stamp = _fed_estimator(ros, mode)
     for k in range(3):
         send(k)
     far = 2_147_483_000 * 1_000_000_000
@@ -292,4 +302,45 @@ def test_a_far_future_measurement_is_refused_not_filtered(ros, mode):
     assert est.counters["time_jumps"] == 0
     ros.spin_until(lambda: len(listener.got[topics.STATE_ESTIMATE]) == 6, DISCOVERY_TIMEOUT, "the estimates")
     stamps = [convert.time_to_ns(m.header.stamp) for m in listener.got[topics.STATE_ESTIMATE]]
-    assert stamps == [base + k * dt for k in range(6)]
+    assert stamps == [stamp(k) for k in range(6)]
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_a_measurement_the_arm_cannot_give_is_refused_not_used_to_restart(ros, mode):
+    """A joint angle of 1e308 rad: before, it was taken, the filter restarted "from the
+    measurement" and the estimate was 1e308. Now an angle beyond max_abs_joint_angle, a
+    rate beyond max_abs_joint_rate and a torque beyond the robot's actuator_limit are each
+    refused with the reason; the stream goes on from the real measurements."""
+    listener, est, send, stamp = _fed_estimator(ros, mode)
+    said: list[str] = []
+    me = est.get_fully_qualified_name()
+    listener.create_subscription(
+        DiagnosticArray,
+        topics.DIAGNOSTICS,
+        lambda arr: said.extend(s.message for s in arr.status if s.name == me and s.level == convert.WARN),
+        qos.STATUS_QOS,
+    )
+    for k in range(3):
+        send(k)
+    bad = [
+        joint_state(stamp(3), [1e308, 0.0]),
+        joint_state(stamp(3), [0.0, 0.0], velocity=(0.0, -2e4)),
+        joint_state(stamp(3), [0.0, 0.0], effort=(0.0, 101.0)),  # the book preset: 100 N m a joint
+    ]
+    for msg in bad:
+        listener.measurements.publish(msg)
+    ros.spin_until(lambda: est.counters["rejected_measurements"] == 3, DISCOVERY_TIMEOUT, "the refusals")
+    for k in range(3, 5):
+        send(k)
+    assert est.counters["estimates"] == 5
+    assert est.counters["resets"] == 1
+    ros.spin_until(lambda: len(listener.got[topics.STATE_ESTIMATE]) == 5, DISCOVERY_TIMEOUT, "the estimates")
+    for m in listener.got[topics.STATE_ESTIMATE]:
+        assert np.all(np.abs(m.position) < 1.0)
+    ros.spin_until(lambda: len(said) >= 3, DISCOVERY_TIMEOUT, "the reasons")
+    why = "rejected measurement: joint_states: "
+    assert said[:3] == [
+        f"{why}joint1 angle 1e+308 rad beyond max_abs_joint_angle 1000 rad: not what the arm can give",
+        f"{why}joint2 rate -20000 rad/s beyond max_abs_joint_rate 10000 rad/s: not what the arm can give",
+        f"{why}joint2 torque 101 N m beyond the robot's actuator_limit 100 N m: not what the arm can give",
+    ]

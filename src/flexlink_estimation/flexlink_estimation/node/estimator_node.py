@@ -138,7 +138,36 @@ class EstimatorNode(Node):
         except convert.ConversionError as exc:
             self.reject(f"joint_states: {exc}")
             return
+        problem = self.out_of_range(sample)
+        if problem is not None:
+            self.reject(f"joint_states: {problem}")
+            return
         self.offer("joints", sample)
+
+    def out_of_range(self, sample: convert.JointSample) -> str | None:
+        """Why a measurement is beyond what the arm can give, or None: an angle beyond
+        ``max_abs_joint_angle``, a rate beyond ``max_abs_joint_rate``, a torque beyond the
+        robot's ``actuator_limit`` (before, a joint_states of 1e308 restarted the filter
+        on it and the estimate was 1e308)."""
+        values = self.params.values
+        limit = self.model.params.actuator_limit
+        checks = (
+            ("angle", sample.position, values["max_abs_joint_angle"], "rad", "max_abs_joint_angle"),
+            ("rate", sample.velocity, values["max_abs_joint_rate"], "rad/s", "max_abs_joint_rate"),
+            ("torque", sample.effort, limit, "N m", "the robot's actuator_limit"),
+        )
+        for what, measured, bound, unit, name in checks:
+            if measured is None or not len(measured):
+                continue
+            beyond = np.flatnonzero(np.abs(measured) > np.asarray(bound))
+            if beyond.size:
+                i = int(beyond[0])
+                most = float(np.broadcast_to(bound, measured.shape)[i])
+                return (
+                    f"{self.joint_names[i]} {what} {measured[i]:.6g} {unit} beyond {name} "
+                    f"{most:g} {unit}: not what the arm can give"
+                )
+        return None
 
     def on_strain(self, data: bytes) -> None:
         try:

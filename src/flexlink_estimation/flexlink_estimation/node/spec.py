@@ -17,6 +17,7 @@ from flexlink_msgs_py.parameters.table import MODE, Bound, Param, ParamTable
 from flexlink_msgs_py.runtime.stamps import MAX_STAMP_LEAD
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.node.spec import GAUGE_LINKS, GAUGE_POSITIONS, PRESET, RATE_HZ
+from flexlink_sim.simulation.simulator import SimConfig
 
 __all__ = ["MAX_BRIDGED_PERIODS", "PARAMETERS", "filter_config", "topology"]
 
@@ -69,6 +70,25 @@ PARAMETERS = ParamTable(
         _noise("p0_disturbance", "initial std of d", "N m"),
         _noise("gate", "Mahalanobis gate on the NIS (0: off)"),
         MAX_STAMP_LEAD,
+        Param(
+            "max_abs_joint_angle",
+            "float",
+            1e3,
+            "a measured joint angle beyond this is refused (rejected_measurements), never used "
+            "to restart the filter: not what the arm gives (159 turns); fixed at launch",
+            "rad",
+            Bound(1.0, 1e6),
+        ),
+        Param(
+            "max_abs_joint_rate",
+            "float",
+            SimConfig.max_abs_rate,
+            "a measured joint rate beyond this is refused (the simulator stops integrating "
+            "beyond its own max_abs_rate, this default); a measured torque beyond the robot's "
+            "actuator_limit is refused too; fixed at launch",
+            "rad/s",
+            Bound(1.0, 1e6),
+        ),
         Param(
             "lockstep_output_subscribers",
             "int",
