@@ -45,6 +45,11 @@ def test_commands_from_other_senders_are_read_by_name_and_validated() -> None:
     bad = [
         (topics.JOINT_COMMAND, JointState(name=["joint1", "joint2"]), "effort is required"),
         (topics.JOINT_COMMAND, JointState(name=["joint1"], effort=[1.0]), "missing names"),
+        (
+            topics.JOINT_COMMAND,
+            JointState(name=["joint1", "joint2", "joint3"], effort=[1.0, 2.0, 3.0]),
+            r"names \['joint3'\] are not joints of this arm \(\['joint1', 'joint2'\]\)",
+        ),
         (topics.JOINT_COMMAND, JointState(name=["joint1", "joint2"], effort=[1.0, np.nan]), "non-finite"),
         (topics.EFFORT_COMMANDS, Float64MultiArray(data=[1.0]), "expected 2 efforts"),
         (topics.EFFORT_COMMANDS, Float64MultiArray(data=[1.0, np.inf]), "non-finite"),

@@ -455,11 +455,19 @@ class JointStateReader:
     Args:
         names: the names wanted, in the order wanted.
         required: which of position, velocity, effort must be present.
+        exact: the message may name nothing else (a command: ``joint3`` sent to a 2-joint
+            arm is a sender built for another arm, not extra data to skip).
     """
 
-    def __init__(self, names: Sequence[str], required: tuple[bool, bool, bool] = (True, True, False)):
+    def __init__(
+        self,
+        names: Sequence[str],
+        required: tuple[bool, bool, bool] = (True, True, False),
+        exact: bool = False,
+    ):
         self.names = tuple(names)
         self.required = required
+        self.exact = exact
         w = _Writer()
         w.u32(len(self.names))
         for name in self.names:
@@ -509,6 +517,9 @@ class JointStateReader:
             got = [r.string() for _ in range(r.count())]
             order = _order(got, self.names)
             count = len(got)
+            if self.exact and count != len(self.names):
+                extra = [n for n in got if n not in self.names]
+                raise ConversionError(f"names {extra} are not joints of this arm ({list(self.names)})")
         arrays: list[FloatArray | None] = []
         slots: list[tuple[int, int] | None] = []
         for label, required in zip(_ARRAYS, self.required, strict=True):

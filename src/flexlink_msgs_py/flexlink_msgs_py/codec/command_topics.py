@@ -8,7 +8,8 @@
   controllers put there the reference their law followed for that state, θ_d [rad] and
   θ̇_d [rad/s] (the set-point, or the trajectory or shaped move sampled at the stamp),
   so a recording shows what was tracked. The simulator checks them (one finite value per
-  joint, or empty) and applies only the effort.
+  joint, or empty) and applies only the effort. A name that is not a joint of the arm
+  (``joint3`` on two joints) makes the whole command invalid.
 * ``effort_controller/commands`` (std_msgs/Float64MultiArray, ros2_control's
   JointGroupEffortController layout): the torques, unstamped. What a controller
   publishes with ``command_topic: effort_controller/commands`` (to drive a ros2_control
@@ -40,7 +41,9 @@ class CommandReader:
 
     def __init__(self, n_joints: int):
         self.n_joints = n_joints
-        self._joints = cdr.JointStateReader(names.joint_names(n_joints), required=(False, False, True))
+        self._joints = cdr.JointStateReader(
+            names.joint_names(n_joints), required=(False, False, True), exact=True
+        )
 
     def read(self, topic: str, data: bytes) -> tuple[FloatArray, int | None]:
         """(τ ``(n,)`` [N·m], the stamp it answers [ns], or None if unstamped)."""
