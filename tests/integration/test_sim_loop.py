@@ -213,11 +213,18 @@ def test_real_time_counts_late_commands_and_times_the_answers(ros):
     assert 0 < sim.counters["commanded_steps"] <= sim.counters["steps"]
 
 
-def test_saturation_limits_the_applied_torque(ros):
-    probe, _ = realtime(ros, command_timeout=1.0, max_effort=[0.5, 0.5])
+def test_saturation_limits_the_applied_torque_counts_it_and_says_so(ros):
+    """Before, a command beyond max_effort (1e308 N m) was clipped without a word."""
+    probe, sim = realtime(ros, command_timeout=1.0, max_effort=[0.5, 0.5])
     strong = convert.effort_command(np.array([3.0, -0.2]))
     probe.create_timer(0.02, lambda: probe.commands.publish(strong))
     ros.spin_until(lambda: probe.last_effort() == [0.5, -0.2], DISCOVERY_TIMEOUT, "the saturated command")
+    ros.spin_until(lambda: sim.counters["saturated_steps"] >= 10, DISCOVERY_TIMEOUT, "counted steps")
+    assert sim.counters["saturated_steps"] <= sim.counters["steps"]
+    said = "saturated: joint1 commanded 3 N m, applied 0.5 N m (max_effort; "
+    ros.spin_until(
+        lambda: any(s.message.startswith(said) for s in probe.statuses()), DISCOVERY_TIMEOUT, "the WARN"
+    )
 
 
 def test_divergence_stops_integration_and_reset_restores_x0(ros):

@@ -97,6 +97,7 @@ class SimulatorNode(Node):
         if self.sim.excursion is not None:  # x0 is outside the small-deflection model
             self.status.on_excursion(self.sim.excursion)
         self.done = False
+        self._saturation_warned_s: float | None = None
         self.finishing: float | None = None  # wall time the last step was published
         self.create_timer(1.0, self.on_status_timer)
         if self.lockstep:
@@ -140,6 +141,22 @@ class SimulatorNode(Node):
             self._finish()  # the answer to the last step: recorded, not applied
         elif action is LockstepAction.ADVANCE:
             self.advance(self.realtime.command)  # a rejected answer holds the last valid command
+
+    def warn_saturation(self) -> None:
+        """A WARN on /diagnostics when max_effort clipped a command: on the first, then at
+        most once a second while it goes on (every step is counted, ``saturated_steps``).
+        Before, a command of 1e308 N m was clipped to 100 N m without a word."""
+        now = time.monotonic()
+        if self._saturation_warned_s is not None and now - self._saturation_warned_s < 1.0:
+            return
+        self._saturation_warned_s = now
+        assert self.sim.last_saturation is not None
+        i, commanded, applied = self.sim.last_saturation
+        self.publish_diagnostics(
+            convert.WARN,
+            f"saturated: joint{i + 1} commanded {commanded:.6g} N m, applied {applied:g} N m "
+            f"(max_effort; {self.sim.saturated_steps} steps saturated so far)",
+        )
 
     def warn_future_command(self, topic: str, stamp: int | None) -> None:
         """A WARN on /diagnostics for a command answering a state not published yet: on
@@ -220,8 +237,11 @@ class SimulatorNode(Node):
         if self.done:
             return
         was_diverged = self.sim.diverged is not None
+        saturated = self.sim.saturated_steps
         self.sim.step(tau)
         self.counts["steps"] += 1
+        if self.sim.saturated_steps > saturated:
+            self.warn_saturation()
         if self.sim.excursion is not None:
             self.status.on_excursion(self.sim.excursion)
         if self.sim.diverged is not None and not was_diverged:

@@ -31,6 +31,7 @@ COUNTERS = (
     "publish_failures",  # messages the middleware refused, dropped (flexlink_sim.node.outputs)
     "validity_steps_outside",  # steps outside the small-deflection model (flexlink_sim.model.validity)
     "validity_excursions",
+    "saturated_steps",  # steps whose command max_effort clipped
 )
 
 
@@ -57,6 +58,7 @@ def status_values(
         "future_commands": rt.future_commands,
         "expired_commands": rt.expired_commands,
         "lockstep_resends": ls.resends,
+        "saturated_steps": sim.saturated_steps,
         "sim_time_s": round(sim.time, 6),
         "wall_s": round(wall_s, 3),
         "real_time_factor": round(sim.time / wall_s, 3) if wall_s > 0 else 0.0,

@@ -148,6 +148,10 @@ class Simulator:
         self.step_index = 0
         self.x = np.array(config.x0, dtype=float)
         self.applied_effort = np.zeros(n)
+        #: steps whose command the saturation changed, and the last such change:
+        #: (joint index, commanded [N·m], applied [N·m])
+        self.saturated_steps = 0
+        self.last_saturation: tuple[int, float, float] | None = None
         self.diverged: str | None = None
         #: the simulated time [s] of the step whose state left the bounds, while diverged
         self.diverged_at: float | None = None
@@ -192,7 +196,12 @@ class Simulator:
         if self.diverged is not None:
             self.step_index += 1
             return False
-        tau = self.saturate(np.asarray(tau_command, dtype=float))
+        commanded = np.asarray(tau_command, dtype=float)
+        tau = self.saturate(commanded)
+        if np.any(tau != commanded):
+            i = int(np.argmax(np.abs(commanded - tau)))
+            self.saturated_steps += 1
+            self.last_saturation = (i, float(commanded[i]), float(tau[i]))
         self.applied_effort = tau
         noise = self.config.disturbance.noise_std * self._disturbance_rng.standard_normal(self.model.n_links)
         h = self.config.dt / self.config.substeps
