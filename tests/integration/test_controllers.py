@@ -355,7 +355,7 @@ def test_a_jump_of_clock_starts_the_controller_over_on_the_new_time(ros, name):
     warnings = [
         st.message for st in probe.statuses(ctrl.get_fully_qualified_name()) if st.level == convert.WARN
     ]
-    assert "/clock jumped back by 4.004 s: answering the new time afresh" in warnings
+    assert "/clock jumped back by 4.004 s (/clock from /probe): answering the new time afresh" in warnings
 
 
 def _sample(ctrl, t_ns: int) -> Sample:

@@ -234,8 +234,8 @@ def test_a_jump_of_clock_itself_resets_the_filter_and_drops_the_old_halves(ros):
     assert np.all(np.isfinite(est.filter.x))
     ros.spin_until(lambda: len(src.warnings) >= 2, DISCOVERY_TIMEOUT, "the warnings")
     assert src.warnings[:2] == [
-        "/clock jumped back by 4.004 s: filter reset",
-        "/clock jumped forward by 998.95 s: filter reset",
+        "/clock jumped back by 4.004 s (/clock from /clock_source): filter reset",
+        "/clock jumped forward by 998.95 s (/clock from /clock_source): filter reset",
     ]
 
 

@@ -40,7 +40,7 @@ from flexlink_msgs_py.codec.handoff_status import ControllerStatus
 from flexlink_msgs_py.errors import ConfigurationError, FlexlinkError
 from flexlink_msgs_py.parameters.on_node import NodeParameters, given_parameters
 from flexlink_msgs_py.parameters.table import ParameterError, ParamTable
-from flexlink_msgs_py.runtime.clock_jumps import describe_jump, watch_clock_jumps
+from flexlink_msgs_py.runtime.clock_jumps import clock_publishers, describe_jump, watch_clock_jumps
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.runner import run_node
 from flexlink_msgs_py.runtime.stamps import FutureStamps
@@ -269,7 +269,8 @@ class ControllerNode(LifecycleNode):
             self.law.reset()
             self.publish_status()
         self._counts["time_jumps"] += 1
-        self.publish_diagnostics(convert.WARN, f"{describe_jump(delta_s)}: answering the new time afresh")
+        jumped = describe_jump(delta_s, clock_publishers(self))
+        self.publish_diagnostics(convert.WARN, f"{jumped}: answering the new time afresh")
 
     def on_peer(self, status: ControllerStatus) -> None:
         double, complete = self.ledger.on_peer(status)

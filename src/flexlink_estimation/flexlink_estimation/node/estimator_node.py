@@ -47,7 +47,7 @@ from flexlink_estimation.node.stream import Action, MeasurementStream
 from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.parameters.on_node import NodeParameters
-from flexlink_msgs_py.runtime.clock_jumps import describe_jump, watch_clock_jumps
+from flexlink_msgs_py.runtime.clock_jumps import clock_publishers, describe_jump, watch_clock_jumps
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
 from flexlink_msgs_py.runtime.overload import ComputeLoad
@@ -241,7 +241,9 @@ class EstimatorNode(Node):
         dropped = self.join.drop_far_from(self.get_clock().now().nanoseconds, self.stream.window_ns)
         self.load.forget()
         if self.stream.clock_jumped(had_pending=dropped > 0):
-            self.publish_diagnostics(convert.WARN, f"{describe_jump(delta_s)}: filter reset")
+            self.publish_diagnostics(
+                convert.WARN, f"{describe_jump(delta_s, clock_publishers(self))}: filter reset"
+            )
 
     def restart(self, joint: convert.JointSample) -> None:
         self.filter.reset_to_joints(joint.position, joint.velocity)

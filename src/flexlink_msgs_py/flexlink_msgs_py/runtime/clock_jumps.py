@@ -11,13 +11,13 @@ only.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from rclpy.clock import ClockChange, JumpHandle, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-__all__ = ["describe_jump", "watch_clock_jumps"]
+__all__ = ["clock_publishers", "describe_jump", "watch_clock_jumps"]
 
 
 def watch_clock_jumps(node: Node, on_jump: Callable[[float], None], min_forward_s: float) -> JumpHandle:
@@ -42,6 +42,16 @@ def watch_clock_jumps(node: Node, on_jump: Callable[[float], None], min_forward_
     return node.get_clock().create_jump_callback(threshold, post_callback=after_jump)
 
 
-def describe_jump(delta_s: float) -> str:
-    """``/clock jumped back by 4.004 s`` (or ``forward``), for a node's diagnostic."""
-    return f"/clock jumped {'back' if delta_s < 0 else 'forward'} by {abs(delta_s):.6g} s"
+def describe_jump(delta_s: float, publishers: Sequence[str] = ()) -> str:
+    """``/clock jumped back by 4.004 s`` (or ``forward``), for a node's diagnostic; with
+    the graph's ``/clock`` publishers, ``… (/clock from /simulator, /intruder)``."""
+    text = f"/clock jumped {'back' if delta_s < 0 else 'forward'} by {abs(delta_s):.6g} s"
+    return f"{text} (/clock from {', '.join(publishers)})" if publishers else text
+
+
+def clock_publishers(node: Node) -> list[str]:
+    """The nodes the graph says publish this node's ``/clock``, by full name, sorted: a
+    jump's diagnostic names them, so a second clock source (a replayed bag, a spoofer)
+    is seen. The message itself does not say who sent it."""
+    infos = node.get_publishers_info_by_topic(node.resolve_topic_name("/clock"))
+    return sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
