@@ -324,7 +324,7 @@ class Host:
         The publishers are asked in turn without waiting, not one after the other with a
         timeout each: a reader that has gone without leaving the graph yet (a
         send_trajectory.py that exited, its participant's lease not yet over) never
-        acknowledges, and with 2 s a publisher a Ctrl-C took 48 s to end the host."""
+        acknowledges, and would have cost the full timeout once per publisher."""
         pending = [
             pub
             for node in [*self.nodes.values(), *([self.node] if self.node is not None else [])]
