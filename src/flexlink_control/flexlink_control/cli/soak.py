@@ -138,6 +138,7 @@ def recorded(bag: Path, rate_hz: float) -> dict[str, Any]:
     for d in run.diagnostics:
         last[d.name] = d.values
     said = sum(int(v["commands"]) for v in last.values() if "commands" in v and "activations" in v)
+    last_words = {d.name: f"{d.message} {dict(d.values)}" for d in run.diagnostics}  # each node's last
     steps = next((int(v["steps"]) for name, v in last.items() if name.endswith("/simulator")), None)
     states, commands = run.true_state.t, run.command_t
     indices = [-1] + [round(t * rate_hz) for t in commands]  # from step 0 on
@@ -150,6 +151,7 @@ def recorded(bag: Path, rate_hz: float) -> dict[str, Any]:
         "first_state_s": float(states[0]) if len(states) else None,
         "first_command_s": float(commands[0]) if len(commands) else None,
         "starts_late": run.starts_late,
+        "last_statuses": last_words,
     }
 
 
@@ -273,7 +275,11 @@ def main(argv: list[str] | None = None) -> int:
         f"controller said {rec['commands_said']}), {rec['states_recorded']} states for {rec['steps']} "
         f"steps, the first at {rec['first_state_s']} s"
     )
-    failures += recording_failures(rec, rt["form"])
+    lost = recording_failures(rec, rt["form"])
+    if lost:  # what each node said last: why a controller fell silent, say
+        for name, words in rec.get("last_statuses", {}).items():
+            print(f"last status of {name}: {words}")
+    failures += lost
     counts = f"{ls['true_state']} states, {ls['estimates']} estimates, {ls['commands']} commands"
     print(f"lockstep: {counts} for {ls['steps']} steps")
     for key in ("true_state", "estimates", "commands"):
