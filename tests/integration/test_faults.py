@@ -155,19 +155,20 @@ def test_a_killed_controller_zeroes_the_torque_within_the_watchdog_and_a_new_one
     suite.start("inverse_dynamics_controller")
     arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT)
     timeout = float(suite.params["simulator"].get("command_timeout", 0.05))
-    killed_at = time.time()
+    dt = 1.0 / float(suite.params["simulator"]["rate_hz"])
     suite.kill("inverse_dynamics_controller")
-    zero_at = arm.wait_for_torque(nonzero=False, timeout=5.0, after=killed_at)
-    # The safety property, on the simulator's own clock (its stamps): no torque is applied
-    # later than the watchdog period after the controller's last command, plus up to 25 ms
-    # of timer jitter on 2 busy vCPUs (ticks 16 ms apart were seen). It is judged by the
-    # last non-zero torque, not by the first zero one: when the simulator's process itself
-    # stalls, the first zero comes at its first step after the stall, and no step (with any
-    # torque) is taken in between. Such stalls are DDS's, at the kill: over shared memory 2
-    # of 6 kills froze it for 1.0 s (now UDP: flexlink_control.suite.wiring.TRANSPORT_ENV), and CI
-    # saw one 1.003 s stall over UDP (docs/reliability.md).
-    last_torque = max(t for t, effort in arm.samples if t < zero_at and np.any(effort != 0.0))
-    assert last_torque - killed_at < timeout + 0.025, (last_torque - killed_at, zero_at - killed_at)
+    dead_at = time.time()  # the kill has been waited for: no answer is published later
+    zero_at = arm.wait_for_torque(nonzero=False, timeout=5.0, after=dead_at)
+    # The safety property, in the simulator's own steps (its stamps): the held command is
+    # zeroed once the state it answers is command_timeout old in the arm's time, dt per
+    # step (flexlink_sim.simulation.stepping), so at most timeout / dt of the states
+    # published after the controller died carry its torque, and none after the first
+    # zero. Not a wall-clock bound: when the simulator's process itself stalls (DDS at the
+    # kill froze it for 1.0 s over shared memory, once for 1.003 s over UDP in CI:
+    # docs/reliability.md), the arm stands still with it.
+    torqued = [t for t, effort in arm.samples if t > dead_at and np.any(effort != 0.0)]
+    assert len(torqued) <= round(timeout / dt), (len(torqued), zero_at - dead_at)
+    assert all(t < zero_at for t in torqued)
     ros.spin_until(lambda: arm.warnings("watchdog: no command"), DISCOVERY_TIMEOUT, "the watchdog's WARN")
     # with zero torque the arm coasts and its structural damping acts: it stays bounded
     ros.spin_for(1.0)

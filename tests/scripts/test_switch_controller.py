@@ -147,6 +147,16 @@ def handoff(data: dict) -> int:
     return stopped[0].last_answered_ns
 
 
+def watchdog_trips_at(data: dict) -> list[float]:
+    """The simulation times [s] at which the simulator said its watchdog tripped."""
+    return [
+        float({kv.key: kv.value for kv in s.values}["sim_time_s"])
+        for _, a in data["/diagnostics"]
+        for s in a.status
+        if s.name == "/simulator" and s.message.startswith("watchdog: no command")
+    ]
+
+
 def sim_counters(data: dict) -> dict[str, str]:
     last = [s for _, a in data["/diagnostics"] for s in a.status if s.name == "/simulator"][-1]
     return {kv.key: kv.value for kv in last.values}
@@ -202,7 +212,9 @@ def test_realtime_switch_hands_the_commands_over(tmp_path):
     machine misses a third of the periods with this many processes, switch or not).
     The switch must hand the commands over and control must go on. How long the
     simulator holds the last command varies with DDS timing (docs/controllers.md): at
-    worst the watchdog trips once and recovers when the new controller's commands come."""
+    worst the watchdog trips once and recovers when the new controller's commands come.
+    (A stall of the simulator's own process trips nothing: the watchdog counts the arm's
+    steps, flexlink_sim.simulation.stepping.)"""
     data, printed = run_with_switch(tmp_path, lockstep=False, duration=8.0, rate_hz=200.0)
     assert "inverse_dynamics → sliding_mode" in printed
     # the latest status of each controller (the bag's order across two writers is arrival order)
@@ -212,7 +224,10 @@ def test_realtime_switch_hands_the_commands_over(tmp_path):
     assert latest == {"/sliding_mode_controller": True, "/inverse_dynamics_controller": False}
     counters = sim_counters(data)
     assert (counters["command_claim"], counters["refused_commands"]) == ("/sliding_mode_controller", "0")
-    assert int(counters["watchdog_trips"]) <= 1
+    first = data["/sim/true_state"][0][1].header.stamp
+    switch_s = (handoff(data) - first.sec * 10**9 - first.nanosec) * 1e-9
+    trips = f"trips at t = {watchdog_trips_at(data)} s, the hand-over after {switch_s:.3f} s"
+    assert int(counters["watchdog_trips"]) <= 1, trips
     assert counters["watchdog_tripped"] == "False"  # commands flow again at the end
     times = np.array([t for t, _ in data["/joint_command"]])
     last_second = times[times > times[-1] - 1e9]

@@ -173,31 +173,83 @@ def test_lockstep_waits_settle_s_with_everything_matched_before_step_0():
     assert ls.started
 
 
+def stamp(k: int) -> int:
+    """The stamp [ns] of step k's state in the tests below (a wall clock from 1 ms)."""
+    return (k + 1) * 1_000_000
+
+
 def test_a_stamped_command_is_as_old_as_the_state_it_answers():
-    """The watchdog times a stamped command from its state's publication: an answer held
-    up in a queue (a stalled simulator process, a killed controller's last samples
-    delivered late) is refused when its state is older than command_timeout, whenever it
-    arrives, and an answer held is zeroed command_timeout after its state went out."""
-    rt = RealTimeStepping(1, DT, command_timeout=0.05)
+    """The watchdog times a stamped command from its state: a controller that falls
+    silent is zeroed command_timeout after the state it last answered went out (the
+    simulator on time), and answers held up in a queue (a stalled controller, a killed
+    controller's last samples delivered late) are refused when their state is older than
+    command_timeout, whenever they arrive."""
+    rt = RealTimeStepping(1, DT, command_timeout=0.0505)
     rt.on_tick(0.0)
-    rt.on_published(0.0, stamp=1_000_000)
-    assert rt.on_command(np.array([1.0]), 0.04, stamp=1_000_000)  # 40 ms after its state
-    assert list(rt.on_tick(0.049).tau) == [1.0]
-    tick = rt.on_tick(0.051)  # 51 ms after the state: arrival time would keep it to 0.09 s
-    assert list(tick.tau) == [0.0]
-    assert tick.event is WatchdogEvent.TRIPPED
-    rt.on_published(0.051, stamp=52_000_000)
-    # a 3 s stall; then the answer to the state of 0.051 s comes out of a queue
-    assert not rt.on_command(np.array([2.0]), 3.05, stamp=52_000_000)
+    rt.on_published(0.0, stamp=stamp(0))
+    assert rt.on_command(np.array([1.0]), 0.0004, stamp=stamp(0))
+    taus, events = [], []
+    for k in range(1, 60):  # the controller answers nothing more
+        tick = rt.on_tick(k * DT)
+        taus.append(tick.tau[0])
+        events.append(tick.event)
+        rt.on_published(k * DT, stamp=stamp(k))
+    # the held answer to state 0 is applied on steps 1-50 (50 ms), zeroed from step 51
+    assert taus == [1.0] * 50 + [0.0] * 9
+    assert events.index(WatchdogEvent.TRIPPED) == 50
+    assert rt.watchdog_trips == 1
+    # the controller's queue flushes: its answer to state 5 is 54 steps behind the newest
+    # (54.5 ms old in the arm's time)
+    assert not rt.on_command(np.array([2.0]), 59.5 * DT, stamp=stamp(5))
     assert rt.expired_commands == 1
-    assert list(rt.on_tick(3.051).tau) == [0.0]
-    # an answer to a state no longer among the recent ones is timed by the stamps' difference
-    for k in range(1, 100):
-        rt.on_published(3.051 + k * DT, stamp=52_000_000 + k * 1_000_000)
-    assert not rt.on_command(np.array([3.0]), 3.051 + 99 * DT, stamp=53_000_000)  # 98 ms old
+    assert rt.on_command(np.array([3.0]), 59.6 * DT, stamp=stamp(59))  # the newest: taken
+    back = rt.on_tick(60 * DT)
+    assert (back.tau[0], back.event) == (3.0, WatchdogEvent.RECOVERED)
+    rt.on_published(60 * DT, stamp=stamp(60))
+    # an answer to a state no longer among the recent ones is placed by the stamps' difference
+    for k in range(61, 200):
+        rt.on_tick(k * DT)
+        rt.on_published(k * DT, stamp=stamp(k))
+    assert not rt.on_command(np.array([4.0]), 199.5 * DT, stamp=stamp(100))  # 99 steps behind
     assert rt.expired_commands == 2
-    assert rt.on_command(np.array([4.0]), 3.051 + 99 * DT, stamp=52_000_000 + 99 * 1_000_000)
-    assert list(rt.on_tick(3.051 + 100 * DT).tau) == [4.0]
+
+
+def test_the_simulators_own_stall_does_not_trip_the_watchdog():
+    """When the simulator's process stalls (descheduled on a busy machine), the arm stands
+    still with it: a controller that answered its newest state is not late, whether that
+    answer came before the stall or out of the queue after it. Before, every stall longer
+    than command_timeout tripped the watchdog of a controller that had answered every
+    state (a CI run's simulator stalled 56 ms at 200 Hz: one trip, zero torque)."""
+    rt = RealTimeStepping(1, DT, command_timeout=0.0505)
+    rt.on_tick(0.0)
+    rt.on_published(0.0, stamp=stamp(0))
+    assert rt.on_command(np.array([1.0]), 0.0003, stamp=stamp(0))
+    assert rt.on_tick(DT).tau[0] == 1.0
+    rt.on_published(DT, stamp=stamp(1))
+    assert rt.on_command(np.array([2.0]), DT + 0.0003, stamp=stamp(1))
+    woke = DT + 0.060  # the simulator's next tick comes 60 ms late
+    tick = rt.on_tick(woke)
+    assert (tick.tau[0], tick.event, rt.missed_periods) == (2.0, None, 59)
+    rt.on_published(woke, stamp=stamp(61))
+    # a stall before the answer to the newest state came: the answer waits in the queue,
+    # the tick runs first and holds the answer to the state before (two steps of the arm)
+    later = woke + 0.080
+    tick = rt.on_tick(later)
+    assert (tick.tau[0], tick.event) == (2.0, None)
+    rt.on_published(later, stamp=stamp(141))
+    assert rt.on_command(np.array([3.0]), later + 0.0001, stamp=stamp(61))  # not expired
+    assert rt.expired_commands == 0
+    # a controller that stops answering is still zeroed after command_timeout of the arm's
+    # time, stalls or not: 50 more steps, each tick 3 ms late
+    t, taus = later, []
+    for k in range(142, 200):
+        t += 3 * DT
+        taus.append(rt.on_tick(t).tau[0])
+        rt.on_published(t, stamp=stamp(k))
+    # the answer to the state of stamp 61 steps the arm to 141, then 48 more: 50 steps of
+    # 1 ms; the 51st is zeroed
+    assert taus.index(0.0) == 49
+    assert rt.watchdog_trips == 1
 
 
 def test_a_command_answering_no_state_published_is_refused_and_locks_nothing():

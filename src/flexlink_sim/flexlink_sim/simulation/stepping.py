@@ -6,10 +6,18 @@ is tested without ROS or a wall clock (``tests/flexlink_sim/simulation/test_step
 * :class:`RealTimeStepping`: a wall-clock tick at ``dt`` with the newest valid command
   held (zero-order hold). A command older than ``command_timeout`` trips the watchdog:
   zero torque until commands return. A stamped command (``joint_command``: its stamp is
-  the state it answers) is as old as that state: its age runs from the state's
-  publication, and one that answers a state older than ``command_timeout``
-  (``expired_commands``), older than the held command's (``stale_commands``), or no
-  state published yet (``future_commands``) is dropped, never applied. It also keeps
+  the state it answers) is as old as that state, an unstamped one as the newest state
+  at its arrival. The age is the arm's, counted in the simulator's own steps: ``dt``
+  for each state published since, plus the wall time since the newest went out, at
+  most ``dt``. A controller that stops answering is zeroed ``command_timeout`` after the
+  state it last answered went out, as on a wall clock when the ticks are on time; but
+  when the simulator itself stalls (descheduled on a busy machine, its ticks late), the
+  arm stands still with it, and a command that answers its newest state is as fresh as
+  any command can be: before, a 56 ms stall of the simulator's process tripped the
+  watchdog of a controller that had answered every state. A command that answers a
+  state older than ``command_timeout`` (``expired_commands``), older than the held
+  command's (``stale_commands``), or no state published yet (``future_commands``) is
+  dropped, never applied. It also keeps
   the timing figures: periods the tick missed, steps whose answer came late (no answer
   to the step's state between its publication and the next tick),
   and the command latency: a stamped command's arrival minus the publication of the
@@ -26,6 +34,7 @@ is tested without ROS or a wall clock (``tests/flexlink_sim/simulation/test_step
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum
@@ -81,8 +90,11 @@ class RealTimeStepping:
         self._window_late = 0
         self._published_s: float | None = None
         self._published_stamp: int | None = None
-        self._recent: deque[tuple[int, float]] = deque(maxlen=_RECENT_STATES)  # (stamp, sent)
+        self._published = 0  # states published so far: the index of the next one
+        #: (stamp, sent, index) of the newest states
+        self._recent: deque[tuple[int, float, int]] = deque(maxlen=_RECENT_STATES)
         self._held_stamp = -1
+        self._held_index: int | None = None  # the state the held command answers
         self._command_since_publish = False
         self._any_since_publish = False
         self._last_tick: float | None = None
@@ -106,11 +118,13 @@ class RealTimeStepping:
         command's (``stale_commands``), or a state that went out more than
         ``command_timeout`` ago (``expired_commands``).
 
-        A stamped command is as old as the state it answers: the watchdog times it from
-        that state's publication, not from its arrival, so answers held up in a queue
-        (a stalled process, a dead controller's last samples delivered late) are never
-        applied as fresh."""
-        sent = self._published_s if stamp is None else self._sent(stamp)
+        A stamped command is as old as the state it answers (:meth:`age`), not as its
+        arrival, so answers held up in a queue (a stalled controller, a dead controller's
+        last samples delivered late) are never applied as fresh."""
+        if stamp is None:
+            sent, index = self._published_s, self._published - 1 if self._published else None
+        else:
+            sent, index = self._state(stamp)
         newest = self.newest_stamp
         if stamp is not None and newest is not None:
             if stamp > newest:
@@ -119,7 +133,7 @@ class RealTimeStepping:
             if stamp < self._held_stamp:
                 self.stale_commands += 1
                 return False
-            if sent is not None and now - sent > self.command_timeout:
+            if index is not None and self.age(index, now) > self.command_timeout:
                 self.expired_commands += 1
                 return False
         elif stamp is not None and stamp < self._held_stamp:  # nothing published: lockstep
@@ -128,7 +142,8 @@ class RealTimeStepping:
         if stamp is not None:
             self._held_stamp = stamp
         self.command = tau
-        self.last_command_s = now if stamp is None or sent is None else sent
+        self.last_command_s = now
+        self._held_index = index
         if sent is not None:
             self.latency.add(now - sent)
             self.window_latency.add(now - sent)
@@ -137,24 +152,35 @@ class RealTimeStepping:
         self._any_since_publish = True
         return True
 
-    def _sent(self, stamp: int) -> float | None:
-        """When the state of ``stamp`` went out: exact for one of the recent states; for
-        an older one, from the oldest recent state and the stamps' difference (real-time
-        stamps are the simulator's wall clock, which runs at the monotonic clock's rate);
-        None if no state went out yet, or ``stamp`` is newer than any that did."""
-        for got, sent in reversed(self._recent):
+    def age(self, index: int, now: float) -> float:
+        """How old [s] the arm's state of publication ``index`` (0: the first state
+        published) is at ``now``, in the simulator's time: ``dt`` for each state published
+        after it, plus the wall time since the newest went out, at most ``dt`` (a stall
+        of the simulator's own is not the controller's delay)."""
+        since = min(max(now - (self._published_s or now), 0.0), self.dt)
+        return (self._published - 1 - index) * self.dt + since
+
+    def _state(self, stamp: int) -> tuple[float | None, int | None]:
+        """When the state of ``stamp`` went out and its index: exact for one of the
+        recent states; for an older one, from the oldest recent state and the stamps'
+        difference (real-time stamps are the simulator's wall clock: a stall between
+        makes the index older, never newer); (None, None) if no state went out yet, or
+        ``stamp`` is newer than any that did."""
+        for got, sent, index in reversed(self._recent):
             if got == stamp:
-                return sent
+                return sent, index
         if self._recent and stamp < self._recent[0][0]:
-            oldest_stamp, oldest_sent = self._recent[0]
-            return oldest_sent - 1e-9 * (oldest_stamp - stamp)
-        return None
+            oldest_stamp, oldest_sent, oldest_index = self._recent[0]
+            behind = 1e-9 * (oldest_stamp - stamp)
+            return oldest_sent - behind, oldest_index - max(1, math.ceil(behind / self.dt - 1e-9))
+        return None, None
 
     def on_published(self, now: float, stamp: int = -1) -> None:
         """A step's state, stamped ``stamp`` [ns], went out at ``now``."""
         self._published_s = now
         self._published_stamp = stamp
-        self._recent.append((stamp, now))
+        self._recent.append((stamp, now, self._published))
+        self._published += 1
         self._command_since_publish = False
         self._any_since_publish = False
 
@@ -172,7 +198,9 @@ class RealTimeStepping:
             self.late_commands += 1
         if not self._any_since_publish:  # the figure before commands were stamped
             self.steps_without_command += 1
-        fresh = now - self.last_command_s <= self.command_timeout
+        held = self._held_index
+        age = now - self.last_command_s if held is None else self.age(held, now)
+        fresh = age <= self.command_timeout
         event = None
         if not fresh and not self.watchdog_tripped:
             self.watchdog_tripped = True
