@@ -6,7 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlink_sim.simulation.stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
+from flexlink_estimation.node.stream import MeasurementStream
+from flexlink_sim.simulation.stepping import (
+    LockstepAction,
+    LockstepStepping,
+    RealTimeStamps,
+    RealTimeStepping,
+    WatchdogEvent,
+)
 
 DT = 1e-3
 
@@ -265,3 +272,22 @@ def test_a_command_answering_no_state_published_is_refused_and_locks_nothing():
     assert rt.on_command(np.array([1.0]), 0.0003, stamp=1_000_000)
     assert list(rt.on_tick(DT).tau) == [1.0]
     assert rt.stale_commands == 0
+
+
+def test_real_time_stamps_advance_by_the_simulated_time_and_restart_at_the_wall_clock():
+    """A stamp is the arm's time: the wall clock at step 0 plus k·dt. A tick 58 ms late
+    (one step taken) is one period later in the stamps, so an estimator that predicts
+    across the stamps' gap predicts one period, not 59 (before, a CI run's filter diverged
+    so). After a reset the stamps start at the wall clock again, later than any before."""
+    stamps = RealTimeStamps()
+    assert stamps.stamp(wall_ns=5_000_000_000, sim_ns=0) == 5_000_000_000
+    assert stamps.stamp(5_001_000_137, 1_000_000) == 5_001_000_000  # timer jitter: not in it
+    late = stamps.stamp(5_060_000_000, 2_000_000)  # the simulator's process stalled
+    assert late == 5_002_000_000
+    stream = MeasurementStream(dt_ns=1_000_000, max_bridged=100)
+    stream.stepped(5_001_000_000)
+    assert stream.classify(late).periods == 1
+    stamps.restart()
+    again = stamps.stamp(6_000_000_000, 0)
+    assert again == 6_000_000_000 > late
+    assert stamps.stamp(6_001_000_500, 1_000_000) == 6_001_000_000

@@ -55,7 +55,13 @@ from flexlink_sim.node.outputs import SimPublisher
 from flexlink_sim.node.robot_parameters import FIRST, declare_model
 from flexlink_sim.simulation import run_summary
 from flexlink_sim.simulation.simulator import Simulator
-from flexlink_sim.simulation.stepping import LockstepAction, LockstepStepping, RealTimeStepping, WatchdogEvent
+from flexlink_sim.simulation.stepping import (
+    LockstepAction,
+    LockstepStepping,
+    RealTimeStamps,
+    RealTimeStepping,
+    WatchdogEvent,
+)
 
 __all__ = ["SimulatorNode", "main"]
 
@@ -79,6 +85,7 @@ class SimulatorNode(Node):
         self.duration: float = values["duration"]
         self.required_subscribers = spec.start_requirements(values["start_subscribers"])
         self.realtime = RealTimeStepping(self.model.n_links, self.config.dt, values["command_timeout"])
+        self.stamps = RealTimeStamps()  # real time: the wall clock at step 0 plus the simulated time
         commanders = values["lockstep_command_publishers"]
         self.lockstep_stepping = LockstepStepping(
             values["lockstep_resend_s"], commanders, values["lockstep_settle_s"]
@@ -257,7 +264,9 @@ class SimulatorNode(Node):
             self._finish()
 
     def publish_step(self, last: bool = False) -> None:
-        wall = self.get_clock().now().nanoseconds if not self.lockstep else None
+        wall = None
+        if not self.lockstep:
+            wall = self.stamps.stamp(self.get_clock().now().nanoseconds, round(self.sim.time * 1e9))
         stamp = self.out.publish(self.sim, wall)
         now = time.monotonic()
         if self.lockstep:
@@ -297,6 +306,7 @@ class SimulatorNode(Node):
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.sim.reset()
+        self.stamps.restart()
         self.realtime.reset_command()
         response.success = True
         response.message = f"state reset to x0 at t = {self.sim.time:g} s"

@@ -44,7 +44,14 @@ from numpy.typing import NDArray
 
 from flexlink_sim.simulation.latency import LatencyHistogram
 
-__all__ = ["LockstepAction", "LockstepStepping", "RealTimeStepping", "Tick", "WatchdogEvent"]
+__all__ = [
+    "LockstepAction",
+    "LockstepStepping",
+    "RealTimeStamps",
+    "RealTimeStepping",
+    "Tick",
+    "WatchdogEvent",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -66,6 +73,35 @@ class Tick:
 
     tau: FloatArray | None
     event: WatchdogEvent | None = None
+
+
+class RealTimeStamps:
+    """The stamps of real-time states: the wall clock at the first step (and at the first
+    after a reset) plus the simulated time since, so they advance by ``dt`` a step.
+
+    A stamp is the arm's time. When the simulator falls behind (a period missed, its
+    process descheduled), it still takes one step a tick: the stamps then lag the wall
+    clock by what it lost, instead of saying that ``k`` periods passed where the arm moved
+    one. Before, the estimator predicted across such a wall-clock gap as many periods as
+    the gap held: a CI run at 500 Hz with 6 % of its periods missed diverged at
+    t = 24.2 s (modal coordinate 1e3) under sliding mode on the estimate; the same loop on
+    the pure core diverges at 26.5 s with 6 % double predictions and holds without them.
+    A stamp never goes backwards: the stamps lag the wall clock, so a restart at the wall
+    clock is later than any stamp before it."""
+
+    def __init__(self) -> None:
+        self._origin_ns: int | None = None
+
+    def stamp(self, wall_ns: int, sim_ns: int) -> int:
+        """The stamp [ns] of the state at simulated time ``sim_ns``, published at the wall
+        time ``wall_ns``."""
+        if self._origin_ns is None:
+            self._origin_ns = wall_ns - sim_ns
+        return self._origin_ns + sim_ns
+
+    def restart(self) -> None:
+        """The simulated time restarted (a reset): the next stamp is the wall clock again."""
+        self._origin_ns = None
 
 
 class RealTimeStepping:
