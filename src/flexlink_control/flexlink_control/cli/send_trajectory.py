@@ -155,14 +155,24 @@ class Sender:
         infos = self.node.get_subscriptions_info_by_topic(self.publisher.topic_name)
         return {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos}
 
+    def status_publishers(self) -> set[str]:
+        """The nodes whose controller_handoff writers the graph shows: the controllers."""
+        topic = self.node.resolve_topic_name(topics.CONTROLLER_HANDOFF)
+        infos = self.node.get_publishers_info_by_topic(topic)
+        return {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos}
+
     def ready(self, need_clock: bool) -> bool:
-        """Every controller known reads joint_reference, every reader is matched, and
-        every controller's /diagnostics are heard."""
+        """Every controller known reads joint_reference, every reader is matched, every
+        controller's /diagnostics are heard, and every reader that the graph shows writing
+        controller_handoff (a controller) has had its status heard: a standby's latched
+        status can come after the active one's (a CI run sent to the active controller
+        alone)."""
         if not self.controllers or (need_clock and self.clock_ns is None):
             return False
         readers = self.readers()
         matched = self.publisher.get_subscription_count() >= len(readers)
-        return self.controllers <= readers and matched and self.controllers <= self.heard
+        unheard = (readers & self.status_publishers()) - self.controllers
+        return self.controllers <= readers and matched and self.controllers <= self.heard and not unheard
 
     def spin_until(self, done: Any, deadline: float) -> bool:
         while not done():
