@@ -34,7 +34,15 @@ def env_for(domain: int) -> dict[str, str]:
     }
 
 
-def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list[list[str]], *extra: str):
+def run(
+    tmp_path: Path,
+    name: str,
+    lockstep: bool,
+    duration: float,
+    beside: list[list[str]],
+    *extra: str,
+    experiment: Path = EXPERIMENT,
+):
     """launch.py with ``beside`` (scripts and their arguments) running in the same domain;
     the bag, and what launch printed followed by what the scripts beside it wrote to stderr."""
     domain = fresh_domain_id()
@@ -49,7 +57,7 @@ def run(tmp_path: Path, name: str, lockstep: bool, duration: float, beside: list
     try:
         out = subprocess.run(
             [
-                *(sys.executable, *LAUNCH, str(EXPERIMENT), *mode, *extra),
+                *(sys.executable, *LAUNCH, str(experiment), *mode, *extra),
                 *("--duration", str(duration), "--bag", str(bag), "--domain-id", str(domain)),
             ],
             capture_output=True,

@@ -20,6 +20,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -42,7 +43,9 @@ from flexlink_msgs_py.parameters.on_node import NodeParameters, given_parameters
 from flexlink_msgs_py.parameters.table import ParameterError, ParamTable
 from flexlink_msgs_py.runtime.clock_jumps import clock_publishers, describe_jump, watch_clock_jumps
 from flexlink_msgs_py.runtime.hosting import Hosting
+from flexlink_msgs_py.runtime.pinning import PinnedInputs
 from flexlink_msgs_py.runtime.runner import run_node
+from flexlink_msgs_py.runtime.sources import parse_sources
 from flexlink_msgs_py.runtime.stamps import FutureStamps
 from flexlink_sim.model.params import effort_beyond_limit
 from flexlink_sim.node.robot_parameters import FIRST, declare_model
@@ -83,7 +86,11 @@ class ControllerNode(LifecycleNode):
         sizes = {"n": self.model.n_links, "lockstep": int(self.lockstep)}
         self.params = NodeParameters(self, table.without(*FIRST), sizes, self.on_parameters)
         self.ledger = HandoverLedger(self.get_fully_qualified_name(), self.controller)
-        self.io = ControllerIO(self, self.lockstep, Clock(clock_type=ClockType.STEADY_TIME), hosting)
+        topology = spec.topology(self.controller, self.params.values)
+        sources = parse_sources(self.params["input_sources"], topology.subscribes)
+        warn = partial(self.publish_diagnostics, convert.WARN)
+        pinned = PinnedInputs(self, sources, warn)
+        self.io = ControllerIO(self, self.lockstep, Clock(clock_type=ClockType.STEADY_TIME), hosting, pinned)
         self.law: Controller | None = None
         self.inputs: InputTracker | None = None  # both built on configure
         self.schedule = spec.reference_schedule(self.model, self.params.values)  # set-point, trajectories
@@ -310,7 +317,8 @@ class ControllerNode(LifecycleNode):
                 getattr(self.law, self.plugin.setters[name])(changes[name])
 
     def publish_diagnostics(self, level: bytes, message: str) -> None:
-        self.io.publish_diagnostics(level, message, {**self.counters, "state": self.lifecycle_state[1]})
+        values = {**self.counters, **self.io.pinned.status(), "state": self.lifecycle_state[1]}
+        self.io.publish_diagnostics(level, message, values)
 
     @property
     def counters(self) -> dict[str, int]:

@@ -34,6 +34,7 @@ from flexlink_msgs_py.errors import FlexlinkError
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
 from flexlink_msgs_py.runtime.overload import ComputeLoad
+from flexlink_msgs_py.runtime.pinning import PinnedInputs
 from flexlink_msgs_py.topology import Topology
 
 __all__ = ["ControllerIO"]
@@ -44,8 +45,11 @@ class ControllerIO:
     here: the node gets ``on_sample(kind, sample)``, ``on_peer(status)`` and its
     ``reference`` set, or ``reject(counter, reason)`` for a message that cannot be read."""
 
-    def __init__(self, node: Any, lockstep: bool, steady: Any, hosting: Hosting | None = None):
+    def __init__(
+        self, node: Any, lockstep: bool, steady: Any, hosting: Hosting | None, pinned: PinnedInputs
+    ) -> None:
         self.node = node
+        self.pinned = pinned  # the inputs' sources (input_sources), over DDS
         self.hosting = hosting  # a node of the real-time host: inputs and commands by a call
         self.emit = hosting.publisher(node.get_fully_qualified_name()) if hosting is not None else None
         self._unhost: list[Callable[[], None]] = []
@@ -126,7 +130,10 @@ class ControllerIO:
             *self.input_subs,
             node.create_subscription(JointTrajectory, topics.JOINT_REFERENCE, on_reference, qos.COMMAND_QOS),
             node.create_subscription(
-                DiagnosticStatus, topics.CONTROLLER_HANDOFF, on_handoff, qos.HANDOFF_QOS
+                DiagnosticStatus,
+                topics.CONTROLLER_HANDOFF,
+                self.pinned.callback(topics.CONTROLLER_HANDOFF, on_handoff),
+                qos.HANDOFF_QOS,
             ),
             self.handoff_pub,
         ]
@@ -161,7 +168,8 @@ class ControllerIO:
             )
             return None
         profile = qos.state_qos(self.lockstep)
-        return self.node.create_subscription(JointState, topic, on_message, profile, raw=True)
+        callback = self.pinned.callback(topic, on_message)
+        return self.node.create_subscription(JointState, topic, callback, profile, raw=True)
 
     def teardown(self) -> None:
         for unhost in self._unhost:

@@ -27,6 +27,7 @@ from flexlink_msgs_py.parameters.table import (
     ParamTable,
     PerJoint,
 )
+from flexlink_msgs_py.runtime.sources import INPUT_SOURCES
 from flexlink_msgs_py.runtime.stamps import MAX_STAMP_LEAD
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.model.dynamics import ArmModel
@@ -147,6 +148,7 @@ COMMON = ParamTable(
             bound=Bound(0, 100),
         ),
         MAX_STAMP_LEAD,
+        INPUT_SOURCES,
         Param("initial_state", "str", "active", "lifecycle state reached at start", choices=INITIAL_STATES),
         Param(
             "handoff_timeout",

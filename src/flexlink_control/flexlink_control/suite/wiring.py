@@ -225,11 +225,44 @@ def node_parameters(
         params["simulator"]["lockstep_command_publishers"] = sum(publishers.get(t, 0) for t in COMMAND_TOPICS)
     if progress_json:
         params["simulator"]["progress_json"] = True
+    _pin_inputs(params, namespace)
     # who may command: the hand-over's active controller, or the outside node (if named)
     external = exp.controller["name"] == EXTERNAL
     params["simulator"]["command_source"] = check_source(external_node) if external else HANDOFF
     check_parameters(params, exp.preset, lockstep)
     return params
+
+
+#: the suite's own topics whose subscribers take them only from the suite's publishers
+#: (``input_sources``, :mod:`flexlink_msgs_py.runtime.sources`); the references and the
+#: command topics stay open (an outside sender; the command claim judges commands)
+PINNED_TOPICS = (
+    topics.JOINT_STATES,
+    topics.STRAIN,
+    topics.TRUE_STATE,
+    topics.STATE_ESTIMATE,
+    topics.VIBRATION_MODES,
+    topics.CONTROLLER_HANDOFF,
+    topics.RECORDER_STATUS,
+)
+
+
+def _pin_inputs(params: dict[str, dict[str, Any]], namespace: str) -> None:
+    """Each node's ``input_sources``: for each of its :data:`PINNED_TOPICS`, the suite's
+    nodes that publish it, by their full names in ``namespace``."""
+    prefix = namespace.rstrip("/")
+    topos = topologies(params)
+    for name, values in params.items():
+        if "input_sources" not in NODES[name].table:
+            continue
+        entries = [
+            f"{topic}={prefix}/{source}"
+            for topic in PINNED_TOPICS
+            if topic in topos[name].subscribes
+            for source, topo in topos.items()
+            if topic in topo.publishes
+        ]
+        values["input_sources"] = entries or [""]
 
 
 def policy(params: Mapping[str, Mapping[str, Any]], namespace: str = "/") -> str:

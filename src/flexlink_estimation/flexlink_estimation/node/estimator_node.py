@@ -51,7 +51,9 @@ from flexlink_msgs_py.runtime.clock_jumps import clock_publishers, describe_jump
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
 from flexlink_msgs_py.runtime.overload import ComputeLoad
+from flexlink_msgs_py.runtime.pinning import PinnedInputs
 from flexlink_msgs_py.runtime.runner import run_node
+from flexlink_msgs_py.runtime.sources import parse_sources
 from flexlink_msgs_py.runtime.stamp_join import StampJoin
 from flexlink_msgs_py.runtime.stamps import FutureStamps
 from flexlink_sim.node.robot_parameters import FIRST, declare_model
@@ -90,9 +92,12 @@ class EstimatorNode(Node):
         self.encode_covariance = cdr.Float64ArrayEncoder(cov_dims, len(self.labels) ** 2).encode
         self.use_strain = topics.STRAIN in io.subscribes
         inputs = {topics.JOINT_STATES: self.on_joint_states, topics.STRAIN: self.on_strain}
+        sources = parse_sources(values["input_sources"], io.subscribes)
+        self.pinned = PinnedInputs(self, sources, lambda text: self.publish_diagnostics(convert.WARN, text))
         for topic, handler in list(inputs.items())[: 2 if self.use_strain else 1]:
             if hosting is None:
-                self.create_subscription(JointState, topic, handler, state, raw=True)
+                callback = self.pinned.callback(topic, handler)
+                self.create_subscription(JointState, topic, callback, state, raw=True)
             else:  # the host's loop hands us the simulator's message by a call
                 hosting.subscribe(self.resolve_topic_name(topic), me, _hosted(handler))
         self.join: StampJoin[convert.JointSample] = StampJoin(
@@ -281,6 +286,7 @@ class EstimatorNode(Node):
     def status_values(self) -> dict[str, object]:
         values: dict[str, object] = {
             **self.counters,
+            **self.pinned.status(),
             "nis": f"{self.filter.nis:.4g}",
             "covariance_trace": f"{self.filter.covariance_trace:.4g}",
         }

@@ -14,6 +14,7 @@ from typing import Any
 from flexlink_estimation.kalman.config import DISCRETISATIONS, MEASUREMENT_SETS, FilterConfig
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.parameters.table import MODE, Bound, Param, ParamTable
+from flexlink_msgs_py.runtime.sources import INPUT_SOURCES
 from flexlink_msgs_py.runtime.stamps import MAX_STAMP_LEAD
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.node.spec import GAUGE_LINKS, GAUGE_POSITIONS, PRESET, RATE_HZ
@@ -70,6 +71,7 @@ PARAMETERS = ParamTable(
         _noise("p0_disturbance", "initial std of d", "N m"),
         _noise("gate", "Mahalanobis gate on the NIS (0: off)"),
         MAX_STAMP_LEAD,
+        INPUT_SOURCES,
         Param(
             "max_abs_joint_angle",
             "float",

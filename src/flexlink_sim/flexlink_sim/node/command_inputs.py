@@ -34,6 +34,7 @@ from flexlink_msgs_py import qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.parameters.table import ParameterError
 from flexlink_msgs_py.runtime.hosting import Hosting
+from flexlink_msgs_py.runtime.pinning import PinnedInputs
 from flexlink_msgs_py.runtime.publishers import PublisherDirectory, with_message_info
 from flexlink_sim.simulation.command_claim import HANDOFF, CommandClaim, Verdict
 
@@ -85,8 +86,10 @@ class CommandGate:
         on_command: Callable[[str, bytes], None],
         warn: Callable[[str], None],
         hosting: Hosting | None = None,
+        pinned: PinnedInputs | None = None,
     ) -> None:
         self.node, self.on_command, self.warn = node, on_command, warn
+        self.pinned = pinned
         self.claim = CommandClaim(check_source(source))
         self.directory = PublisherDirectory(node, retry_s=0.01)
         self._names: dict[bytes, str] = {}
@@ -116,8 +119,13 @@ class CommandGate:
                 hosting.subscribe(resolved, name, partial(self.on_hosted_command, topic))
             handoff = node.resolve_topic_name(topics.CONTROLLER_HANDOFF)
             hosting.subscribe(handoff, name, lambda msg, _sender: self.on_handoff(msg))
+        handoff_callback = (
+            self.on_handoff
+            if pinned is None
+            else pinned.callback_with_sender(topics.CONTROLLER_HANDOFF, self.on_handoff)
+        )
         node.create_subscription(
-            DiagnosticStatus, topics.CONTROLLER_HANDOFF, self.on_handoff, qos.HANDOFF_QOS
+            DiagnosticStatus, topics.CONTROLLER_HANDOFF, handoff_callback, qos.HANDOFF_QOS
         )
         # runs only while a command is held: an idle 100 Hz timer woke the real-time loop
         self._hold_timer = node.create_timer(0.01, self.on_hold_timer)
@@ -203,11 +211,18 @@ class CommandGate:
             self.node.get_logger().warning(text)  # the terminal too, not only /diagnostics
             self.warn(text)
 
-    def on_handoff(self, msg: DiagnosticStatus) -> None:
+    def on_handoff(self, msg: DiagnosticStatus, sender: str | None = None) -> None:
+        """A hand-over status; ``sender``: the suite controller it came from over DDS, when
+        the inputs are pinned (None: by a call from the host, or not pinned)."""
         try:
             status = convert.read_controller_status(msg)
         except convert.ConversionError as exc:
             self.node.get_logger().warning(f"ignored a controller_handoff status: {exc}")
+            return
+        if sender is not None and status.name != sender and self.pinned is not None:
+            # a suite controller may speak for itself only: a status for /ghost would move the
+            # claim to a node that commands nothing (the watchdog's zero torque)
+            self.pinned.refuse(topics.CONTROLLER_HANDOFF, f"{sender} (a status for {status.name})")
             return
         if self.claim.on_status(status):
             self._holder_gid = None

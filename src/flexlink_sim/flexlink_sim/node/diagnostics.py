@@ -26,6 +26,7 @@ from flexlink_msgs_py.codec import convert
 from flexlink_msgs_py.runtime import progress
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.overload import LoadWindow, OverloadWatch
+from flexlink_msgs_py.runtime.pinning import PinnedInputs
 from flexlink_sim.model.validity import Excursion
 from flexlink_sim.node.command_inputs import CommandGate
 from flexlink_sim.node.outputs import SimPublisher
@@ -52,6 +53,7 @@ class SimulatorView(Protocol):
     realtime: RealTimeStepping
     lockstep_stepping: LockstepStepping
     gate: CommandGate
+    pinned: PinnedInputs
     out: SimPublisher
     hosting: Hosting | None
     counts: dict[str, int]
@@ -85,7 +87,12 @@ class SimStatus:
 
     def values(self) -> dict[str, Any]:
         n = self.node
-        extra = {"last_rejection": self.last_rejection, "mode": n.mode, **n.gate.status()}
+        extra = {
+            "last_rejection": self.last_rejection,
+            "mode": n.mode,
+            **n.gate.status(),
+            **n.pinned.status(),
+        }
         hosted = n.hosting.publish_failures if n.hosting is not None else 0  # the host's, all nodes
         extra["publish_failures"] = n.out.publish_failures + hosted
         if n.sim.validity is not None:

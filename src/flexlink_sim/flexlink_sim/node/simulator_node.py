@@ -47,7 +47,9 @@ from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS, CommandReader
 from flexlink_msgs_py.parameters.on_node import NodeParameters
 from flexlink_msgs_py.runtime.deadlines import DeadlineTimer
 from flexlink_msgs_py.runtime.hosting import Hosting
+from flexlink_msgs_py.runtime.pinning import PinnedInputs
 from flexlink_msgs_py.runtime.runner import run_node
+from flexlink_msgs_py.runtime.sources import parse_sources
 from flexlink_sim.node import spec
 from flexlink_sim.node.command_inputs import CommandGate
 from flexlink_sim.node.diagnostics import SimStatus
@@ -95,8 +97,10 @@ class SimulatorNode(Node):
         self.status = SimStatus(self, values)
         self.publish_diagnostics = self.status.publish
         warn = partial(self.publish_diagnostics, convert.WARN)  # a refused command's report
+        sources = parse_sources(values["input_sources"], (topics.CONTROLLER_HANDOFF, topics.RECORDER_STATUS))
+        self.pinned = PinnedInputs(self, sources, warn)
         self.gate = CommandGate(
-            self, COMMAND_TOPICS, values["command_source"], self.on_command, warn, hosting
+            self, COMMAND_TOPICS, values["command_source"], self.on_command, warn, hosting, self.pinned
         )
         self.create_service(Trigger, "~/reset", self.on_reset)
         self.counts = {"steps": 0, "rejected_commands": 0}
@@ -115,7 +119,10 @@ class SimulatorNode(Node):
         self.start_conditions: list[Callable[[], bool]] = []
         self.recorder_ready = not values["wait_for_recorder"]
         self.create_subscription(
-            DiagnosticStatus, topics.RECORDER_STATUS, self.on_recorder_status, qos.HANDOFF_QOS
+            DiagnosticStatus,
+            topics.RECORDER_STATUS,
+            self.pinned.callback(topics.RECORDER_STATUS, self.on_recorder_status),
+            qos.HANDOFF_QOS,
         )
         if not self.recorder_ready:
             self.start_conditions.append(lambda: self.recorder_ready)

@@ -27,6 +27,7 @@ from flexlink_msgs_py.parameters.table import (
     topic_counts,
 )
 from flexlink_msgs_py.runtime.overload import MAX_MISSED_FRACTION, MIN_REAL_TIME_FACTOR
+from flexlink_msgs_py.runtime.sources import INPUT_SOURCES
 from flexlink_msgs_py.topology import Topology
 from flexlink_sim.model.contact import ContactSurface
 from flexlink_sim.model.dynamics import ArmModel
@@ -325,6 +326,7 @@ PARAMETERS = ParamTable(
             "(launch.py --external-node); "
             "'': the hand-over's active controller, else the first node to command",
         ),
+        INPUT_SOURCES,
         Param(
             "overload_min_real_time_factor",
             "float",
