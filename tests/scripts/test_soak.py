@@ -49,6 +49,18 @@ def test_short_soak_holds_memory_and_loses_no_message(tmp_path):
         ("processes", {"commands_recorded": 9, "commands_said": 9}, []),
         ("processes", {"commands_recorded": 8, "commands_said": 9}, ["said it sent 9"]),
         ("processes", {"commands_recorded": 11, "commands_said": 9, "first_state_s": 0.5}, ["at 0.5 s"]),
+        # a CI run's soak: the loop diverged, and the commands stopped with the estimates
+        (
+            "host",
+            {
+                "commands_recorded": 11839,
+                "steps": 18000,
+                "command_gaps": 0,
+                "diverged_at_s": 24.222,
+                "diverged": "modal coordinate 1e+03 beyond max_abs_coordinate 1000",
+            },
+            ["the integration diverged at t = 24.222 s: modal coordinate", "11839 commands in the bag"],
+        ),
     ],
 )
 def test_what_the_recording_check_calls_lost(form, rec, found):

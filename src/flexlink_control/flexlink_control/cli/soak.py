@@ -139,7 +139,10 @@ def recorded(bag: Path, rate_hz: float) -> dict[str, Any]:
         last[d.name] = d.values
     said = sum(int(v["commands"]) for v in last.values() if "commands" in v and "activations" in v)
     last_words = {d.name: f"{d.message} {dict(d.values)}" for d in run.diagnostics}  # each node's last
-    steps = next((int(v["steps"]) for name, v in last.items() if name.endswith("/simulator")), None)
+    sim = next((v for name, v in last.items() if name.endswith("/simulator")), None)
+    steps = int(sim["steps"]) if sim is not None else None
+    diverged = "" if sim is None else sim.get("diverged", "")
+    diverged_at = None if sim is None or not sim.get("diverged_at_s") else float(sim["diverged_at_s"])
     states, commands = run.true_state.t, run.command_t
     indices = [-1] + [round(t * rate_hz) for t in commands]  # from step 0 on
     return {
@@ -151,6 +154,8 @@ def recorded(bag: Path, rate_hz: float) -> dict[str, Any]:
         "first_state_s": float(states[0]) if len(states) else None,
         "first_command_s": float(commands[0]) if len(commands) else None,
         "starts_late": run.starts_late,
+        "diverged": diverged,
+        "diverged_at_s": diverged_at,
         "last_statuses": last_words,
     }
 
@@ -158,6 +163,8 @@ def recorded(bag: Path, rate_hz: float) -> dict[str, Any]:
 def recording_failures(rec: Mapping[str, Any], form: str) -> list[str]:
     """What :func:`recorded` found missing, one line each."""
     failures = []
+    if rec.get("diverged"):  # the cause: the commands after it are missing by design
+        failures.append(f"the integration diverged at t = {rec['diverged_at_s']} s: {rec['diverged']}")
     kept = f"{rec['commands_recorded']} commands in the bag"
     if form == "host":
         if rec["steps"] is None or rec["commands_recorded"] != rec["steps"] + 1 or rec["command_gaps"]:
