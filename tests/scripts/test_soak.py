@@ -49,6 +49,11 @@ def test_short_soak_holds_memory_and_loses_no_message(tmp_path):
         ("processes", {"commands_recorded": 9, "commands_said": 9}, []),
         ("processes", {"commands_recorded": 8, "commands_said": 9}, ["said it sent 9"]),
         ("processes", {"commands_recorded": 11, "commands_said": 9, "first_state_s": 0.5}, ["at 0.5 s"]),
+        (
+            "host",
+            {"commands_recorded": 11, "steps": 10, "command_gaps": 0, "stamps_off_dt": 3},
+            ["3 states stamped"],
+        ),
         # a CI run's soak: the loop diverged, and the commands stopped with the estimates
         (
             "host",

@@ -41,7 +41,8 @@ from typing import Any
 
 import yaml
 
-from flexlink_msgs_py.bag.reader import read_run
+from flexlink_msgs_py import topics
+from flexlink_msgs_py.bag.reader import header_stamps, read_run
 from flexlink_msgs_py.runtime import proc_stats, progress
 from flexlink_msgs_py.yaml_files import read_yaml
 
@@ -125,6 +126,12 @@ def real_time(
     }
 
 
+def _whole_periods(gap_ns: int, dt_ns: int) -> bool:
+    """``gap_ns`` is a positive whole number of periods, to the nanosecond of rounding."""
+    periods = round(gap_ns / dt_ns)
+    return periods >= 1 and abs(gap_ns - periods * dt_ns) <= 1
+
+
 def recorded(bag: Path, rate_hz: float) -> dict[str, Any]:
     """What a real-time bag holds against what the suite sent.
 
@@ -144,11 +151,16 @@ def recorded(bag: Path, rate_hz: float) -> dict[str, Any]:
     diverged = "" if sim is None else sim.get("diverged", "")
     diverged_at = None if sim is None or not sim.get("diverged_at_s") else float(sim["diverged_at_s"])
     states, commands = run.true_state.t, run.command_t
+    stamped = header_stamps(bag, topics.TRUE_STATE)
+    dt_ns = round(1e9 / rate_hz)
     indices = [-1] + [round(t * rate_hz) for t in commands]  # from step 0 on
     return {
         "commands_said": said,
         "commands_recorded": len(commands),
         "command_gaps": sum(1 for a, b in itertools.pairwise(indices) if b != a + 1),
+        # the stamps are the arm's time (flexlink_sim.simulation.stepping.RealTimeStamps):
+        # dt a step exactly, whatever the wall clock did (a state the recorder lost: k dt)
+        "stamps_off_dt": sum(1 for a, b in itertools.pairwise(stamped) if not _whole_periods(b - a, dt_ns)),
         "steps": steps,
         "states_recorded": len(states),
         "first_state_s": float(states[0]) if len(states) else None,
@@ -171,6 +183,8 @@ def recording_failures(rec: Mapping[str, Any], form: str) -> list[str]:
             failures.append(f"{kept} for {rec['steps']} steps ({rec['command_gaps']} gaps)")
     elif not rec["commands_said"] or rec["commands_recorded"] < rec["commands_said"]:
         failures.append(f"{kept}, the controller said it sent {rec['commands_said']}")
+    if rec.get("stamps_off_dt"):
+        failures.append(f"{rec['stamps_off_dt']} states stamped other than dt after the one before")
     if rec["first_state_s"] != 0.0 or rec["starts_late"]:
         failures.append(f"the bag's states start at {rec['first_state_s']} s, not at step 0")
     return [f"real time: {f}" for f in failures]

@@ -58,6 +58,7 @@ __all__ = [
     "RunData",
     "Signal",
     "Skipped",
+    "header_stamps",
     "read_run",
     "topic_digests",
 ]
@@ -629,6 +630,24 @@ def _widest_agreed(logged: list[tuple[int, Any]], skips: _Skips) -> list[tuple[i
                 topics.EFFORT_COMMANDS, f"of a foreign layout: {len(msg.data)} values, not {width}", log_ns
             )
     return kept
+
+
+def header_stamps(path: Path, topic: str) -> list[int]:
+    """The header stamps [ns] of ``topic``'s messages (a relative name, e.g.
+    ``sim/true_state``) in the bag at ``path``, in the order they were recorded, read from
+    the raw CDR without decoding the rest.
+
+    Raises:
+        BagError: the bag cannot be read, or a message is too short for a stamp."""
+    out: list[int] = []
+    try:
+        with Reader(Path(path)) as reader:
+            connections = [c for c in reader.connections if _relative(c.topic) == topic]
+            for _conn, _t, raw in reader.messages(connections=connections):
+                out.append(cdr.leading_stamp_ns(raw))
+    except (OSError, ReaderError, struct.error) as exc:
+        raise BagError(f"{path}: {_one_line(exc)}") from None
+    return out
 
 
 def topic_digests(path: Path) -> dict[str, tuple[int, str]]:
