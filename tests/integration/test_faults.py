@@ -297,7 +297,9 @@ def test_bad_measurements_from_another_process_never_give_a_non_finite_estimate(
     )
     measurements = arm.probe.create_publisher(JointState, topics.JOINT_STATES, qos.state_qos(False))
     suite = suite_factory("seed_5_3_4_1_inverse_dynamics_kf")
-    suite.start("estimator", measurements="joints")
+    # the probe stands in for the simulator: this estimator takes joint_states from anyone,
+    # as one run by hand does (the launcher pins them to the simulator: test_input_pinning.py)
+    suite.start("estimator", measurements="joints", input_sources=[""])
     ros.spin_until(lambda: measurements.get_subscription_count() >= 1, START_TIMEOUT, "the estimator")
 
     def joints(k: int, position=(0.0, 0.0), names=("joint1", "joint2")) -> JointState:
