@@ -102,6 +102,12 @@ class PinnedInputs:
     ) -> None:
         name = self.directory.lookup(pin.topic, gid.hex())
         verdict = pin.judge(gid, name, lambda: self._graph(pin.topic))
+        if verdict in (Verdict.ACCEPT, Verdict.PINNED):
+            # its message held while it was unnamed is older: it goes first (delivered after
+            # this one, a lockstep state went backwards and the estimator restarted)
+            held = self._held.pop((pin.topic, gid), None)
+            if held is not None:
+                held[1](held[0])
         if verdict is Verdict.ACCEPT:
             deliver(message)
         elif verdict is Verdict.PINNED:
