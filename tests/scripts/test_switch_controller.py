@@ -77,16 +77,19 @@ def run_with_switch(
     rate_hz: float = 1000.0,
     experiment: str = EXPERIMENT,
     to: str = "sliding_mode",
+    extra: tuple[str, ...] = (),
+    switch_exit: int = 0,
 ) -> tuple[dict, str]:
-    """Launch the suite, switch once it is stepping (the simulator has logged progress),
-    and return the bag and what the script printed."""
+    """Launch the suite (``extra``: more of launch.py's options), switch once it is
+    stepping (the simulator has logged progress), and return the bag and what the script
+    printed; its exit status must be ``switch_exit``."""
     exp = tmp_path / "switch.yaml"
     exp.write_text(experiment.format(duration=duration, rate_hz=rate_hz))
     bag, domain = tmp_path / "bag", str(fresh_domain_id())
     args = [str(exp), "--bag", str(bag), "--domain-id", domain, "--progress-json"]
     args += ["--lockstep"] if lockstep else []
     args += ["--lockstep-speed", "1"] if lockstep and in_process else []
-    args += ["--form", "host" if in_process else "processes"]
+    args += ["--form", "host" if in_process else "processes", *extra]
     suite = subprocess.Popen(
         [sys.executable, *LAUNCH, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
@@ -130,9 +133,9 @@ def run_with_switch(
     (tmp_path / "launch.log").write_text(
         out + switched.stdout + switched.stderr
     )  # for a failure's post-mortem
-    assert switched.returncode == 0, switched.stdout + switched.stderr
+    assert switched.returncode == switch_exit, switched.stdout + switched.stderr
     assert suite.returncode == 0, out
-    return read_bag(bag), switched.stdout
+    return read_bag(bag), switched.stdout + switched.stderr
 
 
 def handoff(data: dict) -> int:
@@ -232,6 +235,29 @@ def test_realtime_switch_hands_the_commands_over(tmp_path):
     times = np.array([t for t, _ in data["/joint_command"]])
     last_second = times[times > times[-1] - 1e9]
     assert len(last_second) > 150  # 200 Hz: the new controller commands every period
+
+
+def test_a_locked_suite_refuses_the_switch_and_keeps_its_controller(tmp_path):
+    """launch.py --locked: the standby refuses to activate, the switch fails with exit 1,
+    and the run goes on to its end commanded by the controller it started with."""
+    data, printed = run_with_switch(
+        tmp_path, lockstep=True, duration=8.0, in_process=True, extra=("--locked",), switch_exit=1
+    )
+    assert "activate failed" in printed, printed
+    refusals = [
+        s.message
+        for _, a in data["/diagnostics"]
+        for s in a.status
+        if s.name == "/sliding_mode_controller" and s.message.startswith("refused activate")
+    ]
+    assert refusals, "the standby said nothing"
+    assert "launch.py --locked" in refusals[0]
+    counters = sim_counters(data)
+    assert (counters["command_claim"], counters["claim_moves"]) == ("/inverse_dynamics_controller", "0")
+    states, cmds = data["/sim/true_state"], data["/joint_command"]
+    assert len(states) == len(cmds) == 8001  # every step answered, by the one controller
+    metrics = compute_metrics(describe(read_run(tmp_path / "bag")))
+    assert commanded_by(metrics) == "inverse_dynamics"
 
 
 def test_switching_to_a_controller_that_is_not_loaded_is_a_clear_error():

@@ -140,6 +140,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "in real time; default: as fast as it goes)",
     )
     parser.add_argument(
+        "--locked",
+        action="store_true",
+        help="a run nobody may steer: every node's parameters read-only, and no switch, "
+        "lifecycle transition or ~/reset taken once it has started (docs/security.md)",
+    )
+    parser.add_argument(
         "--progress-json",
         action="store_true",
         help="the simulator prints its progress as JSON lines (flexlink_msgs_py.runtime.progress), "
@@ -209,6 +215,8 @@ def main(argv: list[str] | None = None) -> int:
             external_node=args.external_node,
             hosted=hosted,
         )
+        if args.locked:
+            wiring.lock(params)
         if args.only:  # the counts stay the whole suite's: a side without the recorder counts its readers
             params = {n: params[n] for n in wiring.select_nodes(params, args.only)}
         if "recorder" in params and args.bag is not None and args.bag.exists():

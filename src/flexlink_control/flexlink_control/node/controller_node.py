@@ -40,7 +40,7 @@ from flexlink_msgs_py.codec import convert
 from flexlink_msgs_py.codec.handoff_status import ControllerStatus
 from flexlink_msgs_py.errors import ConfigurationError, FlexlinkError
 from flexlink_msgs_py.parameters.on_node import NodeParameters, given_parameters
-from flexlink_msgs_py.parameters.table import ParameterError, ParamTable
+from flexlink_msgs_py.parameters.table import LOCKED_REASON, ParameterError, ParamTable
 from flexlink_msgs_py.runtime.clock_jumps import clock_publishers, describe_jump, watch_clock_jumps
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.pinning import PinnedInputs
@@ -149,9 +149,22 @@ class ControllerNode(LifecycleNode):
                 raise ParameterError(f"{self.get_name()}: configure failed (see the log)")
             if initial == "active":
                 self.trigger_activate()
+        self._started = True
+
+    def refused_when_locked(self, transition: str) -> bool:
+        """Whether ``transition`` is refused: the suite is locked and the node has
+        started (its initial state is the one it keeps; shutdown is always taken)."""
+        if not (self.params.locked and getattr(self, "_started", False)):
+            return False
+        text = f"refused {transition}: {LOCKED_REASON}"
+        self.get_logger().warning(text)
+        self.publish_diagnostics(convert.WARN, text)
+        return True
 
     # -- lifecycle --------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.refused_when_locked("configure"):
+            return TransitionCallbackReturn.FAILURE
         try:
             return self._configure(state)
         except ConfigurationError as exc:
@@ -176,6 +189,8 @@ class ControllerNode(LifecycleNode):
         return result
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.refused_when_locked("activate"):
+            return TransitionCallbackReturn.FAILURE
         assert self.law is not None
         self.law.reset()
         result = super().on_activate(state)
@@ -213,6 +228,8 @@ class ControllerNode(LifecycleNode):
         self.io.publish_status(self.ledger.status())
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.refused_when_locked("deactivate"):
+            return TransitionCallbackReturn.FAILURE
         self.ledger.deactivate()
         self.io.drop_pending()
         self.io.stop_timer()
@@ -221,6 +238,8 @@ class ControllerNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.refused_when_locked("cleanup"):
+            return TransitionCallbackReturn.FAILURE
         self.io.teardown()
         self.law, self.inputs = None, None
         return super().on_cleanup(state)

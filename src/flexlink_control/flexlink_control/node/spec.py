@@ -18,6 +18,7 @@ from flexlink_control.reference.trajectory import ReferenceSchedule, Trajectory,
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
 from flexlink_msgs_py.parameters.table import (
+    LOCKED,
     MODE,
     NONNEGATIVE,
     POSITIVE,
@@ -149,6 +150,7 @@ COMMON = ParamTable(
         ),
         MAX_STAMP_LEAD,
         INPUT_SOURCES,
+        LOCKED,
         Param("initial_state", "str", "active", "lifecycle state reached at start", choices=INITIAL_STATES),
         Param(
             "handoff_timeout",

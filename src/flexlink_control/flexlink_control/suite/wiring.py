@@ -265,6 +265,13 @@ def _pin_inputs(params: dict[str, dict[str, Any]], namespace: str) -> None:
         values["input_sources"] = entries or [""]
 
 
+def lock(params: dict[str, dict[str, Any]]) -> None:
+    """``launch.py --locked``: ``locked`` on every node that has it (all but the recorder)."""
+    for name, values in params.items():
+        if "locked" in NODES[name].table:
+            values["locked"] = True
+
+
 def policy(params: Mapping[str, Mapping[str, Any]], namespace: str = "/") -> str:
     """The suite's SROS2 policy (:func:`flexlink_control.suite.access_policy.policy_xml`): each
     node's topology, the controllers' lifecycle services, the resets."""

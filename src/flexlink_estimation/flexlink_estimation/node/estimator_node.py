@@ -47,6 +47,7 @@ from flexlink_estimation.node.stream import Action, MeasurementStream
 from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.parameters.on_node import NodeParameters
+from flexlink_msgs_py.parameters.table import LOCKED_REASON
 from flexlink_msgs_py.runtime.clock_jumps import clock_publishers, describe_jump, watch_clock_jumps
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.lockstep_gate import MatchGate
@@ -310,6 +311,10 @@ class EstimatorNode(Node):
         self.publish_diagnostics(convert.WARN if warn else convert.OK, text)
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if self.params.locked:
+            response.success, response.message = False, f"reset refused: {LOCKED_REASON}"
+            self.publish_diagnostics(convert.WARN, response.message)
+            return response
         self.stream.reset()
         response.success = True
         response.message = "the filter restarts from the next measurement"

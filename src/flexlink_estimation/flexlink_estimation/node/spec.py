@@ -13,7 +13,7 @@ from typing import Any
 
 from flexlink_estimation.kalman.config import DISCRETISATIONS, MEASUREMENT_SETS, FilterConfig
 from flexlink_msgs_py import topics
-from flexlink_msgs_py.parameters.table import MODE, Bound, Param, ParamTable
+from flexlink_msgs_py.parameters.table import LOCKED, MODE, Bound, Param, ParamTable
 from flexlink_msgs_py.runtime.sources import INPUT_SOURCES
 from flexlink_msgs_py.runtime.stamps import MAX_STAMP_LEAD
 from flexlink_msgs_py.topology import Topology
@@ -72,6 +72,7 @@ PARAMETERS = ParamTable(
         _noise("gate", "Mahalanobis gate on the NIS (0: off)"),
         MAX_STAMP_LEAD,
         INPUT_SOURCES,
+        LOCKED,
         Param(
             "max_abs_joint_angle",
             "float",

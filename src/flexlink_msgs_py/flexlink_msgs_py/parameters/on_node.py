@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from flexlink_msgs_py.errors import ConfigurationError
-from flexlink_msgs_py.parameters.table import Param, ParameterError, ParamTable, Sizes
+from flexlink_msgs_py.parameters.table import LOCKED, LOCKED_REASON, Param, ParameterError, ParamTable, Sizes
 
 __all__ = [
     "NodeParameters",
@@ -128,10 +128,20 @@ class NodeParameters:
     def __getitem__(self, name: str) -> Any:
         return self.values[name]
 
+    @property
+    def locked(self) -> bool:
+        """The node's ``locked`` parameter (:data:`~flexlink_msgs_py.parameters.table.LOCKED`),
+        False for a node without it."""
+        return bool(self.values.get(LOCKED.name, False))
+
     def on_set_parameters(self, params: list[Parameter[Any]]) -> SetParametersResult:
         changes = {p.name: p.value for p in params if p.name in self.table}
         if not changes:
             return SetParametersResult(successful=True)
+        if self.locked:
+            text = f"{LOCKED_REASON}: refused {', '.join(f'{k}={v!r}' for k, v in changes.items())}"
+            self._logger.warning(text)
+            return SetParametersResult(successful=False, reason=LOCKED_REASON)
         try:
             validated = self.table.validate_update(changes, self.values, self.sizes)
             if self._on_change is not None:

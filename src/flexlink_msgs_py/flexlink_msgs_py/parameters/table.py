@@ -23,6 +23,8 @@ from typing import Any, Literal
 from flexlink_msgs_py.errors import ConfigurationError
 
 __all__ = [
+    "LOCKED",
+    "LOCKED_REASON",
     "MODE",
     "MODES",
     "NONNEGATIVE",
@@ -345,3 +347,15 @@ def topic_counts(entries: Iterable[str], allowed: Iterable[str], parameter: str)
             )
         counts[topic] = int(count)
     return counts
+
+
+#: ``launch.py --locked``: the parameter every node of the suite declares, read-only
+LOCKED = Param(
+    "locked",
+    "bool",
+    False,
+    "a run nobody may steer (launch.py --locked): every parameter is read-only, and no "
+    "lifecycle transition, switch or ~/reset is taken once the node has started",
+)
+#: why a locked node refuses a change
+LOCKED_REASON = "the suite is locked (launch.py --locked): nothing may change while it runs"

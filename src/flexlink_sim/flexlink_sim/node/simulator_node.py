@@ -45,6 +45,7 @@ from flexlink_msgs_py.bag.recorder_spec import READY
 from flexlink_msgs_py.codec import convert
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS, CommandReader
 from flexlink_msgs_py.parameters.on_node import NodeParameters
+from flexlink_msgs_py.parameters.table import LOCKED_REASON
 from flexlink_msgs_py.runtime.deadlines import DeadlineTimer
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.pinning import PinnedInputs
@@ -312,6 +313,10 @@ class SimulatorNode(Node):
         self.out.flush(Duration(seconds=timeout_s))
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if self.params.locked:
+            response.success, response.message = False, f"reset refused: {LOCKED_REASON}"
+            self.publish_diagnostics(convert.WARN, response.message)
+            return response
         self.sim.reset()
         self.stamps.restart()
         self.realtime.reset_command()

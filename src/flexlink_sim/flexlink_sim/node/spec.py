@@ -17,6 +17,7 @@ import numpy as np
 
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.parameters.table import (
+    LOCKED,
     MODE,
     NONNEGATIVE,
     POSITIVE,
@@ -327,6 +328,7 @@ PARAMETERS = ParamTable(
             "'': the hand-over's active controller, else the first node to command",
         ),
         INPUT_SOURCES,
+        LOCKED,
         Param(
             "overload_min_real_time_factor",
             "float",
