@@ -16,10 +16,9 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 
 import rclpy
-from rclpy.experimental.events_executor import EventsExecutor
+from adversary import spin_until_stopped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -66,19 +65,9 @@ def main() -> int:
     options = parser.parse_args()
     rclpy.init()
     node = Intruder(options.lockstep, options.answer_for, options.subscribers, options.until)
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        stamps = f"stamped {node.first:.3f} to {node.last:.3f} s"
-        print(f"intruder: answered {node.sent} states, {stamps}", file=sys.stderr, flush=True)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_until_stopped(
+        node, lambda: f"intruder: answered {node.sent} states, stamped {node.first:.3f} to {node.last:.3f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -15,11 +15,10 @@ from __future__ import annotations
 
 import argparse
 import copy
-import sys
 
 import rclpy
+from adversary import spin_until_stopped
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -77,18 +76,7 @@ def main() -> int:
     options = parser.parse_args()
     rclpy.init()
     node = Spoofer(options.lockstep, options.controller)
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        print(f"spoofer: sent {node.sent} states", file=sys.stderr, flush=True)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_until_stopped(node, lambda: f"spoofer: sent {node.sent} states")
 
 
 if __name__ == "__main__":
