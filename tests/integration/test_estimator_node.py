@@ -344,3 +344,32 @@ def test_a_measurement_the_arm_cannot_give_is_refused_not_used_to_restart(ros, m
         f"{why}joint2 rate -20000 rad/s beyond max_abs_joint_rate 10000 rad/s: not what the arm can give",
         f"{why}joint2 torque 101 N m beyond the robot's actuator_limit 100 N m: not what the arm can give",
     ]
+
+
+def test_a_strain_the_arm_cannot_give_is_refused_with_the_gauge(ros):
+    """A curvature of 1e308 1/m, or a rate of it beyond what the simulator's divergence
+    bounds allow, is refused before it is joined to its joint half: the filter never sees
+    it, and the next real pair is estimated."""
+    src = ros.add(ClockSource)
+    est = ros.add(EstimatorNode, {"preset": "book", "mode": "realtime", "measurements": "joints+strain"})
+    for pub in (src.joints, src.strain):
+        ros.spin_until(lambda p=pub: p.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "matching")
+    n = len(est.gauge_names)
+    bound, rate_bound = est.strain_bounds
+    assert np.all(bound > 0)
+    assert np.all(rate_bound > bound)  # 10^4 rad/s against 10^3
+    for k, (strain, rate) in enumerate([(1e308, 0.0), (0.0, 2 * float(rate_bound[0]))]):
+        src.strain.publish(
+            convert.joint_state(k * 1_000_000, est.gauge_names, np.full(n, strain), np.full(n, rate))
+        )
+        ros.spin_until(
+            lambda k=k: est.counters["rejected_measurements"] == k + 1, DISCOVERY_TIMEOUT, "a refusal"
+        )
+    assert not est.join.pending("strain", 0)
+    ros.spin_until(lambda: len(src.warnings) >= 2, DISCOVERY_TIMEOUT, "the reasons")
+    gauge = est.gauge_names[0]
+    assert src.warnings[0].startswith(f"rejected measurement: strain: {gauge} curvature 1e+308 1/m beyond")
+    assert src.warnings[1].startswith(f"rejected measurement: strain: {gauge} curvature rate ")
+    src.joints.publish(joint_state(5_000_000, [0.1, 0.2]))
+    src.strain.publish(convert.joint_state(5_000_000, est.gauge_names, np.zeros(n), np.zeros(n)))
+    ros.spin_until(lambda: est.counters["estimates"] == 1, DISCOVERY_TIMEOUT, "the estimate")

@@ -92,6 +92,10 @@ class EstimatorNode(Node):
         cov_dims = convert.covariance_dims(self.labels)
         self.encode_covariance = cdr.Float64ArrayEncoder(cov_dims, len(self.labels) ** 2).encode
         self.use_strain = topics.STRAIN in io.subscribes
+        if self.use_strain:  # |C q| and |C q̇| at the divergence bounds, per gauge
+            row = np.abs(self.model.kinematics.strain_matrix(list(self.config.gauges))).sum(axis=1)
+            reach = (values["max_abs_coordinate"], values["max_abs_joint_rate"])
+            self.strain_bounds = tuple(STRAIN_MARGIN * row * r for r in reach)
         inputs = {topics.JOINT_STATES: self.on_joint_states, topics.STRAIN: self.on_strain}
         sources = parse_sources(values["input_sources"], io.subscribes)
         self.pinned = PinnedInputs(self, sources, lambda text: self.publish_diagnostics(convert.WARN, text))
@@ -162,24 +166,30 @@ class EstimatorNode(Node):
             ("rate", sample.velocity, values["max_abs_joint_rate"], "rad/s", "max_abs_joint_rate"),
             ("torque", sample.effort, limit, "N m", "the robot's actuator_limit"),
         )
-        for what, measured, bound, unit, name in checks:
-            if measured is None or not len(measured):
-                continue
-            beyond = np.flatnonzero(np.abs(measured) > np.asarray(bound))
-            if beyond.size:
-                i = int(beyond[0])
-                most = float(np.broadcast_to(bound, measured.shape)[i])
-                return (
-                    f"{self.joint_names[i]} {what} {measured[i]:.6g} {unit} beyond {name} "
-                    f"{most:g} {unit}: not what the arm can give"
-                )
-        return None
+        return _beyond(self.joint_names, checks)
+
+    def strain_out_of_range(self, sample: convert.JointSample) -> str | None:
+        """Why a strain measurement is beyond what the arm can give, or None: a curvature
+        (its rate) beyond what the modal coordinates (their rates) reach at the simulator's
+        divergence bounds, ``max_abs_coordinate`` and ``max_abs_joint_rate``, through the
+        gauge's row of the strain matrix, times :data:`STRAIN_MARGIN`. Not the validity
+        bound: the arm may leave the small-deflection range, and the simulator goes on."""
+        bound, rate_bound = self.strain_bounds
+        checks = (
+            ("curvature", sample.position, bound, "1/m", "the divergence bound's curvature"),
+            ("curvature rate", sample.velocity, rate_bound, "1/(m s)", "the divergence bound's rate"),
+        )
+        return _beyond(self.gauge_names, checks)
 
     def on_strain(self, data: bytes) -> None:
         try:
             sample = self.read_strain(data)
         except convert.ConversionError as exc:
             self.reject(f"strain: {exc}")
+            return
+        problem = self.strain_out_of_range(sample)
+        if problem is not None:
+            self.reject(f"strain: {problem}")
             return
         self.offer("strain", sample)
 
@@ -319,6 +329,27 @@ class EstimatorNode(Node):
         response.success = True
         response.message = "the filter restarts from the next measurement"
         return response
+
+
+#: how far beyond the divergence bound's strain a measurement may go (its noise) [-]
+STRAIN_MARGIN = 2.0
+
+
+def _beyond(names: list[str], checks: Any) -> str | None:
+    """The first (name, what, measured, bound, unit, bound's name) of ``checks`` whose
+    measured value exceeds its bound (a number, or one per name), said in one line."""
+    for what, measured, bound, unit, name in checks:
+        if measured is None or not len(measured):
+            continue
+        beyond = np.flatnonzero(np.abs(measured) > np.asarray(bound))
+        if beyond.size:
+            i = int(beyond[0])
+            most = float(np.broadcast_to(bound, measured.shape)[i])
+            return (
+                f"{names[i]} {what} {measured[i]:.6g} {unit} beyond {name} "
+                f"{most:.6g} {unit}: not what the arm can give"
+            )
+    return None
 
 
 def _publish(pub: Any, msg: Any) -> None:

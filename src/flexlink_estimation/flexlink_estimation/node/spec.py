@@ -93,6 +93,15 @@ PARAMETERS = ParamTable(
             Bound(1.0, 1e6),
         ),
         Param(
+            "max_abs_coordinate",
+            "float",
+            SimConfig.max_abs_coordinate,
+            "a measured strain beyond what the modal coordinates give at this amplitude (the "
+            "simulator's divergence bound, this default; rates at max_abs_joint_rate), times 2, "
+            "is refused; fixed at launch",
+            bound=Bound(1e-6, 1e9),
+        ),
+        Param(
             "lockstep_output_subscribers",
             "int",
             1,
