@@ -199,9 +199,10 @@ class RealTimeStepping:
     def _state(self, stamp: int) -> tuple[float | None, int | None]:
         """When the state of ``stamp`` went out and its index: exact for one of the
         recent states; for an older one, from the oldest recent state and the stamps'
-        difference (real-time stamps are the simulator's wall clock: a stall between
-        makes the index older, never newer); (None, None) if no state went out yet, or
-        ``stamp`` is newer than any that did."""
+        difference (real-time stamps advance by ``dt`` a step, :class:`RealTimeStamps`:
+        the index is exact; its publication time is the wall clock's estimate, later
+        when the simulator lagged); (None, None) if no state went out yet, or ``stamp``
+        is newer than any that did."""
         for got, sent, index in reversed(self._recent):
             if got == stamp:
                 return sent, index
