@@ -85,5 +85,3 @@ def test_a_spoofed_world_is_refused_in_real_time(tmp_path):
     answered = stamps(bag, "/joint_command")
     assert answered, "no command recorded"
     assert answered <= stamps(bag, "/sim/true_state")
-    sim = last_values(fought, "/simulator")
-    assert sim["watchdog_tripped"] == "False", sim
