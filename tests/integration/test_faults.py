@@ -12,7 +12,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -90,8 +90,11 @@ class Suite:
 
 
 class Arm:
-    """What the arm receives: (stamp, effort) of each joint_states, the stamp being the
-    simulator's wall clock (real time), so times are the simulator's, not the probe's."""
+    """What the arm receives: (stamp, effort) of each joint_states, so times are the
+    simulator's, not the probe's. Real-time stamps are the wall clock at step 0 plus the
+    simulated time: they lag the wall clock when the simulator falls behind (a loaded CI
+    machine: seconds), so "after the kill" is read on the stamps (:meth:`newest_ns`),
+    never on this process's wall clock."""
 
     def __init__(self, ros: RosHarness):
         self.ros = ros
@@ -105,6 +108,15 @@ class Arm:
     def _on_joints(self, msg: JointState) -> None:
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         self.samples.append((stamp, np.array(msg.effort)))
+        self.newest = (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec, stamp)
+
+    def newest_ns(self) -> int:
+        """The newest joint_states stamp [ns] received: the simulator's clock, as seen here."""
+        return self.newest[0]
+
+    def newest_s(self) -> float:
+        """:meth:`newest_ns` in seconds, as the samples give it."""
+        return self.newest[1]
 
     def _on_truth(self, msg: JointState) -> None:
         self.states.append(np.array(msg.position))
@@ -156,13 +168,16 @@ def test_a_killed_controller_zeroes_the_torque_within_the_watchdog_and_a_new_one
     arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT)
     timeout = float(suite.params["simulator"].get("command_timeout", 0.05))
     dt = 1.0 / float(suite.params["simulator"]["rate_hz"])
-    suite.kill("inverse_dynamics_controller")
-    dead_at = time.time()  # the kill has been waited for: no answer is published later
+    commands = arm.probe.got[topics.JOINT_COMMAND]
+    ros.spin_until(lambda: len(commands) > 20, DISCOVERY_TIMEOUT, "the probe's commands")
+    suite.kill("inverse_dynamics_controller")  # waited for: no answer is published later
+    ros.spin_until(_quiet(commands, 0.5), 10.0, "the last answers")  # they reach the probe too
+    dead_at = max(c.header.stamp.sec + 1e-9 * c.header.stamp.nanosec for c in commands)
     zero_at = arm.wait_for_torque(nonzero=False, timeout=5.0, after=dead_at)
     # The safety property, in the simulator's own steps (its stamps): the held command is
     # zeroed once the state it answers is command_timeout old in the arm's time, dt per
-    # step (flexlink_sim.simulation.stepping), so at most timeout / dt of the states
-    # published after the controller died carry its torque, and none after the first
+    # step (flexlink_sim.simulation.stepping), so at most timeout / dt of the states after
+    # the last one the controller answered carry its torque, and none after the first
     # zero. Not a wall-clock bound: when the simulator's process itself stalls (DDS at the
     # kill froze it for 1.0 s over shared memory, once for 1.003 s over UDP in CI:
     # docs/reliability.md), the arm stands still with it.
@@ -175,7 +190,7 @@ def test_a_killed_controller_zeroes_the_torque_within_the_watchdog_and_a_new_one
     later = np.array(arm.states[-500:])
     assert np.all(np.isfinite(later))
     assert np.abs(later).max() < 10.0
-    restarted_at = time.time()
+    restarted_at = arm.newest_s()
     suite.start("inverse_dynamics_controller")
     arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT, after=restarted_at)
     ros.spin_until(lambda: arm.warnings("commands are back"), DISCOVERY_TIMEOUT, "the watchdog's recovery")
@@ -193,20 +208,13 @@ def test_a_killed_estimator_stops_the_controller_that_uses_its_estimate(ros, sui
     arm.wait_for_torque(nonzero=True, timeout=START_TIMEOUT)
     # the probe's own command subscription is live (DDS repairs a late reader's history)
     ros.spin_until(lambda: len(arm.probe.got[topics.JOINT_COMMAND]) > 20, DISCOVERY_TIMEOUT, "commands")
-    killed_at = time.time()
+    killed_at = arm.newest_s()  # on the simulator's clock
     suite.kill("estimator")
     arm.wait_for_torque(nonzero=False, timeout=5.0, after=killed_at)
     # answers to estimates still in flight at the kill may arrive after the zero torque (a
     # loaded machine delivered 2 more); then the commands stop: none for 1 s, within 10 s
     got = arm.probe.got[topics.JOINT_COMMAND]
-    seen = {"count": len(got), "since": time.monotonic()}
-
-    def quiet() -> bool:
-        if len(got) != seen["count"]:
-            seen.update(count=len(got), since=time.monotonic())
-        return time.monotonic() - seen["since"] >= 1.0
-
-    ros.spin_until(quiet, 10.0, "the commands to stop")
+    ros.spin_until(_quiet(got, 1.0), 10.0, "the commands to stop")
     stamps = [(c.header.stamp.sec, c.header.stamp.nanosec) for c in got]
     assert len(set(stamps)) == len(stamps)  # each answers an estimate of its own: none reused
 
@@ -228,7 +236,7 @@ def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_f
     ros.spin_until(
         lambda: arm.probe.statuses("/estimator") != [], DISCOVERY_TIMEOUT, "the estimator's diagnostics"
     )
-    killed_at_ns = time.time_ns()  # real time: the stamps are the simulator's wall clock
+    killed_at_ns = arm.newest_ns()  # on the simulator's clock
     suite.kill("estimator")
     got = arm.probe.got[topics.JOINT_COMMAND]
     before = len(got)
@@ -241,6 +249,18 @@ def test_a_killed_estimator_leaves_the_energy_controller_commanding(ros, suite_f
     fresh = after_kill()
     assert len(set(fresh)) == len(fresh)  # each answers a state of its own
     ros.spin_until(lambda: bool(np.any(arm.samples[-1][1] != 0.0)), 10.0, "its torque applied")
+
+
+def _quiet(messages: list, seconds: float) -> Callable[[], bool]:
+    """A condition: nothing was added to ``messages`` for ``seconds`` of this process's time."""
+    seen = {"count": len(messages), "since": time.monotonic()}
+
+    def quiet() -> bool:
+        if len(messages) != seen["count"]:
+            seen.update(count=len(messages), since=time.monotonic())
+        return time.monotonic() - seen["since"] >= seconds
+
+    return quiet
 
 
 def _status_values(probe: Probe, name: str) -> dict[str, str]:
