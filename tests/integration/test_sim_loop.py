@@ -178,6 +178,7 @@ def test_watchdog_trips_without_commands_and_recovers(ros):
     for data in ([np.nan, 0.0], [1.0], [], [0.0, np.inf], [1.0, 2.0, 3.0]):
         probe.commands.publish(Float64MultiArray(data=data))
     ros.spin_until(lambda: sim.counters["rejected_commands"] == 5, DISCOVERY_TIMEOUT, "five rejections")
+    assert sim.status_values()["dropped_by_node"] == "/probe rejected 5"
     ros.spin_for(0.1)
     assert list(sim.realtime.command) == [0.1, 0.2]
     assert probe.last_effort() == [0.1, 0.2]
@@ -489,6 +490,7 @@ def test_lockstep_takes_only_the_answer_stamped_with_the_step_out(ros):
     command.publish(JointState(name=["joint1", "joint2"], effort=[7.0, 7.0], header=stamp_header(0)))
     ros.spin_until(lambda: sim.counters["stale_commands"] == 2, DISCOVERY_TIMEOUT, "the repeated answer")
     assert sim.sim.step_index == 1  # an answer to step 0 does not advance step 1
+    assert sim.status_values()["dropped_by_node"] == "/probe stale 2"  # counted for its publisher
     command.publish(JointState(name=["joint1", "joint2"], effort=[0.3, 0.4], header=stamp_header(1_000_000)))
     ros.spin_until(lambda: sim.sim.step_index == 2, DISCOVERY_TIMEOUT, "step 2")
     np.testing.assert_array_equal(sim.sim.applied_effort, [0.3, 0.4])

@@ -48,7 +48,7 @@ def test_held_commands_of_an_unnamed_publisher_are_all_refused_at_the_end(ros, a
     warnings: list[str] = []
     host = ros.add(_Host, lockstep=True)
     gate = CommandGate(
-        host, [topics.EFFORT_COMMANDS], "handoff", lambda _t, d: applied.append(d), warnings.append
+        host, [topics.EFFORT_COMMANDS], "handoff", lambda _t, d, _w: applied.append(d), warnings.append
     )
     ghost = bytes(range(16))  # a GID no publisher of the graph has: never named
     sent = 7
@@ -67,7 +67,7 @@ def test_held_commands_of_an_unnamed_publisher_are_all_refused_at_the_end(ros, a
 def test_a_command_without_a_gid_is_applied_and_counted(ros):
     applied: list[bytes] = []
     host = ros.add(_Host, lockstep=False)
-    gate = CommandGate(host, [topics.EFFORT_COMMANDS], "", lambda _t, d: applied.append(d), print)
+    gate = CommandGate(host, [topics.EFFORT_COMMANDS], "", lambda _t, d, _w: applied.append(d), print)
     data = _effort([1.0, 2.0])
     gate.on_raw_command(topics.EFFORT_COMMANDS, data, {})
     assert applied == [data]
@@ -93,7 +93,7 @@ def test_a_held_command_is_counted_when_its_publisher_is_named_before_the_timer_
     (before, the held one was dropped uncounted: 800 of 802 in two CI runs)."""
     warnings: list[str] = []
     host = ros.add(_Host, lockstep=True)
-    gate = CommandGate(host, [topic], "handoff", lambda _t, _d: pytest.fail("applied"), warnings.append)
+    gate = CommandGate(host, [topic], "handoff", lambda _t, _d, _w: pytest.fail("applied"), warnings.append)
     gate.claim.on_status(ControllerStatus("/energy_controller", True, -1))
     gate.directory = _NamedAfter("/intruder", after=2)
     gid = bytes(range(16))

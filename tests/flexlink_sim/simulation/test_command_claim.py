@@ -59,3 +59,53 @@ def test_a_status_that_is_not_active_moves_nothing():
     assert not claim.on_status(ControllerStatus(A, False, -1))
     assert claim.holder is None
     assert claim.judge(A) is Verdict.ACCEPT  # the first to command, then
+
+
+def test_a_hand_over_holder_that_left_leaves_nobody_holding_the_claim():
+    claim = CommandClaim("handoff")
+    claim.on_status(ControllerStatus(A, True, -1))
+    assert claim.judge(A, 100) is Verdict.ACCEPT
+    text = claim.depart()
+    assert f"the claim holder {A} has left the graph; nobody holds the claim" in text
+    assert (claim.holder, claim.departures, claim.ready) == (None, 1, False)
+    assert claim.judge(A, 101) is Verdict.HOLD  # a late answer: held until a status decides
+    assert claim.judge(X, 101) is Verdict.HOLD  # the hand-over's to give: nobody takes it
+    assert claim.on_status(ControllerStatus(B, True, -1))  # a switch, or the restarted node
+    assert claim.judge(B, 102) is Verdict.ACCEPT
+    assert claim.moves == 0  # nobody held it when B took it
+    assert claim.on_status(ControllerStatus(A, True, -1))  # A back under its name, its own "active"
+    assert claim.holder == A
+
+
+def test_without_a_hand_over_the_next_node_to_command_claims_when_the_holder_left():
+    claim = CommandClaim()
+    assert claim.judge("/spoofer") is Verdict.ACCEPT  # the first to command
+    assert claim.judge("/my_node") is Verdict.REFUSE
+    claim.depart()
+    assert claim.judge("/my_node") is Verdict.ACCEPT
+    assert (claim.holder, claim.how) == ("/my_node", "the first node to command")
+    assert claim.judge("/spoofer") is Verdict.REFUSE
+
+
+def test_a_node_named_at_launch_keeps_the_claim_while_it_is_gone():
+    claim = CommandClaim("/outside_pd")
+    assert claim.judge("/outside_pd") is Verdict.ACCEPT
+    assert "it keeps the claim (named at launch)" in claim.depart()
+    assert claim.absent
+    assert claim.holder == "/outside_pd"
+    assert claim.judge(X) is Verdict.REFUSE
+    assert claim.judge("/outside_pd") is Verdict.ACCEPT  # back
+    assert not claim.absent
+
+
+def test_every_command_not_applied_is_counted_per_publisher_and_reason():
+    claim = CommandClaim()
+    claim.on_status(ControllerStatus(A, True, -1))
+    claim.refuse(X)
+    claim.refuse(X)
+    claim.supersede(B, 3)
+    claim.drop(A, "stale")
+    claim.drop(A, "expired", 2)
+    assert claim.dropped == {X: {"refused": 2}, B: {"superseded": 3}, A: {"stale": 1, "expired": 2}}
+    assert claim.superseded == 3
+    assert claim.dropped_text() == f"{X} refused 2, {A} expired 2 stale 1, {B} superseded 3"

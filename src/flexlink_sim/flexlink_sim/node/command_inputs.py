@@ -4,7 +4,8 @@ Each command's publisher is told by its GID (rclpy's message info,
 :func:`flexlink_msgs_py.runtime.publishers.with_message_info`) and named by the graph
 (:class:`~flexlink_msgs_py.runtime.publishers.PublisherDirectory`); the claim follows the
 controllers' latched ``controller_handoff`` statuses. A command of the holder goes on to
-the simulator (``on_command(topic, data)``); a held one waits, the newest per publisher,
+the simulator (``on_command(topic, data, who)``, ``who`` the publisher's name, for the
+count of what the simulator drops); a held one waits, the newest per publisher,
 for the status that may make its node the holder: in real time at most :data:`GRACE_S`,
 in lockstep until a status decides (a reliable, latched status always comes, and no step
 is taken meanwhile: a simulator paused for 3 s got the new controller's "active" 2.6 s
@@ -13,6 +14,15 @@ is counted per node and reported (a WARN on /diagnostics and in the log) naming 
 on its first refusal, and again at most every :data:`REPORT_EVERY_S` while it goes on. A
 command without a publisher GID (a middleware that gives none) is applied and counted
 (``unidentified_commands``): there is nothing to judge it by.
+
+Whether the holder is still there is asked of the graph (:meth:`CommandGate.check_holder`:
+the simulator calls it every second and when its watchdog trips): the holder's command
+publisher, by its GID once one of its commands came, else its node's name. A holder that
+has left is said (a WARN naming it) and loses the claim
+(:meth:`~flexlink_sim.simulation.command_claim.CommandClaim.depart`). A SIGKILLed node
+stays in the graph until its participant's lease runs out (Fast DDS: 20 s by default),
+so its departure is said that much later; the watchdog has zeroed the torque long
+before.
 """
 
 from __future__ import annotations
@@ -38,13 +48,15 @@ from flexlink_msgs_py.runtime.pinning import PinnedInputs
 from flexlink_msgs_py.runtime.publishers import PublisherDirectory, with_message_info
 from flexlink_sim.simulation.command_claim import HANDOFF, CommandClaim, Verdict
 
-__all__ = ["GRACE_S", "REPORT_EVERY_S", "CommandGate", "check_source"]
+__all__ = ["GRACE_S", "REPORT_EVERY_S", "UNIDENTIFIED", "CommandGate", "check_source"]
 
 #: how long a held command waits for its node's "active" [s]: a hand-over's statuses
 #: arrive within milliseconds of its commands
 GRACE_S = 0.5
 #: a node refused again is reported again at most this often [s]
 REPORT_EVERY_S = 1.0
+#: who sent a command whose publisher the middleware gave no GID for
+UNIDENTIFIED = "an unidentified publisher"
 
 
 def _unnamed(gid: bytes) -> str:
@@ -83,17 +95,19 @@ class CommandGate:
         node: Node,
         command_topics: Sequence[str],
         source: str,
-        on_command: Callable[[str, bytes], None],
+        on_command: Callable[[str, bytes, str], None],
         warn: Callable[[str], None],
         hosting: Hosting | None = None,
         pinned: PinnedInputs | None = None,
     ) -> None:
         self.node, self.on_command, self.warn = node, on_command, warn
-        self.pinned = pinned
+        self.pinned, self.hosting = pinned, hosting
+        self.command_topics = tuple(command_topics)
         self.claim = CommandClaim(check_source(source))
         self.directory = PublisherDirectory(node, retry_s=0.01)
         self._names: dict[bytes, str] = {}
         self._holder_gid: bytes | None = None  # the holder's GID, once one of its commands came
+        self._holder_name = ""  # the node behind _holder_gid
         self._held: dict[bytes, tuple[str, bytes, float]] = {}  # gid → (topic, data, since)
         # held commands a newer one of the same publisher replaced, by gid: never applied,
         # and counted by the verdict its publisher finally gets (refused, or superseded)
@@ -140,11 +154,11 @@ class CommandGate:
     def on_raw_command(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         gid = bytes((info.get("publisher_gid") or {}).get("data") or b"")
         if gid and gid == self._holder_gid:  # the steady state: one comparison
-            self.on_command(topic, data)
+            self.on_command(topic, data, self._holder_name)
             return
         if not gid:
             self.unidentified += 1
-            self.on_command(topic, data)  # nothing to judge by: as without a claim
+            self.on_command(topic, data, UNIDENTIFIED)  # nothing to judge by: as without a claim
             return
         self._judge(topic, data, gid, time.monotonic())
 
@@ -171,10 +185,12 @@ class CommandGate:
             held = self._held.pop(gid, None)
             earlier = self._replaced.pop(gid, 0) + int(held is not None and held[2] != since)
         if verdict is Verdict.ACCEPT:
+            assert who is not None
             if who == self.claim.holder and not hosted_key:
-                self._holder_gid = gid
-            self.claim.superseded += earlier  # its own newer one replaced them
-            self.on_command(topic, data)
+                self._holder_gid, self._holder_name = gid, who
+            if earlier:
+                self.claim.supersede(who, earlier)  # its own newer one replaced them
+            self.on_command(topic, data, who)
         elif verdict is Verdict.HOLD:
             if expired:
                 self._refuse(topic, who or _unnamed(gid), 1 + earlier)
@@ -188,7 +204,8 @@ class CommandGate:
                 if self._hold_timer.is_canceled():
                     self._hold_timer.reset()
         elif verdict is Verdict.SUPERSEDED:
-            self.claim.superseded += 1 + earlier
+            assert who is not None
+            self.claim.supersede(who, 1 + earlier)
         else:
             assert who is not None
             self._refuse(topic, who, 1 + earlier)
@@ -229,6 +246,33 @@ class CommandGate:
             self.node.get_logger().info(f"command claim: {status.name} (the hand-over)")
         self.on_hold_timer()
 
+    def check_holder(self) -> bool:
+        """Ask the graph whether the claim's holder is still there; if it has left, say so
+        (a WARN) and let the claim go (see the module docstring). True if it had left."""
+        holder = self.claim.holder
+        if holder is None or self.claim.absent:
+            return False
+        if self.hosting is not None and holder in self.hosting.members:
+            return False  # a node of this process: it cannot leave without the simulator
+        node = self.node
+        if self._holder_gid is not None:
+            gids = {
+                bytes(info.endpoint_gid)
+                for topic in self.command_topics
+                for info in node.get_publishers_info_by_topic(node.resolve_topic_name(topic))
+            }
+            present = self._holder_gid in gids
+        else:  # it has not commanded yet: its node, by name
+            names = {f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()}
+            present = holder in names
+        if present:
+            return False
+        text = self.claim.depart()
+        self._holder_gid, self._holder_name = None, ""
+        node.get_logger().warning(text)
+        self.warn(text)
+        return True
+
     def on_hold_timer(self) -> None:
         """Judge the held commands again: a status or a name may have come."""
         for gid, (topic, data, since) in sorted(self._held.items(), key=lambda kv: kv[1][2]):
@@ -250,9 +294,12 @@ class CommandGate:
         by_node = ", ".join(f"{who} {n}" for who, n in sorted(claim.refused.items()))
         return {
             "command_claim": claim.holder or "",
+            "claim_holder_gone": claim.absent,  # a node named at launch has left the graph
             "refused_commands": claim.refused_total,
             "refused_by_node": by_node,
             "superseded_commands": claim.superseded,
+            "dropped_by_node": claim.dropped_text(),
             "claim_moves": claim.moves,
+            "claim_departures": claim.departures,
             "unidentified_commands": self.unidentified,
         }

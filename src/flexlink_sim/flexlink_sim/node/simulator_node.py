@@ -68,6 +68,9 @@ from flexlink_sim.simulation.stepping import (
 
 __all__ = ["SimulatorNode", "main"]
 
+#: why RealTimeStepping.on_command drops a command, in the order of its counters
+_DROPS = ("future", "stale", "expired")
+
 
 class SimulatorNode(Node):
     """See the module docstring. Raises a ConfigurationError on a bad configuration."""
@@ -138,20 +141,33 @@ class SimulatorNode(Node):
         return self.lockstep_stepping.started if self.lockstep else self.realtime.started
 
     # -- commands -----------------------------------------------------------------
-    def on_command(self, topic: str, data: bytes) -> None:
+    def on_command(self, topic: str, data: bytes, who: str) -> None:
+        """A command the claim lets through, from the node ``who``: applied, or dropped
+        and counted for ``who`` with the reason."""
         tau, stamp = None, None  # stamp: the state it answers; None: unstamped, or unreadable
         try:
             tau, stamp = self.commands.read(topic, data)
         except convert.ConversionError as exc:
             self.counts["rejected_commands"] += 1
+            self.gate.claim.drop(who, "rejected")
             self.status.last_rejection = f"{topic}: {exc}"
             self.publish_diagnostics(convert.WARN, f"rejected command on {topic}: {exc}")
-        action = self.lockstep_stepping.on_command(stamp) if self.lockstep else None
+        action = None
+        if self.lockstep:
+            ls = self.lockstep_stepping
+            stale = ls.stale_commands
+            action = ls.on_command(stamp)
+            if action is LockstepAction.IGNORE:
+                self.gate.claim.drop(who, "stale" if ls.stale_commands > stale else "unexpected")
         if tau is not None and action is not LockstepAction.IGNORE:  # lockstep: only the step's answer
-            future = self.realtime.future_commands
-            self.realtime.on_command(tau, time.monotonic(), stamp)
-            if self.realtime.future_commands > future:
-                self.warn_future_command(topic, stamp)
+            rt = self.realtime
+            before = (rt.future_commands, rt.stale_commands, rt.expired_commands)
+            if not rt.on_command(tau, time.monotonic(), stamp):
+                after = (rt.future_commands, rt.stale_commands, rt.expired_commands)
+                reason = next(r for r, b, a in zip(_DROPS, before, after, strict=True) if a > b)
+                self.gate.claim.drop(who, reason)
+                if reason == "future":
+                    self.warn_future_command(topic, stamp)
         if action is LockstepAction.FINISH:
             self._finish()  # the answer to the last step: recorded, not applied
         elif action is LockstepAction.ADVANCE:
@@ -204,6 +220,7 @@ class SimulatorNode(Node):
     def on_resend_timer(self) -> None:
         if self.done or not self.lockstep_stepping.resend_due(time.monotonic()):
             return
+        self.gate.check_holder()  # no answer: the holder may have left
         self.out.resend()
         self.publish_diagnostics(
             convert.WARN,
@@ -240,6 +257,7 @@ class SimulatorNode(Node):
             self.publish_diagnostics(
                 convert.WARN, f"watchdog: no command for {timeout:g} s, applying zero torque"
             )
+            self.gate.check_holder()  # the cause, if the holder has left
         elif tick.event is WatchdogEvent.RECOVERED:
             self.publish_diagnostics(convert.OK, "watchdog: commands are back")
         if tick.tau is None:
@@ -303,6 +321,8 @@ class SimulatorNode(Node):
         return {k: v for k, v in self.status_values().items() if k in run_summary.COUNTERS}
 
     def on_status_timer(self) -> None:
+        if not self.done:
+            self.gate.check_holder()
         if self.finishing is not None and not self.done and time.monotonic() - self.finishing > 2.0:
             self.get_logger().warning("no answer to the last step within 2 s")
             self._finish()

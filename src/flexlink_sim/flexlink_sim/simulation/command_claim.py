@@ -26,6 +26,18 @@ A command from another node is judged (:meth:`CommandClaim.judge`):
   the order of arrival; while its "inactive" has not come, they are held for it); its
   later ones are **superseded**: refused, counted, not an intruder;
 * anyone else: **refused**, counted per node (:attr:`CommandClaim.refused`).
+
+When the holder leaves the graph (:meth:`CommandClaim.depart`: its command publisher is
+gone, a node that exited or whose participant's lease ran out), nobody holds the claim:
+the arm gets the watchdog's zero torque until a controller of the hand-over says
+"active" (``handoff``) or, with ``command_source: ''``, until the next node commands. A
+node named at launch keeps the claim (nobody else may take it) and takes it up again when
+it is back. Before, a holder that had exited kept the claim for good: every later
+command of anyone was refused.
+
+Every command that is not applied is counted per publisher and reason
+(:meth:`CommandClaim.drop`, :attr:`CommandClaim.dropped`): the claim's verdicts here,
+and what the simulator drops of the holder's own (stale, expired, malformed).
 """
 
 from __future__ import annotations
@@ -60,6 +72,10 @@ class CommandClaim:
         self.moves = 0
         self.refused: dict[str, int] = {}
         self.superseded = 0
+        #: publisher → reason → commands not applied (refusals and supersessions among them)
+        self.dropped: dict[str, dict[str, int]] = {}
+        self.departures = 0  # holders that left the graph holding the claim
+        self.absent = False  # a node named at launch has left the graph (until it commands)
 
     def on_status(self, status: ControllerStatus) -> bool:
         """A hand-over status; True if the claim moved to its node."""
@@ -79,6 +95,7 @@ class CommandClaim:
         if node is None:
             return Verdict.HOLD
         if node == self.holder:
+            self.absent = False
             return Verdict.ACCEPT
         if self.holder is None:  # nobody claimed: the first to command does, unless it is
             if self.handoff_only:  # the hand-over's to give: its "active" may be on its way
@@ -103,10 +120,55 @@ class CommandClaim:
         """Someone may command: false only while a hand-over suite has no active controller."""
         return self.holder is not None or not self.handoff_only
 
+    def depart(self) -> str:
+        """The holder's publisher has left the graph: what became of the claim, as a
+        sentence (the caller says it). A node named at launch keeps it; otherwise nobody
+        holds it, and the departed node's last status is forgotten (a restarted node
+        under its name takes the claim again with its own "active")."""
+        holder = self.holder
+        assert holder is not None, "depart() without a holder"
+        self.departures += 1
+        if self.named:
+            self.absent = True
+            return (
+                f"the claim holder {holder} has left the graph; it keeps the claim (named at launch): "
+                "zero torque (the watchdog) until it commands again"
+            )
+        self.peers.pop(holder, None)
+        self.former.discard(holder)
+        self.holder, self.how = None, ""
+        then = (
+            "until a controller of the hand-over says active"
+            if self.handoff_only
+            else "until a controller says active or the next node commands"
+        )
+        return (
+            f"the claim holder {holder} has left the graph; nobody holds the claim: "
+            f"zero torque (the watchdog) {then}"
+        )
+
     def refuse(self, node: str) -> bool:
         """Count a refused command of ``node``; True for its first."""
         self.refused[node] = self.refused.get(node, 0) + 1
+        self.drop(node, "refused")
         return self.refused[node] == 1
+
+    def supersede(self, node: str, count: int = 1) -> None:
+        """Count ``count`` commands of ``node``, the previous holder, past its last answer."""
+        self.superseded += count
+        self.drop(node, "superseded", count)
+
+    def drop(self, node: str, reason: str, count: int = 1) -> None:
+        """Count ``count`` commands of ``node`` not applied, for ``reason``."""
+        reasons = self.dropped.setdefault(node, {})
+        reasons[reason] = reasons.get(reason, 0) + count
+
+    def dropped_text(self) -> str:
+        """``/a refused 3, /b stale 1 superseded 2``: :attr:`dropped`, sorted."""
+        return ", ".join(
+            f"{node} " + " ".join(f"{reason} {n}" for reason, n in sorted(reasons.items()))
+            for node, reasons in sorted(self.dropped.items())
+        )
 
     @property
     def refused_total(self) -> int:

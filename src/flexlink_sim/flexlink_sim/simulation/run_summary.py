@@ -28,6 +28,7 @@ COUNTERS = (
     "refused_commands",
     "superseded_commands",
     "claim_moves",
+    "claim_departures",  # holders that left the graph holding the claim
     "publish_failures",  # messages the middleware refused, dropped (flexlink_sim.node.outputs)
     "validity_steps_outside",  # steps outside the small-deflection model (flexlink_sim.model.validity)
     "validity_excursions",
@@ -125,4 +126,7 @@ def done_text(values: dict[str, Any], lockstep: bool) -> str:
 def _refused(values: dict[str, Any]) -> str:
     """``, refused commands 1750 (/intruder 1750)``: commands from nodes without the claim."""
     refused = values.get("refused_commands", 0)
-    return f", refused commands {refused} ({values['refused_by_node']})" if refused else ""
+    text = f", refused commands {refused} ({values['refused_by_node']})" if refused else ""
+    if values.get("claim_departures"):
+        text += f", claim holders that left the graph {values['claim_departures']}"
+    return text
