@@ -469,6 +469,31 @@ def test_junk_on_a_command_topic_names_the_publishers_sending_then(tmp_path):
     assert "(sent while /energy_controller, /foreign commanded)" in skipped.text()
 
 
+def test_the_provenance_gives_each_publishers_gid_and_flags_a_name_that_changed_hands(tmp_path):
+    """Two publishers commanded as /energy_controller (it was restarted, or another process
+    took its name once it left): metrics.json and index.md give both GIDs and say so."""
+    from flexlink_msgs_py.bag.sources import SOURCES_KEY, Span, dump_spans
+
+    bag = tmp_path / "bag"
+    write_bag(bag, experiment=experiment("x", {"name": "energy"}))
+    topic, end = "/effort_controller/commands", round(DURATION * 1e9)
+    spans = [
+        Span(topic, "/energy_controller", 0, 4_000_000_000, 801, "01" * 16),
+        Span(topic, "/energy_controller", 5_000_000_000, end, 1001, "02" * 16),
+    ]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    meta["rosbag2_bagfile_information"]["custom_data"][SOURCES_KEY] = dump_spans(spans)
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    assert out.returncode == 0, out.stderr
+    (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
+    assert [c["gid"] for c in m["commanded_by"]] == ["01" * 16, "02" * 16]
+    assert m["names_changed_hands"] == {"/energy_controller": ["01" * 16, "02" * 16]}
+    index = (tmp_path / "r" / "index.md").read_text()
+    assert f"(`/energy_controller`, GID `{'01' * 16}`)" in index
+    assert "**The name `/energy_controller` changed hands**: 2 publishers commanded under it" in index
+
+
 def test_a_bag_whose_true_state_is_all_junk_is_one_line_and_exit_2(tmp_path):
     bag = tmp_path / "bag"
     write_bag(bag, experiment=experiment("x", {"name": "energy"}), junk_topics=("/sim/true_state",))

@@ -6,7 +6,14 @@ import inspect
 
 import pytest
 
-from flexlink_msgs_py.bag.sources import CommandSources, SourcesError, Span, dump_spans, load_spans
+from flexlink_msgs_py.bag.sources import (
+    CommandSources,
+    SourcesError,
+    Span,
+    changed_hands,
+    dump_spans,
+    load_spans,
+)
 
 MS = 1_000_000
 
@@ -19,9 +26,28 @@ def test_a_hand_over_gives_one_span_each_in_order():
         src.observe("joint_command", "bb", k * MS)
     src.name("aa", "/inverse_dynamics_controller")
     assert src.resolved() == [
-        Span("joint_command", "/inverse_dynamics_controller", 0, 9 * MS, 10),
-        Span("joint_command", "gid:bb", 10 * MS, 19 * MS, 10),  # never named by the graph
+        Span("joint_command", "/inverse_dynamics_controller", 0, 9 * MS, 10, "aa"),
+        Span("joint_command", "gid:bb", 10 * MS, 19 * MS, 10, "bb"),  # never named by the graph
     ]
+
+
+def test_the_gids_are_kept_and_a_name_two_publishers_had_is_found():
+    """The report's provenance: each span keeps its publisher's GID; a hosted node has
+    none; a name under two GIDs changed hands (a restart, or a process that took it)."""
+    src = CommandSources()
+    src.observe("joint_command", "aa", 0)
+    src.observe("joint_command", "hosted:/energy_controller", MS)
+    src.observe("joint_command", "cc", 2 * MS)
+    src.name("aa", "/energy_controller")
+    src.name("hosted:/energy_controller", "/energy_controller")
+    src.name("cc", "/energy_controller")
+    spans = src.resolved()
+    assert [s.gid for s in spans] == ["aa", "", "cc"]
+    assert changed_hands((s.publisher, s.gid) for s in spans) == {"/energy_controller": ["aa", "cc"]}
+    assert changed_hands([("/a", "aa"), ("/a", "aa"), ("/b", "bb"), ("/c", "")]) == {}
+    # a bag recorded before the GIDs were kept reads with none
+    old = '[{"topic": "t", "publisher": "/a", "first_ns": 0, "last_ns": 1, "count": 2}]'
+    assert load_spans(old) == [Span("t", "/a", 0, 1, 2, "")]
 
 
 def test_two_publishers_at_once_overlap_and_a_silence_starts_a_new_span():
@@ -42,7 +68,7 @@ def test_topics_are_kept_apart():
 
 
 def test_spans_round_trip_and_bad_metadata_is_refused():
-    spans = [Span("joint_command", "/a", 0, 5, 6), Span("joint_command", "/b", 6, 9, 4)]
+    spans = [Span("joint_command", "/a", 0, 5, 6, "aa"), Span("joint_command", "/b", 6, 9, 4)]
     assert load_spans(dump_spans(spans)) == spans
     backwards = '[{"topic": "t", "publisher": "p", "first_ns": 5, "last_ns": 1, "count": 1}]'
     for text in ("{", "{}", '[{"topic": "x"}]', backwards):

@@ -66,6 +66,7 @@ from PIL import Image
 
 from flexlink_control.studies import metrics
 from flexlink_msgs_py.bag.reader import Commander, RunData, read_run
+from flexlink_msgs_py.bag.sources import changed_hands
 from flexlink_msgs_py.errors import InputError
 from flexlink_sim.model.dynamics import ArmModel, NonPhysicalModelWarning, build_model, joint_dynamics
 from flexlink_sim.model.params import PresetError, load_preset
@@ -240,12 +241,18 @@ def _int(values: dict[str, str], key: str) -> int | None:
         return None
 
 
+def _gid_text(gid: str) -> str:
+    """``, GID 0110…`` for a publisher told by its GID; '' for a hosted node (no GID)."""
+    return f", GID `{gid}`" if gid else ""
+
+
 def _commander(c: Commander) -> dict[str, Any]:
     return {
         "from_s": c.t_from,
         "to_s": c.t_to,
         "controller": c.label,
         "node": c.node,
+        "gid": c.gid,
         "commands": c.commands,
     }
 
@@ -263,6 +270,8 @@ def compute_metrics(run: Run) -> dict[str, Any]:
         "preset": run.preset,
         "controller": run.controller,
         "commanded_by": [_commander(c) for c in run.data.commanders()],
+        # a name two publishers commanded under: a restarted node, or one that took its name
+        "names_changed_hands": changed_hands((c.node, c.gid) for c in run.data.commanders()),
         "state_source": run.state_source,
         "mode": run.data.experiment.get("mode"),
         "duration_s": float(t[-1] - t[0]),
@@ -1016,10 +1025,17 @@ def write_index(
         if spans:
             lines += ["", "Commanded by (the recorder's record of each command's publisher):", ""]
             lines += [
-                f"- {c['controller']} (`{c['node']}`): {c['from_s']:.3f}–{c['to_s']:.3f} s, "
-                f"{c['commands']} commands"
+                f"- {c['controller']} (`{c['node']}`{_gid_text(c.get('gid', ''))}): "
+                f"{c['from_s']:.3f}–{c['to_s']:.3f} s, {c['commands']} commands"
                 for c in spans
             ]
+            for name, gids in (m.get("names_changed_hands") or {}).items():
+                lines += [
+                    "",
+                    f"**The name `{name}` changed hands**: {len(gids)} publishers commanded under it "
+                    f"(GIDs {', '.join(f'`{g}`' for g in gids)}): a restarted node, or another "
+                    "process that took the name (names are not authenticated: docs/security.md).",
+                ]
         if run.data.starts_late:
             lines += [
                 "",

@@ -121,13 +121,15 @@ class Commander:
     """A node that commanded the arm from ``t_from`` to ``t_to`` [s] (its first and last
     command, without a silence over the recorder's gap): its fully qualified name, the
     controller plugin it hosts ('' for a node that does not say, e.g. an outside
-    controller), and how many commands it sent in that span."""
+    controller), how many commands it sent in that span, and its publisher's GID (hex; ''
+    for a node of the same host, and in older bags)."""
 
     t_from: float
     t_to: float
     node: str
     controller: str
     commands: int
+    gid: str = ""
 
     @property
     def label(self) -> str:
@@ -231,7 +233,7 @@ class RunData:
         """:attr:`command_sources`, each named by the plugin its node announced."""
         named = self.handoff_controllers
         return [
-            Commander(c.t_from, c.t_to, c.node, c.controller or named.get(c.node, ""), c.commands)
+            Commander(c.t_from, c.t_to, c.node, c.controller or named.get(c.node, ""), c.commands, c.gid)
             for c in self.command_sources
         ]
 
@@ -591,7 +593,7 @@ def read_run(
             if _relative(span.topic) == used:
                 t_from, t_to = clock.logs([span.first_ns, span.last_ns])
                 run.command_sources.append(
-                    Commander(float(t_from), float(t_to), span.publisher, "", span.count)
+                    Commander(float(t_from), float(t_to), span.publisher, "", span.count, span.gid)
                 )
         run.skipped = skips.resolve(counts, spans)
     except SourcesError as exc:

@@ -30,7 +30,7 @@ from rosbags.typesys import Stores, get_typestore
 from flexlink_msgs_py import qos, topics
 from flexlink_msgs_py.bag import recorder_spec
 from flexlink_msgs_py.bag.reader import EXPERIMENT_KEY
-from flexlink_msgs_py.bag.sources import SOURCES_KEY, CommandSources, dump_spans
+from flexlink_msgs_py.bag.sources import HOSTED, SOURCES_KEY, CommandSources, dump_spans
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.parameters.on_node import declare_table, undeclared_overrides
 from flexlink_msgs_py.parameters.table import ParameterError
@@ -206,7 +206,7 @@ class RecorderNode(Node):
         def on_hosted(msg: Any, sender: str) -> None:
             log_ns = log(msg if isinstance(msg, bytes) else canonical(msg))
             if sources is not None and log_ns is not None:
-                key = "hosted:" + sender  # no GID between hosted nodes: the name is known
+                key = HOSTED + sender  # no GID between hosted nodes: the name is known
                 if sources.observe(topic, key, log_ns):
                     sources.name(key, sender)
 

@@ -17,10 +17,21 @@ from dataclasses import asdict, dataclass
 
 from flexlink_msgs_py.errors import InputError
 
-__all__ = ["SOURCES_KEY", "CommandSources", "SourcesError", "Span", "dump_spans", "load_spans"]
+__all__ = [
+    "HOSTED",
+    "SOURCES_KEY",
+    "CommandSources",
+    "SourcesError",
+    "Span",
+    "changed_hands",
+    "dump_spans",
+    "load_spans",
+]
 
 #: the bag metadata key (``custom_data``) of the command spans
 SOURCES_KEY = "flexlink/command_sources"
+#: how a publisher key of a node of the same host begins (it has no GID: its name is known)
+HOSTED = "hosted:"
 
 #: a publisher silent this long [ns] (of the recorder's clock) starts a new span when it
 #: commands again: 0.5 s is 500 periods at 1 kHz, and more than any switch takes
@@ -37,13 +48,16 @@ class Span:
 
     ``first_ns`` and ``last_ns`` are log times of the bag (the recorder's clock);
     ``publisher`` is the node's fully qualified name, or ``gid:<hex>`` if the graph never
-    named it."""
+    named it; ``gid`` the publisher's GID in hex ('' for a node of the same host, which
+    sends by a call, and in bags recorded before the GIDs were kept). Two GIDs under one
+    name are two publishers: a restarted node, or another that took its name."""
 
     topic: str
     publisher: str
     first_ns: int
     last_ns: int
     count: int
+    gid: str = ""
 
 
 class CommandSources:
@@ -82,7 +96,8 @@ class CommandSources:
         out = []
         for s in self.spans:
             who = self._names.get(s.publisher, f"gid:{s.publisher}")
-            out.append(Span(s.topic, who, s.first_ns, s.last_ns, s.count))
+            gid = "" if s.publisher.startswith(HOSTED) else s.publisher
+            out.append(Span(s.topic, who, s.first_ns, s.last_ns, s.count, gid))
         return out
 
 
@@ -102,10 +117,22 @@ def load_spans(text: str) -> list[Span]:
         spans = []
         for row in rows:
             times = int(row["first_ns"]), int(row["last_ns"])
-            span = Span(str(row["topic"]), str(row["publisher"]), *times, int(row["count"]))
+            gid = str(row.get("gid", ""))  # absent in bags recorded before the GIDs were kept
+            span = Span(str(row["topic"]), str(row["publisher"]), *times, int(row["count"]), gid)
             if span.last_ns < span.first_ns or span.count < 1:
                 raise ValueError(f"span {row} ends before it starts or has no command")
             spans.append(span)
         return spans
     except (ValueError, TypeError, KeyError) as exc:
         raise SourcesError(f"{SOURCES_KEY}: {exc}") from exc
+
+
+def changed_hands(pairs: Iterable[tuple[str, str]]) -> dict[str, list[str]]:
+    """The names that more than one publisher had: name → its GIDs in the order met, from
+    ``(name, gid)`` pairs (a '' GID, a hosted node's, is left out). A restarted node has a
+    new GID under its old name; so has a process that took the name of one that left."""
+    gids: dict[str, list[str]] = {}
+    for name, gid in pairs:
+        if gid and gid not in gids.setdefault(name, []):
+            gids[name].append(gid)
+    return {name: g for name, g in gids.items() if len(g) > 1}
