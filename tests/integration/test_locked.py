@@ -48,3 +48,25 @@ def test_a_locked_node_refuses_reset(ros, locked, factory):
         assert "locked" in response.message
     (result,) = node.set_parameters([Parameter("locked", value=False)])  # not even the lock
     assert not result.successful
+
+
+@MODES
+def test_a_locked_controller_refuses_a_reference_and_keeps_its_motion(ros, locked):
+    """A joint_reference from another process steers the arm; a locked run refuses it
+    with the reason (send_trajectory.py then exits 1), the experiment's set-point stands."""
+    from builtin_interfaces.msg import Duration
+    from rclpy.node import Node
+    from ros_harness import DISCOVERY_TIMEOUT
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from flexlink_msgs_py import qos, topics
+
+    ctrl = ros.add(InverseDynamicsNode, {"preset": "book", "setpoint": [1.0, 1.4], "locked": locked})
+    sender = ros.add(Node, node_name="operator")
+    pub = sender.create_publisher(JointTrajectory, topics.JOINT_REFERENCE, qos.COMMAND_QOS)
+    ros.spin_until(lambda: pub.get_subscription_count() >= 1, DISCOVERY_TIMEOUT, "the controller's reader")
+    point = JointTrajectoryPoint(positions=[0.2, -0.3], time_from_start=Duration(sec=1))
+    pub.publish(JointTrajectory(joint_names=["joint1", "joint2"], points=[point]))
+    counter = "rejected_references" if locked else "accepted_references"
+    ros.spin_until(lambda: ctrl._counts[counter] == 1, DISCOVERY_TIMEOUT, counter)
+    assert ctrl._counts["accepted_references" if locked else "rejected_references"] == 0

@@ -124,6 +124,8 @@ class ControllerNode(LifecycleNode):
             msg_type, read = REFERENCE_READERS[topic]
 
             def on_reference(msg: Any, topic: str = topic, read: Any = read, method: str = method) -> None:
+                if self.refuses_references(topic):
+                    return
                 try:
                     value = read(msg)
                     if self.law is not None:
@@ -159,6 +161,15 @@ class ControllerNode(LifecycleNode):
         text = f"refused {transition}: {LOCKED_REASON}"
         self.get_logger().warning(text)
         self.publish_diagnostics(convert.WARN, text)
+        return True
+
+    def refuses_references(self, topic: str) -> bool:
+        """Whether a reference on ``topic`` is refused: the suite is locked (a run nobody
+        may steer; the experiment's own set-point and trajectories stand). Counted in
+        ``rejected_references`` and said with the reason."""
+        if not self.params.locked:
+            return False
+        self.reject("rejected_references", f"rejected {topic}: {LOCKED_REASON}")
         return True
 
     # -- lifecycle --------------------------------------------------------------------

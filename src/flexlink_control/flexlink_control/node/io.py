@@ -104,6 +104,8 @@ class ControllerIO:
         joint_names = wanted["joints"][1]
 
         def on_reference(msg: JointTrajectory) -> None:
+            if handler.refuses_references(topics.JOINT_REFERENCE):
+                return
             try:  # a header stamp of zero starts it at the newest input's time
                 stamp_ns, times, positions, velocities, accelerations = convert.read_joint_trajectory(
                     msg, joint_names
