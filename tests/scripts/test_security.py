@@ -58,6 +58,7 @@ def test_the_policy_is_the_suites_topology(tmp_path, experiment):
     got = profiles(path.read_text())
     params = wiring.node_parameters(load_experiment(ROOT / "experiments" / experiment), False, None, "mcap")
     expected = wiring.topologies(params)
+    operator = got.pop("operator")
     assert set(got) == set(expected)
     for node, io in expected.items():
         assert got[node]["publish"] == {*io.publishes, "/rosout", "/parameter_events"}, node
@@ -69,3 +70,10 @@ def test_the_policy_is_the_suites_topology(tmp_path, experiment):
     }
     assert commanders == {c.node for c in CONTROLLERS.values() if c.node in params}
     assert "~/change_state" in got[next(iter(commanders))]["reply"]  # a lifecycle node
+    # the operator alone sends references and calls the services every node answers
+    assert operator["publish"] == {"joint_reference", "force_reference", "/rosout", "/parameter_events"}
+    assert not {"joint_command", "effort_controller/commands"} & operator["publish"]
+    served = {f"{node}/{s.removeprefix('~/')}" for node, rules in got.items() for s in rules["reply"]}
+    assert operator["request"] == served
+    assert "simulator/reset" in served
+    assert {f"{c}/change_state" for c in commanders} <= served

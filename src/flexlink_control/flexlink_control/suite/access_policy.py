@@ -8,6 +8,12 @@ services. With DDS security (a ROS 2 install whose DDS has the security plugins,
 the pip Fast DDS wheel has not: docs/security.md), ``ros2 security create_permission``
 turns it into signed permissions, and only the controllers may publish commands.
 ``launch.py EXPERIMENT --print-policy FILE`` writes it for that suite.
+
+One more enclave, ``/flexlink/operator``, is the suite's operator: the tools that steer a
+running suite (``switch_controller.py``, ``send_trajectory.py``, ``ros2 param set``, a
+reset). It alone may send references, call the controllers' lifecycle services, the
+resets and the nodes' parameter services. Under enforcement a process without an enclave
+of the keystore cannot join at all, so these are then all that any process may do.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from xml.sax.saxutils import escape
 
 from flexlink_msgs_py.topology import Topology
 
-__all__ = ["ENCLAVE_ROOT", "LIFECYCLE_SERVICES", "PARAMETER_SERVICES", "policy_xml"]
+__all__ = ["ENCLAVE_ROOT", "LIFECYCLE_SERVICES", "OPERATOR", "PARAMETER_SERVICES", "policy_xml"]
 
 #: the enclaves' root: a node ``simulator`` runs in ``/flexlink/simulator``
 ENCLAVE_ROOT = "/flexlink"
@@ -41,6 +47,13 @@ LIFECYCLE_SERVICES = (
 )
 COMMON_PUBLISH = ("/rosout", "/parameter_events")
 COMMON_SUBSCRIBE = ("/parameter_events",)
+
+#: the operator's node name and enclave (``<ENCLAVE_ROOT>/operator``)
+OPERATOR = "operator"
+#: what the operator's tools publish: the references (send_trajectory.py, a user's sender)
+OPERATOR_PUBLISH = ("joint_reference", "force_reference")
+#: what they read: who the controllers are, their verdicts, the suite's clock
+OPERATOR_SUBSCRIBE = ("controller_handoff", "/diagnostics", "joint_states")
 
 
 def _block(tag: str, kind: str, names: Iterable[str], indent: str) -> list[str]:
@@ -74,5 +87,21 @@ def policy_xml(
         lines += _block("topic", "subscribe", [*io.subscriptions, *COMMON_SUBSCRIBE], indent)
         lines += _block("service", "reply", extra, indent)
         lines += ["        </profile>", "      </profiles>", "    </enclave>"]
+    requests = [
+        f"{node}/{service.removeprefix('~/')}"
+        for node in topologies
+        for service in (
+            *PARAMETER_SERVICES,
+            *own.get(node, ()),
+            *(LIFECYCLE_SERVICES if node in managed else ()),
+        )
+    ]
+    lines += [f'    <enclave path="{ENCLAVE_ROOT}/{OPERATOR}">', "      <profiles>"]
+    lines.append(f'        <profile ns="{escape(namespace)}" node="{OPERATOR}">')
+    indent = " " * 10
+    lines += _block("topic", "publish", [*OPERATOR_PUBLISH, *COMMON_PUBLISH], indent)
+    lines += _block("topic", "subscribe", [*OPERATOR_SUBSCRIBE, *COMMON_SUBSCRIBE], indent)
+    lines += _block("service", "request", requests, indent)
+    lines += ["        </profile>", "      </profiles>", "    </enclave>"]
     lines += ["  </enclaves>", "</policy>", ""]
     return "\n".join(lines)
