@@ -101,6 +101,7 @@ class PinnedInputs:
         self, pin: SourcePin, gid: bytes, message: Any, deliver: Callable[[Any], None], since: float
     ) -> None:
         name = self.directory.lookup(pin.topic, gid.hex())
+        changed = pin.changed_hands
         verdict = pin.judge(gid, name, lambda: self._graph(pin.topic))
         if verdict in (Verdict.ACCEPT, Verdict.PINNED):
             # its message held while it was unnamed is older: it goes first (delivered after
@@ -111,9 +112,9 @@ class PinnedInputs:
         if verdict is Verdict.ACCEPT:
             deliver(message)
         elif verdict is Verdict.PINNED:
-            again = (
-                " (the name changed hands: its former publisher left the graph)" if pin.changed_hands else ""
-            )
+            # this name's own move only: another source pinned later is not a change of hands
+            moved = pin.changed_hands > changed
+            again = " (the name changed hands: its former publisher left the graph)" if moved else ""
             self.node.get_logger().info(f"input {pin.topic}: taken from {name} (GID {gid.hex()}){again}")
             deliver(message)
         elif verdict is Verdict.UNNAMED:
