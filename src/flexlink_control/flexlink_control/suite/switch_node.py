@@ -133,7 +133,17 @@ def switch(to: str, namespace: str = "/", timeout: float = 10.0, log: Any = prin
         log("controllers: " + ", ".join(f"{n} {_label(s)}" for n, s in states.items()))
 
         def transition(name: str, transition_id: int, label: str) -> None:
-            result = call(clients[name][1], ChangeState.Request(transition=Transition(id=transition_id)))
+            change = clients[name][1]
+            # each service is discovered on its own: get_state answering says nothing of
+            # change_state, and a request sent before its server's reader matched is lost
+            # (volatile), never answered (a CI run: "change_state: no answer within 30 s",
+            # the host never saw the activation). A transition cannot be asked twice safely
+            until = time.monotonic() + timeout
+            while not change.service_is_ready():
+                if time.monotonic() > until:
+                    raise SwitchError(f"{change.srv_name}: not discovered within {timeout:g} s")
+                executor.spin_once(timeout_sec=0.01)
+            result = call(change, ChangeState.Request(transition=Transition(id=transition_id)))
             if not result.success:
                 raise SwitchError(f"{name}: {label} failed (see its log)")
 
