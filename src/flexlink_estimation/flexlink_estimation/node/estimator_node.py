@@ -43,6 +43,7 @@ from std_srvs.srv import Trigger
 
 from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterError
 from flexlink_estimation.node import spec
+from flexlink_estimation.node.ranges import Within, beyond
 from flexlink_estimation.node.stream import Action, MeasurementStream
 from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
@@ -92,10 +93,13 @@ class EstimatorNode(Node):
         cov_dims = convert.covariance_dims(self.labels)
         self.encode_covariance = cdr.Float64ArrayEncoder(cov_dims, len(self.labels) ** 2).encode
         self.use_strain = topics.STRAIN in io.subscribes
+        limits = (values["max_abs_joint_angle"], values["max_abs_joint_rate"], params.actuator_limit)
+        self.joints_within = Within(("position", "velocity", "effort"), limits, len(self.joint_names))
         if self.use_strain:  # |C q| and |C q̇| at the divergence bounds, per gauge
             row = np.abs(self.model.kinematics.strain_matrix(list(self.config.gauges))).sum(axis=1)
             reach = (values["max_abs_coordinate"], values["max_abs_joint_rate"])
             self.strain_bounds = tuple(STRAIN_MARGIN * row * r for r in reach)
+            self.strain_within = Within(("position", "velocity"), self.strain_bounds, len(self.gauge_names))
         inputs = {topics.JOINT_STATES: self.on_joint_states, topics.STRAIN: self.on_strain}
         sources = parse_sources(values["input_sources"], io.subscribes)
         self.pinned = PinnedInputs(self, sources, lambda text: self.publish_diagnostics(convert.WARN, text))
@@ -159,6 +163,8 @@ class EstimatorNode(Node):
         ``max_abs_joint_angle``, a rate beyond ``max_abs_joint_rate``, a torque beyond the
         robot's ``actuator_limit`` (before, a joint_states of 1e308 restarted the filter
         on it and the estimate was 1e308)."""
+        if self.joints_within(sample):
+            return None
         values = self.params.values
         limit = self.model.params.actuator_limit
         checks = (
@@ -166,7 +172,7 @@ class EstimatorNode(Node):
             ("rate", sample.velocity, values["max_abs_joint_rate"], "rad/s", "max_abs_joint_rate"),
             ("torque", sample.effort, limit, "N m", "the robot's actuator_limit"),
         )
-        return _beyond(self.joint_names, checks)
+        return beyond(self.joint_names, checks)
 
     def strain_out_of_range(self, sample: convert.JointSample) -> str | None:
         """Why a strain measurement is beyond what the arm can give, or None: a curvature
@@ -174,12 +180,14 @@ class EstimatorNode(Node):
         divergence bounds, ``max_abs_coordinate`` and ``max_abs_joint_rate``, through the
         gauge's row of the strain matrix, times :data:`STRAIN_MARGIN`. Not the validity
         bound: the arm may leave the small-deflection range, and the simulator goes on."""
+        if self.strain_within(sample):
+            return None
         bound, rate_bound = self.strain_bounds
         checks = (
             ("curvature", sample.position, bound, "1/m", "the divergence bound's curvature"),
             ("curvature rate", sample.velocity, rate_bound, "1/(m s)", "the divergence bound's rate"),
         )
-        return _beyond(self.gauge_names, checks)
+        return beyond(self.gauge_names, checks)
 
     def on_strain(self, data: bytes) -> None:
         try:
@@ -333,23 +341,6 @@ class EstimatorNode(Node):
 
 #: how far beyond the divergence bound's strain a measurement may go (its noise) [-]
 STRAIN_MARGIN = 2.0
-
-
-def _beyond(names: list[str], checks: Any) -> str | None:
-    """The first (name, what, measured, bound, unit, bound's name) of ``checks`` whose
-    measured value exceeds its bound (a number, or one per name), said in one line."""
-    for what, measured, bound, unit, name in checks:
-        if measured is None or not len(measured):
-            continue
-        beyond = np.flatnonzero(np.abs(measured) > np.asarray(bound))
-        if beyond.size:
-            i = int(beyond[0])
-            most = float(np.broadcast_to(bound, measured.shape)[i])
-            return (
-                f"{names[i]} {what} {measured[i]:.6g} {unit} beyond {name} "
-                f"{most:.6g} {unit}: not what the arm can give"
-            )
-    return None
 
 
 def _publish(pub: Any, msg: Any) -> None:
