@@ -43,12 +43,18 @@ def launch_here(capfd: pytest.CaptureFixture[str], *args: str) -> Launched:
 
 
 def main_here(main: Callable[[list[str]], int], *args: str) -> Launched:
-    """A command line's ``main(args)`` that starts no node (a report, a study's tables),
-    its output captured; a usage error (argparse's SystemExit) is its exit status."""
+    """A command line's ``main(args)`` that spins no node of the test's (a report, a study's
+    tables, a tool such as send_trajectory with a node of its own), its output captured; a
+    usage error (argparse's SystemExit) is its exit status; the environment it changes
+    (``--domain-id`` sets ``ROS_DOMAIN_ID``) is put back afterwards."""
     out, err = io.StringIO(), io.StringIO()
+    saved = dict(os.environ)
     with redirect_stdout(out), redirect_stderr(err):
         try:
             rc = main(list(args))
         except SystemExit as exc:
             rc = exc.code if isinstance(exc.code, int) else 1
+        finally:
+            os.environ.clear()
+            os.environ.update(saved)
     return Launched(rc, out.getvalue(), err.getvalue())

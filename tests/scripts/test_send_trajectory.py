@@ -12,11 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from in_process import main_here
 from rclpy.node import Node
 from ros_harness import RosHarness, controller_node, fresh_domain_id
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from flexlink_control.cli import send_trajectory
 from flexlink_control.reference.trajectory import Trajectory
 from flexlink_msgs_py import qos
 from flexlink_msgs_py.bag.reader import read_run
@@ -207,15 +209,12 @@ def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, form, mo
     targets = [(0.2 + 0.05 * k, 0.3 - 0.04 * k) for k in range(count)]
     try:
         for k, target in enumerate(targets):
-            out = subprocess.run(
-                [
-                    *(sys.executable, *SEND, "--domain-id", domain, "--to", "{:g},{:g}".format(*target)),
-                    *("--duration", "0.3", "--start-in", "0.1", "--timeout", "30"),
-                ],
-                capture_output=True,
-                text=True,
-                timeout=120,
-                check=False,
+            # in this process (the program's own exit codes are tested above, as programs):
+            # an interpreter and its imports cost ~2.5 s a send
+            out = main_here(
+                send_trajectory.main,
+                *("--domain-id", domain, "--to", "{:g},{:g}".format(*target)),
+                *("--duration", "0.3", "--start-in", "0.1", "--timeout", "30"),
             )
             assert out.returncode == 0, (k, out.stdout + out.stderr, "".join(printed)[-3000:])
             assert "accepted by /inverse_dynamics_controller" in out.stdout
