@@ -16,9 +16,10 @@ command without a publisher GID (a middleware that gives none) is applied and co
 (``unidentified_commands``): there is nothing to judge it by.
 
 Whether the holder is still there is asked of the graph (:meth:`CommandGate.check_holder`:
-the simulator calls it every second and when its watchdog trips): the holder's command
-publisher, by its GID once one of its commands came, else its node's name. A holder that
-has left is said (a WARN naming it) and loses the claim
+the simulator calls it every second, when its watchdog trips and when a lockstep step goes
+unanswered): the holder's command publisher, by the GID its commands came with (a holder
+that has not commanded yet is not asked after). A holder that has left is said (a WARN
+naming it) and loses the claim
 (:meth:`~flexlink_sim.simulation.command_claim.CommandClaim.depart`). A SIGKILLed node
 stays in the graph until its participant's lease runs out (Fast DDS: 20 s by default),
 so its departure is said that much later; the watchdog has zeroed the torque long
@@ -101,7 +102,7 @@ class CommandGate:
         pinned: PinnedInputs | None = None,
     ) -> None:
         self.node, self.on_command, self.warn = node, on_command, warn
-        self.pinned, self.hosting = pinned, hosting
+        self.pinned = pinned
         self.command_topics = tuple(command_topics)
         self.claim = CommandClaim(check_source(source))
         self.directory = PublisherDirectory(node, retry_s=0.01)
@@ -250,22 +251,19 @@ class CommandGate:
         """Ask the graph whether the claim's holder is still there; if it has left, say so
         (a WARN) and let the claim go (see the module docstring). True if it had left."""
         holder = self.claim.holder
-        if holder is None or self.claim.absent:
+        # only a holder whose commands came, by the GID the graph listed then: a node's name
+        # can lag its first message in discovery (seconds, loaded), and a holder taken for
+        # gone that way would lose a claim its latched status never gives back. A hosted
+        # holder (no GID) is a node of this process: it cannot leave without the simulator
+        if holder is None or self.claim.absent or self._holder_gid is None:
             return False
-        if self.hosting is not None and holder in self.hosting.members:
-            return False  # a node of this process: it cannot leave without the simulator
         node = self.node
-        if self._holder_gid is not None:
-            gids = {
-                bytes(info.endpoint_gid)
-                for topic in self.command_topics
-                for info in node.get_publishers_info_by_topic(node.resolve_topic_name(topic))
-            }
-            present = self._holder_gid in gids
-        else:  # it has not commanded yet: its node, by name
-            names = {f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()}
-            present = holder in names
-        if present:
+        gids = {
+            bytes(info.endpoint_gid)
+            for topic in self.command_topics
+            for info in node.get_publishers_info_by_topic(node.resolve_topic_name(topic))
+        }
+        if self._holder_gid in gids:
             return False
         text = self.claim.depart()
         self._holder_gid, self._holder_name = None, ""
