@@ -164,7 +164,8 @@ class SimulatorNode(Node):
             before = (rt.future_commands, rt.stale_commands, rt.expired_commands)
             if not rt.on_command(tau, time.monotonic(), stamp):
                 after = (rt.future_commands, rt.stale_commands, rt.expired_commands)
-                reason = next(r for r, b, a in zip(_DROPS, before, after, strict=True) if a > b)
+                grown = (r for r, b, a in zip(_DROPS, before, after, strict=True) if a > b)
+                reason = next(grown, "dropped")  # each way it drops is counted: one has grown
                 self.gate.claim.drop(who, reason)
                 if reason == "future":
                     self.warn_future_command(topic, stamp)
