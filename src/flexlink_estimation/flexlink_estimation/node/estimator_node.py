@@ -43,7 +43,7 @@ from std_srvs.srv import Trigger
 
 from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterError
 from flexlink_estimation.node import spec
-from flexlink_estimation.node.ranges import Within, beyond
+from flexlink_estimation.node.ranges import Limit, RangeCheck
 from flexlink_estimation.node.stream import Action, MeasurementStream
 from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
@@ -93,13 +93,31 @@ class EstimatorNode(Node):
         cov_dims = convert.covariance_dims(self.labels)
         self.encode_covariance = cdr.Float64ArrayEncoder(cov_dims, len(self.labels) ** 2).encode
         self.use_strain = topics.STRAIN in io.subscribes
-        limits = (values["max_abs_joint_angle"], values["max_abs_joint_rate"], params.actuator_limit)
-        self.joints_within = Within(("position", "velocity", "effort"), limits, len(self.joint_names))
-        if self.use_strain:  # |C q| and |C q̇| at the divergence bounds, per gauge
+        # a measurement beyond these is refused, not used to restart the filter (before, a
+        # joint_states of 1e308 restarted it on that, and the estimate was 1e308)
+        self.joint_range = RangeCheck(
+            self.joint_names,
+            (
+                Limit("position", "angle", values["max_abs_joint_angle"], "rad", "max_abs_joint_angle"),
+                Limit("velocity", "rate", values["max_abs_joint_rate"], "rad/s", "max_abs_joint_rate"),
+                Limit("effort", "torque", params.actuator_limit, "N m", "the robot's actuator_limit"),
+            ),
+        )
+        if self.use_strain:
+            # |C q| and |C q̇| at the simulator's divergence bounds, per gauge, times the
+            # margin: not the validity bound (the arm may leave the small-deflection range,
+            # and the simulator goes on; its strain is then real)
             row = np.abs(self.model.kinematics.strain_matrix(list(self.config.gauges))).sum(axis=1)
             reach = (values["max_abs_coordinate"], values["max_abs_joint_rate"])
             self.strain_bounds = tuple(STRAIN_MARGIN * row * r for r in reach)
-            self.strain_within = Within(("position", "velocity"), self.strain_bounds, len(self.gauge_names))
+            bound, rate_bound = self.strain_bounds
+            self.strain_range = RangeCheck(
+                self.gauge_names,
+                (
+                    Limit("position", "curvature", bound, "1/m", "the divergence bound's curvature"),
+                    Limit("velocity", "curvature rate", rate_bound, "1/(m s)", "the divergence bound's rate"),
+                ),
+            )
         inputs = {topics.JOINT_STATES: self.on_joint_states, topics.STRAIN: self.on_strain}
         sources = parse_sources(values["input_sources"], io.subscribes)
         self.pinned = PinnedInputs(self, sources, lambda text: self.publish_diagnostics(convert.WARN, text))
@@ -152,42 +170,11 @@ class EstimatorNode(Node):
         except convert.ConversionError as exc:
             self.reject(f"joint_states: {exc}")
             return
-        problem = self.out_of_range(sample)
+        problem = self.joint_range.problem(sample)
         if problem is not None:
             self.reject(f"joint_states: {problem}")
             return
         self.offer("joints", sample)
-
-    def out_of_range(self, sample: convert.JointSample) -> str | None:
-        """Why a measurement is beyond what the arm can give, or None: an angle beyond
-        ``max_abs_joint_angle``, a rate beyond ``max_abs_joint_rate``, a torque beyond the
-        robot's ``actuator_limit`` (before, a joint_states of 1e308 restarted the filter
-        on it and the estimate was 1e308)."""
-        if self.joints_within(sample):
-            return None
-        values = self.params.values
-        limit = self.model.params.actuator_limit
-        checks = (
-            ("angle", sample.position, values["max_abs_joint_angle"], "rad", "max_abs_joint_angle"),
-            ("rate", sample.velocity, values["max_abs_joint_rate"], "rad/s", "max_abs_joint_rate"),
-            ("torque", sample.effort, limit, "N m", "the robot's actuator_limit"),
-        )
-        return beyond(self.joint_names, checks)
-
-    def strain_out_of_range(self, sample: convert.JointSample) -> str | None:
-        """Why a strain measurement is beyond what the arm can give, or None: a curvature
-        (its rate) beyond what the modal coordinates (their rates) reach at the simulator's
-        divergence bounds, ``max_abs_coordinate`` and ``max_abs_joint_rate``, through the
-        gauge's row of the strain matrix, times :data:`STRAIN_MARGIN`. Not the validity
-        bound: the arm may leave the small-deflection range, and the simulator goes on."""
-        if self.strain_within(sample):
-            return None
-        bound, rate_bound = self.strain_bounds
-        checks = (
-            ("curvature", sample.position, bound, "1/m", "the divergence bound's curvature"),
-            ("curvature rate", sample.velocity, rate_bound, "1/(m s)", "the divergence bound's rate"),
-        )
-        return beyond(self.gauge_names, checks)
 
     def on_strain(self, data: bytes) -> None:
         try:
@@ -195,7 +182,7 @@ class EstimatorNode(Node):
         except convert.ConversionError as exc:
             self.reject(f"strain: {exc}")
             return
-        problem = self.strain_out_of_range(sample)
+        problem = self.strain_range.problem(sample)
         if problem is not None:
             self.reject(f"strain: {problem}")
             return

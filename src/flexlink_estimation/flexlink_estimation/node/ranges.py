@@ -3,30 +3,57 @@ what the arm can give is refused, not used to restart the filter (docs/security.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from flexlink_msgs_py.codec.cdr import JointSample
 
-__all__ = ["Within", "beyond"]
+__all__ = ["Limit", "RangeCheck", "beyond"]
 
 
-class Within:
-    """Whether every value of a sample's ``fields`` is within its bound, in one comparison
-    (~4.5 µs here, timeit; a comparison per field took ~18 µs for the three of a
-    joint measurement). False also when a
-    field is missing or of another length: :func:`beyond` then decides and says why."""
+@dataclass(frozen=True)
+class Limit:
+    """The bound of one field of a sample: ``field`` (``position``, ``velocity``,
+    ``effort``), what it measures, the bound (a number, or one per name), its unit and
+    the bound's name, as the refusal says them."""
 
-    def __init__(self, fields: tuple[str, ...], bounds: tuple[Any, ...], n: int) -> None:
-        self.fields, self.n = fields, n
-        self.bound = np.concatenate([np.broadcast_to(np.asarray(b, dtype=float), (n,)) for b in bounds])
+    field: str
+    what: str
+    bound: Any
+    unit: str
+    name: str
 
-    def __call__(self, sample: JointSample) -> bool:
-        values = [getattr(sample, field) for field in self.fields]
+
+class RangeCheck:
+    """The limits of a sample of ``names``, each given once. :meth:`problem` passes a
+    sample within them in one comparison (~4.5 µs here, timeit; a comparison per field
+    took ~18 µs for the three of a joint measurement) and runs :func:`beyond`, field by
+    field, only to say why one is refused (or when a field is missing or of another
+    length)."""
+
+    def __init__(self, names: Sequence[str], limits: Sequence[Limit]) -> None:
+        self.names, self.limits, self.n = list(names), tuple(limits), len(names)
+        self.bound = np.concatenate(
+            [np.broadcast_to(np.asarray(limit.bound, dtype=float), (self.n,)) for limit in self.limits]
+        )
+
+    def within(self, sample: JointSample) -> bool:
+        """Every value of every limited field is within its bound (False also when a field
+        is missing or of another length: :meth:`problem` then decides)."""
+        values = [getattr(sample, limit.field) for limit in self.limits]
         if any(v is None or len(v) != self.n for v in values):
             return False
         return bool((np.abs(np.concatenate(values)) <= self.bound).all())
+
+    def problem(self, sample: JointSample) -> str | None:
+        """Why ``sample`` is beyond what the arm can give, in one line; None if it is not."""
+        if self.within(sample):
+            return None
+        checks = [(m.what, getattr(sample, m.field), m.bound, m.unit, m.name) for m in self.limits]
+        return beyond(self.names, checks)
 
 
 def beyond(names: list[str], checks: Any) -> str | None:
