@@ -221,7 +221,7 @@ class CommandGate:
         if first or now - self._reported.get(who, -float("inf")) >= REPORT_EVERY_S:
             self._reported[who] = now
             holder = self.claim.holder or "nobody"
-            count = self.claim.refused[who]
+            count = self.claim.dropped[who]["refused"]
             text = (
                 f"refused commands on {topic} from {who}: {count} so far; "
                 f"the arm is commanded by {holder} ({self.claim.how})"

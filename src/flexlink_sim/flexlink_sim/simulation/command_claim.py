@@ -70,8 +70,6 @@ class CommandClaim:
         self.peers: dict[str, ControllerStatus] = {}  # the hand-over's nodes: latest status
         self.former: set[str] = set()  # nodes that held the claim before
         self.moves = 0
-        self.refused: dict[str, int] = {}
-        self.superseded = 0
         #: publisher → reason → commands not applied (refusals and supersessions among them)
         self.dropped: dict[str, dict[str, int]] = {}
         self.departures = 0  # holders that left the graph holding the claim
@@ -149,14 +147,22 @@ class CommandClaim:
 
     def refuse(self, node: str) -> bool:
         """Count a refused command of ``node``; True for its first."""
-        self.refused[node] = self.refused.get(node, 0) + 1
         self.drop(node, "refused")
-        return self.refused[node] == 1
+        return self.dropped[node]["refused"] == 1
 
     def supersede(self, node: str, count: int = 1) -> None:
         """Count ``count`` commands of ``node``, the previous holder, past its last answer."""
-        self.superseded += count
         self.drop(node, "superseded", count)
+
+    @property
+    def refused(self) -> dict[str, int]:
+        """Node → its commands refused (no claim): from :attr:`dropped`."""
+        return {node: r["refused"] for node, r in self.dropped.items() if "refused" in r}
+
+    @property
+    def superseded(self) -> int:
+        """Commands of previous holders past their last answer: from :attr:`dropped`."""
+        return sum(r.get("superseded", 0) for r in self.dropped.values())
 
     def drop(self, node: str, reason: str, count: int = 1) -> None:
         """Count ``count`` commands of ``node`` not applied, for ``reason``."""
