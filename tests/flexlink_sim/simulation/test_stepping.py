@@ -130,7 +130,7 @@ def test_a_stamped_command_is_timed_exactly_and_an_older_one_is_never_held():
     rt.on_published(2 * DT, stamp=300)
     assert rt.on_command(np.array([3.0]), 0.0021, stamp=300)
     assert not rt.on_command(np.array([2.0]), 0.0022, stamp=200)  # overtaken: dropped
-    assert rt.stale_commands == 1
+    assert (rt.stale_commands, rt.last_drop) == (1, "stale")
     assert list(rt.on_tick(3 * DT).tau) == [3.0]
     assert (rt.late_commands, rt.commanded_steps) == (1, 2)
     assert rt.latency.count == 2
@@ -208,7 +208,7 @@ def test_a_stamped_command_is_as_old_as_the_state_it_answers():
     # the controller's queue flushes: its answer to state 5 is 54 steps behind the newest
     # (54.5 ms old in the arm's time)
     assert not rt.on_command(np.array([2.0]), 59.5 * DT, stamp=stamp(5))
-    assert rt.expired_commands == 1
+    assert (rt.expired_commands, rt.last_drop) == (1, "expired")
     assert rt.on_command(np.array([3.0]), 59.6 * DT, stamp=stamp(59))  # the newest: taken
     back = rt.on_tick(60 * DT)
     assert (back.tau[0], back.event) == (3.0, WatchdogEvent.RECOVERED)
@@ -268,7 +268,7 @@ def test_a_command_answering_no_state_published_is_refused_and_locks_nothing():
     rt.on_tick(0.0)
     rt.on_published(0.0, stamp=1_000_000)
     assert not rt.on_command(np.array([9.0]), 0.0002, stamp=(2**31 - 1) * 10**9)
-    assert rt.future_commands == 1
+    assert (rt.future_commands, rt.last_drop) == (1, "future")
     assert rt.on_command(np.array([1.0]), 0.0003, stamp=1_000_000)
     assert list(rt.on_tick(DT).tau) == [1.0]
     assert rt.stale_commands == 0

@@ -68,9 +68,6 @@ from flexlink_sim.simulation.stepping import (
 
 __all__ = ["SimulatorNode", "main"]
 
-#: why RealTimeStepping.on_command drops a command, in the order of its counters
-_DROPS = ("future", "stale", "expired")
-
 
 class SimulatorNode(Node):
     """See the module docstring. Raises a ConfigurationError on a bad configuration."""
@@ -161,13 +158,9 @@ class SimulatorNode(Node):
                 self.gate.claim.drop(who, "stale" if ls.stale_commands > stale else "unexpected")
         if tau is not None and action is not LockstepAction.IGNORE:  # lockstep: only the step's answer
             rt = self.realtime
-            before = (rt.future_commands, rt.stale_commands, rt.expired_commands)
             if not rt.on_command(tau, time.monotonic(), stamp):
-                after = (rt.future_commands, rt.stale_commands, rt.expired_commands)
-                grown = (r for r, b, a in zip(_DROPS, before, after, strict=True) if a > b)
-                reason = next(grown, "dropped")  # each way it drops is counted: one has grown
-                self.gate.claim.drop(who, reason)
-                if reason == "future":
+                self.gate.claim.drop(who, rt.last_drop)
+                if rt.last_drop == "future":
                     self.warn_future_command(topic, stamp)
         if action is LockstepAction.FINISH:
             self._finish()  # the answer to the last step: recorded, not applied

@@ -121,6 +121,7 @@ class RealTimeStepping:
         self.stale_commands = 0
         self.future_commands = 0  # answering no state published yet: refused
         self.expired_commands = 0  # answering a state older than command_timeout: refused
+        self.last_drop = ""  # why on_command last returned False
         self.latency = LatencyHistogram()
         self.window_latency = LatencyHistogram()  # since the last take_window()
         self._window_late = 0
@@ -152,7 +153,8 @@ class RealTimeStepping:
         unstamped). Returns False, and holds nothing, for a stamped command that answers
         no state published yet (``future_commands``), a state older than the held
         command's (``stale_commands``), or a state that went out more than
-        ``command_timeout`` ago (``expired_commands``).
+        ``command_timeout`` ago (``expired_commands``); :attr:`last_drop` then says which
+        (``future``, ``stale``, ``expired``).
 
         A stamped command is as old as the state it answers (:meth:`age`), not as its
         arrival, so answers held up in a queue (a stalled controller, a dead controller's
@@ -165,15 +167,19 @@ class RealTimeStepping:
         if stamp is not None and newest is not None:
             if stamp > newest:
                 self.future_commands += 1
+                self.last_drop = "future"
                 return False
             if stamp < self._held_stamp:
                 self.stale_commands += 1
+                self.last_drop = "stale"
                 return False
             if index is not None and self.age(index, now) > self.command_timeout:
                 self.expired_commands += 1
+                self.last_drop = "expired"
                 return False
         elif stamp is not None and stamp < self._held_stamp:  # nothing published: lockstep
             self.stale_commands += 1
+            self.last_drop = "stale"
             return False
         if stamp is not None:
             self._held_stamp = stamp
