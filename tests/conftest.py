@@ -99,6 +99,12 @@ def pytest_configure(config: pytest.Config) -> None:
     )
     # pytest-xdist's, known also when it is not loaded (-p no:xdist)
     config.addinivalue_line("markers", "xdist_group(name): tests of one group run on one worker")
+    config.addinivalue_line(
+        "markers",
+        "host_in_process: runs the real-time host in the test's process: its Fast DDS profile then "
+        "stays in force there (flexlink_msgs_py.runtime.fastdds), so these run after every other "
+        "test of their worker",
+    )
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -106,6 +112,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     ``ros`` if it spins nodes (the ``ros`` fixture), else its directory's; a test of
     ``integration/`` that spins no node here starts its nodes as programs: ``process``."""
     tests = Path(__file__).resolve().parent
+    _host_in_process_last(items)
     for item in items:
         marked = [m.name for m in item.iter_markers() if m.name in TIERS]
         if "realtime" in marked:  # one at a time (pytest-xdist --dist loadgroup): not two wall clocks racing
@@ -120,6 +127,32 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         elif tier == "ros" and not spins:
             tier = "process"
         item.add_marker(tier)
+
+
+def _host_in_process_last(items: list[pytest.Item]) -> None:
+    """Put the tests that run the host in this process after all others, in their order.
+    pytest-xdist sends work in collection order, so no worker gets another test after
+    one of these; a group (``xdist_group``) is sent as one unit, where its first test
+    stands, so none of these may be in one."""
+    hosts = [item for item in items if item.get_closest_marker("host_in_process") is not None]
+    grouped = [item.nodeid for item in hosts if item.get_closest_marker("xdist_group") is not None]
+    if grouped:
+        raise pytest.UsageError(f"host_in_process tests cannot be in an xdist_group: {grouped}")
+    items[:] = [item for item in items if item not in hosts] + hosts
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item) -> Iterator[None]:
+    """A test that ran the host in this process must say so (``host_in_process``), so
+    that it runs after the others: every later test of the worker would make its
+    participants under the host's profile."""
+    from flexlink_msgs_py.runtime import fastdds
+
+    before = fastdds.host_profile_in_force()
+    result = yield
+    if not before and fastdds.host_profile_in_force() and item.get_closest_marker("host_in_process") is None:
+        pytest.fail("this test ran the host in its process: mark it host_in_process (tests/conftest.py)")
+    return result
 
 
 @pytest.fixture(autouse=True)

@@ -24,6 +24,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
+from flexlink_msgs_py.runtime import fastdds
 from flexlink_msgs_py.runtime.runner import Spinner
 
 __all__ = ["DISCOVERY_TIMEOUT", "RosHarness", "fresh_domain_id"]
@@ -70,6 +71,11 @@ def fresh_domain_id(span: int = 1) -> int:
 
 class RosHarness:
     def __init__(self) -> None:
+        if fastdds.host_profile_in_force():  # its nodes would not match each other
+            raise RuntimeError(
+                "a test ran the host in this process before: Fast DDS keeps the host's profile, "
+                "under which two nodes of one context never match (tests/conftest.py: host_in_process)"
+            )
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.context = Context()
         self.domain_id = fresh_domain_id()  # node processes a test starts join this domain

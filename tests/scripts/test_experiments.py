@@ -47,6 +47,7 @@ def test_a_three_link_robot_file_ships_with_an_experiment():
 
 
 @pytest.mark.ros  # the host runs in this process (in_process.py)
+@pytest.mark.host_in_process
 @pytest.mark.parametrize("path", EXPERIMENTS, ids=lambda p: p.stem)
 def test_shipped_experiment_runs_briefly_through_launch(path, capfd):
     out = launch_here(capfd, str(path), "--lockstep", "--form", "host", "--duration", "0.05")

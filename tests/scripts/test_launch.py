@@ -466,13 +466,16 @@ def test_print_params_runs_the_same_suite_by_hand(multi_process_bag, tmp_path):
     assert out.returncode == 0, out.stderr
     assert not bag.exists()  # nothing started
     assert sorted(p.name for p in files.iterdir()) == [
+        "fastdds_profile.xml",  # the writers' heartbeat launch.py gives its processes
         "inverse_dynamics_controller.yaml",
         "recorder.yaml",
         "simulator.yaml",
     ]
     lines = out.stdout.splitlines()
     (export,) = [line for line in lines if line.startswith("export ")]
-    env = dict(os.environ, **dict(item.split("=", 1) for item in shlex.split(export)[1:]))
+    exported = dict(item.split("=", 1) for item in shlex.split(export)[1:])
+    assert exported["FASTDDS_DEFAULT_PROFILES_FILE"] == str((files / "fastdds_profile.xml").resolve())
+    env = dict(os.environ, **exported)
     ros2 = [line for line in lines if line.startswith("ros2 run ")]
     assert [line.split()[2:4] for line in ros2] == [
         ["flexlink_msgs_py", "recorder"],
@@ -598,6 +601,7 @@ def test_a_run_that_keeps_real_time_has_no_warning(tmp_path):
     assert "unreadable" in (wiring.load_warning(summary) or "")
 
 
+@pytest.mark.host_in_process
 def test_a_diverged_run_is_said_in_the_log_on_diagnostics_at_the_end_and_exits_0(tmp_path, capfd):
     """§5.2.5.2's energy law on the book's model diverges (README, 'What the seed gets
     wrong'): the simulator stops integrating and says so with an ERROR in its log and on

@@ -236,6 +236,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.print_params is not None:
         files = wiring.write_parameter_files(params, args.print_params.resolve())
+        env = wiring.with_profile(env, args.print_params.resolve())
         print(wiring.command_lines(params, files, env, args.namespace), end="")
         return 0
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "FASTDDS_"))})

@@ -54,7 +54,6 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ROSClock
 from rclpy.clock_type import ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -65,14 +64,15 @@ from flexlink_msgs_py import qos, topics
 from flexlink_msgs_py.codec import cdr, convert
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
 from flexlink_msgs_py.errors import ConfigurationError
-from flexlink_msgs_py.runtime.hosting import IGNORE_LOCAL_PROFILE, Hosting
+from flexlink_msgs_py.runtime import fastdds
+from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_msgs_py.runtime.runner import NodeLaunch, Spinner, freeze_heap
 
 __all__ = ["DEFAULT_FIFO_PRIORITY", "PROFILE_ENV", "Host", "HostError", "host_launches", "request_fifo"]
 
 #: Fast DDS's variable for an XML profiles file: the host sets its own (it ignores its
-#: own endpoints, :data:`~flexlink_msgs_py.runtime.hosting.IGNORE_LOCAL_PROFILE`)
-PROFILE_ENV = "FASTDDS_DEFAULT_PROFILES_FILE"
+#: own endpoints: :func:`flexlink_msgs_py.runtime.fastdds.profile`)
+PROFILE_ENV = fastdds.PROFILE_ENV
 
 #: what the loop thread asks for in real time (ros2_control_node asks for 50)
 DEFAULT_FIFO_PRIORITY = 50
@@ -240,9 +240,9 @@ class Host:
         def done() -> bool:
             return bool(self.sim.done)
 
-        profile = Path(tempfile.mkdtemp(prefix="flexlink_host_")) / "fastdds_profile.xml"
-        profile.write_text(IGNORE_LOCAL_PROFILE, encoding="utf-8")
-        os.environ[PROFILE_ENV] = str(profile)  # read when the first node creates the participant
+        # read when the first node creates the participant (and kept by Fast DDS for the
+        # rest of the process: fastdds.host_profile_in_force)
+        profile = fastdds.use_host_profile(Path(tempfile.mkdtemp(prefix="flexlink_host_")))
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         stop = {"signal": 0}
         previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -319,23 +319,10 @@ class Host:
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait until reliable subscribers have acknowledged what every hosted node
-        published (a recorder of the last steps), at most ``timeout_s`` in all.
-
-        The publishers are asked in turn without waiting, not one after the other with a
-        timeout each: a reader that has gone without leaving the graph yet (a
-        send_trajectory.py that exited, its participant's lease not yet over) never
-        acknowledges, and would have cost the full timeout once per publisher."""
-        pending = [
-            pub
-            for node in [*self.nodes.values(), *([self.node] if self.node is not None else [])]
-            for pub in node.publishers
-        ]
-        deadline = time.monotonic() + timeout_s
-        now = Duration(seconds=0)
-        while pending and time.monotonic() < deadline:
-            pending = [pub for pub in pending if not pub.wait_for_all_acked(now)]
-            if pending:
-                time.sleep(0.01)
+        published (a recorder of the last steps), at most ``timeout_s`` in all
+        (:func:`~flexlink_msgs_py.runtime.fastdds.wait_for_acks`)."""
+        nodes = [*self.nodes.values(), *([self.node] if self.node is not None else [])]
+        fastdds.wait_for_acks([pub for node in nodes for pub in node.publishers], timeout_s)
 
     # -- status -------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:

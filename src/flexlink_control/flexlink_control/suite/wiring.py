@@ -40,7 +40,7 @@ from flexlink_msgs_py import topics
 from flexlink_msgs_py.codec.command_topics import COMMAND_TOPICS
 from flexlink_msgs_py.errors import EXIT_CONFIG, ConfigurationError
 from flexlink_msgs_py.parameters.table import ParameterError
-from flexlink_msgs_py.runtime import proc_stats, progress
+from flexlink_msgs_py.runtime import fastdds, proc_stats, progress
 from flexlink_msgs_py.runtime.namespaces import namespace_remaps
 from flexlink_msgs_py.topology import Topology, publisher_counts, subscriber_counts
 from flexlink_sim.model.params import effort_beyond_limit, load_preset
@@ -65,6 +65,7 @@ __all__ = [
     "run_processes",
     "select_nodes",
     "topologies",
+    "with_profile",
     "write_parameter_files",
 ]
 
@@ -351,6 +352,14 @@ def write_parameter_files(params: Mapping[str, Mapping[str, Any]], directory: Pa
     return files
 
 
+def with_profile(env: Mapping[str, str], directory: Path) -> dict[str, str]:
+    """``env`` with the suite's Fast DDS profile (:mod:`flexlink_msgs_py.runtime.fastdds`:
+    its writers' heartbeat) written to ``directory``, unless ``env`` names a profile."""
+    if env.get(fastdds.PROFILE_ENV):
+        return dict(env)
+    return {**env, fastdds.PROFILE_ENV: str(fastdds.write_profile(directory))}
+
+
 def ros_arguments(node: str, file: Path, namespace: str = "/") -> list[str]:
     """The ``--ros-args`` of a node of the suite: its name, the namespace remaps, its file."""
     remaps = [arg for rule in namespace_remaps(namespace) for arg in ("-r", rule)]
@@ -380,7 +389,7 @@ def command_lines(
     """How to run the suite by hand (``launch.py --print-params``): the environment, then one
     command per node in start order (the simulator last), for ``ros2 run`` and for the venv."""
     scripts = Path(sysconfig.get_path("scripts"))
-    names = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", *TRANSPORT_ENV)
+    names = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", *TRANSPORT_ENV, fastdds.PROFILE_ENV)
     exports = " ".join(f"{k}={shlex.quote(env[k])}" for k in names if k in env)
     out = [
         "# Each command in its own terminal, in this order (consumers first, the simulator last),",
@@ -487,6 +496,7 @@ def run_processes(
         sched.apply()
 
     with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
+        env = with_profile(env, Path(tmp))
         try:
             for node, file in write_parameter_files(params, Path(tmp)).items():
                 cmd = [sys.executable, "-m", NODES[node].module, *ros_arguments(node, file, namespace)]

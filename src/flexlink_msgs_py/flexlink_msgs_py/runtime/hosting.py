@@ -17,7 +17,7 @@ hosted nodes are delivered exactly once, in order (the lockstep's guarantee); a 
 publisher that is not active delivers nothing, as it publishes nothing; and what a
 transient-local publisher (a latched ``controller_handoff`` status) has said is handed to
 a handler subscribed later, as DDS would. The host's process ignores its own endpoints
-over DDS (:data:`IGNORE_LOCAL_PROFILE`): without that, every hosted message would also
+over DDS (:func:`flexlink_msgs_py.runtime.fastdds.profile`): without that, every hosted message would also
 reach the hosted subscribers of outside messages (the simulator's command reader) a
 second time, through the executor, and a reliable writer whose local reader the loop had
 not yet read blocked the loop for good.
@@ -36,7 +36,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy
 
-__all__ = ["IGNORE_LOCAL_PROFILE", "MAX_BEHIND", "SUBSCRIBERS_REFRESH_S", "Handler", "Hosting"]
+__all__ = ["MAX_BEHIND", "SUBSCRIBERS_REFRESH_S", "Handler", "Hosting"]
 
 _LATCHED = DurabilityPolicy.TRANSIENT_LOCAL
 
@@ -49,27 +49,6 @@ MAX_BEHIND = 256
 #: as if it had matched that much later; a lockstep start waits longer (2 s) for outside
 #: subscribers.
 SUBSCRIBERS_REFRESH_S = 0.1
-
-#: Fast DDS's default participant profile for the host's process: it does not match its
-#: own endpoints (``FASTDDS_DEFAULT_PROFILES_FILE``, set before ``rclpy.init``)
-IGNORE_LOCAL_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<dds xmlns="http://www.eprosima.com">
-  <profiles>
-    <participant profile_name="flexlink_host" is_default_profile="true">
-      <rtps>
-        <propertiesPolicy>
-          <properties>
-            <property>
-              <name>fastdds.ignore_local_endpoints</name>
-              <value>true</value>
-            </property>
-          </properties>
-        </propertiesPolicy>
-      </rtps>
-    </participant>
-  </profiles>
-</dds>
-"""
 
 #: a hosted subscriber's callback: the message (bytes for the raw topics) and the
 #: publishing node's fully qualified name

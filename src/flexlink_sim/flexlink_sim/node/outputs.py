@@ -24,6 +24,7 @@ from visualization_msgs.msg import Marker
 
 from flexlink_msgs_py import names, qos, topics
 from flexlink_msgs_py.codec import cdr, convert
+from flexlink_msgs_py.runtime import fastdds
 from flexlink_msgs_py.runtime.hosting import Hosting
 from flexlink_sim.model.dynamics import ArmModel
 from flexlink_sim.simulation.simulator import Simulator
@@ -193,7 +194,7 @@ class SimPublisher:
             _diagnostics(name, level, message, values, self.model.params.name, clock.now().nanoseconds),
         )
 
-    def flush(self, timeout: Any) -> None:
-        """Wait until reliable subscribers have acknowledged everything published."""
-        for pub in self.pub.values():
-            pub.wait_for_all_acked(timeout)
+    def flush(self, timeout_s: float) -> None:
+        """Wait until reliable subscribers have acknowledged everything published, at most
+        ``timeout_s`` in all (a reader gone without leaving the graph yet never does)."""
+        fastdds.wait_for_acks(self.pub.values(), timeout_s)

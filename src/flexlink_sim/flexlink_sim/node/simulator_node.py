@@ -36,7 +36,6 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -324,7 +323,7 @@ class SimulatorNode(Node):
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait until reliable subscribers have acknowledged everything published."""
-        self.out.flush(Duration(seconds=timeout_s))
+        self.out.flush(timeout_s)
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if self.params.locked:
