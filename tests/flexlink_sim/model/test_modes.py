@@ -17,6 +17,31 @@ def test_clamped_free_eigenvalues_match_analytic_roots():
         assert np.sign(frequency_determinant(lam)) == np.sign(1.0 + np.cos(lam) * np.cosh(lam))
 
 
+def test_the_roots_are_the_clamped_free_roots_to_the_last_bits():
+    """1 + cos λ cosh λ = 0 solved to 16 digits (the determinant's own roots: a
+    bisection to the last bit, not a tolerance)."""
+    lam = clamped_mass_modes(1.0, 3).lambdas
+    exact = [1.8751040687119611, 4.6940911329741746, 7.8547574382376126]
+    np.testing.assert_allclose(lam, exact, rtol=4e-16)
+
+
+@pytest.mark.parametrize(("mu", "iota"), [(0.0, 0.0), (0.1, 0.01), (2.0, 0.3), (12.0, 5.35), (100.0, 0.0)])
+def test_the_roots_are_scipys_brentq_roots(mu, iota):
+    """The eigenvalues are those scipy's brentq finds in the same sign changes (the
+    solver the model used before, kept here as the reference)."""
+    from scipy.optimize import brentq
+
+    lam = clamped_mass_modes(1.0, 6, mu, iota).lambdas
+    grid = np.arange(1, 2000) * 1e-2  # the model's scan: λ from 0.01 in steps of 0.01
+    f = np.array([frequency_determinant(g, mu, iota) for g in grid])
+    changes = np.flatnonzero(f[:-1] * f[1:] < 0)[:6]
+    ref = [
+        brentq(frequency_determinant, grid[k], grid[k + 1], args=(mu, iota), xtol=1e-14, rtol=1e-15)
+        for k in changes
+    ]
+    np.testing.assert_allclose(lam, ref, rtol=1e-14)
+
+
 def test_high_clamped_free_modes_approach_asymptote():
     lam = clamped_mass_modes(1.0, 12).lambdas
     np.testing.assert_allclose(lam[5:], (2 * np.arange(6, 13) - 1) * np.pi / 2, rtol=1e-6)

@@ -32,7 +32,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import root
 
 from flexlink_sim.model.dynamics import ArmModel
 
@@ -108,6 +107,8 @@ def _classify(eigenvalues: NDArray[Any], joints: str, spin_rate: float, v_star: 
 def _steady_deflection(residual: Any, v0: FloatArray) -> FloatArray:
     if not np.any(residual(v0)):
         return v0
+    from scipy.optimize import root  # here: a node that never needs it starts ~0.4 s sooner
+
     sol = root(residual, v0, method="hybr", tol=1e-14)
     r = residual(sol.x)
     if (

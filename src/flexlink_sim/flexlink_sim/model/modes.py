@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from flexlink_msgs_py.errors import ConfigurationError
 
@@ -98,9 +97,27 @@ def _find_roots(n_modes: int, mu: float, iota: float) -> FloatArray:
         if fa == 0.0:
             roots.append(a)
         elif fa * fb < 0.0:
-            roots.append(brentq(frequency_determinant, a, b, args=(mu, iota), xtol=1e-14, rtol=1e-15))
+            roots.append(_bisect(a, b, fa, mu, iota))
         a, fa = b, fb
     return np.asarray(roots[:n_modes])
+
+
+def _bisect(a: float, b: float, fa: float, mu: float, iota: float) -> float:
+    """The eigenvalue in ``[a, b]``, where the frequency function changes sign, to the last
+    bit: halved until the midpoint is an end (~50 halvings of one scan step, ~0.3 ms a root).
+    Bisection, not scipy's brentq: importing scipy.optimize cost every node process ~0.4 s
+    of its start-up, for a root found as exactly either way (tested against brentq)."""
+    while True:
+        m = 0.5 * (a + b)
+        if not a < m < b:
+            return m
+        fm = frequency_determinant(m, mu, iota)
+        if fm == 0.0:
+            return m
+        if (fm < 0.0) == (fa < 0.0):
+            a, fa = m, fm
+        else:
+            b = m
 
 
 def gauss_legendre(n: int, length: float) -> tuple[FloatArray, FloatArray]:
