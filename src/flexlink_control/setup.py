@@ -20,6 +20,7 @@ setup(
         "Pillow",
         "dask",
         "distributed",
+        "gymnasium",
     ],
     zip_safe=False,
     maintainer="flexlink developers",

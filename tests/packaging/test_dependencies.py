@@ -24,6 +24,7 @@ KEYS = {
     "rosbags": ("python3-rosbags-pip", "rosbags"),
     "mcap": ("python3-mcap-pip", "mcap"),
     "filterpy": ("python3-filterpy-pip", "filterpy"),
+    "gymnasium": ("python3-gymnasium-pip", "gymnasium"),
 }
 
 

@@ -57,3 +57,5 @@ def test_bench_smoke_runs_every_case_and_writes_json(tmp_path):
     for preset in ("book", "deluca"):
         for size in (1, 100):
             assert results["batched"][f"{preset}/{size}"]["arm_steps_per_s"] > 0
+    for name in ("single", "vector/1", "vector/64"):  # the Gymnasium environments
+        assert results["envs"][name]["env_steps_per_s"] > 0, name

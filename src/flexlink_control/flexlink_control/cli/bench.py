@@ -356,6 +356,34 @@ def batched_cases(sizes: tuple[int, ...], arm_steps: int) -> dict[str, dict[str,
     return out
 
 
+def env_cases(sizes: tuple[int, ...], env_steps: int) -> dict[str, dict[str, float]]:
+    """Env-steps per second of the Gymnasium environments on deluca (1 ms a step, zero
+    torque after a reset): ``FlexArm`` alone, and ``FlexArmVector`` of N arms on the
+    batched core (observation, reward, termination and autoreset included)."""
+    from flexlink_control.envs import FlexArm, FlexArmVector
+
+    out: dict[str, dict[str, float]] = {}
+    env = FlexArm("deluca", max_effort=1.0, episode_s=1e3)
+    env.reset(seed=0)
+    steps = max(200, min(5_000, env_steps))
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.step(np.zeros(2))
+    out["single"] = {"arms": 1, "steps": steps, "env_steps_per_s": steps / (time.perf_counter() - start)}
+    for size in sizes:
+        vec = FlexArmVector(size, "deluca", max_effort=1.0, episode_s=1e3)
+        vec.reset(seed=0)
+        actions = np.zeros((size, 2))
+        vec.step(actions)  # warm-up
+        steps = max(3, min(2_000, env_steps // size))
+        start = time.perf_counter()
+        for _ in range(steps):
+            vec.step(actions)
+        wall = time.perf_counter() - start
+        out[f"vector/{size}"] = {"arms": size, "steps": steps, "env_steps_per_s": size * steps / wall}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -457,6 +485,11 @@ def main(argv: list[str] | None = None) -> int:
     results["batched"] = batched_cases(sizes, arm_steps)
     for name, r in results["batched"].items():
         print(f"batched {name:<20} {r['arm_steps_per_s']:>14,.0f} arm-steps/s")
+    env_sizes = (1, 64) if args.smoke else (1, 64, 1024, 8192)
+    print(f"bench: Gymnasium environments, deluca, 1 ms a step, {arm_steps:,} env-steps per size", flush=True)
+    results["envs"] = env_cases(env_sizes, arm_steps)
+    for name, r in results["envs"].items():
+        print(f"env {name:<24} {r['env_steps_per_s']:>14,.0f} env-steps/s")
     results["wall_s"] = round(time.monotonic() - started, 1)
     print(f"bench: done in {results['wall_s']:.0f} s", flush=True)
     if args.json:
