@@ -60,6 +60,8 @@ setup(
             # baselines, written through the public plugin interface only
             "joint_pd = flexlink_control.laws.baselines:JOINT_PD",
             "lqr = flexlink_control.laws.baselines:LQR",
+            # a learned policy (flexlink_control.envs' observation) as a controller
+            "policy = flexlink_control.laws.policy:POLICY",
         ],
     },
 )

@@ -24,9 +24,10 @@ SEED_LAWS = ("energy", "force", "inverse_dynamics", "sliding_mode")
 
 
 def test_every_controller_has_an_experiment_on_book_deluca_and_single():
-    """The seed's laws on every shipped arm that suits them; the baselines on deluca."""
+    """The seed's laws on every shipped arm that suits them; the baselines and the learned
+    policy on deluca."""
     used = {(load_experiment(p).controller["name"], load_experiment(p).preset) for p in EXPERIMENTS}
-    assert sorted(plugins.builtin()) == sorted([*SEED_LAWS, "joint_pd", "lqr"])
+    assert sorted(plugins.builtin()) == sorted([*SEED_LAWS, "joint_pd", "lqr", "policy"])
     for name in plugins.builtin():
         assert (name, "deluca") in used, name
     for name in SEED_LAWS:

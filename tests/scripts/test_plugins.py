@@ -42,6 +42,7 @@ def test_the_built_in_laws_and_the_example_are_registered_the_same_way():
         "inverse_dynamics",
         "joint_pd",
         "lqr",
+        "policy",
         "sliding_mode",
     ]
     assert {p.package for p in plugins.builtin().values()} == {"flexlink_control"}

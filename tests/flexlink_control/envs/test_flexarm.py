@@ -108,17 +108,19 @@ def test_the_reward_is_the_documented_weighted_cost():
     assert env.task.weights == w
 
 
-def test_leaving_the_small_deflection_model_terminates_with_the_reason():
+def test_leaving_the_small_deflection_model_terminates_with_the_reason_and_its_cost():
     env = FlexArm("single", target=[0.0], max_effort=100.0, episode_s=5.0)
     env.reset(seed=0)
     for k in range(5000):
-        *_, terminated, truncated, info = env.step(np.array([100.0 if (k // 20) % 2 == 0 else -100.0]))
+        _, reward, terminated, truncated, info = env.step(np.array([100.0 if (k // 20) % 2 == 0 else -100.0]))
         if terminated or truncated:
             break
     assert terminated
     assert not truncated
     assert "left the small-deflection model" in info["reason"]
     assert info["time_s"] < 5.0
+    # the terminating step also costs w_termination (10 /s) per second not completed
+    assert reward <= -10.0 * (5.0 - info["time_s"]) + 1e-9
 
 
 def test_the_time_limit_truncates_the_episode():

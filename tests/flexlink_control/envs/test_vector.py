@@ -123,3 +123,16 @@ def test_bad_actions_are_refused_and_not_applied():
         with pytest.raises(ValueError, match="finite torques"):
             vec.step(bad)
     assert np.array_equal(vec.x, before)
+
+
+def test_each_arm_may_have_its_own_fixed_target():
+    targets = [[0.1, 0.2], [-0.3, 0.0], [0.25, -0.1]]
+    vec = FlexArmVector(3, target=targets, max_effort=1.0, episode_s=0.002)
+    obs, _ = vec.reset(seed=0)
+    layout = vec.arm.layout
+    assert np.array_equal(obs[:, layout.target], targets)
+    for _ in range(3):  # through an autoreset: the same targets again
+        obs, *_ = vec.step(np.zeros((3, 2)))
+    assert np.array_equal(obs[:, layout.target], targets)
+    with pytest.raises(EnvConfigError, match="a target per arm"):
+        FlexArmVector(2, target=targets)

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from flexlink_control.laws.policy import observation_vector
 from flexlink_msgs_py.errors import ConfigurationError
 from flexlink_sim.model.dynamics import ArmModel, NonPhysicalModelWarning, build_model
 from flexlink_sim.model.params import effort_beyond_limit, load_preset
@@ -110,10 +111,8 @@ class ArmSetup:
                 theta_dot = theta_dot + self.noise_velocity * rng.standard_normal(theta_dot.shape)
             if self.noise_strain > 0.0:
                 strain = strain + self.noise_strain * rng.standard_normal(strain.shape)
-        parts = [theta, theta_dot, strain, target]
-        if L.observe_modes:  # q̇ has q's layout: v̇ is qd[v]
-            parts += [q[idx.v], qd[idx.v]]
-        obs = np.concatenate(parts, axis=0)
+        modes = (q[idx.v], qd[idx.v]) if L.observe_modes else None  # q̇ has q's layout: v̇ is qd[v]
+        obs = observation_vector(theta, theta_dot, strain, target, modes)
         return np.ascontiguousarray(obs.T)
 
     def deflection_ratios(self, q: FloatArray) -> FloatArray:

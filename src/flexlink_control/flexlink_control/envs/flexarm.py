@@ -166,6 +166,8 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
         if reason is None:
             reason = self._outside(q, ratios)
         truncated = reason is None and self.steps >= self.max_steps
+        if reason is not None:
+            reward = reward - self.task.termination_cost(max(self.max_steps - self.steps, 0) * self.arm.dt)
         return self._observe(), float(reward), reason is not None, truncated, self._info(reason)
 
     def render(self) -> NDArray[np.uint8] | None:

@@ -13,12 +13,17 @@ the rate::
 small-deflection bound on it (:class:`flexlink_sim.model.validity.ValidityBound`, 0.1 by
 default), so 1 is the edge of the model. ``τ_max`` is the action's bound.
 
+The step that terminates an episode (the arm left the model, or diverged) also costs
+``w_termination`` [1/s] for every second of the episode it did not complete. Without it,
+a cost that is always ≥ 0 makes ending early pay: the first random search on this
+reward learned, in five iterations, to throw the arm out of the model in 21 ms.
+
 Two tasks share the observation and the physics and differ in their weights:
 
 * ``set_point``: reach θ_d and track it (w_tracking 1, w_rate 0, w_vibration 0.1,
-  w_torque 1e-3);
+  w_torque 1e-3, w_termination 10);
 * ``rest_to_rest``: reach θ_d and be still there, the arm's joints and its links
-  (w_tracking 1, w_rate 0.05, w_vibration 1, w_torque 1e-3).
+  (w_tracking 1, w_rate 0.05, w_vibration 1, w_torque 1e-3, w_termination 10).
 
 ``info["at_rest"]`` says when the arm is within :attr:`Task.rest_tolerance` of θ_d on
 every joint [rad], its joint rates below ten times that [rad/s] and every tip
@@ -52,9 +57,10 @@ class RewardWeights:
     rate: float = 0.0
     vibration: float = 0.1
     torque: float = 1e-3
+    termination: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("tracking", "rate", "vibration", "torque"):
+        for name in ("tracking", "rate", "vibration", "torque", "termination"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and np.isfinite(value) and value >= 0.0):
                 raise TaskError(f"reward weight {name} must be a finite number >= 0, got {value!r}")
@@ -116,6 +122,11 @@ class Task:
         )
         return np.asarray(-dt * cost, dtype=float)
 
+    def termination_cost(self, remaining_s: Any) -> Any:
+        """What the terminating step also costs: ``w_termination`` × the episode time
+        [s] it did not complete (a scalar or ``(B,)``)."""
+        return self.weights.termination * np.asarray(remaining_s, dtype=float)
+
     def at_rest(self, error: FloatArray, rate: FloatArray, deflection_ratio: FloatArray) -> Any:
         """Within the rest tolerance (module docstring): a bool or ``(B,)`` bools."""
         tol = self.rest_tolerance
@@ -128,8 +139,8 @@ class Task:
 
 #: the tasks' default weights (module docstring)
 TASKS: dict[str, RewardWeights] = {
-    "set_point": RewardWeights(tracking=1.0, rate=0.0, vibration=0.1, torque=1e-3),
-    "rest_to_rest": RewardWeights(tracking=1.0, rate=0.05, vibration=1.0, torque=1e-3),
+    "set_point": RewardWeights(tracking=1.0, rate=0.0, vibration=0.1, torque=1e-3, termination=10.0),
+    "rest_to_rest": RewardWeights(tracking=1.0, rate=0.05, vibration=1.0, torque=1e-3, termination=10.0),
 }
 
 
@@ -144,9 +155,10 @@ def task(name: str, weights: RewardWeights | dict[str, float] | None = None, **o
     if isinstance(weights, RewardWeights):
         base = weights
     elif weights is not None:
-        unknown = set(weights) - {"tracking", "rate", "vibration", "torque"}
+        known = {"tracking", "rate", "vibration", "torque", "termination"}
+        unknown = set(weights) - known
         if unknown:
-            raise TaskError(f"unknown reward weight(s) {sorted(unknown)} (tracking, rate, vibration, torque)")
+            raise TaskError(f"unknown reward weight(s) {sorted(unknown)} ({', '.join(sorted(known))})")
         base = replace(base, **weights)
     try:
         return Task(name, base, **options)

@@ -51,6 +51,8 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
     """N arms (see the module docstring). Arguments as :class:`FlexArm`'s, and:
 
     Args:
+        target: θ_d [rad]: ``(n,)`` for every arm, or ``(num_envs, n)``, each arm its own;
+            default drawn at each reset.
         num_envs: N, the number of arms (≥ 1).
         spread: the parameter spread (0: every arm the nominal one), in [0, 0.9].
         parameter_seed: the seed of the parameter draw.
@@ -67,7 +69,7 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         robot: str | Path = "deluca",
         task: str = "set_point",
         weights: RewardWeights | dict[str, float] | None = None,
-        target: list[float] | None = None,
+        target: list[float] | list[list[float]] | None = None,
         target_range: float = 1.0,
         dt: float = 1e-3,
         episode_s: float = 2.0,
@@ -100,9 +102,19 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             noise_strain,
             validity,
         )
-        self.task: Task = make_task(task, weights, target, target_range)
         model = self.arm.model
         n, N, B = model.n_links, model.n_coordinates, num_envs
+        #: each arm's own fixed target ``(n, B)``, when ``target`` gave one per arm
+        self.arm_targets: FloatArray | None = None
+        if target is not None and np.ndim(target) == 2:
+            given = np.asarray(target, dtype=float)
+            if given.shape != (B, n) or not np.all(np.isfinite(given)):
+                raise EnvConfigError(
+                    f"a target per arm must be ({B}, {n}) finite angles [rad], got {given.shape}"
+                )
+            self.arm_targets = np.ascontiguousarray(given.T)
+            target = None
+        self.task: Task = make_task(task, weights, target, target_range)  # type: ignore[arg-type]
         self.task.check_links(n)
         if not (np.isfinite(episode_s) and episode_s >= dt):
             raise EnvConfigError(f"episode_s must be >= dt ({dt:g} s), got {episode_s!r}")
@@ -176,6 +188,8 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         )
         terminated = bad | outside
         truncated = ~terminated & (self.steps >= self.max_steps)
+        remaining = np.maximum(self.max_steps - self.steps, 0) * self.arm.dt
+        rewards = rewards - np.where(terminated, self.task.termination_cost(remaining), 0.0)
         reasons = np.full(B, "", dtype=object)
         reasons[outside] = f"left the small-deflection model ({bound.text()})"
         reasons[failed] = "diverged: inertia matrix M(q) is not positive definite"
@@ -199,7 +213,10 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         n, N = self.arm.model.n_links, self.arm.model.n_coordinates
         count = int(arms.sum())
         rng = self.np_random
-        self.target[:, arms] = self.task.draw_target(rng, (n, count))
+        if self.arm_targets is not None:
+            self.target[:, arms] = self.arm_targets[:, arms]
+        else:
+            self.target[:, arms] = self.task.draw_target(rng, (n, count))
         x0 = np.zeros((2 * N, count))
         if self.initial_noise > 0.0:
             x0[:n] = self.initial_noise * rng.standard_normal((n, count))

@@ -207,7 +207,12 @@ def _controller(where: str, key: str, value: Any) -> dict[str, Any]:
     source = value.get("state_source")
     if source is not None and source not in topics.STATE_SOURCES:
         raise ExperimentError(f"{where}: {key}.state_source: must be truth or estimate, got {source!r}")
-    return dict(value)
+    out = dict(value)
+    for name, given in value.items():  # a file a law reads (policy_file): as the preset's robot file
+        if str(name).endswith("_file") and isinstance(given, str) and given:
+            file = Path(given).expanduser()
+            out[name] = str(file if file.is_absolute() else (Path(where).parent / file).resolve())
+    return out
 
 
 def with_overrides(
