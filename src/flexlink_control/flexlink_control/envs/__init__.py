@@ -9,6 +9,8 @@ Importing this package registers them::
 
 or, without the import, ``gym.make("flexlink_control.envs:flexlink/FlexArm-v0")``.
 ``vector_entry_point`` is :class:`FlexArmVector`, all arms on the batched core.
+``flexlink/FlexArmSuite-v0`` is :class:`flexlink_control.envs.suite.SuiteFlexArm`, whose
+step drives the suite's simulator node over ROS 2 (imported only when it is made).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from flexlink_control.envs.vector import FlexArmVector
 
 __all__ = [
     "ENV_ID",
+    "SUITE_ENV_ID",
     "TASKS",
     "ArmSetup",
     "EnvConfigError",
@@ -38,6 +41,8 @@ __all__ = [
 
 #: the id the environment is registered under
 ENV_ID = "flexlink/FlexArm-v0"
+#: the same environment through the suite's simulator node (imports rclpy when made)
+SUITE_ENV_ID = "flexlink/FlexArmSuite-v0"
 
 if ENV_ID not in gym.registry:
     gym.register(
@@ -45,3 +50,5 @@ if ENV_ID not in gym.registry:
         entry_point="flexlink_control.envs.flexarm:FlexArm",
         vector_entry_point="flexlink_control.envs.vector:FlexArmVector",
     )
+if SUITE_ENV_ID not in gym.registry:
+    gym.register(id=SUITE_ENV_ID, entry_point="flexlink_control.envs.suite:SuiteFlexArm")

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import itertools
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -32,9 +32,20 @@ from flexlink_sim.compiled.dynamics import attach
 from flexlink_sim.model.validity import ValidityBound
 from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
-__all__ = ["FlexArm", "render_arm"]
+__all__ = ["FlexArm", "SteppedArm", "render_arm"]
 
 FloatArray = NDArray[np.float64]
+
+
+class SteppedArm(Protocol):
+    """What an episode steps: the simulator core, or the suite's simulator node
+    (:class:`flexlink_control.envs.suite.SuiteFlexArm`)."""
+
+    x: FloatArray
+    applied_effort: FloatArray
+    diverged: str | None
+
+    def step(self, tau_command: FloatArray) -> bool: ...
 
 
 class FlexArm(gym.Env[FloatArray, FloatArray]):
@@ -104,6 +115,7 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise EnvConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         n = self.arm.model.n_links
+        self.robot = robot
         self.disturbance = disturbance or Disturbance.none(n)
         self.disturbance.validate(n)
         self.max_steps = round(episode_s / dt)
@@ -116,7 +128,7 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
         self.action_space = gym.spaces.Box(-limit, limit, dtype=np.float64)
         size = self.arm.layout.size
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), dtype=np.float64)
-        self.sim: Simulator | None = None
+        self.sim: SteppedArm | None = None
         self.target = np.zeros(n)
         self.steps = 0
 
@@ -125,11 +137,19 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
     ) -> tuple[FloatArray, dict[str, Any]]:
         super().reset(seed=seed)
         rng = self.np_random
-        model, n, N = self.arm.model, self.arm.model.n_links, self.arm.model.n_coordinates
+        n, N = self.arm.model.n_links, self.arm.model.n_coordinates
         self.target = self.task.draw_target(rng, (n,))
         x0 = np.zeros(2 * N)
         if self.initial_noise > 0.0:
             x0[:n] = self.initial_noise * rng.standard_normal(n)
+        self.sim = self._start_arm(x0, int(rng.integers(2**63 - 1)))
+        self.steps = 0
+        return self._observe(), self._info(None)
+
+    def _start_arm(self, x0: FloatArray, seed: int) -> SteppedArm:
+        """The arm of a new episode from state ``x0`` ``(2N,)``, its disturbance noise
+        seeded with ``seed``: the simulator core (the suite's form starts its node)."""
+        n = self.arm.model.n_links
         config = SimConfig(
             dt=self.arm.dt,
             x0=x0,
@@ -137,12 +157,10 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
             gauges=self.arm.gauges,
             disturbance=self.disturbance,
             noise=MeasurementNoise.none(n, len(self.arm.gauges)),
-            seed=int(rng.integers(2**63 - 1)),
+            seed=seed,
             validity=None,  # the episode ends at the bound (step), it is not watched
         )
-        self.sim = Simulator(model, config, compiled=self.compiled)
-        self.steps = 0
-        return self._observe(), self._info(None)
+        return Simulator(self.arm.model, config, compiled=self.compiled)
 
     def step(self, action: FloatArray) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
         if self.sim is None:
