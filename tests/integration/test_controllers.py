@@ -8,6 +8,7 @@ the node adds nothing but transport, joining, saturation and lifecycle.
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +32,7 @@ WALL = {
     "contact_stiffness": 1000.0,
 }
 # per controller: preset, simulator parameters, controller parameters
+POLICY_FILE = Path(__file__).resolve().parents[2] / "experiments" / "policies" / "deluca_ars_linear.npz"
 CASES = {
     "inverse_dynamics": ("deluca", {}, {"setpoint": [0.2, 0.3]}),
     "sliding_mode": ("book", {}, {"setpoint": [1.0, 1.4], "boundary": "tanh", "lam": [2.0, 2.0]}),
@@ -49,6 +51,19 @@ CASES = {
         {"setpoint": [0.2, 0.3], "kp": [1.9, 0.3], "kd": [1.5, 0.08], "ks": [0.01, 0.001]},
     ),
     "lqr": ("deluca", {}, {"setpoint": [0.2, 0.3]}),
+    # a learned policy (flexlink_control.laws.policy), the one experiments/deluca_policy.yaml runs
+    "policy": (
+        "deluca",
+        {},
+        {
+            "setpoint": [0.2, 0.25],
+            "policy": "flexlink_control.laws.policy:LinearPolicy",
+            "policy_file": str(
+                Path(__file__).resolve().parents[2] / "experiments/policies/deluca_ars_linear.npz"
+            ),
+            "max_effort": [1.0, 1.0],
+        },
+    ),
 }
 
 

@@ -201,10 +201,18 @@ def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, form, mo
     reader = threading.Thread(target=lambda: printed.extend(suite.stdout or []), daemon=True)
     reader.start()
 
-    def sim_time() -> float:
-        """The suite's simulated time, from its latest progress line (one a second)."""
+    def clock() -> float:
+        """The suite's clock [s] (its last state's stamp), from its latest progress line."""
         records = progress.parse_lines("".join(printed), progress.PROGRESS)
-        return float(records[-1]["sim_time_s"]) if records else 0.0
+        return float(records[-1]["clock_s"] or 0.0) if records else 0.0
+
+    def wait_for_clock(t: float) -> None:
+        """Until the suite's own clock passes ``t``: the time a trajectory ends is the
+        suite's, and a machine under load slows that clock, not the sends (a CI run at
+        0.49× real time took the next trajectory before the last had ended)."""
+        deadline = time.monotonic() + 60
+        while clock() < t and suite.poll() is None and time.monotonic() < deadline:
+            reader.join(0.1)
 
     targets = [(0.2 + 0.05 * k, 0.3 - 0.04 * k) for k in range(count)]
     try:
@@ -218,12 +226,10 @@ def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, form, mo
             )
             assert out.returncode == 0, (k, out.stdout + out.stderr, "".join(printed)[-3000:])
             assert "accepted by /inverse_dynamics_controller" in out.stdout
-        # the last move ends 0.4 s of the suite's time after it was accepted: wait for the
-        # suite's own clock to pass that (its progress lines), not for the wall clock
-        accepted_by = sim_time()
-        deadline = time.monotonic() + 60
-        while sim_time() < accepted_by + 1.5 and suite.poll() is None and time.monotonic() < deadline:
-            reader.join(0.1)
+            # the next move (and the end) only once this one has ended on the suite's clock
+            # (0.3 s from its start), with its last command answered: not by the wall clock
+            start = float(out.stdout.split("starting at t = ")[1].split(" s,")[0])
+            wait_for_clock(start + 0.35)
     finally:
         suite.send_signal(signal.SIGINT)
         suite.wait(timeout=60)

@@ -60,6 +60,7 @@ class SimulatorView(Protocol):
     mode: str
     lockstep: bool
     done: bool
+    last_stamp_ns: int | None
 
     @property
     def started(self) -> bool: ...
@@ -93,6 +94,8 @@ class SimStatus:
             **n.gate.status(),
             **n.pinned.status(),
         }
+        # the suite's clock: the stamp of the last state published (what --start-in counts on)
+        extra["clock_s"] = None if n.last_stamp_ns is None else n.last_stamp_ns * 1e-9
         hosted = n.hosting.publish_failures if n.hosting is not None else 0  # the host's, all nodes
         extra["publish_failures"] = n.out.publish_failures + hosted
         if n.sim.validity is not None:

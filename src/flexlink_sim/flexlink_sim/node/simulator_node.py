@@ -93,6 +93,8 @@ class SimulatorNode(Node):
             values["lockstep_resend_s"], commanders, values["lockstep_settle_s"]
         )
         self.out = SimPublisher(self, self.model, self.lockstep, values, hosting)
+        #: the stamp [ns] of the last state published: the suite's clock
+        self.last_stamp_ns: int | None = None
         self.commands = CommandReader(self.model.n_links)
         self.status = SimStatus(self, values)
         self.publish_diagnostics = self.status.publish
@@ -287,6 +289,7 @@ class SimulatorNode(Node):
         if not self.lockstep:
             wall = self.stamps.stamp(self.get_clock().now().nanoseconds, round(self.sim.time * 1e9))
         stamp = self.out.publish(self.sim, wall)
+        self.last_stamp_ns = stamp
         now = time.monotonic()
         if self.lockstep:
             self.lockstep_stepping.on_published(now, last, stamp)
