@@ -115,20 +115,23 @@ class ArmSetup:
         obs = observation_vector(theta, theta_dot, strain, target, modes)
         return np.ascontiguousarray(obs.T)
 
-    def deflection_ratios(self, q: FloatArray) -> FloatArray:
-        """|w_i(L_i)| / L_i of each link ``(n,)`` or ``(n, B)`` (0 on the book's model,
-        whose coordinates are not deflections)."""
+    def deflection(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(|w_i′(L_i)| [rad], |w_i(L_i)| / L_i) of each link, each ``(n,)`` or ``(n, B)``
+        for q ``(N,)`` or ``(N, B)``; zeros on the book's model, whose coordinates are
+        not deflections."""
         if not self.model.params.physical:
-            return np.zeros((self.model.n_links, *q.shape[1:]))
-        _, ratios = deflection_figures(self.model.kinematics, q.T)
-        return np.asarray(ratios.T)
+            zeros = np.zeros((self.model.n_links, *q.shape[1:]))
+            return zeros, zeros
+        slopes, ratios = deflection_figures(self.model.kinematics, q.T)
+        return np.asarray(slopes.T), np.asarray(ratios.T)
+
+    def deflection_ratios(self, q: FloatArray) -> FloatArray:
+        """|w_i(L_i)| / L_i of each link (:meth:`deflection`)."""
+        return self.deflection(q)[1]
 
     def tip_slopes(self, q: FloatArray) -> FloatArray:
-        """|w_i′(L_i)| [rad] of each link, as :meth:`deflection_ratios`."""
-        if not self.model.params.physical:
-            return np.zeros((self.model.n_links, *q.shape[1:]))
-        slopes, _ = deflection_figures(self.model.kinematics, q.T)
-        return np.asarray(slopes.T)
+        """|w_i′(L_i)| [rad] of each link (:meth:`deflection`)."""
+        return self.deflection(q)[0]
 
 
 def arm_setup(

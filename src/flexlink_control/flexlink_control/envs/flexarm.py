@@ -172,7 +172,7 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
         self.steps += 1
         idx = self.arm.model.index
         q, qd = self.sim.x[idx.q], self.sim.x[idx.qd]
-        ratios = self.arm.deflection_ratios(q)
+        slopes, ratios = self.arm.deflection(q)
         reward = self.task.reward(
             self.arm.dt,
             q[idx.theta] - self.target,
@@ -182,11 +182,11 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
         )
         reason = None if ok else f"diverged: {self.sim.diverged}"
         if reason is None:
-            reason = self._outside(q, ratios)
+            reason = self._outside(slopes, ratios)
         truncated = reason is None and self.steps >= self.max_steps
         if reason is not None:
             reward = reward - self.task.termination_cost(max(self.max_steps - self.steps, 0) * self.arm.dt)
-        return self._observe(), float(reward), reason is not None, truncated, self._info(reason)
+        return self._observe(), float(reward), reason is not None, truncated, self._info(reason, ratios)
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode != "rgb_array" or self.sim is None:
@@ -200,24 +200,23 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
         idx = self.arm.model.index
         return self.arm.observe(self.sim.x[idx.q], self.sim.x[idx.qd], self.target, self.np_random)
 
-    def _outside(self, q: FloatArray, ratios: FloatArray) -> str | None:
+    def _outside(self, slopes: FloatArray, ratios: FloatArray) -> str | None:
         bound = self.arm.validity
-        slopes = self.arm.tip_slopes(q)
         if np.any(slopes > bound.max_tip_slope) or np.any(ratios > bound.max_deflection_ratio):
             return f"left the small-deflection model ({bound.text()})"
         return None
 
-    def _info(self, reason: str | None) -> dict[str, Any]:
+    def _info(self, reason: str | None, ratios: FloatArray | None = None) -> dict[str, Any]:
         assert self.sim is not None
         idx = self.arm.model.index
         q, qd = self.sim.x[idx.q], self.sim.x[idx.qd]
+        if ratios is None:
+            ratios = self.arm.deflection_ratios(q)
         info: dict[str, Any] = {
             "time_s": self.steps * self.arm.dt,
             "target": self.target.copy(),
             "applied_effort": self.sim.applied_effort.copy(),
-            "at_rest": bool(
-                self.task.at_rest(q[idx.theta] - self.target, qd[idx.theta], self.arm.deflection_ratios(q))
-            ),
+            "at_rest": bool(self.task.at_rest(q[idx.theta] - self.target, qd[idx.theta], ratios)),
         }
         if reason is not None:
             info["reason"] = reason

@@ -14,8 +14,8 @@ So a transition here is the suite's. For the same seed and actions it equals the
 environment's bit for bit (``tests/flexlink_control/envs/test_suite.py``): the node's
 arm is the same simulator core, the messages carry float64, and the saturation is the
 same arithmetic. It is for checking a policy against the real stack, not for training:
-each step is a ROS round trip (1.1e3 steps/s here, against 3.7e3 for the pure env; a
-reset, which starts a simulator node, 0.33 s).
+each step is a ROS round trip (1.4e3 steps/s here, against 6.8e3 for the pure env; a
+reset, which starts a simulator node, 0.3 s).
 
 The ROS graph sees a normal lockstep simulator: ``ros2 topic echo``, a recorder, rviz
 all work beside it, in the domain given as ``domain_id``.

@@ -174,9 +174,9 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self.applied = u
         self.steps += 1
         q, qd = self.x[idx.q], self.x[idx.qd]
-        ratios = self.arm.deflection_ratios(q)
+        slopes, ratios = self.arm.deflection(q)
         bound = self.arm.validity
-        outside = np.any(self.arm.tip_slopes(q) > bound.max_tip_slope, axis=0) | np.any(
+        outside = np.any(slopes > bound.max_tip_slope, axis=0) | np.any(
             ratios > bound.max_deflection_ratio, axis=0
         )
         rewards = self.task.reward(
@@ -203,9 +203,10 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             truncated[again] = False
             reasons[again] = ""
             q, qd = self.x[idx.q], self.x[idx.qd]
+            ratios = self.arm.deflection_ratios(q)
         self._autoreset = terminated | truncated
         obs = self.arm.observe(q, qd, self.target, self.np_random)
-        return obs, rewards, terminated, truncated, self._infos(reasons)
+        return obs, rewards, terminated, truncated, self._infos(reasons, ratios)
 
     # -- parts ---------------------------------------------------------------------------
     def _start(self, arms: NDArray[np.bool_]) -> None:
@@ -243,16 +244,16 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                     failed[b] = True
             return out, failed
 
-    def _infos(self, reasons: NDArray[Any] | None) -> dict[str, Any]:
+    def _infos(self, reasons: NDArray[Any] | None, ratios: FloatArray | None = None) -> dict[str, Any]:
         idx = self.arm.model.index
         q, qd = self.x[idx.q], self.x[idx.qd]
+        if ratios is None:
+            ratios = self.arm.deflection_ratios(q)
         infos: dict[str, Any] = {
             "time_s": self.steps * self.arm.dt,
             "target": self.target.T.copy(),
             "applied_effort": self.applied.T.copy(),
-            "at_rest": np.asarray(
-                self.task.at_rest(q[idx.theta] - self.target, qd[idx.theta], self.arm.deflection_ratios(q))
-            ),
+            "at_rest": np.asarray(self.task.at_rest(q[idx.theta] - self.target, qd[idx.theta], ratios)),
         }
         if reasons is not None:
             infos["reason"] = reasons
