@@ -77,6 +77,11 @@ class _SuiteArm:
             "gauge_positions": [g[1] for g in env.arm.gauges],
             "seed": seed,
             "start_subscribers": [f"{topics.TRUE_STATE}=1"],
+            # no re-send: in one process over reliable keep-all nothing is lost, and the last
+            # episode's unanswered last state, re-sent, reached the next episode's wait for
+            # that stamp (seen: after a pause between episodes, though the env's reader had
+            # been replaced)
+            "lockstep_resend_s": 0.0,
             "command_source": env.node.get_fully_qualified_name(),
             **{f"disturbance_{k}": [float(v) for v in getattr(d, k)] for k in ("constant", "amplitude")},
             **{f"disturbance_{k}": [float(v) for v in getattr(d, k)] for k in ("frequency", "phase")},
@@ -90,7 +95,6 @@ class _SuiteArm:
         self.diverged: str | None = None
         self.stamp_ns = -1
         self.limit = env.arm.max_effort
-        env.states.clear()
         self._wait_for(0, START_TIMEOUT_S, "the simulator's step 0")
 
     def step(self, tau_command: FloatArray) -> bool:
@@ -159,6 +163,7 @@ class SuiteFlexArm(FlexArm):
     def _start_arm(self, x0: FloatArray, seed: int) -> SteppedArm:
         if self._arm is not None:
             self._arm.close()
+        self.states.clear()
         self._arm = _SuiteArm(self, x0, seed)
         return self._arm
 
