@@ -35,7 +35,7 @@ from flexlink_sim.model.dynamics import ArmModel, NonPhysicalModelWarning, build
 from flexlink_sim.model.params import effort_beyond_limit, load_preset
 from flexlink_sim.model.validity import ValidityBound, deflection_figures
 
-__all__ = ["ArmSetup", "EnvConfigError", "ObservationLayout", "arm_setup"]
+__all__ = ["ArmSetup", "EnvConfigError", "ObservationLayout", "arm_setup", "episode_steps"]
 
 FloatArray = NDArray[np.float64]
 
@@ -203,3 +203,16 @@ def arm_setup(
         noise_strain=float(noise_strain),
         layout=layout,
     )
+
+
+def episode_steps(episode_s: float, dt: float, initial_noise: float) -> int:
+    """The steps of an episode of ``episode_s`` [s] at ``dt``, its start's
+    ``initial_noise`` [rad] checked too.
+
+    Raises:
+        EnvConfigError: ``episode_s`` is not ≥ dt, or ``initial_noise`` not finite ≥ 0."""
+    if not (np.isfinite(episode_s) and episode_s >= dt):
+        raise EnvConfigError(f"episode_s must be >= dt ({dt:g} s), got {episode_s!r}")
+    if not (np.isfinite(initial_noise) and initial_noise >= 0.0):
+        raise EnvConfigError(f"initial_noise must be a finite number >= 0 [rad], got {initial_noise!r}")
+    return round(episode_s / dt)

@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from flexlink_control.envs.arm import ArmSetup, EnvConfigError, arm_setup
+from flexlink_control.envs.arm import ArmSetup, EnvConfigError, arm_setup, episode_steps
 from flexlink_control.envs.task import RewardWeights, Task, make_task
 from flexlink_sim.compiled.dynamics import attach
 from flexlink_sim.model.validity import ValidityBound
@@ -108,17 +108,13 @@ class FlexArm(gym.Env[FloatArray, FloatArray]):
         )
         self.task: Task = make_task(task, weights, target, target_range)
         self.task.check_links(self.arm.model.n_links)
-        if not (np.isfinite(episode_s) and episode_s >= dt):
-            raise EnvConfigError(f"episode_s must be >= dt ({dt:g} s), got {episode_s!r}")
-        if not (np.isfinite(initial_noise) and initial_noise >= 0.0):
-            raise EnvConfigError(f"initial_noise must be a finite number >= 0 [rad], got {initial_noise!r}")
+        self.max_steps = episode_steps(episode_s, dt, initial_noise)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise EnvConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         n = self.arm.model.n_links
         self.robot = robot
         self.disturbance = disturbance or Disturbance.none(n)
         self.disturbance.validate(n)
-        self.max_steps = round(episode_s / dt)
         self.initial_noise = float(initial_noise)
         self.render_mode = render_mode
         self.compiled = compiled

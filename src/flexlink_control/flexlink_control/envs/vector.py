@@ -30,7 +30,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from flexlink_control.envs.arm import ArmSetup, EnvConfigError, arm_setup
+from flexlink_control.envs.arm import ArmSetup, EnvConfigError, arm_setup, episode_steps
 from flexlink_control.envs.task import RewardWeights, Task, make_task
 from flexlink_sim.model.dynamics import AssumedModesModel
 from flexlink_sim.model.integrators import rk4_step
@@ -89,8 +89,6 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             raise EnvConfigError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if not (np.isfinite(spread) and 0.0 <= spread <= 0.9):
             raise EnvConfigError(f"spread must be in [0, 0.9], got {spread!r}")
-        if not (np.isfinite(initial_noise) and initial_noise >= 0.0):
-            raise EnvConfigError(f"initial_noise must be a finite number >= 0 [rad], got {initial_noise!r}")
         self.arm: ArmSetup = arm_setup(
             robot,
             dt,
@@ -116,10 +114,8 @@ class FlexArmVector(gym.vector.VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             target = None
         self.task: Task = make_task(task, weights, target, target_range)  # type: ignore[arg-type]
         self.task.check_links(n)
-        if not (np.isfinite(episode_s) and episode_s >= dt):
-            raise EnvConfigError(f"episode_s must be >= dt ({dt:g} s), got {episode_s!r}")
         self.num_envs = B
-        self.max_steps = round(episode_s / dt)
+        self.max_steps = episode_steps(episode_s, dt, initial_noise)
         self.initial_noise = float(initial_noise)
         draw = np.random.default_rng(parameter_seed)
         k = d = payload = None
