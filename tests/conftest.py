@@ -112,7 +112,6 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     ``ros`` if it spins nodes (the ``ros`` fixture), else its directory's; a test of
     ``integration/`` that spins no node here starts its nodes as programs: ``process``."""
     tests = Path(__file__).resolve().parent
-    _host_in_process_last(items)
     for item in items:
         marked = [m.name for m in item.iter_markers() if m.name in TIERS]
         if "realtime" in marked:  # one at a time (pytest-xdist --dist loadgroup): not two wall clocks racing
@@ -127,6 +126,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         elif tier == "ros" and not spins:
             tier = "process"
         item.add_marker(tier)
+    _host_in_process_last(items)  # after the groups above are given: it refuses a grouped one
 
 
 def _host_in_process_last(items: list[pytest.Item]) -> None:
