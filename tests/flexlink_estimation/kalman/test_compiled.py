@@ -110,17 +110,22 @@ def test_a_compiled_filter_fails_as_the_reference_does() -> None:
             kf.predict(np.zeros(2))
 
 
-def test_the_estimator_node_starts_without_filterpy() -> None:
+def test_the_estimator_node_starts_without_filterpy_or_scipy_signal() -> None:
     """The compiled filter keeps its arrays itself: filterpy (and scipy.stats, 0.6 s of
-    start-up) is imported only for the reference filter."""
+    start-up) is imported only for the reference filter; the zoh discretisation is one
+    ``expm``, not ``scipy.signal`` (0.9 s of start-up)."""
     code = (
         "import sys, flexlink_estimation.node.estimator_node\n"
-        "assert 'filterpy' not in sys.modules, 'filterpy imported'\n"
+        "slow = ('filterpy', 'scipy.signal', 'scipy.stats')\n"
+        "assert not [m for m in slow if m in sys.modules], [m for m in slow if m in sys.modules]\n"
         "from flexlink_estimation.kalman.filter import ArmKalmanFilter, FilterConfig\n"
         "from flexlink_sim.model.dynamics import build_model\n"
         "from flexlink_sim.model.params import load_preset\n"
-        "ArmKalmanFilter(build_model(load_preset('deluca')), FilterConfig(dt=1e-3))\n"
-        "assert 'filterpy' not in sys.modules, 'filterpy imported by the compiled filter'\n"
+        "model = build_model(load_preset('deluca'))\n"
+        "for d in ('zoh', 'tustin'):\n"
+        "    kf = ArmKalmanFilter(model, FilterConfig(dt=1e-3, discretisation=d))\n"
+        "    kf.predict([0.0, 0.0])\n"
+        "assert not [m for m in slow if m in sys.modules], [m for m in slow if m in sys.modules]\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr

@@ -162,6 +162,35 @@ def test_relinearising_beats_a_frozen_linearisation_on_a_large_deluca_motion():
     assert relinearised < 0.1 * frozen
 
 
+def test_zoh_equals_scipys_zoh_discretisation():
+    from scipy.signal import cont2discrete
+
+    from flexlink_estimation.kalman.filter import zoh
+
+    A, B = continuous_model(model_of("deluca"), np.array([0.3, -0.5, 0.01, 0.0, 0.005, 0.0]))
+    Ad, Bd = zoh(A, B, 1e-3)
+    Ad_ref, Bd_ref, *_ = cont2discrete((A, B, np.eye(12), np.zeros((12, 6))), 1e-3, method="zoh")
+    np.testing.assert_allclose(Ad, Ad_ref, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(Bd, Bd_ref, rtol=1e-12, atol=1e-16)
+
+
+def test_zoh_of_a_damped_oscillator_matches_its_closed_form():
+    """ẍ = −ω²x − 2ζω ẋ + u: A_d = e^(A dt) and B_d = A⁻¹(A_d − I)B in closed form."""
+    from flexlink_estimation.kalman.filter import zoh
+
+    w, z, dt = 40.0, 0.05, 2e-3
+    A = np.array([[0.0, 1.0], [-(w**2), -2 * z * w]])
+    B = np.array([[0.0], [1.0]])
+    wd, s = w * np.sqrt(1 - z**2), -z * w
+    c, n = np.cos(wd * dt), np.sin(wd * dt)
+    e = np.exp(s * dt)
+    Ad_exact = e * np.array([[c - s * n / wd, n / wd], [-(w**2) * n / wd, c + s * n / wd]])
+    Bd_exact = np.linalg.solve(A, (Ad_exact - np.eye(2)) @ B)
+    Ad, Bd = zoh(A, B, dt)
+    np.testing.assert_allclose(Ad, Ad_exact, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(Bd, Bd_exact, rtol=1e-10, atol=1e-16)
+
+
 def test_tustin_equals_scipys_bilinear_discretisation():
     from scipy.signal import cont2discrete
 

@@ -11,10 +11,13 @@ For the book's constant M (F = G = 0) this is (5.82) with its erratum corrected
 the bias h(x̂) as a known input: the seed's u_a = T − F₁ − G₁, generalised ("frozen
 inertia" linearisation; the sensitivity of M⁻¹ to q is neglected over one step).
 
-Discretisation with ``scipy.signal.cont2discrete``: ``zoh``, or ``tustin`` (the seed's).
-For Tustin scipy also returns C_d, D_d, which describe the bilinear-transformed state
-(y = C_d x̃ + D_d u). We estimate the physical state, so the measurement matrix stays C
-and (A_d, B_d) are used as the trapezoidal rule.
+Discretisation: ``zoh`` (:func:`zoh`, one matrix exponential, as
+``scipy.signal.cont2discrete(..., method="zoh")`` computes it) or ``tustin`` (the seed's,
+:func:`tustin`). For Tustin scipy's ``cont2discrete`` also returns C_d, D_d, which describe
+the bilinear-transformed state (y = C_d x̃ + D_d u). We estimate the physical state, so the
+measurement matrix stays C and (A_d, B_d) are used as the trapezoidal rule.
+``scipy.signal`` is not imported: its import (scipy.stats, scipy.interpolate) was 0.9 s
+of every estimator's and launcher's start-up.
 
 Optional disturbance states: d ∈ Rⁿ, a random walk torque added to τ (the seed's runs
 push the arm with an unmodelled 0.3 cos t), estimated with the state.
@@ -39,7 +42,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import cont2discrete
+from scipy.linalg import expm
 
 from flexlink_estimation.kalman import compiled as kernels
 from flexlink_estimation.kalman.config import (
@@ -63,6 +66,7 @@ __all__ = [
     "FilterState",
     "continuous_model",
     "tustin",
+    "zoh",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -76,6 +80,18 @@ def tustin(A: FloatArray, B: FloatArray, dt: float) -> tuple[FloatArray, FloatAr
     half = 0.5 * dt * A
     solved = np.linalg.solve(np.eye(n) - half, np.hstack([np.eye(n) + half, dt * B]))
     return np.asarray(solved[:, :n], dtype=float), np.asarray(solved[:, n:], dtype=float)
+
+
+def zoh(A: FloatArray, B: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+    """A_d = e^(A dt), B_d = ∫₀^dt e^(A s) ds B: the zero-order hold, read off the exponential
+    of the block matrix [[A, B], [0, 0]] dt (what ``scipy.signal.cont2discrete`` does for
+    ``method="zoh"``). A ``(n, n)``, B ``(n, m)``, dt [s]."""
+    n, m = B.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n] = A * dt
+    block[:n, n:] = B * dt
+    phi = expm(block)
+    return np.asarray(phi[:n, :n], dtype=float), np.asarray(phi[:n, n:], dtype=float)
 
 
 def continuous_model(
@@ -243,7 +259,7 @@ class ArmKalmanFilter:
         if c.discretisation == "tustin":
             Ad, Bd = tustin(Aa, Ba, c.dt)
         else:
-            Ad, Bd, *_ = cont2discrete((Aa, Ba, np.eye(dim), np.zeros((dim, N))), c.dt, method="zoh")
+            Ad, Bd = zoh(Aa, Ba, c.dt)
         result = (np.asarray(Ad), np.asarray(Bd), self._process_noise())
         if self.frozen:
             self._discrete_cache = result
