@@ -28,6 +28,7 @@
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-gymnasium-pip</exec_depend>
+  <exec_depend>python3-setproctitle</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

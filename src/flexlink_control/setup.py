@@ -21,6 +21,7 @@ setup(
         "dask",
         "distributed",
         "gymnasium",
+        "setproctitle",
     ],
     zip_safe=False,
     maintainer="flexlink developers",

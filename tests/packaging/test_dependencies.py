@@ -25,6 +25,7 @@ KEYS = {
     "mcap": ("python3-mcap-pip", "mcap"),
     "filterpy": ("python3-filterpy-pip", "filterpy"),
     "gymnasium": ("python3-gymnasium-pip", "gymnasium"),
+    "setproctitle": ("python3-setproctitle", "setproctitle"),
 }
 
 

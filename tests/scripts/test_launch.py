@@ -87,8 +87,21 @@ def test_multi_process_run_writes_an_mcap_bag_with_the_required_topics(multi_pro
 
 
 def test_repeated_and_host_runs_give_the_same_data(multi_process_bag, tmp_path):
+    """The same suite forked (the fixture's), exec'd (a new interpreter per node) and in the
+    host: the same bag."""
     again, inproc = tmp_path / "again", tmp_path / "inproc"
-    out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(again), "--form", "processes")
+    out = launch(
+        str(SEED),
+        "--lockstep",
+        "--duration",
+        "1",
+        "--bag",
+        str(again),
+        "--form",
+        "processes",
+        "--start",
+        "exec",
+    )
     assert out.returncode == 0, out.stderr
     out = launch(str(SEED), "--lockstep", "--duration", "1", "--bag", str(inproc), "--form", "host")
     assert out.returncode == 0, out.stderr
@@ -168,17 +181,18 @@ def test_a_relative_robot_file_resolves_against_the_experiment_file(tmp_path, fo
 def _children_of_launch(marker: str, domain: str | None = None) -> list[int]:
     """Processes whose command line has ``marker``, started in this test's ROS domain
     (``domain``, default: the test's own, tests/conftest.py): those of a test running
-    beside it on another pytest-xdist worker are not this test's."""
-    wanted = f"ROS_DOMAIN_ID={domain or os.environ['ROS_DOMAIN_ID']}".encode()
+    beside it on another pytest-xdist worker are not this test's. An exec'd node has the
+    domain in its environment; a forked one (node_processes) in its process title."""
+    wanted = f"ROS_DOMAIN_ID={domain or os.environ['ROS_DOMAIN_ID']}"
     pids = []
     for proc in Path("/proc").iterdir():
         if proc.name.isdigit():
             try:
-                cmdline = (proc / "cmdline").read_bytes().decode(errors="replace")
-                environ = (proc / "environ").read_bytes().split(b"\0")
+                environ = (proc / "environ").read_bytes().decode(errors="replace").split("\0")
             except OSError:
                 continue
-            if marker in cmdline and wanted in environ:
+            argv = proc_stats.command_line(int(proc.name)) or []
+            if any(marker in a for a in argv) and (wanted in environ or wanted in argv):
                 pids.append(int(proc.name))
     return pids
 

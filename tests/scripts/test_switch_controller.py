@@ -23,7 +23,7 @@ from flexlink_control.studies.report import commanded_by, compute_metrics, descr
 from flexlink_control.suite.registry import NODES
 from flexlink_msgs_py.bag.reader import read_run
 from flexlink_msgs_py.codec import convert
-from flexlink_msgs_py.runtime import progress
+from flexlink_msgs_py.runtime import proc_stats, progress
 from flexlink_sim.model.dynamics import build_model
 from flexlink_sim.model.params import load_preset
 
@@ -57,15 +57,12 @@ def read_bag(path: Path) -> dict[str, list[tuple[int, object]]]:
 
 
 def child_pid(parent: int, module: str) -> int:
-    """The PID of ``parent``'s child process running ``python -m module``."""
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
-            cmdline = (stat.parent / "cmdline").read_bytes().split(b"\0")
-        except (OSError, IndexError, ValueError):  # a process that ended meanwhile
-            continue
-        if ppid == parent and module.encode() in cmdline:
-            return int(stat.parent.name)
+    """The PID of ``parent``'s child process running ``python -m module`` (exec'd, or forked
+    with that command line as its title)."""
+    for pid in proc_stats.children(parent):
+        argv = proc_stats.command_line(pid)
+        if argv is not None and module in argv:
+            return pid
     raise AssertionError(f"no child of {parent} runs {module}")
 
 

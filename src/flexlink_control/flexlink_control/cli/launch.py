@@ -12,7 +12,9 @@ simulator, the estimator and the controllers in one process on one loop per peri
 (measure, estimate, control, apply), the recorder beside it in a process of its own;
 every topic goes out as ever. ``--form processes`` runs each node as its own process,
 over DDS: what a suite split across hosts (``--only``, which implies it) or a node run on
-its own needs. Discovery is limited to this host unless ``--network``.
+its own needs. Its nodes are forked from the launcher, which has imported their modules
+once (``--start exec``: a new interpreter per node, as ``ros2 run``). Discovery is
+limited to this host unless ``--network``.
 ``--namespace /arm1`` puts every node and topic of the suite under ``/arm1``, ``/clock``
 and ``/diagnostics`` included, so suites in one domain do not hear each other.
 
@@ -40,7 +42,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from flexlink_control.suite import wiring
+from flexlink_control.suite import node_processes, wiring
 from flexlink_control.suite.experiment import EXTERNAL, ExperimentError, load_experiment, with_overrides
 from flexlink_control.suite.host import DEFAULT_FIFO_PRIORITY, PROFILE_ENV
 from flexlink_control.suite.registry import CONTROLLERS
@@ -66,6 +68,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         choices=FORMS,
         help="host: one process, one loop per period (default); processes: each node its own "
         "process over DDS (the default with --only)",
+    )
+    parser.add_argument(
+        "--start",
+        choices=node_processes.STARTS,
+        default="fork",
+        help="--form processes: fork each node from the launcher, every node's module imported "
+        "once (default; a new interpreter when the launcher has a thread), or exec a new "
+        "interpreter per node (python -m MODULE, as ros2 run does)",
     )
     known = ", ".join(sorted(CONTROLLERS))
     parser.add_argument(
@@ -260,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         if hosted:
             rc = wiring.run_host(params, env, fifo, args.namespace, args.lockstep_speed)
         else:
-            rc = wiring.run_processes(params, env, sched, args.namespace)
+            rc = wiring.run_processes(params, env, sched, args.namespace, args.start)
         warning = wiring.load_warning(summary) if rc == 0 and summary.exists() else None
     wall = time.monotonic() - start
     if rc == 0:

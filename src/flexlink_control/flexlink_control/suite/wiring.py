@@ -15,6 +15,7 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import difflib
+import importlib
 import importlib.metadata
 import json
 import os
@@ -34,6 +35,7 @@ import yaml
 
 from flexlink_control.laws import plugins
 from flexlink_control.suite import access_policy as security
+from flexlink_control.suite import node_processes
 from flexlink_control.suite.experiment import CONTACT_KEYS, EXTERNAL, Experiment, ExperimentError
 from flexlink_control.suite.registry import CONTROLLERS, NODES, ControllerInfo
 from flexlink_msgs_py import topics
@@ -479,10 +481,15 @@ def run_processes(
     env: dict[str, str],
     sched: Scheduling = Scheduling(),
     namespace: str = "/",
+    start: str = "fork",
 ) -> int:
     """Each node its own process, until the simulator is done (or, without a simulator,
-    a signal: then the normal end); a node that dies stops the others (exit 1)."""
-    children: dict[str, subprocess.Popen[bytes]] = {}
+    a signal: then the normal end); a node that dies stops the others (exit 1). ``start``:
+    how each process starts (:mod:`flexlink_control.suite.node_processes`: forked from this
+    process with every node's module imported once, or exec'd)."""
+    if start not in node_processes.STARTS:
+        raise ValueError(f"start must be one of {node_processes.STARTS}, not {start!r}")
+    children: dict[str, node_processes.NodeProcess] = {}
     stop = {"signal": 0}
     # SIGINT too (unless ignored, as a shell without job control starts background jobs): a
     # flag, not KeyboardInterrupt, so a second Ctrl-C cannot break off stopping the children
@@ -498,9 +505,13 @@ def run_processes(
     with tempfile.TemporaryDirectory(prefix="flexlink_launch_") as tmp:
         env = with_profile(env, Path(tmp))
         try:
-            for node, file in write_parameter_files(params, Path(tmp)).items():
-                cmd = [sys.executable, "-m", NODES[node].module, *ros_arguments(node, file, namespace)]
-                children[node] = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=prepare)
+            files = write_parameter_files(params, Path(tmp))
+            if start == "fork":  # every module before the first child: no child waits for an import
+                for node in files:
+                    importlib.import_module(NODES[node].module)
+            for node, file in files.items():
+                args = ros_arguments(node, file, namespace)
+                children[node] = node_processes.start_node(start, NODES[node].module, args, env, prepare)
             while not stop["signal"]:
                 sim_rc = children["simulator"].poll() if not partial else None
                 dead = {
@@ -523,7 +534,7 @@ def run_processes(
             _stop_all(children, expect_clean=False)
 
 
-def drain(recorder: subprocess.Popen[bytes] | None, quiet_s: float = 0.5, limit_s: float = 10.0) -> None:
+def drain(recorder: node_processes.NodeProcess | None, quiet_s: float = 0.5, limit_s: float = 10.0) -> None:
     """Let the recorder take what is still in flight: wait until its CPU time stops
     growing for ``quiet_s`` (at most ``limit_s``). A fixed 0.5 s lost the last ~90
     estimates of a split-host lockstep run under load: they come over the link from the
@@ -541,7 +552,7 @@ def drain(recorder: subprocess.Popen[bytes] | None, quiet_s: float = 0.5, limit_
         last = now
 
 
-def _stop_all(children: Mapping[str, subprocess.Popen[bytes]], expect_clean: bool) -> int:
+def _stop_all(children: Mapping[str, node_processes.NodeProcess], expect_clean: bool) -> int:
     """SIGINT every live child (controllers and simulator first, the recorder last), escalate."""
     rc = 0
     for name in sorted(children, key=lambda n: n == "recorder"):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["children", "cpu_seconds", "node_name", "rss_mb"]
+__all__ = ["children", "command_line", "cpu_seconds", "node_name", "rss_mb"]
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 PAGE_MB = os.sysconf("SC_PAGE_SIZE") / 2**20
@@ -23,14 +23,22 @@ def children(pid: int) -> list[int]:
     return out
 
 
+def command_line(pid: int) -> list[str] | None:
+    """A live process's command line, one word per item; None if it is gone. A process
+    title (the launcher's forked nodes set one: one string, padded with NULs) is split at
+    its spaces."""
+    try:
+        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return None
+    return [word for arg in raw.split(b"\0") for word in arg.decode(errors="replace").split(" ") if word]
+
+
 def node_name(pid: int) -> str | None:
     """The node a process runs, by its ROS name (``-r __node:=simulator`` → ``simulator``),
     ``launch.py`` for anything else; None if it is gone."""
-    try:
-        argv = [
-            a.decode(errors="replace") for a in Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0") if a
-        ]
-    except OSError:
+    argv = command_line(pid)
+    if argv is None:
         return None
     named = [a.split(":=", 1)[1] for a in argv if a.startswith("__node:=")]
     return named[0] if named else "launch.py"
