@@ -368,6 +368,17 @@ def test_synthetic_step_has_the_closed_form_metrics(tmp_path):
     assert m["estimation"] is None
     assert m["force"] is None
     assert (tmp_path / "r" / "step" / "model_term.png").is_file()
+    # --no-figures: the same metrics and index text, and no figure
+    out = run_report(str(bag), "--out", str(tmp_path / "m"), "--no-figures")
+    assert out.returncode == 0, out.stderr
+    (bare,) = json.loads((tmp_path / "m" / "metrics.json").read_text())["runs"]
+    assert bare == m
+    assert not list((tmp_path / "m").rglob("*.png"))
+    index = (tmp_path / "m" / "index.md").read_text()
+    assert "![" not in index
+    full = (tmp_path / "r" / "index.md").read_text().splitlines()
+    assert "## step" in index
+    assert {line for line in index.splitlines() if "generated" not in line} <= set(full)
 
 
 @pytest.mark.parametrize("wall", [None, lambda t: 1.7e9 + 1.5 * t], ids=["lockstep", "real-time"])
@@ -377,7 +388,7 @@ def test_tracking_is_measured_against_the_reference_the_controller_followed(tmp_
     intruder's commands without a reference leave the last one held."""
     bag, c = tmp_path / "bag", [0.01, -0.02]
     write_bag(bag, experiment=experiment("followed", {"name": "energy"}), followed_offset=c, wall=wall)
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     j = m["joints"]
@@ -429,7 +440,7 @@ def test_junk_in_a_bag_is_left_out_counted_and_named_and_the_rest_reported_as_us
     assert run.joint_states.names == ("joint1", "joint2")
     # everything else is read as from the clean bag
     assert _metrics_of(dirty) == _metrics_of(clean)
-    out = run_report(str(dirty), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(dirty), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     assert "report: junk: effort_controller/commands: 2 of" in out.stdout
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
@@ -484,7 +495,7 @@ def test_the_provenance_gives_each_publishers_gid_and_flags_a_name_that_changed_
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())
     meta["rosbag2_bagfile_information"]["custom_data"][SOURCES_KEY] = dump_spans(spans)
     (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert [c["gid"] for c in m["commanded_by"]] == ["01" * 16, "02" * 16]
@@ -517,7 +528,7 @@ def test_a_bag_that_starts_late_is_reported_on_the_runs_own_time_with_a_note(tmp
     assert run.recorded_from_s == pytest.approx(2.0, abs=1e-9)
     assert run.starts_late
     assert run.true_state.t[-1] == pytest.approx(DURATION, abs=1e-9)
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     assert "report: late: recorded from t = 2.000 s" in out.stdout
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
@@ -539,7 +550,7 @@ def test_a_bag_that_starts_late_is_reported_on_the_runs_own_time_with_a_note(tmp
 def test_a_diverged_run_is_reported_with_the_simulated_time_it_stopped(tmp_path):
     bag = tmp_path / "bag"
     write_bag(bag, experiment=experiment("blows_up", {"name": "energy"}, mode="lockstep"), diverge_at=3.42)
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert m["diverged"] == {"t_s": pytest.approx(3.42), "reason": "|v| > 1e3"}
@@ -557,7 +568,7 @@ def test_a_run_beyond_the_small_deflection_bound_is_flagged(tmp_path, amp):
     kin = build_model(load_preset("deluca")).kinematics
     bag = tmp_path / "bag"
     write_bag(bag, experiment={**experiment("big", {"name": "energy"}), "preset": "deluca"}, amp=amp)
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     slope_per_amp = [float(np.sum(kin.shapes[i].at(kin.lengths[i], 1))) for i in (0, 1)]
@@ -584,7 +595,7 @@ def test_the_force_target_is_the_force_reference_else_the_parameter(tmp_path, se
     controller = {"name": "force"} if setpoint is None else {"name": "force", "force_setpoint": setpoint}
     exp = experiment("press", controller, contact={"point": [0.8, 0.0], "normal": [1.0, 0.0]})
     write_bag(tmp_path / "bag", experiment=exp, force=True, force_reference=reference)
-    out = run_report(str(tmp_path / "bag"), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(tmp_path / "bag"), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert m["force"]["setpoint_N"] == target
@@ -603,7 +614,7 @@ def test_a_real_time_bag_is_put_on_simulated_time_through_the_recorded_clock(tmp
 
     bag = tmp_path / "bag"
     write_bag(bag, experiment={**experiment("rt", {"name": "sliding_mode"}), "mode": "realtime"}, wall=wall)
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert m["duration_s"] == pytest.approx(DURATION)
@@ -644,7 +655,7 @@ def test_a_real_time_bag_from_a_stalling_recorder_has_no_steps_in_time(tmp_path)
     theta = run.true_state.position[:, :2]
     expected = np.outer(1 - np.exp(-t / TAU), SETPOINT)
     np.testing.assert_allclose(theta, expected, atol=1e-12)
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert m["joints"]["settling_time_s"] == pytest.approx([TAU * math.log(50)] * 2, abs=DT)
@@ -656,7 +667,7 @@ def test_a_live_switch_is_read_and_named_in_the_report(tmp_path):
     bag = tmp_path / "bag"
     write_bag(bag, experiment=experiment("swap", {"name": "sliding_mode"}), switch_at=4.0)
     assert read_run(bag).switches() == [(pytest.approx(4.0), "/inverse_dynamics_controller")]
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     assert (
         "Live controller switches are marked on every time plot" in (tmp_path / "r" / "index.md").read_text()
@@ -668,7 +679,7 @@ def test_a_short_run_states_the_window_its_metrics_used(tmp_path):
     bag = tmp_path / "bag"
     exp = experiment("press", {"name": "force", "force_setpoint": 0.5}, contact={"point": [0.8, 0.0]})
     write_bag(bag, experiment=exp, force=True)
-    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-animation")
+    out = run_report(str(bag), "--out", str(tmp_path / "r"), "--no-figures")
     assert out.returncode == 0, out.stderr
     (m,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["runs"]
     assert m["windows"]["steady_s"] == pytest.approx([5.0, 10.0])
@@ -746,7 +757,7 @@ def test_a_bag_without_metadata_needs_the_setpoint_and_takes_it_from_the_command
         str(bag),
         "--out",
         str(tmp_path / "r"),
-        "--no-animation",
+        "--no-figures",
         "--preset",
         "book",
         "--setpoint",

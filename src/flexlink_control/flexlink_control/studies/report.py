@@ -1084,8 +1084,10 @@ def report(
     setpoint: Sequence[float] | None = None,
     instants: Sequence[float] | None = None,
     log: Any = print,
+    draw: bool = True,
 ) -> dict[str, Any]:
-    """Read every bag, write the figures, ``metrics.json`` and ``index.md``; returns the metrics."""
+    """Read every bag, write the figures (unless not ``draw``), ``metrics.json`` and
+    ``index.md``; returns the metrics."""
     runs = [describe(read_run(b), preset, setpoint) for b in bags]
     for run, name in zip(runs, _unique([r.name for r in runs]), strict=True):
         run.name = name
@@ -1097,9 +1099,11 @@ def report(
             log(f"report: {run.name}: recorded from t = {run.data.recorded_from_s:.3f} s (the run's time)")
         for skipped in run.data.skipped:
             log(f"report: {run.name}: {skipped.text()}")
-        log(f"report: {run.name}: figures")
-        figures[run.name] = run_figures(run, out / run.name, svg, animate, instants)
-    figures["overlay"] = overlay_figures(runs, out, svg)
+        if draw:
+            log(f"report: {run.name}: figures")
+            figures[run.name] = run_figures(run, out / run.name, svg, animate, instants)
+    if draw:
+        figures["overlay"] = overlay_figures(runs, out, svg)
     doc = {"generated_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"), "runs": all_metrics}
     (out / "metrics.json").write_text(json.dumps(doc, indent=2), encoding="utf-8")
     write_index(runs, all_metrics, figures, out)
