@@ -183,7 +183,11 @@ def test_a_killed_controller_zeroes_the_torque_within_the_watchdog_and_a_new_one
     # docs/reliability.md), the arm stands still with it.
     torqued = [t for t, effort in arm.samples if t > dead_at and np.any(effort != 0.0)]
     assert len(torqued) <= round(timeout / dt), (len(torqued), zero_at - dead_at)
-    assert all(t < zero_at for t in torqued)
+    after_zero = [t for t in torqued if t >= zero_at]
+    # (a CI run once saw a torque after the first zero, and said no more: what the arm got
+    # from just before the zero on, in reception order, [s after the last answer, effort])
+    window = [(round(t - dead_at, 4), e.tolist()) for t, e in arm.samples if t >= zero_at - 3 * dt]
+    assert not after_zero, (zero_at - dead_at, window[:40], arm.warnings("")[-10:])
     ros.spin_until(lambda: arm.warnings("watchdog: no command"), DISCOVERY_TIMEOUT, "the watchdog's WARN")
     # with zero torque the arm coasts and its structural damping acts: it stays bounded
     ros.spin_for(1.0)
