@@ -575,7 +575,10 @@ def test_a_max_effort_beyond_the_actuator_limit_is_refused_before_anything_start
 @pytest.mark.realtime
 def test_a_run_that_does_not_keep_real_time_ends_with_a_warning(tmp_path):
     """20 kHz in real time: no Python loop here keeps that. The simulator says so on
-    /diagnostics every second and at the end, and launch.py ends with the figures."""
+    /diagnostics every second and at the end, and launch.py ends with the figures. Half a
+    simulated second is 10 000 steps: a loop that keeps its status timer (1 Hz, wall
+    clock) from firing would need under 100 µs a step, where the host's tick takes ~450 µs
+    (bench.py's lockstep p50)."""
     exp = tmp_path / "fast.yaml"
     exp.write_text(
         (ROOT / "experiments" / "deluca_energy.yaml")
@@ -583,7 +586,7 @@ def test_a_run_that_does_not_keep_real_time_ends_with_a_warning(tmp_path):
         .replace("rate_hz: 1000.0", "rate_hz: 20000.0")
     )
     bag = tmp_path / "bag"
-    out = launch(str(exp), "--duration", "1", "--bag", str(bag))
+    out = launch(str(exp), "--duration", "0.5", "--bag", str(bag))
     assert out.returncode == 0, out.stdout + out.stderr
     (line,) = [x for x in out.stderr.splitlines() if x.startswith("launch: WARNING: ")]
     assert line.startswith("launch: WARNING: the run was not real time: 0.")
