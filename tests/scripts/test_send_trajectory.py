@@ -14,15 +14,14 @@ import numpy as np
 import pytest
 from in_process import main_here
 from rclpy.node import Node
-from ros_harness import RosHarness, controller_node, fresh_domain_id
+from ros_harness import RosHarness, controller_node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from flexlink_control.cli import send_trajectory
 from flexlink_control.reference.trajectory import Trajectory
-from flexlink_msgs_py import qos
+from flexlink_msgs_py import qos, topics
 from flexlink_msgs_py.bag.reader import read_run
-from flexlink_msgs_py.runtime import progress
 
 InverseDynamicsNode = controller_node("inverse_dynamics")
 
@@ -171,7 +170,7 @@ def test_start_in_counts_on_the_suites_clock_its_joint_states_stamps(harness):
         pytest.param("processes", "realtime", 5, marks=pytest.mark.realtime),
     ],
 )
-def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, form, mode, count):
+def test_every_trajectory_sent_to_a_running_suite_is_followed(harness, tmp_path, form, mode, count):
     """The suite started by launch.py with its recorder (in the host, its lockstep paced
     at real time so the run outlasts the sends; as processes, lockstep goes about as fast
     by itself), send_trajectory run ``count`` times beside it,
@@ -179,7 +178,16 @@ def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, form, mo
     order. Before, a trajectory "sent … to 2 subscriber(s)" (the recorder among them)
     was never followed in two of three lockstep runs, and in real time the first of two
     was lost."""
-    domain = str(fresh_domain_id())
+    ros = harness  # its reader of joint_states is the test's clock
+    domain = str(ros.domain_id)
+    newest = [0.0]
+
+    def on_joint_states(msg: JointState) -> None:
+        newest[0] = max(newest[0], msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+
+    reader_node = ros.add(Node, node_name="suite_clock")
+    # best effort, the newest only: never a reader the simulator's writer must wait for
+    reader_node.create_subscription(JointState, topics.JOINT_STATES, on_joint_states, qos.SENSOR_QOS)
     bag = tmp_path / "bag"
     paced = ["--lockstep"] if mode == "lockstep" else []
     paced += ["--lockstep-speed", "1"] if mode == "lockstep" and form == "host" else []
@@ -188,7 +196,6 @@ def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, form, mo
         [
             *(sys.executable, "-m", "flexlink_control.cli.launch", str(experiment), *paced),
             *("--form", form, "--duration", "120", "--bag", str(bag), "--domain-id", domain),
-            "--progress-json",
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -201,18 +208,14 @@ def test_every_trajectory_sent_to_a_running_suite_is_followed(tmp_path, form, mo
     reader = threading.Thread(target=lambda: printed.extend(suite.stdout or []), daemon=True)
     reader.start()
 
-    def clock() -> float:
-        """The suite's clock [s] (its last state's stamp), from its latest progress line."""
-        records = progress.parse_lines("".join(printed), progress.PROGRESS)
-        return float(records[-1]["clock_s"] or 0.0) if records else 0.0
-
     def wait_for_clock(t: float) -> None:
-        """Until the suite's own clock passes ``t``: the time a trajectory ends is the
-        suite's, and a machine under load slows that clock, not the sends (a CI run at
-        0.49× real time took the next trajectory before the last had ended)."""
+        """Until the suite's own clock (its joint_states stamps) passes ``t``: the time a
+        trajectory ends is the suite's, and a machine under load slows that clock, not the
+        sends (a CI run at 0.49× real time took the next trajectory before the last had
+        ended)."""
         deadline = time.monotonic() + 60
-        while clock() < t and suite.poll() is None and time.monotonic() < deadline:
-            reader.join(0.1)
+        while newest[0] < t and suite.poll() is None and time.monotonic() < deadline:
+            ros.spin_for(0.02)
 
     targets = [(0.2 + 0.05 * k, 0.3 - 0.04 * k) for k in range(count)]
     try:
