@@ -162,18 +162,6 @@ def test_relinearising_beats_a_frozen_linearisation_on_a_large_deluca_motion():
     assert relinearised < 0.1 * frozen
 
 
-def test_zoh_equals_scipys_zoh_discretisation():
-    from scipy.signal import cont2discrete
-
-    from flexlink_estimation.kalman.filter import zoh
-
-    A, B = continuous_model(model_of("deluca"), np.array([0.3, -0.5, 0.01, 0.0, 0.005, 0.0]))
-    Ad, Bd = zoh(A, B, 1e-3)
-    Ad_ref, Bd_ref, *_ = cont2discrete((A, B, np.eye(12), np.zeros((12, 6))), 1e-3, method="zoh")
-    np.testing.assert_allclose(Ad, Ad_ref, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(Bd, Bd_ref, rtol=1e-12, atol=1e-16)
-
-
 def test_zoh_of_a_damped_oscillator_matches_its_closed_form():
     """ẍ = −ω²x − 2ζω ẋ + u: A_d = e^(A dt) and B_d = A⁻¹(A_d − I)B in closed form."""
     from flexlink_estimation.kalman.filter import zoh
@@ -191,13 +179,16 @@ def test_zoh_of_a_damped_oscillator_matches_its_closed_form():
     np.testing.assert_allclose(Bd, Bd_exact, rtol=1e-10, atol=1e-16)
 
 
-def test_tustin_equals_scipys_bilinear_discretisation():
+@pytest.mark.parametrize(("ours", "method"), [("zoh", "zoh"), ("tustin", "bilinear")])
+def test_the_discretisations_equal_scipys(ours, method):
+    """:func:`zoh` and :func:`tustin` against ``scipy.signal.cont2discrete`` (which the
+    filter no longer imports: its import was 0.9 s of the estimator's start-up)."""
     from scipy.signal import cont2discrete
 
-    from flexlink_estimation.kalman.filter import tustin
+    from flexlink_estimation.kalman import filter as kalman_filter
 
     A, B = continuous_model(model_of("deluca"), np.array([0.3, -0.5, 0.01, 0.0, 0.005, 0.0]))
-    Ad, Bd = tustin(A, B, 1e-3)
-    Ad_ref, Bd_ref, *_ = cont2discrete((A, B, np.eye(12), np.zeros((12, 6))), 1e-3, method="bilinear")
+    Ad, Bd = getattr(kalman_filter, ours)(A, B, 1e-3)
+    Ad_ref, Bd_ref, *_ = cont2discrete((A, B, np.eye(12), np.zeros((12, 6))), 1e-3, method=method)
     np.testing.assert_allclose(Ad, Ad_ref, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(Bd, Bd_ref, rtol=1e-12, atol=1e-16)
