@@ -7,9 +7,9 @@ suite's four or five nodes pay them at once on the same cores.
 ``fork`` (the default) imports every node's module once, in the launcher, and forks a
 child per node that calls the module's ``main()`` with the same command line: the same
 ``run_node`` loop, the same process boundary (each node its own PID, session, DDS
-participant and signals), without the imports. A lockstep second of the seed's
-inverse-dynamics suite with its recorder took 3.6–4.8 s from start to bag where exec'd
-nodes took 8.0–8.7 s, and 5.5–6.1 s of CPU against 7.9–8.5 s.
+participant and signals), without the imports: a 1 s lockstep run of a four-node suite
+took 0.67 of the wall time and 0.71 of the CPU of exec'd nodes (paired runs,
+docs/performance.md).
 
 A fork copies only the calling thread, so it is safe only where no other thread can hold a
 lock the child will need. The launcher has none of its own: no Python thread, no rclpy
