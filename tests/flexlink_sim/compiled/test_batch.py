@@ -40,6 +40,9 @@ def populations(
         }
         if model.params.physical:
             kwargs["payload_mass"] = rng.uniform(0.0, 0.5, B)
+            kwargs["hub_inertia"] = (
+                rng.uniform(0.5, 1.5, (n, B)) * np.array(model.params.hub_inertia)[:, None]
+            )
     return (
         ArmPopulation(model, B, chunk=chunk, **kwargs),
         ArmPopulation(model, B, chunk=chunk, compiled=False, **kwargs),
@@ -98,3 +101,31 @@ def test_many_compiled_steps_follow_the_numpy_steps() -> None:
         a = compiled.step(k * 1e-3, a, u, 1e-3)
         b = reference.step(k * 1e-3, b, u, 1e-3)
     assert per_arm_relative(a, b) <= 1e-10
+
+
+@pytest.mark.parametrize("preset", ["deluca", "single"])
+def test_the_compiled_rollout_equals_the_numpy_steps(preset: str) -> None:
+    """500 steps of uneven size under a recorded torque, outputs C x_k: the compiled
+    rollout (one call) against the numpy step in a loop."""
+    compiled, reference = populations(preset, True, 16)
+    model = compiled.model
+    n, N = model.n_links, model.n_coordinates
+    rng = np.random.default_rng(10)
+    x0 = np.zeros((2 * N, B))
+    x0[:n] = rng.normal(scale=0.3, size=(n, B))
+    tau = rng.normal(scale=0.05, size=(500, n))
+    dt = rng.uniform(0.5e-3, 1.5e-3, 500)
+    C = rng.normal(size=(3, 2 * N))
+    got = compiled.rollout(x0, tau, dt, C)
+    want = reference.rollout(x0, tau, dt, C)
+    assert got.shape == (501, 3, B)
+    np.testing.assert_allclose(got[0], C @ x0, rtol=1e-13, atol=1e-15)
+    assert per_arm_relative(got.reshape(-1, B), want.reshape(-1, B)) <= 1e-10
+
+
+def test_a_rollout_refuses_shapes_that_do_not_fit() -> None:
+    compiled, _ = populations("deluca", False, 16)
+    with pytest.raises(ValueError, match="rollout needs"):
+        compiled.rollout(np.zeros((12, B)), np.zeros((5, 3)), np.full(5, 1e-3), np.eye(12))
+    with pytest.raises(ValueError, match="finite and > 0"):
+        compiled.rollout(np.zeros((12, B)), np.zeros((2, 2)), np.array([1e-3, 0.0]), np.eye(12))

@@ -73,6 +73,31 @@ def test_a_payload_variation_adds_a_point_mass_at_the_tip(deluca):
     )
 
 
+def test_a_hub_inertia_variation_adds_its_rotary_inertia(deluca):
+    """δJ_i a_i a_iᵀ added to M, a_i hub i's row of the angle map; hub 1's shapes do not
+    depend on it (it sits on the base), so there the population is the arm built with it."""
+    rng = np.random.default_rng(43)
+    J = np.array([[0.1, 0.05, 0.2], [0.1, 0.15, 0.02]])
+    pop = ArmPopulation(deluca, 3, hub_inertia=J)
+    q = np.concatenate([rng.normal(scale=0.3, size=(2, 3)), rng.normal(scale=0.01, size=(4, 3))])
+    qd = rng.normal(size=(6, 3))
+    xdot = pop.dynamics(0.0, np.concatenate([q, qd]), np.zeros((2, 3)))
+    A = deluca.kinematics.angle_map
+    for b in range(3):
+        M, h = deluca.mass_matrix_and_bias(q[:, b], qd[:, b])
+        for i in range(2):
+            M = M + (J[i, b] - deluca.params.hub_inertia[i]) * np.outer(A[i], A[i])
+        rhs = -h - deluca.damping @ qd[:, b] - deluca.stiffness @ q[:, b]
+        np.testing.assert_allclose(xdot[6:, b], np.linalg.solve(M, rhs), rtol=1e-10, atol=1e-12)
+    p = dataclasses.replace(load_preset("deluca"), hub_inertia=(0.13, 0.1))
+    built = build_model(p)
+    x = np.concatenate([q[:, :1], qd[:, :1]])
+    one = ArmPopulation(deluca, 1, hub_inertia=np.array([[0.13], [0.1]]))
+    np.testing.assert_allclose(
+        one.dynamics(0.0, x, np.zeros((2, 1)))[:, 0], dynamics(0.0, x[:, 0], np.zeros(2), built), rtol=1e-11
+    )
+
+
 def test_the_disturbance_enters_as_a_joint_torque(book):
     B = 3
     dist = SineDisturbance(np.full((2, B), 0.3), np.ones((2, B)), np.zeros((2, B)))
@@ -90,6 +115,7 @@ def test_the_disturbance_enters_as_a_joint_torque(book):
         ({"damping_scale": np.full((2, 3), np.nan)}, "damping_scale must be finite"),
         ({"stiffness_scale": np.zeros((2, 3))}, "> 0"),
         ({"payload_mass": np.array([0.1, -0.1, 0.1])}, "payload_mass must be finite and >= 0"),
+        ({"hub_inertia": np.full((2, 3), -0.1)}, "hub_inertia must be finite and >= 0"),
     ],
 )
 def test_bad_variations_are_refused(deluca, kwargs, message):
@@ -97,6 +123,8 @@ def test_bad_variations_are_refused(deluca, kwargs, message):
         ArmPopulation(deluca, 3, **kwargs)
 
 
-def test_a_payload_variation_of_the_book_is_refused(book):
+def test_a_payload_or_hub_variation_of_the_book_is_refused(book):
     with pytest.raises(ValueError, match="assumed-modes"):
         ArmPopulation(book, 2, payload_mass=np.ones(2))
+    with pytest.raises(ValueError, match="assumed-modes"):
+        ArmPopulation(book, 2, hub_inertia=np.ones((2, 2)))

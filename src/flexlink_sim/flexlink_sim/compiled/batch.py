@@ -16,7 +16,9 @@ changes of layout that make it fast over many arms:
   triangle it adds to); deluca's has 115 non-zeros of 336.
 
 The whole step, four stages with the payload's expansion and the batched Cholesky
-solve, is one call without temporaries in Python.
+solve, is one call without temporaries in Python; :func:`population_rollout` runs many
+steps under a recorded torque in one call, with a linear output map (an identification's
+simulated measurements).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from flexlink_sim.compiled.dynamics import _pack, _pack_empty
 from flexlink_sim.compiled.jit import njit
 from flexlink_sim.model.expansion import InertiaExpansion
 
-__all__ = ["pack_sparse", "population_rk4"]
+__all__ = ["pack_sparse", "population_rk4", "population_rollout"]
 
 FloatArray = NDArray[np.float64]
 
@@ -227,7 +229,7 @@ def _cholesky_solve_batch(M: Any, rhs: Any, out: Any) -> Any:
 @njit(error_model="numpy")
 def _derivative_batch(x: Any, tau: Any, model: Any, out: Any) -> Any:
     """ẋ ``(2N, B)`` of the arms at x under the applied torques τ ``(n, B)``, into out."""
-    kind, E, S, E_unit, S_unit, payload, delta, k_rows, d_rows, B_in, D, K_, Minv = model
+    kind, E, S, E_unit, S_unit, payload, delta, k_rows, d_rows, B_in, D, K_, Minv, rotary, R = model
     N2, B = x.shape
     N = N2 // 2
     n = tau.shape[0]
@@ -263,6 +265,11 @@ def _derivative_batch(x: Any, tau: Any, model: Any, out: Any) -> Any:
     _add_mass_bias(q, qd, E, S, np.ones(B), M, h)
     if payload:
         _add_mass_bias(q, qd, E_unit, S_unit, delta, M, h)
+    if rotary:  # the arms' own constant inertia (hub variations), its lower triangle
+        for i in range(N):
+            for j in range(i + 1):
+                for b in range(B):
+                    M[i, j, b] += R[i, j, b]
     for i in range(N):
         for b in range(B):
             rhs[i, b] -= h[i, b]
@@ -336,3 +343,59 @@ def population_rk4(
         model,
     )
     return out, bool(ok)
+
+
+@njit(error_model="numpy")
+def _population_rollout(x0: Any, tau: Any, dt: Any, C: Any, model: Any, out: Any) -> Any:
+    """Steps k = 0 … T−1 of size dt[k] from x0 ``(2N, B)`` under τ[k] ``(n,)`` (every arm
+    the same torque), out[k] = C x_k ``(T + 1, O, B)``; returns the steps done (T, or the
+    step at which some arm's M(q) was not positive definite)."""
+    S2, B = x0.shape
+    T, n = tau.shape
+    n_out = C.shape[0]
+    zeros = np.zeros((n, B))
+    applied = np.empty((n, B))
+    x = x0.copy()
+    for o in range(n_out):
+        for b in range(B):
+            acc = 0.0
+            for s in range(S2):
+                acc += C[o, s] * x[s, b]
+            out[0, o, b] = acc
+    for k in range(T):
+        for j in range(n):
+            for b in range(B):
+                applied[j, b] = tau[k, j]
+        x, ok = _population_rk4(x, applied, zeros, zeros, zeros, 0.0, dt[k], model)
+        if not ok:
+            return k
+        for o in range(n_out):
+            for b in range(B):
+                acc = 0.0
+                for s in range(S2):
+                    c = C[o, s]
+                    if c != 0.0:
+                        acc += c * x[s, b]
+                out[k + 1, o, b] = acc
+    return T
+
+
+def population_rollout(
+    x0: FloatArray, tau: FloatArray, dt: FloatArray, C: FloatArray, model: tuple[Any, ...]
+) -> tuple[FloatArray, int]:
+    """T RK4 steps of the block of arms from x0 ``(2N, b)``: step k of size dt[k] [s]
+    ``(T,)`` with the torque τ[k] ``(T, n)`` held, the same for every arm, no
+    disturbance. Returns (the outputs C x_k for k = 0 … T, ``(T + 1, O, b)``, with C
+    ``(O, 2N)``; the steps done: T, or the step at which some arm's M(q) was not
+    positive definite, the outputs after it left unset)."""
+    T = tau.shape[0]
+    out = np.empty((T + 1, C.shape[0], x0.shape[1]))
+    done = _population_rollout(
+        np.ascontiguousarray(x0, dtype=np.float64),
+        np.ascontiguousarray(tau, dtype=np.float64),
+        np.ascontiguousarray(dt, dtype=np.float64),
+        np.ascontiguousarray(C, dtype=np.float64),
+        model,
+        out,
+    )
+    return out, int(done)

@@ -13,8 +13,15 @@ does: states ``(2N, B)``, torques ``(n, B)``. Per-arm variations of the nominal 
   the tip. The mode shapes stay those of the nominal payload: they are admissible
   functions of the changed arm (a Ritz basis), not its exact eigenfunctions, which is
   what the assumed-modes method allows; the error is second order in the change.
+* ``hub_inertia`` (n, B) [kg·m²]: hub i's rotary inertia J_i enters M as J_i a_i a_iᵀ,
+  a_i the row of the kinematics' angle map that gives the hub's absolute angle (5.3):
+  M is affine in each J_i, so ``M = M_nominal + Σ_i (J_i − J_i,nominal) a_i a_iᵀ``, with
+  the nominal mode shapes as for the payload.
 
 Every variation is exact for the model it describes; nothing is linearised.
+:meth:`ArmPopulation.rollout` steps every arm through a recorded torque sequence in one
+compiled call and returns linear outputs of the states: what an identification compares
+with a bag (:mod:`flexlink_sim.simulation.identification`).
 
 By default :meth:`ArmPopulation.step` runs the compiled kernel
 (:mod:`flexlink_sim.compiled.batch`, numba; built with the population); ``compiled=False``
@@ -62,6 +69,7 @@ class ArmPopulation:
         stiffness_scale: ``(n, B)``, default ones.
         damping_scale: ``(n, B)``, default ones.
         payload_mass: ``(B,)`` [kg], default the preset's; only for assumed-modes models.
+        hub_inertia: ``(n, B)`` [kg·m²], default the preset's; only for assumed-modes models.
         chunk: arms per block in :meth:`step`; blocks of a few hundred arms stay in the
             CPU cache (compiled: best at 128–512 here, 256 the fastest; numpy: 256–1024).
         compiled: step with the compiled kernel (default) or with numpy.
@@ -79,6 +87,7 @@ class ArmPopulation:
         stiffness_scale: FloatArray | None = None,
         damping_scale: FloatArray | None = None,
         payload_mass: FloatArray | None = None,
+        hub_inertia: FloatArray | None = None,
         chunk: int = 256,
         compiled: bool = True,
     ):
@@ -105,6 +114,15 @@ class ArmPopulation:
             m = self._check("payload_mass", payload_mass, (size,), positive=False)
             self.payload_delta = m - model.params.payload_mass
             self._unit = model.unit_payload_expansion()
+        #: the arms' added constant inertia Σ_i δJ_i a_i a_iᵀ ``(N, N, B)``, or None
+        self.rotary_delta: FloatArray | None = None
+        if hub_inertia is not None:
+            if not isinstance(model, AssumedModesModel):
+                raise ValueError("hub inertia variations need an assumed-modes model (the book's M is given)")
+            J = self._check("hub_inertia", hub_inertia, (n, size), positive=False)
+            delta_J = J - np.asarray(model.params.hub_inertia, dtype=float)[:, None]
+            A = model.kinematics.angle_map[:n]
+            self.rotary_delta = np.einsum("ib,ir,ic->rcb", delta_J, A, A)
         self.compiled = compiled
         self._blocks: list[tuple[slice, tuple[Any, ...]]] = []
         if compiled:
@@ -150,6 +168,8 @@ class ArmPopulation:
             c(model.damping),
             c(model.stiffness),
             c(Minv),
+            self.rotary_delta is not None,
+            c(np.zeros((N, N, b)) if self.rotary_delta is None else self.rotary_delta[:, :, arms]),
         )
 
     def _warm_up(self) -> None:
@@ -184,6 +204,8 @@ class ArmPopulation:
             delta = self.payload_delta[arms]
             M = M + delta * M_unit
             h = h + delta * h_unit
+        if self.rotary_delta is not None:
+            M = M + self.rotary_delta[:, :, arms]
         rhs = (
             model.input_matrix @ u
             - h
@@ -226,6 +248,49 @@ class ArmPopulation:
             out[:, arms], ok = population_rk4(x[:, arms], u[:, arms], sine, t, dt, block)
             if not ok:
                 raise np.linalg.LinAlgError("matrix is not positive definite")
+        return out
+
+    def rollout(self, x0: FloatArray, tau: FloatArray, dt: FloatArray, C: FloatArray) -> FloatArray:
+        """Every arm from x0 ``(2N, B)`` through T steps, step k of size dt[k] [s]
+        ``(T,)`` under the torque τ[k] ``(T, n)`` held (the same for every arm, no
+        disturbance): the outputs y_k = C x_k ``(T + 1, O, B)`` for k = 0 … T, C
+        ``(O, 2N)``. Compiled: one call per block of arms; else :meth:`step` in a loop
+        (the reference).
+
+        Raises:
+            ValueError: the shapes do not fit, or a step is not finite and > 0.
+            numpy.linalg.LinAlgError: some arm's M(q) is not positive definite (the
+                message gives the step).
+        """
+        N2 = 2 * self.model.n_coordinates
+        x0, tau, dt, C = (np.asarray(a, dtype=float) for a in (x0, tau, dt, C))
+        T = dt.shape[0] if dt.ndim == 1 else -1
+        if (
+            x0.shape != (N2, self.size)
+            or tau.shape != (T, self.model.n_links)
+            or C.ndim != 2
+            or C.shape[1] != N2
+        ):
+            raise ValueError(
+                f"rollout needs x0 {(N2, self.size)}, tau (T, {self.model.n_links}), dt (T,), C (O, {N2}); "
+                f"got {x0.shape}, {tau.shape}, {dt.shape}, {C.shape}"
+            )
+        if not (np.all(np.isfinite(dt)) and np.all(dt > 0.0)):
+            raise ValueError("rollout steps dt must be finite and > 0")
+        out = np.empty((T + 1, C.shape[0], self.size))
+        if self.compiled:
+            from flexlink_sim.compiled.batch import population_rollout
+
+            for arms, block in self._blocks:
+                out[:, :, arms], done = population_rollout(x0[:, arms], tau, dt, C, block)
+                if done < T:
+                    raise np.linalg.LinAlgError(f"matrix is not positive definite at step {done}")
+            return out
+        x = x0
+        out[0] = C @ x
+        for k in range(T):
+            x = self.step(0.0, x, np.repeat(tau[k][:, None], self.size, axis=1), float(dt[k]))
+            out[k + 1] = C @ x
         return out
 
     def _derivative(
