@@ -51,6 +51,7 @@ setup(
             "flexlink-model-study = flexlink_control.cli.model_study:main",
             "flexlink-send-trajectory = flexlink_control.cli.send_trajectory:main",
             "flexlink-recover-bag = flexlink_control.cli.recover_bag:main",
+            "flexlink-identify = flexlink_control.cli.identify:main",
         ],
         # every law is a controller plugin, the built-in ones like any other package's
         "flexlink.controllers": [
@@ -63,6 +64,8 @@ setup(
             "lqr = flexlink_control.laws.baselines:LQR",
             # a learned policy (flexlink_control.envs' observation) as a controller
             "policy = flexlink_control.laws.policy:POLICY",
+            # an identification signal: a multisine torque on a PD hold
+            "excitation = flexlink_control.laws.excitation:EXCITATION",
         ],
     },
 )

@@ -51,6 +51,8 @@ CASES = {
         {"setpoint": [0.2, 0.3], "kp": [1.9, 0.3], "kd": [1.5, 0.08], "ks": [0.01, 0.001]},
     ),
     "lqr": ("deluca", {}, {"setpoint": [0.2, 0.3]}),
+    # the identification signal (flexlink_control.laws.excitation): the multisine on its PD hold
+    "excitation": ("deluca", {}, {"setpoint": [0.0, 0.0], "amplitude": [0.3, 0.03], "ramp": 0.1}),
     # a learned policy (flexlink_control.laws.policy), the one experiments/deluca_policy.yaml runs
     "policy": (
         "deluca",

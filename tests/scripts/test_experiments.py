@@ -25,12 +25,12 @@ SEED_LAWS = ("energy", "force", "inverse_dynamics", "sliding_mode")
 
 def test_every_controller_has_an_experiment_on_book_deluca_and_single():
     """The seed's laws on every shipped arm that suits them; the baselines and the learned
-    policy on deluca."""
+    policy on deluca; the identification excitation on deluca and single."""
     used = {(load_experiment(p).controller["name"], load_experiment(p).preset) for p in EXPERIMENTS}
-    assert sorted(plugins.builtin()) == sorted([*SEED_LAWS, "joint_pd", "lqr", "policy"])
+    assert sorted(plugins.builtin()) == sorted([*SEED_LAWS, "joint_pd", "lqr", "policy", "excitation"])
     for name in plugins.builtin():
         assert (name, "deluca") in used, name
-    for name in SEED_LAWS:
+    for name in (*SEED_LAWS, "excitation"):
         assert (name, "single") in used, name
     for name in ("inverse_dynamics", "sliding_mode", "energy"):
         assert (name, "book") in used, name
