@@ -3,8 +3,8 @@
 A small valid lockstep bag (0.2 s at 200 Hz: true state, measurements, commands,
 diagnostics, the experiment in its metadata) has its MCAP file or its ``metadata.yaml``
 mutated (tests/fuzz_strategies.py), or is not a bag at all (a file, an empty directory,
-a binary metadata file). Each case is read into metrics, or is a :class:`BagError`
-(``report.py``: one line, exit 2), never another exception.
+a binary metadata file). Each case is read into metrics (and into an identification's measurements), or is a
+:class:`BagError` (``report.py``: one line, exit 2), never another exception.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from flexlink_control.studies.report import compute_metrics, describe
+from flexlink_msgs_py.bag.measurements import read_measurements
 from flexlink_msgs_py.bag.reader import BagError, read_run
 from flexlink_msgs_py.errors import FlexlinkError
 from fuzz_strategies import FUZZ, mutated
@@ -98,6 +99,12 @@ def _read_into_metrics(bag: Path) -> None:
     said = ""
     try:
         compute_metrics(describe(read_run(bag, measurements=True)))
+    except FlexlinkError as exc:
+        said = str(exc).strip()
+    assert "\n" not in said, said
+    said = ""
+    try:  # what identify.py reads of it
+        read_measurements(bag)
     except FlexlinkError as exc:
         said = str(exc).strip()
     assert "\n" not in said, said
