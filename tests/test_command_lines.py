@@ -37,6 +37,7 @@ def test_every_console_script_runs_an_existing_main():
         "flexlink-model-study",
         "flexlink-send-trajectory",
         "flexlink-recover-bag",
+        "flexlink-identify",
         "controller",
         "inverse_dynamics",
         "energy",
