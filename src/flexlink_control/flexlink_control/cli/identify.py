@@ -43,11 +43,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--max-evaluations", type=int, default=40, help="the optimiser's budget (default 40)")
     parser.add_argument("--no-figures", action="store_true", help="the files only, no figure")
+    parser.add_argument(
+        "--no-strain", action="store_true", help="fit on the joints alone (leave the bag's strain out)"
+    )
     args = parser.parse_args(argv)
     if args.max_evaluations < 1:
         parser.error("--max-evaluations must be >= 1")
     try:
-        done = run(args.bag, args.start, args.free, args.validate, args.max_evaluations)
+        done = run(args.bag, args.start, args.free, args.validate, args.max_evaluations, not args.no_strain)
         files = write(done, args.out, figures=not args.no_figures)
     except NotConvergedError as exc:
         print(f"identify: {exc}", file=sys.stderr)

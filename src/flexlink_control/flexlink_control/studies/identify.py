@@ -34,10 +34,14 @@ __all__ = ["IdentifyRun", "fitted_robot_text", "recording_of", "run", "write"]
 
 
 def recording_of(
-    m: Measurements, params: RobotParams, gauges: Sequence[tuple[int, float]] | None = None
+    m: Measurements,
+    params: RobotParams,
+    gauges: Sequence[tuple[int, float]] | None = None,
+    strain: bool = True,
 ) -> Recording:
     """The fit's recording of a bag's measurements on the arm ``params``; ``gauges``
-    (link, abscissa [m]) default to the experiment's, else each link's base.
+    (link, abscissa [m]) default to the experiment's, else each link's base; ``strain``
+    False leaves the strain out (a fit on the joints alone).
 
     Raises:
         IdentificationError: the bag's gauges or joints do not fit the arm.
@@ -60,9 +64,9 @@ def recording_of(
         raise IdentificationError(
             f"{m.path}: {m.n_joints} joints in the bag, {params.n_links} in {params.name}"
         )
-    return Recording(
-        m.t, m.position, m.velocity, m.effort, m.strain, tuple(gauges) if m.strain is not None else ()
-    )
+    if m.strain is None or not strain:
+        return Recording(m.t, m.position, m.velocity, m.effort)
+    return Recording(m.t, m.position, m.velocity, m.effort, m.strain, tuple(gauges))
 
 
 @dataclass(frozen=True)
@@ -82,10 +86,11 @@ def run(
     free: Sequence[str],
     validation_bags: Sequence[Path] = (),
     max_evaluations: int = 40,
+    strain: bool = True,
 ) -> IdentifyRun:
     """Fit ``free`` from ``bag`` starting at the robot ``start`` (a preset or a robot file;
     default the bag's experiment's preset) and cross-validate the fitted arm, and the
-    start, on ``validation_bags``.
+    start, on ``validation_bags``; ``strain`` False fits (and validates) on the joints alone.
 
     Raises:
         flexlink_msgs_py.bag.reader.BagError: a bag cannot be read or lacks the topics
@@ -102,10 +107,10 @@ def run(
         _, source = preset_mapping(source)
     except PresetError as exc:
         raise IdentificationError(f"--start: {exc}") from None
-    result = identify(recording_of(m, params), params, free, max_evaluations=max_evaluations)
+    result = identify(recording_of(m, params, strain=strain), params, free, max_evaluations=max_evaluations)
     validations = []
     for other in validation_bags:
-        rec = recording_of(read_measurements(other), params)
+        rec = recording_of(read_measurements(other), params, strain=strain)
         validations.append((other, validate(rec, result.params), validate(rec, params)))
     return IdentifyRun(bag, source, params, result, tuple(validations))
 
