@@ -58,7 +58,7 @@ def record(params: RobotParams, seconds: float, seed: int, amplitude=(0.3, 0.03)
     f = np.arange(0.2, 4.01, 0.1)
     phase = rng.uniform(0, 2 * np.pi, (n, f.size))
     a = np.asarray(amplitude, dtype=float)[:, None] / np.sqrt(f.size / 2)
-    kp, kd = np.array([1.9, 0.3])[:n], np.array([1.5, 0.08])[:n]
+    kp, kd = np.array([1.9, 0.3])[:n], np.array([1.5, 0.04])[:n]
     K = round(seconds / DT)
     rows = {"theta": [], "theta_dot": [], "strain": [], "effort": []}
     m = sim.measure()
