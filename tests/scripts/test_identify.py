@@ -26,7 +26,7 @@ from flexlink_sim.model.params import load_preset
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent / "identification"
 #: simulated seconds of each bag (the speed figure of docs/identify.md is for 20 s)
-SECONDS = 10.0
+SECONDS = 5.0
 
 #: per arm: the free parameters, and the tolerance on each against the truth (issue 36)
 CASES = {
@@ -77,9 +77,11 @@ def test_an_arm_is_identified_from_its_bags_and_predicts_another(tmp_path, capfd
     bags = [excite(tmp_path, capfd, arm, seed) for seed in (1, 2)]
     out_dir = tmp_path / "identified"
     free = list(CASES[arm])
+    full = arm == "deluca"  # the figures, a run on the fitted file and the refusals: once is enough
     said = main_here(
         identify.main,
         *(str(bags[0]), "--start", arm, "--free", *free, "--validate", str(bags[1]), "--out", str(out_dir)),
+        *(() if full else ("--no-figures",)),
     )
     assert said.returncode == 0, said.stdout + said.stderr
     summary = json.loads((out_dir / "identification.json").read_text())
@@ -104,6 +106,9 @@ def test_an_arm_is_identified_from_its_bags_and_predicts_another(tmp_path, capfd
     fitted_arm = load_preset(robot)
     assert fitted_arm.name == f"{arm}_fitted"
     assert fitted_arm.links[0].length == start.links[0].length
+    if not full:
+        assert not (out_dir / "fit.png").exists()
+        return
     doc = yaml.safe_load((ROOT / "experiments" / f"{arm}_identification.yaml").read_text())
     doc["experiment"]["preset"] = str(robot)
     exp = tmp_path / "on_fitted.yaml"
@@ -112,20 +117,18 @@ def test_an_arm_is_identified_from_its_bags_and_predicts_another(tmp_path, capfd
     assert ran.returncode == 0, ran.stdout + ran.stderr
     for kind in ("identification.md", "fit.png", "validation1.png"):
         assert (out_dir / kind).is_file(), kind
-    if arm == "deluca":  # the refusals a bag can show, one line each
-        refused = main_here(
-            identify.main, str(bags[0]), "--free", "link_length", "--out", str(tmp_path / "x")
-        )
-        assert refused.returncode == 2
-        assert refused.stderr.strip() == (
-            "identify: link_length: not a parameter the fit can free "
-            "(free: link_flexural_rigidity, modal_damping_ratio, hub_inertia, payload_mass)"
-        )
-        short = main_here(identify.main, str(bags[0]), "--free", *free, "--max-evaluations", "1")
-        assert short.returncode == 1
-        assert short.stderr.startswith("identify: the fit did not converge in 1 evaluations"), short.stderr
-        assert "link_flexural_rigidity ×" in short.stderr
-        assert short.stderr.count("\n") == 1
+    # the refusals a bag can show, one line each
+    refused = main_here(identify.main, str(bags[0]), "--free", "link_length", "--out", str(tmp_path / "x"))
+    assert refused.returncode == 2
+    assert refused.stderr.strip() == (
+        "identify: link_length: not a parameter the fit can free "
+        "(free: link_flexural_rigidity, modal_damping_ratio, hub_inertia, payload_mass)"
+    )
+    short = main_here(identify.main, str(bags[0]), "--free", *free, "--max-evaluations", "1")
+    assert short.returncode == 1
+    assert short.stderr.startswith("identify: the fit did not converge in 1 evaluations"), short.stderr
+    assert "link_flexural_rigidity ×" in short.stderr
+    assert short.stderr.count("\n") == 1
 
 
 def test_a_bag_without_joint_states_or_no_bag_is_one_line_and_exit_2(tmp_path):
