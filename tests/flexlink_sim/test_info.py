@@ -124,3 +124,22 @@ def test_bad_analysis_arguments_are_clear_errors(args, message):
     assert out.returncode == 2
     assert message in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_modes_per_link_overrides_the_file(capsys):
+    """One count for every link, or one per link; a bad one is a clear error (exit 2)."""
+    from flexlink_sim import info
+
+    assert info.main(["--preset", "deluca", "--modes-per-link", "3", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["modes_per_link"] == [3, 3]
+    assert info.main(["--preset", "deluca", "--modes-per-link", "2,4", "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["modes_per_link"] == [2, 4]
+    assert len(shown["assembled_modes"]["joints_locked"]["frequencies_hz"]) == 6
+    assert info.main(["--preset", "deluca", "--modes-per-link", "11"]) == 2
+    assert "each count must be in 1 … 10, got [11]" in capsys.readouterr().err
+    assert info.main(["--preset", "deluca", "--modes-per-link", "2,2,2"]) == 2
+    assert "one value or 2 (one per link), got 3" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        info.main(["--preset", "deluca", "--modes-per-link", "two"])
+    assert "not a comma-separated list of integers" in capsys.readouterr().err

@@ -1,10 +1,13 @@
 """``python -m flexlink_sim info``: summary of a robot preset (text or JSON), with the
 assembled arm's modes: joints locked, joints free, and joints locked while joint 1 spins
-(``--spin-rate``), at the configuration ``--joint-angles`` (:mod:`flexlink_sim.model.modal`)."""
+(``--spin-rate``), at the configuration ``--joint-angles`` (:mod:`flexlink_sim.model.modal`).
+``--modes-per-link`` overrides the robot file's mode count (one value for every link, or
+one per link): how the figures converge as the model gets more modes."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -16,9 +19,26 @@ import numpy as np
 from flexlink_sim.model.dynamics import ArmModel, NonPhysicalModelWarning, build_model
 from flexlink_sim.model.modal import ModalAnalysisError, ModalResult, free_joint_modes, locked_joint_modes
 from flexlink_sim.model.modes import ModeShapeError
-from flexlink_sim.model.params import PRESETS, PresetError, load_preset
+from flexlink_sim.model.params import MAX_MODES_PER_LINK, PRESETS, PresetError, RobotParams, load_preset
 
-__all__ = ["main", "summary"]
+__all__ = ["main", "summary", "with_modes"]
+
+
+def with_modes(params: RobotParams, modes: list[int]) -> RobotParams:
+    """``params`` with ``modes`` assumed modes per link: one value for every link, or one
+    per link.
+
+    Raises:
+        PresetError: a count is not in 1 … MAX_MODES_PER_LINK, or there are neither 1 nor n.
+    """
+    n = params.n_links
+    if len(modes) not in (1, n):
+        raise PresetError(f"--modes-per-link: one value or {n} (one per link), got {len(modes)}")
+    counts = modes * n if len(modes) == 1 else modes
+    if not all(1 <= k <= MAX_MODES_PER_LINK for k in counts):
+        raise PresetError(f"--modes-per-link: each count must be in 1 … {MAX_MODES_PER_LINK}, got {modes}")
+    links = tuple(dataclasses.replace(link, n_modes=k) for link, k in zip(params.links, counts, strict=True))
+    return dataclasses.replace(params, links=links)
 
 
 def _modes(analysis: Any) -> dict[str, Any]:
@@ -132,13 +152,27 @@ def main(argv: list[str] | None = None) -> int:
         metavar="T1,T2,…",
         help="joint angles [rad] of the configuration the modes are about (default all 0)",
     )
+    parser.add_argument(
+        "--modes-per-link",
+        default=None,
+        metavar="K[,K2,…]",
+        help=f"assumed modes per link instead of the file's: one count for every link, or one per link "
+        f"(1 … {MAX_MODES_PER_LINK})",
+    )
     args = parser.parse_args(argv)
+    modes = None
+    if args.modes_per_link is not None:
+        try:
+            modes = [int(k) for k in args.modes_per_link.split(",")]
+        except ValueError:
+            parser.error(f"--modes-per-link: not a comma-separated list of integers: {args.modes_per_link!r}")
     if not math.isfinite(args.spin_rate):
         parser.error(f"--spin-rate must be finite, got {args.spin_rate}")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NonPhysicalModelWarning)  # reported in 'warnings'
-            model = build_model(load_preset(args.preset))
+            params = load_preset(args.preset)
+            model = build_model(params if modes is None else with_modes(params, modes))
     except (PresetError, ModeShapeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -228,3 +228,33 @@ def test_the_shipped_stiffened_deluca_is_the_preset_with_the_option_on():
         stiffened, geometric_stiffness=False, name=base.name, description=base.description
     )
     assert same == base
+
+
+def first_locked_hz(preset: str, modes: int, spin: float) -> float:
+    p = load_preset(preset)
+    p = dataclasses.replace(p, links=tuple(dataclasses.replace(link, n_modes=modes) for link in p.links))
+    model = build_model(p)
+    return float(locked_joint_modes(model, np.zeros(model.n_links), spin).frequencies_hz[0])
+
+
+def test_the_presets_two_modes_are_converged_at_rest_but_not_in_a_spin():
+    """docs/model_validity.md's convergence table: every mode added lowers the spinning
+    arm's first frequency (a Ritz bound). The presets' 2 modes per link leave single at
+    30 rad/s 3.0e-3 above the rotating-beam equation and deluca_geometric at 5 rad/s 0.74 %
+    above its 10-mode value; at rest deluca's 2 modes are within 1e-6 of 10."""
+    single = load_preset("single")
+    link = single.links[0]
+    scale = np.sqrt(link.flexural_rigidity / (link.density * link.length**4))
+    exact = rotating_beam_frequencies(30.0 / scale)[0] * scale / (2 * np.pi)
+    errors = np.array([first_locked_hz("single", k, 30.0) / exact - 1 for k in range(1, 7)])
+    assert np.all(errors > 0), errors
+    assert np.all(np.diff(errors) < 0), errors
+    assert errors[1] == pytest.approx(3.0e-3, rel=0.02)
+    assert errors[5] < 3e-5
+    geometric = str(Path(__file__).resolve().parents[3] / "experiments" / "robots" / "deluca_geometric.yaml")
+    spun = np.array([first_locked_hz(geometric, k, 5.0) for k in (1, 2, 3, 4, 5, 6, 10)])
+    assert np.all(np.diff(spun) < 0), spun
+    assert spun[1] / spun[-1] - 1 == pytest.approx(7.4e-3, rel=0.02)
+    assert spun[-1] == pytest.approx(0.5186, abs=1e-4)  # an independent finite-element check
+    rest = [first_locked_hz("deluca", k, 0.0) for k in (2, 10)]
+    assert abs(rest[0] / rest[1] - 1) < 1e-6

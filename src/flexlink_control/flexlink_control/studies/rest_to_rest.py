@@ -56,8 +56,8 @@ class Move:
     controllers: tuple[str, ...]
 
 
-#: deluca: both joints 0.5 rad in 2 s (the first locked mode is 0.438 Hz: 0.88 of a
-#: period); single: 0.5 rad in 0.5 s (1.7 periods of its 3.49 Hz mode)
+#: deluca: both joints 0.5 rad in 2 s (the first locked mode at the target is 0.4425 Hz:
+#: 0.88 of a period); single: 0.5 rad in 0.5 s (1.7 periods of its 3.49 Hz mode)
 MOVES = (
     Move("deluca", (0.5, 0.5), 2.0, ("joint_pd", "energy", "inverse_dynamics", "sliding_mode", "lqr")),
     Move("single", (0.5,), 0.5, ("joint_pd", "energy", "inverse_dynamics", "sliding_mode", "lqr")),
