@@ -38,6 +38,7 @@ def launch(*args: str, env: dict[str, str] | None = None) -> subprocess.Complete
 def test_the_built_in_laws_and_the_example_are_registered_the_same_way():
     assert sorted(plugins.builtin()) == [
         "energy",
+        "excitation",
         "force",
         "inverse_dynamics",
         "joint_pd",
