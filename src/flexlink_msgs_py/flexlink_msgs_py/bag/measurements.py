@@ -16,7 +16,6 @@ read once; junk and foreign layouts are left out, as the reader does.
 
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,23 +23,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from rosbags.rosbag2 import Reader
-from rosbags.rosbag2.errors import ReaderError
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from flexlink_msgs_py import topics
 from flexlink_msgs_py.bag.reader import (
-    EXPERIMENT_KEY,
     BagError,
     MissingTopicsError,
     _Clock,
-    _custom_data,
-    _one_line,
     _relative,
     _series,
     _Skips,
+    bag_metadata,
+    storage_errors,
 )
-from flexlink_msgs_py.yaml_files import YamlFileError, parse_yaml
 
 __all__ = ["Measurements", "read_measurements"]
 
@@ -88,62 +84,29 @@ def read_measurements(path: Path | str) -> Measurements:
         MissingTopicsError: no ``joint_states``, or its messages carry no effort.
     """
     path = Path(path)
-    if not path.is_dir():
-        raise BagError(f"{path}: not a rosbag2 directory")
-    try:
-        custom = _custom_data(path)
-    except YamlFileError as exc:
-        raise BagError(f"{path}: cannot read the bag: {exc.detail}") from None
-    experiment: dict[str, Any] = {}
-    if EXPERIMENT_KEY in custom:
-        try:
-            loaded = parse_yaml(custom[EXPERIMENT_KEY], f"metadata {EXPERIMENT_KEY}", scalars="pyyaml")
-        except YamlFileError as exc:
-            raise BagError(f"{path}: {exc}") from None
-        if isinstance(loaded, dict):
-            experiment = loaded
+    _, experiment = bag_metadata(path)
     wanted = (topics.JOINT_STATES, topics.STRAIN, topics.CLOCK)
     rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
     typestore = get_typestore(Stores.ROS2_KILTED)
     skips = _Skips()
-    try:
-        with Reader(path) as reader:
-            selected = {c.id: _relative(c.topic) for c in reader.connections if _relative(c.topic) in wanted}
-            counts: dict[str, int] = {}
-            for c in reader.connections:
-                counts[_relative(c.topic)] = counts.get(_relative(c.topic), 0) + c.msgcount
-            present = sorted(t for t, c in counts.items() if c > 0)
-            if not counts.get(topics.JOINT_STATES):
-                raise MissingTopicsError(path, [topics.JOINT_STATES], present)
-            chosen = [c for c in reader.connections if c.id in selected]
-            for conn, log_ns, raw in reader.messages(connections=chosen):
-                topic = selected[conn.id]
-                if topic != topics.CLOCK:
-                    rows[topic].append((log_ns, raw))
-                    continue
-                try:
-                    rows[topic].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
-                except SerdeError:
-                    skips.add(topic, "undecodable", log_ns)
-    except MissingTopicsError:
-        raise
-    except (
-        ReaderError,
-        OSError,
-        KeyError,
-        ValueError,
-        AssertionError,
-        IndexError,
-        EOFError,
-        struct.error,
-        TypeError,
-    ) as exc:  # rosbags' own, and what its parsers let through (the reader's fuzz found them)
-        raise BagError(f"{path}: cannot read the bag: {_one_line(exc)}") from exc
-    except (MemoryError, OverflowError) as exc:  # rosbags allocates what a record's size field says
-        raise BagError(
-            f"{path}: cannot read the bag: a record claims more bytes than can be read "
-            f"({type(exc).__name__}): the storage is corrupt"
-        ) from None
+    with storage_errors(path), Reader(path) as reader:
+        selected = {c.id: _relative(c.topic) for c in reader.connections if _relative(c.topic) in wanted}
+        counts: dict[str, int] = {}
+        for c in reader.connections:
+            counts[_relative(c.topic)] = counts.get(_relative(c.topic), 0) + c.msgcount
+        present = sorted(t for t, c in counts.items() if c > 0)
+        if not counts.get(topics.JOINT_STATES):
+            raise MissingTopicsError(path, [topics.JOINT_STATES], present)
+        chosen = [c for c in reader.connections if c.id in selected]
+        for conn, log_ns, raw in reader.messages(connections=chosen):
+            topic = selected[conn.id]
+            if topic != topics.CLOCK:
+                rows[topic].append((log_ns, raw))
+                continue
+            try:
+                rows[topic].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
+            except SerdeError:
+                skips.add(topic, "undecodable", log_ns)
     joints = _series(rows[topics.JOINT_STATES], topics.JOINT_STATES, skips)
     if joints is None:
         raise BagError(f"{path}: no {topics.JOINT_STATES} message can be read")

@@ -29,7 +29,8 @@ from __future__ import annotations
 import hashlib
 import struct
 from collections import Counter
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -58,8 +59,10 @@ __all__ = [
     "RunData",
     "Signal",
     "Skipped",
+    "bag_metadata",
     "header_stamps",
     "read_run",
+    "storage_errors",
     "topic_digests",
 ]
 
@@ -428,23 +431,8 @@ def read_run(
         MissingTopicsError: a topic of ``require`` is absent (or has no messages).
     """
     path = Path(path)
-    if not path.is_dir():
-        raise BagError(f"{path}: not a rosbag2 directory")
+    custom, experiment = bag_metadata(path)
     typestore = get_typestore(Stores.ROS2_KILTED)
-    try:
-        custom = _custom_data(path)
-    except YamlFileError as exc:
-        raise BagError(f"{path}: cannot read the bag: {exc.detail}{_recovery_hint(path)}") from None
-    experiment: dict[str, Any] = {}
-    if EXPERIMENT_KEY in custom:
-        try:
-            # written by PyYAML (the launcher's yaml.safe_dump), so read back by PyYAML's
-            # rules: its null and its unquoted "y" or "1e5" mean what PyYAML meant by them
-            loaded = parse_yaml(custom[EXPERIMENT_KEY], f"metadata {EXPERIMENT_KEY}", scalars="pyyaml")
-        except YamlFileError as exc:
-            raise BagError(f"{path}: {exc}") from None
-        if isinstance(loaded, dict):
-            experiment = loaded
     wanted = {
         topics.TRUE_STATE,
         topics.JOINT_COMMAND,
@@ -463,50 +451,30 @@ def read_run(
         wanted |= {topics.END_EFFECTOR, topics.CONTACT_WRENCH, topics.FORCE_REFERENCE}
     rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in wanted}
     skips = _Skips()
-    try:
-        with Reader(path) as reader:
-            counts: dict[str, int] = {}
-            selected: dict[int, str] = {}
-            for conn in reader.connections:
-                rel = _relative(conn.topic)
-                counts[rel] = counts.get(rel, 0) + conn.msgcount
-                if rel in wanted:
-                    selected[conn.id] = rel
-            present = sorted(t for t, c in counts.items() if c > 0)
-            missing = [t for t in require if counts.get(t, 0) == 0]
-            if not any(counts.get(t, 0) for t in (topics.JOINT_COMMAND, topics.EFFORT_COMMANDS)):
-                missing.append(f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})")
-            if missing:
-                raise MissingTopicsError(path, missing, present)
-            chosen = [c for c in reader.connections if c.id in selected]
-            for conn, log_ns, raw in reader.messages(connections=chosen):
-                topic = selected[conn.id]
-                if conn.msgtype == _JOINT_STATE:
-                    rows[topic].append((log_ns, raw))  # decoded below, all at once
-                    continue
-                try:
-                    rows[topic].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
-                except SerdeError:
-                    skips.add(topic, "undecodable", log_ns)
-    except MissingTopicsError:
-        raise
-    except (
-        ReaderError,
-        OSError,
-        KeyError,
-        ValueError,
-        AssertionError,
-        IndexError,
-        EOFError,
-        struct.error,
-        TypeError,
-    ) as exc:  # rosbags' own, and what its MCAP and metadata parsers let through (found by fuzzing)
-        raise BagError(f"{path}: cannot read the bag: {_one_line(exc)}{_recovery_hint(path)}") from exc
-    except (MemoryError, OverflowError) as exc:  # rosbags allocates what a record's size field says
-        raise BagError(
-            f"{path}: cannot read the bag: a record claims more bytes than can be read "
-            f"({type(exc).__name__}): the storage is corrupt{_recovery_hint(path)}"
-        ) from None
+    with storage_errors(path), Reader(path) as reader:
+        counts: dict[str, int] = {}
+        selected: dict[int, str] = {}
+        for conn in reader.connections:
+            rel = _relative(conn.topic)
+            counts[rel] = counts.get(rel, 0) + conn.msgcount
+            if rel in wanted:
+                selected[conn.id] = rel
+        present = sorted(t for t, c in counts.items() if c > 0)
+        missing = [t for t in require if counts.get(t, 0) == 0]
+        if not any(counts.get(t, 0) for t in (topics.JOINT_COMMAND, topics.EFFORT_COMMANDS)):
+            missing.append(f"{topics.JOINT_COMMAND} (or {topics.EFFORT_COMMANDS})")
+        if missing:
+            raise MissingTopicsError(path, missing, present)
+        chosen = [c for c in reader.connections if c.id in selected]
+        for conn, log_ns, raw in reader.messages(connections=chosen):
+            topic = selected[conn.id]
+            if conn.msgtype == _JOINT_STATE:
+                rows[topic].append((log_ns, raw))  # decoded below, all at once
+                continue
+            try:
+                rows[topic].append((log_ns, typestore.deserialize_cdr(raw, conn.msgtype)))
+            except SerdeError:
+                skips.add(topic, "undecodable", log_ns)
     for topic in require:  # counted in the metadata but absent from the storage
         if not rows.get(topic):
             raise MissingTopicsError(path, [topic], present)
@@ -603,6 +571,60 @@ def read_run(
             raise
         raise BagError(f"{path}: messages are not those of a flexlink run: {exc}") from exc
     return run
+
+
+def bag_metadata(path: Path) -> tuple[dict[str, str], dict[str, Any]]:
+    """The ``custom_data`` of the bag at ``path`` and the experiment the recorder stored in
+    it ({} if none).
+
+    Raises:
+        BagError: not a bag directory, or its metadata cannot be read.
+    """
+    if not path.is_dir():
+        raise BagError(f"{path}: not a rosbag2 directory")
+    try:
+        custom = _custom_data(path)
+    except YamlFileError as exc:
+        raise BagError(f"{path}: cannot read the bag: {exc.detail}{_recovery_hint(path)}") from None
+    experiment: dict[str, Any] = {}
+    if EXPERIMENT_KEY in custom:
+        try:
+            # written by PyYAML (the launcher's yaml.safe_dump), so read back by PyYAML's
+            # rules: its null and its unquoted "y" or "1e5" mean what PyYAML meant by them
+            loaded = parse_yaml(custom[EXPERIMENT_KEY], f"metadata {EXPERIMENT_KEY}", scalars="pyyaml")
+        except YamlFileError as exc:
+            raise BagError(f"{path}: {exc}") from None
+        if isinstance(loaded, dict):
+            experiment = loaded
+    return custom, experiment
+
+
+@contextmanager
+def storage_errors(path: Path) -> Iterator[None]:
+    """Turn what reading a bag's storage raises into a one-line :class:`BagError`: rosbags'
+    own errors, and what its MCAP and metadata parsers let through (found by fuzzing:
+    tests/flexlink_msgs_py/bag/test_fuzz_reader.py). A :class:`BagError` passes as it is."""
+    try:
+        yield
+    except BagError:
+        raise
+    except (
+        ReaderError,
+        OSError,
+        KeyError,
+        ValueError,
+        AssertionError,
+        IndexError,
+        EOFError,
+        struct.error,
+        TypeError,
+    ) as exc:
+        raise BagError(f"{path}: cannot read the bag: {_one_line(exc)}{_recovery_hint(path)}") from exc
+    except (MemoryError, OverflowError) as exc:  # rosbags allocates what a record's size field says
+        raise BagError(
+            f"{path}: cannot read the bag: a record claims more bytes than can be read "
+            f"({type(exc).__name__}): the storage is corrupt{_recovery_hint(path)}"
+        ) from None
 
 
 def _recovery_hint(path: Path) -> str:
