@@ -674,6 +674,45 @@ def test_a_live_switch_is_read_and_named_in_the_report(tmp_path):
     )
 
 
+def test_the_figures_text_renders_and_no_title_is_clipped(tmp_path, monkeypatch):
+    """Every figure of a run with a switch and a long name (issue 35's defects): no text
+    with a combining mark (matplotlib draws θ̇'s dot apart from the θ, or not at all), the
+    rate legend in mathtext, and every title inside its figure."""
+    import unicodedata
+
+    from matplotlib.text import Text
+
+    from flexlink_control.studies import report as study
+
+    bag = tmp_path / "bag"
+    name = "sliding_mode_on_the_estimate_with_inverse_dynamics_on_standby"
+    write_bag(bag, experiment=experiment(name, {"name": "sliding_mode"}), switch_at=4.0)
+    figures = []
+    close = study.plt.close
+    monkeypatch.setattr(study.plt, "close", figures.append)
+    study.report([bag], tmp_path / "r", animate=False, log=lambda *a: None)
+    assert len(figures) >= 5
+    labels = []
+    for fig in figures:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        for text in fig.findobj(Text):
+            shown = text.get_text()
+            assert not any(unicodedata.combining(c) for c in shown), shown
+        for ax in fig.axes:
+            labels += [t.get_text() for t in (ax.get_legend().get_texts() if ax.get_legend() else [])]
+            if ax.get_title():
+                box = ax.title.get_window_extent(renderer)
+                assert box.x0 >= 0, ax.get_title()
+                assert box.x1 <= fig.bbox.x1, ax.get_title()
+                assert box.y1 <= fig.bbox.y1, ax.get_title()
+        close(fig)
+    assert {r"$\dot{\theta}_{1}$", r"$\dot{\theta}_{2}$"} <= set(labels)
+    index = (tmp_path / "r" / "index.md").read_text()
+    assert "against the reference the controller followed" in index
+    assert "vibration RMS, window [m; book: (5.86) units]" in index
+
+
 def test_a_short_run_states_the_window_its_metrics_used(tmp_path):
     """A 10 s run: the last 5 s; the force over the last 2 s; both in the tables."""
     bag = tmp_path / "bag"

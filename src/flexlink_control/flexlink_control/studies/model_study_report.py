@@ -22,7 +22,7 @@ def plot(exp: StudyCase, model: ArmModel, result: RunResult, out: Path) -> Path:
     for j in range(2):
         axes[0, 0].plot(t, xs[:, j], label=f"θ{j + 1}")
         axes[0, 0].axhline(THETA_D[j], ls="--", lw=0.8, color=f"C{j}")
-        axes[1, 0].plot(t, xs[:, model.n_coordinates + j], label=f"θ̇{j + 1}")
+        axes[1, 0].plot(t, xs[:, model.n_coordinates + j], label=rf"$\dot{{\theta}}_{{{j + 1}}}$")
         axes[1, 1].plot(t, result.tau[:, j], label=f"T{j + 1}")
     for k in range(model.n_coordinates - model.n_links):
         link, mode = divmod(k, 2)

@@ -8,7 +8,7 @@ Reads the bags with ``rosbags`` (no ROS graph needed) and writes, under ``--out`
 - ``index.md``: the metrics table and every figure, one section per run;
 - ``metrics.json``: the same metrics, per run, with units in the key names;
 - ``<run>/``: per run, in the manner of the seed's Figs. 5.3–5.9: ``joints.png`` (θ, θ̇
-  against the set-point), ``modes.png`` (each link's vibration modes; Kalman estimates
+  against the reference followed), ``modes.png`` (each link's vibration modes; Kalman estimates
   dashed), ``estimates.png`` (estimate, dashed, over the truth, wide and pale, when an
   estimator ran),
   ``torques.png``, ``model_term.png`` (f̂ of θ̈ = f + N11 τ on the state the controller
@@ -51,6 +51,7 @@ import datetime as _dt
 import json
 import math
 import re
+import textwrap
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -425,8 +426,14 @@ def _save(fig: Any, path: Path, svg: bool, bottom: float = 0.0) -> list[Path]:
     return written
 
 
+#: characters per line of a figure's title: an 8-inch figure holds ~80 at 12 pt
+TITLE_WIDTH = 72
+
+
 def _title(run: Run, what: str) -> str:
-    return f"{run.name}: {what}"
+    """``run: what``, wrapped to :data:`TITLE_WIDTH` (a long one, e.g. a torque figure that
+    names every controller that commanded, is not clipped at the figure's edge)."""
+    return textwrap.fill(f"{run.name}: {what}", TITLE_WIDTH)
 
 
 def _finish(
@@ -453,10 +460,12 @@ def fig_joints(run: Run, path: Path, svg: bool) -> list[Path]:
     for i in range(run.n):
         (line,) = axes[0].plot(t, run.theta()[s, i], label=f"θ{i + 1}")
         axes[0].plot(t, ref[:, i], color=line.get_color(), ls="--", lw=0.9, label=f"θd{i + 1}")
-        axes[1].plot(t, run.theta_dot()[s, i], color=line.get_color(), label=f"θ̇{i + 1}")
+        # mathtext: matplotlib draws a combining dot (θ̇) apart from its letter, or not at all
+        rate = rf"$\dot{{\theta}}_{{{i + 1}}}$"
+        axes[1].plot(t, run.theta_dot()[s, i], color=line.get_color(), label=rate)
     axes[0].set_ylabel("joint angle [rad]")
     axes[1].set_ylabel("joint rate [rad/s]")
-    return _finish(run, fig, axes, path, svg, "joints against the set-point (cf. Figs. 5.3a–5.8a)")
+    return _finish(run, fig, axes, path, svg, "joints against the reference followed (cf. Figs. 5.3a–5.8a)")
 
 
 def _mode_axes(run: Run) -> tuple[Any, Any, dict[str, Any]]:
@@ -501,8 +510,8 @@ def fig_estimates(run: Run, path: Path, svg: bool) -> list[Path]:
         (line,) = axes[0].plot(t, truth, lw=3.0, alpha=0.35, label=f"{name} truth")
         axes[0].plot(t, estimate, color=line.get_color(), ls="--", lw=1.0, label=f"{name} estimate")
         axes[1].plot(t, estimate - truth, color=line.get_color(), label=name)
-    axes[0].set_ylabel(f"v (wide), v̂ (dashed) {mode_unit(run)}")
-    axes[1].set_ylabel(f"v̂ − v {mode_unit(run)}")
+    axes[0].set_ylabel(f"v (wide), $\\hat{{v}}$ (dashed) {mode_unit(run)}")
+    axes[1].set_ylabel(f"$\\hat{{v}} - v$ {mode_unit(run)}")
     title = "Kalman estimates of the modes against truth (cf. Fig. 5.9a)"
     return _finish(run, fig, axes, path, svg, title, legend_size=7)
 
@@ -572,10 +581,10 @@ def fig_model_term(run: Run, path: Path, svg: bool) -> list[Path]:
     where = "the Kalman estimate" if run.state_source == "estimate" else "the true state"
     for i in range(run.n):
         ax = axes[i, 0]
-        ax.plot(t, f_hat[:, i], lw=1.2, label=f"f̂{i + 1} (on {where})")
+        ax.plot(t, f_hat[:, i], lw=1.2, label=rf"$\hat{{f}}_{{{i + 1}}}$ (on {where})")
         ax.plot(t, f[:, i], ls=":", lw=1.0, color="black", label=f"f{i + 1} (true state)")
         ax.set_ylabel(f"f{i + 1} [rad/s²]")
-    title = "model term f of θ̈ = f + N11 τ (5.64), cf. Fig. 5.9b bottom"
+    title = r"model term f of $\ddot{\theta}$ = f + N11 τ (5.64), cf. Fig. 5.9b bottom"
     return _finish(run, fig, axes, path, svg, title)
 
 
@@ -712,7 +721,10 @@ def _arm_axes(run: Run, shapes: list[np.ndarray], scale: float) -> tuple[Any, An
     notes = [f"deflection ×{scale:g}"] if scale != 1.0 else []
     if not _physical(run):
         notes.append("book coordinates: the shape, not its size")
-    ax.set_title(_title(run, "deformed arm") + ("\n" + "; ".join(notes) if notes else ""), fontsize=10)
+    ax.set_title(
+        _title(run, "deformed arm") + ("\n" + textwrap.fill("; ".join(notes), TITLE_WIDTH) if notes else ""),
+        fontsize=10,
+    )
     return fig, ax
 
 
@@ -920,7 +932,7 @@ def metrics_table(all_metrics: Sequence[dict[str, Any]]) -> str:
         _row(
             [
                 "run",
-                "vibration RMS, window",
+                "vibration RMS, window [m; book: (5.86) units]",
                 "peak τ [N·m]",
                 "RMS τ [N·m]",
                 "∫τ² dt [N²·m²·s]",
@@ -996,13 +1008,15 @@ def write_index(
         f"From {len(runs)} bag(s), written by `scripts/report.py` on "
         f"{_dt.datetime.now(_dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}. Metrics: `metrics.json`.",
         "",
-        f"Joint metrics are per joint ({_joint_list(runs)}) against the set-point, on the true "
-        "state; settling is into a 2 % band of the step; vibration is the RMS of each mode "
-        "(link 1's, then link 2's, …). Windowed metrics use the last "
-        f"{LAST_WINDOW_S:g} s of a run (the contact force the last {FORCE_WINDOW_S:g} s), or the "
-        "whole run when it is shorter: each run's window is in the tables. The mode estimate "
-        f"error is ‖v̂ − v‖/‖v‖ (RMS) over t ≥ {ESTIMATE_FROM_S:g} s (from the start on a run "
-        f"shorter than {2 * ESTIMATE_FROM_S:g} s). Live controller switches are marked on "
+        f"Joint metrics are per joint ({_joint_list(runs)}) against the reference the controller "
+        "followed (the set-point, or the move or trajectory to it), on the true state; settling "
+        "is into a 2 % band of the step; vibration is the RMS of each mode (link 1's, then "
+        "link 2's, …), in metres of tip deflection (the book's arm: its (5.86) units). Windowed "
+        f"metrics use the last {LAST_WINDOW_S:g} s of a run (the contact force the last "
+        f"{FORCE_WINDOW_S:g} s), or the whole run when it is shorter: each run's window is in "
+        "the tables. The mode estimate error is ‖v̂ − v‖/‖v‖ (RMS) over "
+        f"t ≥ {ESTIMATE_FROM_S:g} s (from the start on a run shorter than {2 * ESTIMATE_FROM_S:g} s). "
+        "Live controller switches are marked on "
         "every time plot (→ the node that took over). The controller column names who "
         "actually commanded the arm, from the publisher of each command (a → b: one after "
         "the other; a + b: at the same time).",
