@@ -8,7 +8,13 @@ import pytest
 from flexlink_sim.model.checks import InvalidValueError
 from flexlink_sim.model.dynamics import build_model
 from flexlink_sim.model.params import load_preset
-from flexlink_sim.model.validity import ValidityBound, ValidityWatch, deflection_figures, outside
+from flexlink_sim.model.validity import (
+    RETURN_FRACTION,
+    ValidityBound,
+    ValidityWatch,
+    deflection_figures,
+    outside,
+)
 from flexlink_sim.simulation.simulator import Disturbance, MeasurementNoise, SimConfig, Simulator
 
 from ...conftest import model_of
@@ -50,10 +56,17 @@ def test_the_watch_counts_steps_outside_and_reports_each_change_of_side():
     )
     mask = outside(bound, slopes, ratios)
     assert watch.steps_outside == int(mask.sum())
-    changes = np.flatnonzero(np.diff(np.r_[False, mask].astype(int)) != 0)
-    assert [e.step for e in events] == changes.tolist()
-    assert [e.left for e in events] == [bool(mask[k]) for k in changes]
+    # left at the first step past a bound, back at the first with every figure under
+    # RETURN_FRACTION of its bound
+    worst = np.maximum(slopes / bound.max_tip_slope, ratios / bound.max_deflection_ratio).max(axis=1)
+    expected, inside = [], True
+    for k, x in enumerate(worst):
+        if (inside and x > 1.0) or (not inside and x <= RETURN_FRACTION):
+            inside = not inside
+            expected.append((k, not inside))
+    assert [(e.step, e.left) for e in events] == expected
     assert watch.excursions == sum(e.left for e in events) == 4
+    changes = [k for k, _ in expected]
     assert watch.first_left_s == pytest.approx(t[changes[0]])
     assert watch.max_deflection_ratio == pytest.approx(ratios.max(), rel=1e-12)
     text = events[0].text(bound)
@@ -61,6 +74,31 @@ def test_the_watch_counts_steps_outside_and_reports_each_change_of_side():
     assert "link 1 tip slope" in text
     assert "w/L ≤ 0.1" in text
     assert events[1].text(bound).startswith("back within")
+
+
+def test_a_figure_hovering_about_its_bound_is_one_excursion_said_with_its_excess():
+    """w/L between 0.98 and 1.0001 of its bound for 2 s: one excursion, one report, and the
+    figure that rounds to its bound is said to be over it."""
+    model = build_model(load_preset("single"))
+    bound = ValidityBound()
+    watch = ValidityWatch(model.kinematics, bound)
+    phi = model.kinematics.tip_phi[0]
+    unit = bound.max_deflection_ratio * model.kinematics.lengths[0] / phi[0]  # w/L at the bound
+    events = []
+    for k in range(200):
+        level = 1.0001 if k % 10 < 5 else 0.98
+        e = watch.check(k, k * 1e-2, np.array([0.0, level * unit, 0.0]))
+        if e is not None:
+            events.append(e)
+    assert len(events) == 1
+    assert watch.excursions == 1
+    assert watch.steps_outside == 100
+    text = events[0].text(bound)
+    assert "w/L 0.1, w/L 0.01 % over its bound (tip slope ≤ 0.15 rad, w/L ≤ 0.1)" in text
+    assert "tip slope" not in text.split(", w/L 0.1,")[1].split("(")[0]  # the slope is not over
+    back = watch.check(200, 2.0, np.array([0.0, 0.9 * unit, 0.0]))
+    assert back is not None
+    assert not back.left
 
 
 @pytest.mark.parametrize(("slope", "ratio"), [(0.0, 0.1), (2.0, 0.1), (0.1, 0.0), (0.1, 1.5), (np.nan, 0.1)])

@@ -30,6 +30,7 @@ from flexlink_sim.model.kinematics import Kinematics
 __all__ = [
     "DEFLECTION_RATIO_BOUND",
     "LOST_TIP_SLOPE",
+    "RETURN_FRACTION",
     "TIP_SLOPE_BOUND",
     "Excursion",
     "ValidityBound",
@@ -108,19 +109,39 @@ class Excursion:
     deflection_ratio: float
 
     def text(self, bound: ValidityBound) -> str:
+        """One line; on leaving, the figure past its bound says by how much (a value that
+        rounds to its bound is still shown as over it)."""
         figures = f"link {self.link + 1} tip slope {self.tip_slope:.3g} rad, w/L {self.deflection_ratio:.3g}"
         if self.left:
+            over = [
+                f"{name} {100.0 * (value / limit - 1.0):.2g} % over its bound"
+                for name, value, limit in (
+                    ("tip slope", self.tip_slope, bound.max_tip_slope),
+                    ("w/L", self.deflection_ratio, bound.max_deflection_ratio),
+                )
+                if value > limit
+            ]
             return (
                 f"left the small-deflection model at step {self.step} (t = {self.time_s:.3f} s): "
-                f"{figures} ({bound.text()})"
+                f"{figures}, {' and '.join(over)} ({bound.text()})"
             )
         return (
             f"back within the small-deflection model at step {self.step} (t = {self.time_s:.3f} s): {figures}"
         )
 
 
+#: a run that left the range is back only when every figure is below this fraction of its
+#: bound: a figure that hovers about its bound is one excursion, not one per crossing
+RETURN_FRACTION = 0.95
+
+
 class ValidityWatch:
     """Checks every state of a run against a :class:`ValidityBound` and keeps the counts.
+
+    A step is outside when a figure exceeds its bound; the run leaves the range at the
+    first such step and comes back when every figure is below :data:`RETURN_FRACTION` of
+    its bound (hysteresis): one excursion, one report, however often the figure crosses
+    the bound in between.
 
     :meth:`check` costs one small matrix-vector product: the figures are linear in q.
     """
@@ -161,9 +182,10 @@ class ValidityWatch:
         (~2 µs: four array operations while nothing changes)."""
         scaled = np.abs(np.dot(self._rows, q, out=self._scaled), out=self._scaled)
         np.maximum(self._peak, scaled, out=self._peak)
-        now_inside = bool(scaled.max() <= 1.0)
-        if not now_inside:
+        worst_scaled = float(scaled.max())
+        if worst_scaled > 1.0:
             self.steps_outside += 1
+        now_inside = worst_scaled <= (RETURN_FRACTION if not self.inside else 1.0)
         if now_inside == self.inside:
             return None
         worst = int(np.argmax(scaled))
