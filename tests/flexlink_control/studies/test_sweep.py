@@ -125,3 +125,56 @@ def test_a_bad_value_names_the_point_before_anything_runs(tmp_path, block, messa
 def test_a_file_without_a_sweep_block_is_refused():
     with pytest.raises(SweepError, match="no 'sweep:' block"):
         load_sweep(BASE)
+
+
+def _figure_of(sweep, monkeypatch, tmp_path):
+    """sweep.png's figure for made-up metrics (the figure object, not closed yet)."""
+    from flexlink_control.studies import sweep_report
+
+    kept = []
+    monkeypatch.setattr(sweep_report.plt, "close", kept.append)
+    metrics = {
+        "joints": {
+            "final_error_rad": [0.01, 0.02],
+            "steady_state_error_rms_rad": [0.0, 0.0],
+            "settling_time_s": [1.0, 2.0],
+        },
+        "vibration": {"rms_last_5s": [0.001]},
+        "torque": {"peak_Nm": [0.5, 0.1]},
+    }
+    results = [{"metrics": metrics} for _ in sweep.points]
+    sweep_report.figure(sweep, results, tmp_path / "sweep.png")
+    assert (tmp_path / "sweep.png").stat().st_size > 10_000
+    return kept[0]
+
+
+def test_a_grids_second_key_is_one_named_series_per_value(tmp_path, monkeypatch):
+    """The shipped 3 × 3 grid: against the payload, one series per EI (issue 35: the
+    second swept key could not be told apart)."""
+    sweep = load_sweep(ROOT / "experiments" / "deluca_energy_sweep.yaml")
+    fig = _figure_of(sweep, monkeypatch, tmp_path)
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [
+        f"robot.link_flexural_rigidity = [{v:.4g}, {v:.4g}]" for v in (0.8, 1.0, 1.25)
+    ]
+    assert all(len(ax.get_lines()) == 3 for ax in fig.axes)
+
+
+def test_a_random_samples_second_key_colours_the_points(tmp_path, monkeypatch):
+    block = {
+        "random": {
+            "samples": 6,
+            "seed": 1,
+            "uniform": {
+                "robot.payload_mass": [0.05, 0.2],
+                "robot.link_flexural_rigidity": [[0.8, 0.8], [1.2, 1.2]],
+            },
+        }
+    }
+    sweep = load_sweep(sweep_file(tmp_path, block))
+    fig = _figure_of(sweep, monkeypatch, tmp_path)
+    first, second = sweep.keys
+    assert fig.axes[0].get_xlabel() == first + ("[0]" if first == "robot.link_flexural_rigidity" else "")
+    colour_bar = fig.axes[-1]
+    assert colour_bar.get_ylabel() == second + ("[0]" if second == "robot.link_flexural_rigidity" else "")
+    assert len(fig.axes) == 6  # five metrics and the colour bar
