@@ -235,23 +235,39 @@ def _figure(
     names: Sequence[str],
     measured: np.ndarray,
     curves: dict[str, np.ndarray],
+    noise: np.ndarray,
 ) -> None:
+    """Per channel: the measurement with each simulated curve (left), and the first
+    curve's residual in units of the channel's noise floor (right: white noise of RMS
+    ~1 is a model that explains all but the noise)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 1.6 * len(names) + 0.8), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(names), 2, figsize=(12, 1.6 * len(names) + 0.8), sharex=True, squeeze=False, width_ratios=(3, 2)
+    )
     units = {"theta": "rad", "theta_dot": "rad/s", "strain": "1/m"}
-    for c, (ax, name) in enumerate(zip(axes[:, 0], names, strict=True)):
+    first = next(iter(curves))
+    for c, name in enumerate(names):
+        ax, res = axes[c]
         ax.plot(t, measured[:, c], color="0.55", lw=1.8, label="measured")
         for label, y in curves.items():
             ax.plot(t, y[:, c], lw=0.9, label=label)
         kind = name.rstrip("0123456789")
         ax.set_ylabel(f"{name} [{units.get(kind, '')}]", fontsize=8)
-        ax.tick_params(labelsize=7)
+        r = (measured[:, c] - curves[first][:, c]) / noise[c]
+        res.plot(t, r, lw=0.4, color="C0")
+        rms = float(np.sqrt(np.nanmean(r**2)))
+        res.set_ylabel(f"residual / σ (RMS {rms:.2f})", fontsize=8)
+        for a in (ax, res):
+            a.tick_params(labelsize=7)
+            a.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7, loc="upper right", ncol=1 + len(curves))
-    axes[-1, 0].set_xlabel("t [s]")
+    axes[0, 1].set_title(f"measured − {first}", fontsize=8)
+    for a in axes[-1]:
+        a.set_xlabel("t [s]")
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -285,6 +301,7 @@ def write(run: IdentifyRun, out: Path, figures: bool = True) -> dict[str, Path]:
             r.channels,
             r.measured,
             {"fitted": r.simulated},
+            r.noise,
         )
         for i, (bag, fitted, start) in enumerate(run.validations, start=1):
             files[f"validation{i}"] = out / f"validation{i}.png"
@@ -295,5 +312,6 @@ def write(run: IdentifyRun, out: Path, figures: bool = True) -> dict[str, Path]:
                 fitted.channels,
                 fitted.measured,
                 {"fitted": fitted.simulated, "start": start.simulated},
+                fitted.noise,
             )
     return files
