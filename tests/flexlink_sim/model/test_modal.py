@@ -126,3 +126,19 @@ def test_a_bent_spinning_arm_is_linearised_about_its_steady_deflection():
 def test_bad_joint_angles_are_refused(theta):
     with pytest.raises(ValueError, match="joint angles"):
         locked_joint_modes(build_model(load_preset("deluca")), np.array(theta))
+
+
+def test_the_static_deflection_balances_gravity_on_the_modal_rows():
+    """A vertical deluca at rest at θ = (0.3, −0.2): G + K q vanishes on the modal rows
+    at v*, the deflection free_joint_modes linearises about; without gravity v* = 0."""
+    from flexlink_sim.model.modal import static_deflection
+
+    p = dataclasses.replace(load_preset("deluca"), gravity=9.81)
+    model = build_model(p)
+    theta = np.array([0.3, -0.2])
+    v = static_deflection(model, theta)
+    q = np.concatenate([theta, v])
+    assert np.abs(v).max() > 1e-4  # gravity bends it
+    np.testing.assert_allclose((model.gravity(q) + model.stiffness @ q)[2:], 0.0, atol=1e-10)
+    np.testing.assert_allclose(v, free_joint_modes(model, theta).static_deflection, rtol=1e-12)
+    np.testing.assert_array_equal(static_deflection(build_model(load_preset("deluca")), theta), np.zeros(4))

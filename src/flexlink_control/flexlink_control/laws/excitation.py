@@ -26,6 +26,7 @@ effort; that is what an identification uses (:mod:`flexlink_sim.simulation.ident
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,7 +43,7 @@ FloatArray = NDArray[np.float64]
 MAX_LINES = 2000
 
 
-def _scalar(default: float | int, units: str, text: str, bound: Bound) -> object:
+def _scalar(default: float | int, units: str, text: str, bound: Bound) -> Any:
     return gain(default, units, text, bound, per_joint=False)
 
 
@@ -51,13 +52,13 @@ class ExcitationGains:
     """The multisine (module docstring) and the PD that holds the arm; per joint ``(n,)``."""
 
     amplitude: FloatArray = gain(0.0, "N m", "RMS torque of the joint's multisine", NONNEGATIVE)
-    f_min: float = _scalar(0.2, "Hz", "lowest line of the multisine", Bound(1e-3, 1e3))  # type: ignore[assignment]
-    f_max: float = _scalar(4.0, "Hz", "highest line of the multisine", Bound(1e-3, 1e3))  # type: ignore[assignment]
+    f_min: float = _scalar(0.2, "Hz", "lowest line of the multisine", Bound(1e-3, 1e3))
+    f_max: float = _scalar(4.0, "Hz", "highest line of the multisine", Bound(1e-3, 1e3))
     line_spacing: float = _scalar(
         0.1, "Hz", "spacing of the lines; 1/spacing is the period", Bound(1e-3, 1e2)
-    )  # type: ignore[assignment]
-    seed: int = _scalar(1, "", "seed of the lines' random phases", Bound(0, 2**31 - 1))  # type: ignore[assignment]
-    ramp: float = _scalar(1.0, "s", "fade-in time of the multisine", Bound(0.0, 1e3))  # type: ignore[assignment]
+    )
+    seed: int = _scalar(1, "", "seed of the lines' random phases", Bound(0, 2**31 - 1))
+    ramp: float = _scalar(1.0, "s", "fade-in time of the multisine", Bound(0.0, 1e3))
     kp: FloatArray = gain(1.0, "N m/rad", "K_p of the PD that holds the set-point")
     kd: FloatArray = gain(0.5, "N m s/rad", "K_d of the PD that holds the set-point")
 

@@ -114,9 +114,8 @@ def read_measurements(path: Path | str) -> Measurements:
     n = len(d.names)
     if d.effort.shape[1] != n:
         raise MissingTopicsError(path, [f"{topics.JOINT_STATES} effort (the torque applied)"], present)
-    lockstep = experiment.get("mode") == "lockstep"
-    clock = _Clock(joints, [] if lockstep else rows[topics.CLOCK], sim_stamps=lockstep)
-    if lockstep:
+    clock = None if experiment.get("mode") == "lockstep" else _Clock(joints, rows[topics.CLOCK])
+    if clock is None:  # lockstep: the stamps are sim time
         t, base = d.stamp_ns * _NS, "sim"
     elif clock.mapped:
         t, base = clock.stamps(d.stamp_ns, joints.logs), "clock"

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from flexlink_sim.model.dynamics import ArmModel
 
-__all__ = ["ModalAnalysisError", "ModalResult", "free_joint_modes", "locked_joint_modes"]
+__all__ = ["ModalAnalysisError", "ModalResult", "free_joint_modes", "locked_joint_modes", "static_deflection"]
 
 FloatArray = NDArray[np.float64]
 
@@ -161,6 +161,30 @@ def locked_joint_modes(
     return _classify(np.linalg.eigvals(A), "locked", spin_rate, v_star)
 
 
+def _static_load(model: ArmModel) -> Any:
+    """q ↦ G(q) + K q: the generalised forces that hold the arm still at q."""
+
+    def load(q: FloatArray) -> FloatArray:
+        return np.asarray(model.gravity(q) + model.stiffness @ q, dtype=float)
+
+    return load
+
+
+def static_deflection(model: ArmModel, theta: FloatArray | None = None) -> FloatArray:
+    """The modal coordinates v* ``(N − n,)`` of the arm at rest at joint angles ``theta``
+    ``(n,)`` [rad] (default 0): the modal rows of G(q) + K q are zero there (zero
+    without gravity).
+
+    Raises:
+        ModalAnalysisError: no static deflection balances gravity there.
+        ValueError: ``theta`` has the wrong length or a value is not finite.
+    """
+    n, N = model.n_links, model.n_coordinates
+    th = _angles(model, theta)
+    load = _static_load(model)
+    return _steady_deflection(lambda v: load(np.concatenate([th, v]))[n:], np.zeros(N - n))
+
+
 def free_joint_modes(model: ArmModel, theta: FloatArray | None = None) -> ModalResult:
     """Modes of the arm at rest at ``theta`` ``(n,)`` [rad] (default 0) with the joint
     torques held at the values that keep it there (zero without gravity).
@@ -169,13 +193,10 @@ def free_joint_modes(model: ArmModel, theta: FloatArray | None = None) -> ModalR
         ModalAnalysisError: no static deflection balances gravity there.
         ValueError: ``theta`` has the wrong length or a value is not finite.
     """
-    n, N = model.n_links, model.n_coordinates
+    n = model.n_links
     th = _angles(model, theta)
-
-    def load(q: FloatArray) -> FloatArray:
-        return np.asarray(model.gravity(q) + model.stiffness @ q, dtype=float)
-
-    v_star = _steady_deflection(lambda v: load(np.concatenate([th, v]))[n:], np.zeros(N - n))
+    load = _static_load(model)
+    v_star = static_deflection(model, th)
     q_star = np.concatenate([th, v_star])
     K_eff = _jacobian(load, q_star)
     M = model.mass_matrix(q_star)

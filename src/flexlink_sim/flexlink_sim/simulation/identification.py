@@ -48,7 +48,8 @@ import scipy.optimize
 from numpy.typing import NDArray
 
 from flexlink_msgs_py.errors import ConfigurationError, FlexlinkError
-from flexlink_sim.model.dynamics import ArmModel, build_model
+from flexlink_sim.model.dynamics import build_model
+from flexlink_sim.model.modal import static_deflection
 from flexlink_sim.model.params import PHYSICAL_BOUNDS, RobotParams
 from flexlink_sim.simulation.population import ArmPopulation
 
@@ -374,9 +375,6 @@ class _Problem:
     def x0(self) -> FloatArray:
         return np.concatenate([np.ones(len(self.free)), self.rec.theta[0], self.rec.theta_dot[0]])
 
-    def model(self, x: FloatArray) -> ArmModel:
-        return build_model(with_free(self.start, self.free, x[: len(self.free)]))
-
     def simulate(self, x: FloatArray, jacobian: bool) -> tuple[FloatArray, list[float]]:
         """Outputs ``(K, C, B)``: column 0 at x, then (with ``jacobian``) one per
         perturbed entry of x; and the perturbations' sizes."""
@@ -391,7 +389,7 @@ class _Problem:
         x0 = np.zeros((2 * N, B))
         x0[:n] = x[p : p + n, None]
         x0[N : N + n] = x[p + n :, None]
-        x0[n:N] = _static_deflection(model, x[p : p + n])[:, None]
+        x0[n:N] = static_deflection(model, x[p : p + n])[:, None]
         steps: list[float] = []
         for j, f in enumerate(self.free if jacobian else ()):
             b, h = 1 + j, FACTOR_STEP
@@ -445,26 +443,6 @@ class _Problem:
         for j, h in enumerate(steps):
             J[:, j] = (np.where(self.mask, out[:, :, 1 + j] - y0, 0.0) / self.noise).ravel() / h
         return J
-
-
-def _static_deflection(model: ArmModel, theta: FloatArray, iterations: int = 20) -> FloatArray:
-    """The modal coordinates v* that hold the arm still at ``theta`` (G + K q = 0 on the
-    modal rows, Newton; zero without gravity)."""
-    n, N = model.n_links, model.n_coordinates
-    q = np.concatenate([theta, np.zeros(N - n)])
-    if model.params.gravity == 0.0:
-        return q[n:]
-
-    def modal(q: FloatArray) -> FloatArray:
-        return np.asarray((model.gravity(q) + model.stiffness @ q)[n:])
-
-    for _ in range(iterations):
-        r = modal(q)
-        if np.max(np.abs(r), initial=0.0) < 1e-12:
-            break
-        J = np.column_stack([(modal(q + e) - modal(q - e)) / 2e-7 for e in np.eye(N)[n:] * 1e-7])
-        q[n:] -= np.linalg.solve(J, r)
-    return q[n:]
 
 
 def _check_identifiable(J: FloatArray, names: list[str]) -> float:
